@@ -1,0 +1,1 @@
+"""Frequency-domain identification and robust control maths (numpy, scipy, python-control; never pydrake)."""

@@ -1,0 +1,1 @@
+"""Diagram builders and runners: the only package importing both ``systems`` and ``design``."""
