@@ -1,0 +1,252 @@
+"""The identified model of Section III: fitted elastic parameters, FRF data, Delta_G and W_Delta.
+
+This is the artifact the H-infinity design (Section IV) consumes. It is saved as JSON with a
+``format`` and ``version`` field; floats are written with ``repr`` precision, so
+:meth:`IdentifiedModel.load` gives back identical numbers (complex arrays are stored as real and
+imaginary parts, state-space and transfer-function objects as their matrices / coefficients).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import control
+import numpy as np
+
+MODEL_FORMAT = "elastic-hinf/identified-model"
+MODEL_VERSION = 1
+
+
+def _real_array(name, value, shape=None, ndim=None) -> np.ndarray:
+    try:
+        a = np.array(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise TypeError(f"IdentifiedModel.{name} must be a real array, got {type(value).__name__}") from err
+    if ndim is not None and a.ndim != ndim:
+        raise ValueError(f"IdentifiedModel.{name} must have {ndim} dimensions, got shape {a.shape}")
+    if shape is not None and a.shape != shape:
+        raise ValueError(f"IdentifiedModel.{name} must have shape {shape}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"IdentifiedModel.{name} must be finite, got non-finite entries")
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class IdentifiedModel:
+    """Result of the closed-loop frequency-domain identification (Section III).
+
+    Parameters
+    ----------
+    sample_time : float
+        Sampling time Ts of the experiments, s (> 0).
+    configurations : ndarray, shape (n_config, n)
+        Link configurations q_0 of the experiments, rad; row 0 is the nominal one (G_0).
+    stiffness, link_friction, motor_friction : ndarray, shape (n,)
+        Fitted K (N m/rad), F_v and F_vm (N m s/rad) in the nominal configuration, eqs (15)-(16).
+    stiffness_se, link_friction_se, motor_friction_se : ndarray, shape (n,)
+        Their standard errors from the Jacobian of the weighted log-LS residual.
+    frequencies : ndarray, shape (n_freq,)
+        Excited lines f_k = omega_k / (2 pi), Hz.
+    frf : complex ndarray, shape (n_config, n_freq, n, n)
+        Nonparametric FRF G_hat_i(omega_k) of eq (13), rad per rad/s^2, element [.., a, b] from
+        u_b to theta_a.
+    sigma : ndarray, same shape as ``frf``
+        Sample standard deviation of the mean, eq (14).
+    delta_g : ndarray, shape (n_freq, n, n)
+        Delta_G(omega_k) = max_i |G_0(omega_k) - G_hat_i(omega_k)| per element (Section III-D).
+    G0 : control.StateSpace
+        Nominal continuous model G_0(s), n x n, linearized at configuration 0 with the fitted
+        parameters (not discretized).
+    w_delta : list of list of control.TransferFunction
+        n x n continuous SISO bounds W_Delta,ab(s): stable, minimum phase, with
+        |W_Delta,ab(j omega_k)| >= Delta_G,ab(omega_k) at every excited line.
+    resonance_range_hz : ndarray, shape (n, 2)
+        Row r: (min, max) over the configurations of the r-th resonance (r = 0 first, 1 second,
+        ...) of the fitted parametric models, Hz; used for the notch weight.
+    configuration_parameters : ndarray, shape (n_config, 3, n)
+        Fitted [K, F_v, F_vm] per configuration (row 0 equals the nominal fit).
+    configuration_standard_errors : ndarray, shape (n_config, 3, n)
+        Their standard errors.
+    metadata : dict
+        JSON-compatible provenance (seeds, noise levels, data folder, fit cost ...).
+    """
+
+    sample_time: float
+    configurations: np.ndarray
+    stiffness: np.ndarray
+    link_friction: np.ndarray
+    motor_friction: np.ndarray
+    stiffness_se: np.ndarray
+    link_friction_se: np.ndarray
+    motor_friction_se: np.ndarray
+    frequencies: np.ndarray
+    frf: np.ndarray
+    sigma: np.ndarray
+    delta_g: np.ndarray
+    G0: control.StateSpace
+    w_delta: list
+    resonance_range_hz: np.ndarray
+    configuration_parameters: np.ndarray
+    configuration_standard_errors: np.ndarray
+    metadata: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        ts = self.sample_time
+        if not isinstance(ts, (int, float)) or not math.isfinite(ts) or ts <= 0:
+            raise ValueError(f"IdentifiedModel.sample_time must be a finite float > 0 s, got {ts!r}")
+        object.__setattr__(self, "sample_time", float(ts))
+        cfg = _real_array("configurations", self.configurations, ndim=2)
+        n_config, n = cfg.shape
+        if n_config < 1 or n < 1:
+            raise ValueError(
+                f"IdentifiedModel.configurations must be (n_config >= 1, n >= 1), got {cfg.shape}"
+            )
+        object.__setattr__(self, "configurations", cfg)
+        for name in ("stiffness", "link_friction", "motor_friction",
+                     "stiffness_se", "link_friction_se", "motor_friction_se"):
+            object.__setattr__(self, name, _real_array(name, getattr(self, name), shape=(n,)))
+        freqs = _real_array("frequencies", self.frequencies, ndim=1)
+        if freqs.size < 1 or np.any(freqs <= 0) or np.any(np.diff(freqs) <= 0):
+            raise ValueError("IdentifiedModel.frequencies must be positive and strictly increasing (Hz)")
+        object.__setattr__(self, "frequencies", freqs)
+        nf = freqs.size
+        frf = np.array(self.frf, dtype=complex)
+        if frf.shape != (n_config, nf, n, n) or not np.all(np.isfinite(frf)):
+            raise ValueError(
+                f"IdentifiedModel.frf must be finite with shape {(n_config, nf, n, n)}, got {frf.shape}"
+            )
+        frf.setflags(write=False)
+        object.__setattr__(self, "frf", frf)
+        sigma = _real_array("sigma", self.sigma, shape=(n_config, nf, n, n))
+        if np.any(sigma < 0):
+            raise ValueError("IdentifiedModel.sigma must be >= 0")
+        object.__setattr__(self, "sigma", sigma)
+        object.__setattr__(self, "delta_g", _real_array("delta_g", self.delta_g, shape=(nf, n, n)))
+        object.__setattr__(self, "resonance_range_hz",
+                           _real_array("resonance_range_hz", self.resonance_range_hz, shape=(n, 2)))
+        for name in ("configuration_parameters", "configuration_standard_errors"):
+            object.__setattr__(self, name, _real_array(name, getattr(self, name), shape=(n_config, 3, n)))
+        if not isinstance(self.G0, control.StateSpace):
+            raise TypeError(f"IdentifiedModel.G0 must be a control.StateSpace, got {type(self.G0).__name__}")
+        if self.G0.ninputs != n or self.G0.noutputs != n or not self.G0.isctime(strict=True):
+            raise ValueError(f"IdentifiedModel.G0 must be a continuous {n}x{n} system, got {self.G0!r}")
+        w = self.w_delta
+        if len(w) != n or any(len(row) != n for row in w):
+            raise ValueError(f"IdentifiedModel.w_delta must be an {n}x{n} nested list")
+        for row in w:
+            for tf in row:
+                ok = isinstance(tf, control.TransferFunction) and tf.issiso() and tf.isctime(strict=True)
+                if not ok:
+                    raise TypeError(
+                        "IdentifiedModel.w_delta entries must be continuous SISO TransferFunctions"
+                    )
+        object.__setattr__(self, "w_delta", [list(row) for row in w])
+        if not isinstance(self.metadata, dict):
+            raise TypeError(f"IdentifiedModel.metadata must be a dict, got {type(self.metadata).__name__}")
+
+    # ----- convenience -----
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self.configurations.shape[1]
+
+    @property
+    def nominal_parameters(self) -> np.ndarray:
+        """The nominal fit as one vector p_flex = [K, F_v, F_vm] (length 3n)."""
+        return np.concatenate([self.stiffness, self.link_friction, self.motor_friction])
+
+    def w_delta_element(self, i: int, j: int) -> control.TransferFunction:
+        """W_Delta for element (i, j) (from u_j to theta_i), 0-based."""
+        n = self.n
+        if not (0 <= i < n and 0 <= j < n):
+            raise ValueError(f"element ({i}, {j}) out of range 0..{n - 1}")
+        return self.w_delta[i][j]
+
+    # ----- JSON -----
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary (format + version)."""
+        G0 = self.G0
+        return {
+            "format": MODEL_FORMAT,
+            "version": MODEL_VERSION,
+            "sample_time": self.sample_time,
+            "configurations": self.configurations.tolist(),
+            "stiffness": self.stiffness.tolist(),
+            "link_friction": self.link_friction.tolist(),
+            "motor_friction": self.motor_friction.tolist(),
+            "stiffness_se": self.stiffness_se.tolist(),
+            "link_friction_se": self.link_friction_se.tolist(),
+            "motor_friction_se": self.motor_friction_se.tolist(),
+            "frequencies_hz": self.frequencies.tolist(),
+            "frf_real": self.frf.real.tolist(),
+            "frf_imag": self.frf.imag.tolist(),
+            "sigma": self.sigma.tolist(),
+            "delta_g": self.delta_g.tolist(),
+            "G0": {"A": np.asarray(G0.A).tolist(), "B": np.asarray(G0.B).tolist(),
+                   "C": np.asarray(G0.C).tolist(), "D": np.asarray(G0.D).tolist()},
+            "w_delta": [[{"num": np.asarray(tf.num[0][0], dtype=float).tolist(),
+                          "den": np.asarray(tf.den[0][0], dtype=float).tolist()} for tf in row]
+                        for row in self.w_delta],
+            "resonance_range_hz": self.resonance_range_hz.tolist(),
+            "configuration_parameters": self.configuration_parameters.tolist(),
+            "configuration_standard_errors": self.configuration_standard_errors.tolist(),
+            "metadata": self.metadata,
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict, source: str = "identified model") -> IdentifiedModel:
+        """Inverse of :meth:`to_dict`; raises ``ValueError`` naming ``source`` on bad input."""
+        if not isinstance(d, dict):
+            raise ValueError(f"{source}: expected a JSON object, got {type(d).__name__}")
+        if d.get("format") != MODEL_FORMAT or d.get("version") != MODEL_VERSION:
+            raise ValueError(
+                f"{source}: unknown format/version {d.get('format')!r}/{d.get('version')!r}, "
+                f"expected {MODEL_FORMAT!r}/{MODEL_VERSION}"
+            )
+        try:
+            g = d["G0"]
+            G0 = control.ss(np.array(g["A"], dtype=float), np.array(g["B"], dtype=float),
+                            np.array(g["C"], dtype=float), np.array(g["D"], dtype=float))
+            w = [[control.tf(e["num"], e["den"]) for e in row] for row in d["w_delta"]]
+            return cls(
+                sample_time=d["sample_time"],
+                configurations=d["configurations"],
+                stiffness=d["stiffness"],
+                link_friction=d["link_friction"],
+                motor_friction=d["motor_friction"],
+                stiffness_se=d["stiffness_se"],
+                link_friction_se=d["link_friction_se"],
+                motor_friction_se=d["motor_friction_se"],
+                frequencies=d["frequencies_hz"],
+                frf=np.array(d["frf_real"], dtype=float) + 1j * np.array(d["frf_imag"], dtype=float),
+                sigma=d["sigma"],
+                delta_g=d["delta_g"],
+                G0=G0,
+                w_delta=w,
+                resonance_range_hz=d["resonance_range_hz"],
+                configuration_parameters=d["configuration_parameters"],
+                configuration_standard_errors=d["configuration_standard_errors"],
+                metadata=d.get("metadata", {}),
+            )
+        except KeyError as err:
+            raise ValueError(f"{source}: missing field {err}") from err
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"{source}: {err}") from err
+
+    def save(self, path) -> None:
+        """Write as JSON (exact round trip through :meth:`load`)."""
+        Path(path).write_text(json.dumps(self.to_dict()))
+
+    @classmethod
+    def load(cls, path) -> IdentifiedModel:
+        """Read a JSON file written by :meth:`save` (validates format, version and shapes)."""
+        path = Path(path)
+        try:
+            d = json.loads(path.read_text())
+        except json.JSONDecodeError as err:
+            raise ValueError(f"{path}: not valid JSON ({err})") from err
+        return cls.from_dict(d, source=str(path))

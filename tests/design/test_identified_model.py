@@ -1,0 +1,62 @@
+"""Round trip of the identified-model JSON (issue 3) and its validation."""
+
+import json
+
+import control
+import numpy as np
+import pytest
+
+from design.identified_model import IdentifiedModel
+
+
+def _model(seed=0):
+    rng = np.random.default_rng(seed)
+    n_config, nf, n = 3, 5, 2
+    frf = rng.normal(size=(n_config, nf, n, n)) + 1j * rng.normal(size=(n_config, nf, n, n))
+    G0 = control.ss(rng.normal(size=(4, 4)), rng.normal(size=(4, 2)), rng.normal(size=(2, 4)),
+                    np.zeros((2, 2)))
+    w = [[control.tf([0.1 + i, 1.0 / 3.0], [1.0, np.pi]) for i in range(n)] for _ in range(n)]
+    return IdentifiedModel(
+        sample_time=0.004, configurations=rng.normal(size=(n_config, n)),
+        stiffness=[699.7, 645.0], link_friction=[1.79, 0.42], motor_friction=[41.44, 5.41],
+        stiffness_se=[1.0 / 3, 0.2], link_friction_se=[0.1, 0.01], motor_friction_se=[0.5, 0.05],
+        frequencies=np.linspace(0.5, 50, nf), frf=frf, sigma=np.abs(frf) / 7,
+        delta_g=rng.random((nf, n, n)), G0=G0, w_delta=w,
+        resonance_range_hz=[[5.6, 6.5], [20.0, 28.0]],
+        configuration_parameters=rng.random((n_config, 3, n)),
+        configuration_standard_errors=rng.random((n_config, 3, n)),
+        metadata={"seed": 3},
+    )
+
+
+def test_round_trip_is_exact(tmp_path):
+    m = _model()
+    path = tmp_path / "model.json"
+    m.save(path)
+    back = IdentifiedModel.load(path)
+    for name in ("configurations", "stiffness", "link_friction", "motor_friction", "stiffness_se",
+                 "frequencies", "frf", "sigma", "delta_g", "resonance_range_hz",
+                 "configuration_parameters", "configuration_standard_errors"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(m, name), err_msg=name)
+    for a in "ABCD":
+        np.testing.assert_array_equal(getattr(back.G0, a), getattr(m.G0, a))
+    for i in range(2):
+        for j in range(2):
+            np.testing.assert_array_equal(back.w_delta_element(i, j).num[0][0], m.w_delta[i][j].num[0][0])
+            np.testing.assert_array_equal(back.w_delta_element(i, j).den[0][0], m.w_delta[i][j].den[0][0])
+    assert back.sample_time == m.sample_time and back.metadata == m.metadata
+
+
+def test_unknown_version_and_bad_shapes_raise(tmp_path):
+    d = _model().to_dict()
+    d["version"] = 99
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(d))
+    with pytest.raises(ValueError, match="bad.json.*version"):
+        IdentifiedModel.load(path)
+    d = _model().to_dict()
+    d["stiffness"] = [1.0, 2.0, 3.0]
+    with pytest.raises(ValueError, match="stiffness"):
+        IdentifiedModel.from_dict(d)
+    with pytest.raises(ValueError, match="element"):
+        _model().w_delta_element(2, 0)
