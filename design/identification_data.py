@@ -1,0 +1,329 @@
+"""The identification data folder: the same format for simulated and measured experiments.
+
+A folder holds ``manifest.json`` and one CSV per experiment::
+
+    {"format": "elastic-hinf/identification-data", "version": 1,
+     "sample_time": 0.004, "period_samples": 4096, "n_joints": 2,
+     "experiments": [{"file": "c0_j0_r0.csv", "configuration": [0.0, 0.0],
+                      "excited_joint": 0, "realization": 0, "discard_periods": 1}, ...]}
+
+Each measurement CSV has the header ``t,r_1..r_n,u_1..u_n,theta_1..theta_n`` (t in s, r the
+reference offset in rad, u the compensator input in rad/s^2, theta the measured motor angles in
+rad), then one row per sample, a whole number of periods. ``excited_joint`` is 0-based,
+``configuration`` is q_0 in rad. A folder written by ``elastic-hinf excite`` has
+``"content": "references"`` and CSVs with ``t,r_1..r_n`` only.
+
+The reader is strict: any problem raises ``ValueError`` naming the file, the line (1-based, the
+header is line 1) and the problem; nothing is silently dropped. Values are written with 17
+significant digits, so a write/read round trip is exact.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+DATA_FORMAT = "elastic-hinf/identification-data"
+DATA_VERSION = 1
+MANIFEST = "manifest.json"
+TIME_TOLERANCE = 1e-3  # allowed |t_k - t_0 - k Ts| as a fraction of Ts
+_EXPERIMENT_KEYS = {"file", "configuration", "excited_joint", "realization", "discard_periods"}
+_MANIFEST_KEYS = {"format", "version", "sample_time", "period_samples", "n_joints", "experiments"}
+
+
+def header(n: int, content: str = "measurements") -> list[str]:
+    """Column names of a CSV for n joints."""
+    cols = ["t"] + [f"r_{i + 1}" for i in range(n)]
+    if content == "measurements":
+        cols += [f"u_{i + 1}" for i in range(n)] + [f"theta_{i + 1}" for i in range(n)]
+    return cols
+
+
+@dataclass(frozen=True)
+class ExperimentInfo:
+    """One manifest entry (see the module docstring)."""
+
+    file: str
+    configuration: tuple
+    excited_joint: int
+    realization: int
+    discard_periods: int
+
+    def to_dict(self) -> dict:
+        return {"file": self.file, "configuration": [float(v) for v in self.configuration],
+                "excited_joint": int(self.excited_joint), "realization": int(self.realization),
+                "discard_periods": int(self.discard_periods)}
+
+
+@dataclass(frozen=True)
+class Manifest:
+    """The folder's ``manifest.json``."""
+
+    sample_time: float
+    period_samples: int
+    n_joints: int
+    experiments: tuple
+    content: str = "measurements"
+
+    def to_dict(self) -> dict:
+        d = {"format": DATA_FORMAT, "version": DATA_VERSION, "sample_time": float(self.sample_time),
+             "period_samples": int(self.period_samples), "n_joints": int(self.n_joints),
+             "experiments": [e.to_dict() for e in self.experiments]}
+        if self.content != "measurements":
+            d["content"] = self.content
+        return d
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One experiment's samples (shape (N, n) arrays; N a whole number of periods)."""
+
+    info: ExperimentInfo
+    t: np.ndarray
+    r: np.ndarray
+    u: np.ndarray | None
+    theta: np.ndarray | None
+
+
+@dataclass(frozen=True)
+class IdentificationData:
+    """A read data folder: the manifest and its experiments, in manifest order."""
+
+    folder: Path
+    manifest: Manifest
+    experiments: tuple
+
+    def configurations(self) -> np.ndarray:
+        """Distinct configurations in order of first appearance, shape (n_config, n), rad."""
+        seen = []
+        for e in self.experiments:
+            if e.info.configuration not in seen:
+                seen.append(e.info.configuration)
+        return np.array(seen, dtype=float)
+
+
+# ----- writing -------------------------------------------------------------------------------------
+
+def write_manifest(folder, manifest: Manifest) -> Path:
+    """Write ``manifest.json`` into ``folder`` (created if needed)."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / MANIFEST
+    path.write_text(json.dumps(manifest.to_dict(), indent=1))
+    return path
+
+
+def write_csv(path, t, r, u=None, theta=None) -> None:
+    """Write one experiment CSV (references only when ``u`` and ``theta`` are None)."""
+    t = np.asarray(t, dtype=float).reshape(-1, 1)
+    r = np.atleast_2d(np.asarray(r, dtype=float))
+    n = r.shape[1]
+    cols = [t, r]
+    content = "references"
+    if u is not None or theta is not None:
+        cols += [np.asarray(u, dtype=float), np.asarray(theta, dtype=float)]
+        content = "measurements"
+    data = np.hstack(cols)
+    if not np.all(np.isfinite(data)):
+        raise ValueError(f"{path}: refusing to write non-finite values")
+    np.savetxt(path, data, delimiter=",", fmt="%.17g", header=",".join(header(n, content)), comments="")
+
+
+# ----- reading -------------------------------------------------------------------------------------
+
+def _err(where, msg):
+    return ValueError(f"{where}: {msg}")
+
+
+def _int_field(where, d, key, minimum):
+    v = d.get(key)
+    if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
+        raise _err(where, f"'{key}' must be an integer >= {minimum}, got {v!r}")
+    return v
+
+
+def read_manifest(folder) -> Manifest:
+    """Read and validate ``folder/manifest.json``."""
+    path = Path(folder) / MANIFEST
+    if not path.is_file():
+        raise _err(path, "file not found (a data folder needs manifest.json)")
+    try:
+        d = json.loads(path.read_text())
+    except json.JSONDecodeError as err:
+        raise _err(path, f"line {err.lineno}: not valid JSON ({err.msg})") from err
+    if not isinstance(d, dict):
+        raise _err(path, "expected a JSON object")
+    if d.get("format") != DATA_FORMAT or d.get("version") != DATA_VERSION:
+        raise _err(path, f"unknown format/version {d.get('format')!r}/{d.get('version')!r}, "
+                         f"expected {DATA_FORMAT!r}/{DATA_VERSION}")
+    missing = _MANIFEST_KEYS - set(d)
+    extra = set(d) - _MANIFEST_KEYS - {"content"}
+    if missing or extra:
+        raise _err(path, f"missing keys {sorted(missing)}, unknown keys {sorted(extra)}")
+    content = d.get("content", "measurements")
+    if content not in ("measurements", "references"):
+        raise _err(path, f"'content' must be 'measurements' or 'references', got {content!r}")
+    ts = d["sample_time"]
+    if isinstance(ts, bool) or not isinstance(ts, (int, float)) or not math.isfinite(ts) or ts <= 0:
+        raise _err(path, f"'sample_time' must be a number > 0 (s), got {ts!r}")
+    n_p = _int_field(path, d, "period_samples", 4)
+    if n_p % 2:
+        raise _err(path, f"'period_samples' must be even (N_p of eq (7)), got {n_p}")
+    n = _int_field(path, d, "n_joints", 1)
+    exps = d["experiments"]
+    if not isinstance(exps, list) or not exps:
+        raise _err(path, "'experiments' must be a non-empty list")
+    infos, files, keys = [], set(), set()
+    for i, e in enumerate(exps):
+        where = f"{path}: experiments[{i}]"
+        if not isinstance(e, dict) or set(e) != _EXPERIMENT_KEYS:
+            got = sorted(e) if isinstance(e, dict) else type(e).__name__
+            raise _err(where, f"keys must be {sorted(_EXPERIMENT_KEYS)}, got {got}")
+        f = e["file"]
+        if not isinstance(f, str) or not f or Path(f).name != f:
+            raise _err(where, f"'file' must be a plain file name inside the folder, got {f!r}")
+        if f in files:
+            raise _err(where, f"file {f!r} listed twice")
+        files.add(f)
+        cfg = e["configuration"]
+        if (not isinstance(cfg, list) or len(cfg) != n
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                           for v in cfg)):
+            raise _err(where, f"'configuration' must be {n} finite angles in rad, got {cfg!r}")
+        joint = _int_field(where, e, "excited_joint", 0)
+        if joint >= n:
+            raise _err(where, f"'excited_joint' must be in 0..{n - 1} (0-based), got {joint}")
+        real = _int_field(where, e, "realization", 0)
+        disc = _int_field(where, e, "discard_periods", 0)
+        key = (tuple(float(v) for v in cfg), joint, real)
+        if key in keys:
+            raise _err(where, f"configuration {cfg}, joint {joint}, realization {real} listed twice")
+        keys.add(key)
+        infos.append(ExperimentInfo(f, key[0], joint, real, disc))
+    return Manifest(float(ts), n_p, n, tuple(infos), content)
+
+
+def _scan(path, lines, ncols, names):
+    """Slow line-by-line diagnosis of a CSV the fast parser rejected; raises the first problem."""
+    for i, line in enumerate(lines[1:], start=2):
+        fields = line.split(",")
+        if len(fields) != ncols:
+            raise _err(path, f"line {i}: {len(fields)} values, expected {ncols} ({','.join(names)})")
+        for name, s in zip(names, fields, strict=True):
+            try:
+                v = float(s)
+            except ValueError:
+                raise _err(path, f"line {i}, column '{name}': {s.strip()!r} is not a number") from None
+            if not math.isfinite(v):
+                raise _err(path, f"line {i}, column '{name}': value {s.strip()} is not finite")
+    raise _err(path, "could not be parsed")  # pragma: no cover - the scan finds what loadtxt found
+
+
+def read_csv(path, manifest: Manifest) -> np.ndarray:
+    """Read one experiment CSV against the manifest; returns the (N, columns) array."""
+    path = Path(path)
+    if not path.is_file():
+        raise _err(path, "file not found (listed in manifest.json)")
+    names = header(manifest.n_joints, manifest.content)
+    text = path.read_text()
+    lines = text.splitlines()
+    if not lines:
+        raise _err(path, "line 1: empty file, expected the header " + ",".join(names))
+    got = [c.strip() for c in lines[0].split(",")]
+    if got != names:
+        missing = [c for c in names if c not in got]
+        extra = [c for c in got if c not in names]
+        raise _err(path, f"line 1: header {','.join(got)!r} does not match {','.join(names)!r} "
+                         f"(missing columns {missing}, extra columns {extra})")
+    for i, line in enumerate(lines[1:], start=2):
+        if not line.strip():
+            raise _err(path, f"line {i}: empty line")
+    if len(lines) < 2:
+        raise _err(path, "line 2: no samples")
+    try:
+        data = np.loadtxt(lines[1:], delimiter=",", ndmin=2)
+    except ValueError:
+        _scan(path, lines, len(names), names)
+    if data.shape[1] != len(names):
+        _scan(path, lines, len(names), names)
+    bad = np.argwhere(~np.isfinite(data))
+    if bad.size:
+        row, col = bad[0]
+        raise _err(path, f"line {row + 2}, column '{names[col]}': value {data[row, col]} is not finite")
+    N, n_p = data.shape[0], manifest.period_samples
+    if N % n_p:
+        raise _err(path, f"line {N + 1}: {N} samples is not a whole number of periods of "
+                         f"{n_p} samples ({N / n_p:.3f} periods)")
+    ts = manifest.sample_time
+    t = data[:, 0]
+    dev = np.abs(t - t[0] - ts * np.arange(N))
+    k = int(np.argmax(dev))
+    if dev[k] > TIME_TOLERANCE * ts:
+        raise _err(path, f"line {k + 2}: t = {t[k]!r} s disagrees with the manifest's sample_time "
+                         f"{ts} s (expected {t[0] + k * ts!r} s, tolerance {TIME_TOLERANCE * ts:g} s)")
+    return data
+
+
+def read_data_folder(folder, min_realizations: int = 2) -> IdentificationData:
+    """Read and validate a data folder (manifest, every CSV, completeness).
+
+    Parameters
+    ----------
+    folder : path
+        The data folder.
+    min_realizations : int
+        Complete realizations needed per configuration (every joint excited once in each);
+        eq (14) needs at least 2.
+
+    Raises
+    ------
+    ValueError
+        Naming the file, the line and the problem (see the module docstring).
+    """
+    folder = Path(folder)
+    manifest = read_manifest(folder)
+    n, n_p = manifest.n_joints, manifest.period_samples
+    exps = []
+    for info in manifest.experiments:
+        path = folder / info.file
+        data = read_csv(path, manifest)
+        periods = data.shape[0] // n_p
+        if manifest.content == "measurements" and info.discard_periods >= periods:
+            raise _err(path, f"discard_periods = {info.discard_periods} leaves no period of the "
+                             f"{periods} in the file (manifest entry for {info.file})")
+        u = data[:, 1 + n:1 + 2 * n] if manifest.content == "measurements" else None
+        th = data[:, 1 + 2 * n:1 + 3 * n] if manifest.content == "measurements" else None
+        exps.append(Experiment(info, data[:, 0], data[:, 1:1 + n], u, th))
+    result = IdentificationData(folder, manifest, tuple(exps))
+    if manifest.content == "measurements":
+        _check_complete(folder / MANIFEST, result, min_realizations)
+    return result
+
+
+def complete_realizations(data: IdentificationData, configuration) -> list[int]:
+    """Realizations of ``configuration`` in which every joint was excited."""
+    n = data.manifest.n_joints
+    cfg = tuple(float(v) for v in configuration)
+    joints = {}
+    for e in data.experiments:
+        if e.info.configuration == cfg:
+            joints.setdefault(e.info.realization, set()).add(e.info.excited_joint)
+    return sorted(m for m, js in joints.items() if js == set(range(n)))
+
+
+def _check_complete(path, data, min_realizations):
+    n = data.manifest.n_joints
+    for cfg in data.configurations():
+        complete = complete_realizations(data, cfg)
+        incomplete = sorted({e.info.realization for e in data.experiments
+                             if e.info.configuration == tuple(cfg)} - set(complete))
+        if incomplete:
+            raise _err(path, f"configuration {list(cfg)}: realizations {incomplete} do not excite every "
+                             f"joint 0..{n - 1} (one experiment per joint per realization is needed)")
+        if len(complete) < min_realizations:
+            raise _err(path, f"configuration {list(cfg)}: {len(complete)} realization(s), need at "
+                             f"least {min_realizations} for the FRF variance of eq (14)")

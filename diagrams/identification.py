@@ -1,0 +1,242 @@
+"""Closed-loop identification experiments on the simulated arm (Section III-A, III-C-2).
+
+The loop is a Drake diagram: the compensated arm Sigma (plant + rigid compensator, continuous)
+and the discrete PD F_ident (:class:`~diagrams.identification_controller.IdentificationController`)
+at Ts with zero-order hold on u, holding the configuration theta_0 with the reference
+theta_0 + r(t) on the excited joint and the feedforward u_0 of the equilibrium. The arm starts at
+rest at the equilibrium; the first ``discard_periods`` periods (transient) are simulated and
+written to the file, and the FRF leaves them out (the manifest says how many).
+
+Measurement: the encoder quantizes theta to ``counts_per_revolution`` counts per revolution of
+the motor angle after the reduction (default 2^17 = 131072, 4.79e-5 rad) and white Gaussian noise
+of ``noise_std`` (default 1e-5 rad) is added. The integrator is Drake's fixed-step RK5 at Ts
+(RK3 at Ts misplaces the 28 Hz mode by up to 13 % in the FRF; RK5 at Ts stays within 0.3 %).
+
+Experiments are independent and run in parallel processes
+(``concurrent.futures.ProcessPoolExecutor``); each one's noise is seeded from (seed,
+configuration index, joint, realization).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput
+
+from design.excitation import ExcitationPlan
+from design.identification_data import ExperimentInfo, Manifest, write_csv, write_manifest
+from diagrams.compensated_arm import build_compensated_arm, equilibrium
+from diagrams.identification_controller import IdentificationController
+from systems.arm_parameters import ArmParameters
+
+DEFAULT_COUNTS_PER_REVOLUTION = 2**17
+DEFAULT_NOISE_STD = 1e-5
+
+
+@dataclass(frozen=True)
+class MeasurementNoise:
+    """Encoder quantization (counts per revolution after the reduction; 0 = none) and white
+    noise standard deviation (rad)."""
+
+    counts_per_revolution: int = DEFAULT_COUNTS_PER_REVOLUTION
+    noise_std: float = DEFAULT_NOISE_STD
+
+    def __post_init__(self):
+        if not isinstance(self.counts_per_revolution, (int, np.integer)) or self.counts_per_revolution < 0:
+            raise ValueError(
+                f"counts_per_revolution must be an integer >= 0, got {self.counts_per_revolution!r}"
+            )
+        if not (math.isfinite(self.noise_std) and self.noise_std >= 0):
+            raise ValueError(f"noise_std must be >= 0 rad, got {self.noise_std!r}")
+
+    @property
+    def quantum(self) -> float:
+        """Encoder resolution, rad (0 without quantization)."""
+        return 0.0 if self.counts_per_revolution == 0 else 2.0 * math.pi / self.counts_per_revolution
+
+
+NOISE_FREE = MeasurementNoise(0, 0.0)
+
+
+def build_identification_loop(plant_params: ArmParameters, sample_time: float, n_samples: int,
+                              estimate: ArmParameters | None = None):
+    """Diagram: subsystems ``arm`` (Sigma) and ``controller`` (F_ident), a logger of ``record``.
+
+    Returns
+    -------
+    (diagram, controller, arm, logger)
+    """
+    builder = DiagramBuilder()
+    arm = builder.AddNamedSystem("arm", build_compensated_arm(plant_params, estimate))
+    ctl = builder.AddNamedSystem("controller",
+                                 IdentificationController(plant_params.n, sample_time, n_samples))
+    builder.Connect(arm.GetOutputPort("motor_angle"), ctl.GetInputPort("motor_angle"))
+    builder.Connect(ctl.GetOutputPort("u"), arm.GetInputPort("u"))
+    logger = LogVectorOutput(ctl.GetOutputPort("record"), builder, sample_time)
+    logger.set_name("logger")
+    diagram = builder.Build()
+    diagram.set_name("identification_loop")
+    return diagram, ctl, arm, logger
+
+
+def run_experiment(plant_params: ArmParameters, configuration, reference, kp, kd, sample_time: float,
+                   noise: MeasurementNoise = NOISE_FREE, seed=0, estimate: ArmParameters | None = None):
+    """Simulate one experiment; returns (t, r, u, theta_meas), each (N, n) but t (N,).
+
+    Parameters
+    ----------
+    configuration : array_like, shape (n,)
+        Link configuration q_0, rad.
+    reference : array_like, shape (N, n)
+        Reference offsets r_k, rad, for k = 0 .. N - 1.
+    kp, kd : array_like, shape (n,)
+        PD gains, 1/s^2 and 1/s.
+    noise : MeasurementNoise
+        Encoder quantization and white noise.
+    seed : int or sequence of int
+        Seed of the white noise.
+    """
+    n = plant_params.n
+    reference = np.asarray(reference, dtype=float)
+    if reference.ndim != 2 or reference.shape[1] != n:
+        raise ValueError(f"reference must have shape (N, {n}), got {reference.shape}")
+    N = reference.shape[0]
+    eq = equilibrium(plant_params, configuration, estimate)
+    diagram, ctl, arm, logger = build_identification_loop(plant_params, sample_time, N + 1, estimate)
+    sim = Simulator(diagram)
+    ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", max_step_size=sample_time,
+                                         use_error_control=False), sim)
+    ctx = sim.get_mutable_context()
+    white = np.random.default_rng(seed).normal(0.0, noise.noise_std, size=(N + 1, n))
+    ctl.configure(diagram.GetMutableSubsystemContext(ctl, ctx), theta0=eq.theta0, u0=eq.u0, kp=kp, kd=kd,
+                  quantum=noise.quantum, reference=np.vstack([reference, reference[-1:]]), noise=white)
+    arm_ctx = diagram.GetMutableSubsystemContext(arm, ctx)
+    arm_ctx.SetContinuousState(np.concatenate([eq.q0, eq.theta0, np.zeros(2 * n)]))
+    arm.GetInputPort("joint_disturbance_torque").FixValue(arm_ctx, np.zeros(n))
+    sim.Initialize()
+    sim.AdvanceTo(N * sample_time)
+    x = np.asarray(arm_ctx.get_continuous_state_vector().CopyToVector())
+    if not np.all(np.isfinite(x)):
+        raise RuntimeError(f"identification experiment diverged by t = {N * sample_time} s, state {x}")
+    rec = logger.FindLog(ctx).data()
+    k = np.rint(rec[0]).astype(int)
+    keep = k >= 0
+    k, rec = k[keep], rec[:, keep]
+    if not np.array_equal(k, np.arange(N)):
+        raise RuntimeError(f"logger returned samples {k[:3]}..{k[-3:]}, expected 0..{N - 1}")
+    r = rec[1:1 + n].T
+    theta = rec[1 + n:1 + 2 * n].T
+    u = rec[1 + 2 * n:1 + 3 * n].T
+    return np.arange(N) * sample_time, r, u, theta
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """The whole identification campaign: configurations x (realizations x joints).
+
+    Parameters
+    ----------
+    plant_params : ArmParameters
+        The simulated (true) arm.
+    configurations : array_like, shape (n_config, n)
+        q_0 per configuration, rad (row 0 nominal).
+    plan : ExcitationPlan
+        Multisine design (Ts, N_p, band, realizations, PD gains).
+    n_periods, discard_periods : int
+        Periods simulated per experiment and leading periods the FRF leaves out.
+    noise : MeasurementNoise
+        Measurement model.
+    seed : int
+        Seed of the measurement noise.
+    """
+
+    plant_params: ArmParameters
+    configurations: np.ndarray
+    plan: ExcitationPlan
+    n_periods: int = 2
+    discard_periods: int = 1
+    noise: MeasurementNoise = MeasurementNoise()
+    seed: int = 0
+
+    def __post_init__(self):
+        cfg = np.atleast_2d(np.asarray(self.configurations, dtype=float))
+        n = self.plant_params.n
+        if cfg.shape[1] != n or not np.all(np.isfinite(cfg)):
+            raise ValueError(f"configurations must be finite with shape (n_config, {n}), got {cfg.shape}")
+        object.__setattr__(self, "configurations", cfg)
+        if self.plan.n_joints != n:
+            raise ValueError(f"plan.n_joints = {self.plan.n_joints}, the arm has {n} joints")
+        if not (isinstance(self.n_periods, int) and isinstance(self.discard_periods, int)
+                and 0 <= self.discard_periods < self.n_periods):
+            raise ValueError(f"need integers 0 <= discard_periods < n_periods, got "
+                             f"{self.discard_periods}, {self.n_periods}")
+
+    def tasks(self):
+        """(configuration index, joint, realization) of every experiment, in manifest order."""
+        return [(c, j, m) for c in range(len(self.configurations))
+                for m in range(self.plan.n_realizations) for j in range(self.plan.n_joints)]
+
+
+def _file_name(c, j, m):
+    return f"c{c}_j{j}_r{m}.csv"
+
+
+def _run_task(campaign: Campaign, task, out_dir: str):
+    c, j, m = task
+    plan = campaign.plan
+    ref = plan.reference_table(m, j, campaign.n_periods)
+    t, r, u, theta = run_experiment(campaign.plant_params, campaign.configurations[c], ref, plan.kp, plan.kd,
+                                    plan.sample_time, campaign.noise, seed=[campaign.seed, c, j, m])
+    write_csv(Path(out_dir) / _file_name(c, j, m), t, r, u, theta)
+    return task
+
+
+def run_campaign(campaign: Campaign, out_dir, max_workers: int | None = None, progress=None) -> Manifest:
+    """Simulate every experiment in parallel processes and write the data folder.
+
+    Parameters
+    ----------
+    out_dir : path
+        Data folder to write (manifest.json + one CSV per experiment).
+    max_workers : int, optional
+        Processes (default: the CPU count). 1 runs in this process.
+    progress : callable, optional
+        Called with each finished (configuration, joint, realization).
+
+    Returns
+    -------
+    Manifest
+        The manifest written.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    tasks = campaign.tasks()
+    workers = max_workers or os.cpu_count() or 1
+    if workers == 1:
+        for task in tasks:
+            _run_task(campaign, task, str(out))
+            if progress:
+                progress(task)
+    else:
+        import multiprocessing
+
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+            futures = [pool.submit(_run_task, campaign, task, str(out)) for task in tasks]
+            for f in futures:
+                task = f.result()
+                if progress:
+                    progress(task)
+    plan = campaign.plan
+    infos = tuple(ExperimentInfo(_file_name(c, j, m), tuple(campaign.configurations[c].tolist()), j, m,
+                                 campaign.discard_periods) for c, j, m in tasks)
+    manifest = Manifest(plan.sample_time, plan.period_samples, plan.n_joints, infos)
+    write_manifest(out, manifest)
+    return manifest

@@ -1,0 +1,154 @@
+"""The discrete motor-side PD F_ident of the closed-loop identification experiments (Section III-A-1).
+
+At every sample t_k = k Ts the controller reads the motor angles theta(t_k), measures them like an
+incremental encoder (quantization to ``counts_per_revolution`` counts per revolution after the
+reduction) plus additive white noise, and computes
+
+    e_k = theta_0 + r_k - theta_meas,k
+    u_k = u_0 + K_p e_k + K_d (e_k - e_{k-1}) / Ts
+
+(F_ident(s) = K_p + K_d s with a backward-difference derivative). u_k is held over [t_k, t_k+1)
+(zero-order hold): the output is discrete state. The reference offsets r_k and the noise samples
+are numeric parameters of the Context (one table each, ``n_samples`` x n), so a new experiment
+changes a Context, not the diagram. The discrete state is [k, r_k, theta_meas,k, u_k, e_k] and
+the ``record`` output exposes [k, r_k, theta_meas,k, u_k] for logging (k lets the logger's
+samples be matched to sample indices exactly).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+
+class IdentificationController(LeafSystem):
+    """Discrete PD F_ident with encoder quantization and white measurement noise.
+
+    Parameters
+    ----------
+    n : int
+        Number of joints (>= 1).
+    sample_time : float
+        Ts, s (> 0).
+    n_samples : int
+        Length of the reference and noise tables (samples, >= 1). Sample k uses row k.
+
+    Ports
+    -----
+    Input ``motor_angle`` (rad). Outputs ``u`` (rad/s^2, held) and ``record`` (1 + 3n).
+
+    Notes
+    -----
+    Numeric parameters: 0 = settings [theta_0 (n), u_0 (n), K_p (n, 1/s^2), K_d (n, 1/s),
+    quantum (rad, 0 = no quantization)], 1 = reference table (n_samples x n, rad, row-major),
+    2 = noise table (n_samples x n, rad). Set them with :meth:`configure`.
+    """
+
+    def __init__(self, n: int, sample_time: float, n_samples: int):
+        super().__init__()
+        if not isinstance(n, int) or n < 1:
+            raise ValueError(f"n must be an int >= 1, got {n!r}")
+        if not (isinstance(sample_time, (int, float)) and math.isfinite(sample_time) and sample_time > 0):
+            raise ValueError(f"sample_time must be > 0 s, got {sample_time!r}")
+        if not isinstance(n_samples, int) or n_samples < 1:
+            raise ValueError(f"n_samples must be an int >= 1, got {n_samples!r}")
+        self._n = n
+        self._ts = float(sample_time)
+        self._n_samples = n_samples
+        self.DeclareNumericParameter(BasicVector(np.zeros(4 * n + 1)))
+        self.DeclareNumericParameter(BasicVector(np.zeros(n_samples * n)))
+        self.DeclareNumericParameter(BasicVector(np.zeros(n_samples * n)))
+        x0 = np.zeros(1 + 4 * n)
+        x0[0] = -1.0
+        self._xd = self.DeclareDiscreteState(x0)
+        self._theta = self.DeclareVectorInputPort("motor_angle", n)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._ts, 0.0, self._update)
+        xd = {self.discrete_state_ticket(self._xd)}
+        self.DeclareVectorOutputPort("u", n, self._calc_u, xd)
+        self.DeclareVectorOutputPort("record", 1 + 3 * n, self._calc_record, xd)
+
+    @property
+    def n_samples(self) -> int:
+        """Length of the reference and noise tables."""
+        return self._n_samples
+
+    def configure(self, context, *, theta0, u0, kp, kd, quantum, reference, noise) -> None:
+        """Store one experiment's settings in ``context`` and reset the discrete state.
+
+        Parameters
+        ----------
+        theta0, u0 : array_like, shape (n,)
+            Held motor configuration (rad) and feedforward input (rad/s^2).
+        kp, kd : array_like, shape (n,)
+            PD gains, 1/s^2 and 1/s (> 0).
+        quantum : float
+            Encoder resolution, rad (>= 0; 0 disables quantization).
+        reference, noise : array_like, shape (n_samples, n)
+            Reference offsets r_k and additive measurement noise, rad.
+        """
+        n, N = self._n, self._n_samples
+        vecs = {}
+        for name, v in (("theta0", theta0), ("u0", u0), ("kp", kp), ("kd", kd)):
+            a = np.asarray(v, dtype=float).reshape(-1)
+            if a.shape != (n,) or not np.all(np.isfinite(a)):
+                raise ValueError(f"{name} must be {n} finite numbers, got {v!r}")
+            vecs[name] = a
+        for name in ("kp", "kd"):
+            if np.any(vecs[name] <= 0):
+                raise ValueError(f"{name} must be > 0, got {vecs[name]}")
+        if not (math.isfinite(quantum) and quantum >= 0):
+            raise ValueError(f"quantum must be >= 0 rad, got {quantum!r}")
+        tables = {}
+        for name, v in (("reference", reference), ("noise", noise)):
+            a = np.asarray(v, dtype=float)
+            if a.shape != (N, n) or not np.all(np.isfinite(a)):
+                raise ValueError(f"{name} must be finite with shape {(N, n)}, got {a.shape}")
+            tables[name] = a
+        settings = np.concatenate([vecs["theta0"], vecs["u0"], vecs["kp"], vecs["kd"], [quantum]])
+        context.get_mutable_numeric_parameter(0).SetFromVector(settings)
+        context.get_mutable_numeric_parameter(1).SetFromVector(tables["reference"].ravel())
+        context.get_mutable_numeric_parameter(2).SetFromVector(tables["noise"].ravel())
+        x0 = np.zeros(1 + 4 * n)
+        x0[0] = -1.0
+        x0[1 + 2 * n:1 + 3 * n] = vecs["u0"]
+        context.SetDiscreteState(self._xd, x0)
+
+    def _update(self, context, discrete_state):
+        n = self._n
+        x = context.get_discrete_state(self._xd).value()
+        k = int(round(x[0])) + 1
+        if k >= self._n_samples:
+            raise RuntimeError(
+                f"IdentificationController: sample {k} beyond the {self._n_samples}-sample tables"
+            )
+        s = context.get_numeric_parameter(0).get_value()
+        ref = context.get_numeric_parameter(1).get_value()
+        noise = context.get_numeric_parameter(2).get_value()
+        theta = self._theta.Eval(context)
+        quantum = s[4 * n]
+        new = [float(k)] + [0.0] * (4 * n)
+        ts = self._ts
+        for i in range(n):
+            th = float(theta[i])
+            if quantum > 0:
+                th = quantum * math.floor(th / quantum + 0.5)
+            th += noise[k * n + i]
+            r = ref[k * n + i]
+            e = s[i] + r - th
+            u = s[n + i] + s[2 * n + i] * e + s[3 * n + i] * (e - x[1 + 3 * n + i]) / ts
+            if k == 0:  # no previous error at the first sample: no derivative kick
+                u = s[n + i] + s[2 * n + i] * e
+            new[1 + i] = r
+            new[1 + n + i] = th
+            new[1 + 2 * n + i] = u
+            new[1 + 3 * n + i] = e
+        discrete_state.get_mutable_vector(self._xd).SetFromVector(new)
+
+    def _calc_u(self, context, output):
+        n = self._n
+        output.SetFromVector(context.get_discrete_state(self._xd).value()[1 + 2 * n:1 + 3 * n])
+
+    def _calc_record(self, context, output):
+        output.SetFromVector(context.get_discrete_state(self._xd).value()[:1 + 3 * self._n])

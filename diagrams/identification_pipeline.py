@@ -1,0 +1,141 @@
+"""Section III end to end: data folder -> FRF -> grey-box fit -> Delta_G, W_Delta -> IdentifiedModel.
+
+:func:`identify_from_folder` reads only the files, so simulated and measured experiments take
+the same path; :func:`run_identification` simulates the campaign on the built-in (or any) arm,
+writes the data folder and then calls it. The configuration listed first in the manifest is the
+nominal one (G_0); with :func:`~systems.arm_parameters.seven_configurations` that is q = (0, 0).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from design.excitation import ExcitationPlan
+from design.frf import frf_from_experiments
+from design.greybox import fit_configurations
+from design.identification_data import read_data_folder
+from design.identified_model import IdentifiedModel
+from design.uncertainty import additive_uncertainty, fit_w_delta, resonance_frequencies
+from diagrams.identification import Campaign, MeasurementNoise, run_campaign
+from diagrams.identification_model import CompensatedArmModel
+from systems.arm_parameters import ArmParameters, assist_arm, seven_configurations
+
+
+def elastic_vector(p: ArmParameters) -> np.ndarray:
+    """[K, F_v, F_vm] of an ArmParameters (length 3n)."""
+    return np.concatenate([p.stiffness, p.link_friction, p.motor_friction])
+
+
+def identify_from_folder(folder, rigid: ArmParameters | None = None, *, initial_guess=None,
+                         weighting: str = "inverse-sigma", max_order: int = 4,
+                         min_realizations: int = 2) -> IdentifiedModel:
+    """Identify the model from a data folder (see :mod:`design.identification_data`).
+
+    Parameters
+    ----------
+    folder : path
+        Data folder.
+    rigid : ArmParameters, optional
+        The rigid model held fixed (default: the built-in arm); its K, F_v, F_vm are the fit's
+        starting point unless ``initial_guess`` is given.
+    initial_guess : array_like, shape (3n,), optional
+        Starting [K, F_v, F_vm].
+    weighting : str
+        W_k of eq (16), see :func:`design.greybox.log_magnitude_weights`.
+    max_order : int
+        Largest order of each W_Delta element.
+    """
+    rigid = assist_arm() if rigid is None else rigid
+    if not isinstance(rigid, ArmParameters):
+        raise TypeError(f"rigid must be ArmParameters, got {type(rigid).__name__}")
+    data = read_data_folder(folder, min_realizations=min_realizations)
+    man = data.manifest
+    if man.n_joints != rigid.n:
+        raise ValueError(f"{Path(folder) / 'manifest.json'}: n_joints = {man.n_joints}, the rigid model "
+                         f"has {rigid.n} joints")
+    n = rigid.n
+    configs = data.configurations()
+    estimates = []
+    for cfg in configs:
+        exps = [e for e in data.experiments if e.info.configuration == tuple(cfg)]
+        estimates.append(frf_from_experiments(exps, man.period_samples, man.sample_time, n))
+    freqs = estimates[0].frequencies
+    for cfg, est in zip(configs, estimates, strict=True):
+        if not np.array_equal(est.lines, estimates[0].lines):
+            raise ValueError(f"configuration {list(cfg)} is excited at other lines than the nominal one")
+    p0 = elastic_vector(rigid) if initial_guess is None else np.asarray(initial_guess, dtype=float)
+    model = CompensatedArmModel(rigid, freqs, man.sample_time)
+    fits = fit_configurations(model, [(e.G, e.sigma) for e in estimates], configs, p0, weighting=weighting)
+    nominal = fits[0]
+    G0_lines = model(nominal.parameters, configs[0])
+    frf = np.stack([e.G for e in estimates])
+    sigma = np.stack([e.sigma for e in estimates])
+    delta = additive_uncertainty(G0_lines, frf)
+    w_fits = [[fit_w_delta(freqs, delta[:, a, b], max_order=max_order) for b in range(n)] for a in range(n)]
+    resonances = np.array([resonance_frequencies(model.continuous(f.parameters, f.configuration), n)
+                           for f in fits])
+    K, Fv, Fvm = nominal.split()
+    sK, sFv, sFvm = nominal.split_errors()
+    return IdentifiedModel(
+        sample_time=man.sample_time,
+        configurations=configs,
+        stiffness=K, link_friction=Fv, motor_friction=Fvm,
+        stiffness_se=sK, link_friction_se=sFv, motor_friction_se=sFvm,
+        frequencies=freqs, frf=frf, sigma=sigma, delta_g=delta,
+        G0=model.continuous(nominal.parameters, configs[0]),
+        w_delta=[[w.tf for w in row] for row in w_fits],
+        resonance_range_hz=np.column_stack([resonances.min(axis=0), resonances.max(axis=0)]),
+        configuration_parameters=np.stack([np.stack(f.split()) for f in fits]),
+        configuration_standard_errors=np.stack([np.stack(f.split_errors()) for f in fits]),
+        metadata={
+            "data_folder": str(folder),
+            "weighting": weighting,
+            "initial_guess": p0.tolist(),
+            "rigid_model": rigid.to_dict(),
+            "fit_cost": [f.cost for f in fits],
+            "fit_success": [f.success for f in fits],
+            "w_delta_order": [[w.order for w in row] for row in w_fits],
+            "w_delta_min_ratio": [[w.min_ratio for w in row] for row in w_fits],
+            "realizations": len(estimates[0].blocks),
+        },
+    )
+
+
+def run_identification(out_dir, *, plant_params: ArmParameters | None = None,
+                       rigid: ArmParameters | None = None, configurations=None,
+                       plan: ExcitationPlan | None = None, noise: MeasurementNoise | None = None,
+                       n_periods: int = 2, discard_periods: int = 1, seed: int = 0,
+                       max_workers: int | None = None, initial_guess=None,
+                       weighting: str = "inverse-sigma", max_order: int = 4) -> IdentifiedModel:
+    """Simulate the campaign, write the data folder ``out_dir``, read it back and identify.
+
+    Parameters
+    ----------
+    plant_params : ArmParameters, optional
+        The simulated (true) arm (default: built-in).
+    rigid : ArmParameters, optional
+        Rigid model held fixed in the fit (default: ``plant_params``).
+    configurations : array_like, optional
+        q_0 per configuration (default: the seven of Section III-C-2, nominal first).
+    plan : ExcitationPlan, optional
+        Multisine design (default: N_p = 2^12, Ts = 4 ms, 0.5-50 Hz, 6 realizations).
+    noise : MeasurementNoise, optional
+        Measurement model (default: 2^17 counts/rev, 1e-5 rad white noise).
+    seed : int
+        Seed of the measurement noise (the phases have the plan's seed).
+    """
+    plant_params = assist_arm() if plant_params is None else plant_params
+    rigid = plant_params if rigid is None else rigid
+    configurations = seven_configurations() if configurations is None else configurations
+    plan = ExcitationPlan(n_joints=plant_params.n) if plan is None else plan
+    noise = MeasurementNoise() if noise is None else noise
+    campaign = Campaign(plant_params, configurations, plan, n_periods, discard_periods, noise, seed)
+    run_campaign(campaign, out_dir, max_workers=max_workers)
+    model = identify_from_folder(out_dir, rigid, initial_guess=initial_guess, weighting=weighting,
+                                 max_order=max_order)
+    meta = dict(model.metadata, noise_seed=seed, phase_seed=plan.seed,
+                counts_per_revolution=noise.counts_per_revolution, noise_std_rad=noise.noise_std,
+                input_rms=list(plan.input_rms), kp=list(plan.kp), kd=list(plan.kd))
+    return IdentifiedModel(**{**model.__dict__, "metadata": meta})
