@@ -1,0 +1,313 @@
+"""A built closed-loop diagram (Fig. 4 or Fig. 10) and how to simulate it for any parameter set.
+
+:class:`ClosedLoop` holds the diagram and handles on its named subsystems; nothing mutable. Each
+:meth:`ClosedLoop.run` creates a fresh Context, writes the true arm, the controllers' estimate and
+the disturbances into it (numeric parameters), starts the arm at rest with the motors at
+theta_d(0) and the controller in the steady state that holds it there (zero error, integrators
+carrying the holding torque), simulates and returns a :class:`SimulationLog`. A Monte Carlo
+campaign therefore builds a loop once and calls ``run`` once per parameter set.
+
+Integration: Drake's RK3, by default with a fixed step of Ts / 2 (a 4 ms step aligned with the
+controllers' samples; Ts / 2 keeps the integration error on the 20-30 Hz modes well below the
+tracking errors of interest, see docs/closed_loops.md). Error-controlled RK3 is available for
+reference runs.
+
+A monitor checks the plant's state at every step: non-finite values, |angle| > ``angle_bound`` or
+|velocity| > ``velocity_bound`` stop the simulation with :class:`SimulationDivergedError` naming
+the time and state.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
+from pydrake.systems.framework import EventStatus
+
+from systems.arm_parameters import ArmParameters
+from systems.rigid_body import rigid_terms
+
+
+class SimulationDivergedError(RuntimeError):
+    """The closed loop left its state bounds (or produced NaN) at ``time`` with plant ``state``."""
+
+    def __init__(self, time: float, state: np.ndarray, reason: str):
+        self.time = float(time)
+        self.state = np.array(state, dtype=float)
+        super().__init__(
+            f"simulation diverged at t = {self.time:.6g} s ({reason}); plant state "
+            f"[q, theta, dq, dtheta] = {np.array2string(self.state, precision=4)}"
+        )
+
+
+@dataclass(frozen=True)
+class IntegratorConfig:
+    """How the continuous plant is integrated.
+
+    Parameters
+    ----------
+    scheme : str
+        Drake integration scheme name (default ``"runge_kutta3"``).
+    step_fraction : float
+        Maximum step as a fraction of Ts (> 0, <= 1); fixed step when ``fixed_step``.
+    fixed_step : bool
+        Fixed-step mode (no error control).
+    accuracy : float
+        Target accuracy when not fixed-step.
+    """
+
+    scheme: str = "runge_kutta3"
+    step_fraction: float = 0.5
+    fixed_step: bool = True
+    accuracy: float = 1e-8
+
+    def __post_init__(self):
+        if not (0.0 < self.step_fraction <= 1.0):
+            raise ValueError(f"step_fraction must be in (0, 1], got {self.step_fraction!r}")
+        if not (self.accuracy > 0.0):
+            raise ValueError(f"accuracy must be > 0, got {self.accuracy!r}")
+
+
+@dataclass(frozen=True)
+class SimulationLog:
+    """Signals logged at the sample instants t_k = k Ts.
+
+    Every entry of ``signals`` is an array of shape (len(times), size). At t_k the loggers see
+    what the controllers use at sample k: motor and link angles theta(t_k), q(t_k); ``theta_ref``
+    is the reference the controller compares with at k, ``torque`` the torque computed at t_k and
+    held over [t_k, t_k + Ts). ``tip_position`` (x, y in m) is computed from the logged link angles
+    with the true link lengths (the same formula as the plant's ``tip_position`` port, without a
+    Python callback per sample).
+    """
+
+    times: np.ndarray
+    signals: dict
+    sample_time: float
+    plant_params: ArmParameters
+    estimate: ArmParameters
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.signals[name]
+
+    def motor_error(self) -> np.ndarray:
+        """e = theta_ref - theta_measured at the samples (rad), the error the controller sees."""
+        return self.signals["theta_ref"] - self.signals["measured_motor_angle"]
+
+
+@dataclass(frozen=True)
+class ClosedLoop:
+    """A closed-loop diagram with handles on its parts (built by :mod:`diagrams.preview_loop` or
+    :mod:`diagrams.inversion_loop`; do not construct directly).
+
+    Attributes
+    ----------
+    kind : str
+        ``"preview_hinf"`` or ``"inversion_based"``.
+    diagram : pydrake.systems.framework.Diagram
+    plant, reference, controller : systems of the diagram
+    sample_time : float
+        Ts, s.
+    loggers : dict
+        Logged signal name -> VectorLogSink.
+    parts : dict
+        Other named subsystems: ``velocity_estimate``, ``compensator``, ``delay``, ``output_step``,
+        ``tip_load`` (absent when not in the diagram).
+    """
+
+    kind: str
+    diagram: object
+    plant: object
+    reference: object
+    controller: object
+    sample_time: float
+    loggers: dict
+    parts: dict = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        return self.plant.n
+
+    # ----- the Context -----
+    def _set_estimate(self, context, estimate: ArmParameters) -> None:
+        for sys in (self.reference, self.controller, self.parts.get("compensator")):
+            if sys is not None and hasattr(sys, "set_estimate"):
+                sys.set_estimate(sys.GetMyMutableContextFromRoot(context), estimate)
+
+    def theta_d0(self, context) -> np.ndarray:
+        """theta_d(0) from eq (1) with the estimate in ``context``, rad."""
+        if self.kind == "preview_hinf":
+            return self.reference.theta_d(self.reference.GetMyContextFromRoot(context), 0.0)
+        ff = self.controller.GetOutputPort("feedforward").Eval(self.controller.GetMyContextFromRoot(context))
+        return ff[:self.n]
+
+    def run(
+        self,
+        duration: float,
+        plant_params: ArmParameters | None = None,
+        estimate: ArmParameters | None = None,
+        *,
+        tip_load: tuple[float, float] | None = None,
+        output_step: tuple[float, object] | None = None,
+        integrator: IntegratorConfig | None = None,
+        angle_bound: float = 20.0,
+        velocity_bound: float = 1.0e3,
+    ) -> SimulationLog:
+        """Simulate from rest for ``duration`` s and return the logs.
+
+        Parameters
+        ----------
+        duration : float
+            Simulated time, s (> 0).
+        plant_params : ArmParameters, optional
+            The true arm (default: the plant's construction parameters).
+        estimate : ArmParameters, optional
+            What the controllers and the compensator believe (default: the construction estimate).
+        tip_load : (mass_kg, release_time_s), optional
+            Experiment 2's load; needs a loop built with ``tip_load=True``.
+        output_step : (time_s, amplitude), optional
+            Output step added to the measured motor angles (Section V-C).
+        integrator : IntegratorConfig, optional
+        angle_bound, velocity_bound : float
+            Divergence limits, rad and rad/s.
+        """
+        duration = float(duration)
+        if not math.isfinite(duration) or duration <= 0.0:
+            raise ValueError(f"duration must be finite and > 0 s, got {duration!r}")
+        integrator = IntegratorConfig() if integrator is None else integrator
+        context = self.diagram.CreateDefaultContext()
+        plant_ctx = self.plant.GetMyMutableContextFromRoot(context)
+        if plant_params is not None:
+            self.plant.set_arm_parameters(plant_ctx, plant_params)
+        plant_params = self.plant.get_arm_parameters(plant_ctx)
+        if estimate is not None:
+            self._set_estimate(context, estimate)
+        estimate = self.reference_estimate(context)
+        tip_mass = 0.0
+        if tip_load is not None:
+            if "tip_load" not in self.parts:
+                raise ValueError("tip_load given but this loop was built without a tip-load source")
+            tip_mass, release = tip_load
+            sys = self.parts["tip_load"]
+            sys.set_load(sys.GetMyMutableContextFromRoot(context), plant_params, tip_mass, release)
+            tip_mass = float(tip_mass)
+        if output_step is not None:
+            sys = self.parts["output_step"]
+            sys.set_step(sys.GetMyMutableContextFromRoot(context), *output_step)
+        theta0 = self.theta_d0(context)
+        q0 = link_equilibrium(plant_params, theta0, tip_mass)
+        self.plant.set_state(plant_ctx, q0, theta0)
+        vel = self.parts.get("velocity_estimate")
+        if vel is not None:
+            vel.set_previous_angle(context, theta0)
+        self._start_controller_at_rest(context, theta0, q0, plant_params, estimate)
+        simulator = Simulator(self.diagram, context)
+        ResetIntegratorFromFlags(simulator, integrator.scheme, integrator.step_fraction * self.sample_time)
+        integ = simulator.get_mutable_integrator()
+        integ.set_fixed_step_mode(integrator.fixed_step)
+        if not integrator.fixed_step:
+            integ.set_target_accuracy(integrator.accuracy)
+        simulator.set_monitor(_divergence_monitor(self.plant, self.diagram, angle_bound, velocity_bound))
+        simulator.Initialize()
+        try:
+            simulator.AdvanceTo(duration)
+        except RuntimeError as err:
+            text = str(err)
+            if "diverged" in text:
+                x = plant_ctx.get_continuous_state_vector().CopyToVector()
+                raise SimulationDivergedError(context.get_time(), x, text.split("diverged", 1)[1].strip(
+                    " :()")) from None
+            raise
+        signals = {}
+        times = None
+        for name, logger in self.loggers.items():
+            log = logger.FindLog(context)
+            times = log.sample_times().copy() if times is None else times
+            signals[name] = log.data().T.copy()
+        self._derived_signals(signals, plant_params)
+        return SimulationLog(
+            times=times, signals=signals, sample_time=self.sample_time, plant_params=plant_params,
+            estimate=estimate,
+        )
+
+    def _start_controller_at_rest(self, context, theta0, q0, plant_params, estimate) -> None:
+        """Start as if the controller had been holding the arm at theta_d(0): zero error, the
+        preview delay filled with theta_d(0), every filter at rest and the integrators holding
+        the torque tau = K (theta - q) that the true arm (and load) needs there."""
+        tau_hold = np.asarray(plant_params.stiffness) * (theta0 - q0)
+        if self.kind == "preview_hinf":
+            delay = self.parts.get("delay")
+            if delay is not None:
+                dctx = delay.GetMyMutableContextFromRoot(context)
+                for i in range(dctx.num_discrete_state_groups()):
+                    size = dctx.get_discrete_state(i).size()
+                    dctx.get_mutable_discrete_state(i).SetFromVector(np.resize(theta0, size))
+            M_hat, _, g_hat = rigid_terms(estimate, theta0, np.zeros(self.n))
+            u_hold = np.linalg.solve(M_hat + np.diag(estimate.rotor_inertias), tau_hold - g_hat)
+            x = self.controller.rest_state(theta0, theta0, theta0, u=u_hold)
+        else:
+            ff = self.controller.GetOutputPort("feedforward").Eval(
+                self.controller.GetMyContextFromRoot(context))
+            x = self.controller.rest_state(np.zeros(self.n), output=tau_hold - ff[self.n:])
+        self.controller.set_controller_state(context, x)
+
+    def reference_estimate(self, context) -> ArmParameters:
+        """The nominal arm the references are computed with, in ``context``."""
+        sys = self.reference if hasattr(self.reference, "get_estimate") else self.controller
+        return sys.get_estimate(sys.GetMyContextFromRoot(context))
+
+    def _derived_signals(self, signals: dict, plant_params: ArmParameters) -> None:
+        q = signals["link_angle"]
+        phi = np.cumsum(q, axis=1)
+        lengths = np.asarray(plant_params.link_lengths)
+        signals["tip_position"] = np.stack(
+            [np.cos(phi) @ lengths, np.sin(phi) @ lengths], axis=1)
+        if "feedforward" in signals:
+            ff = signals.pop("feedforward")
+            signals["theta_ref"] = ff[:, :self.n]
+            signals["tau_d"] = ff[:, self.n:]
+
+
+def link_equilibrium(p: ArmParameters, theta, tip_mass: float = 0.0, iterations: int = 50) -> np.ndarray:
+    """Link angles q at rest for motor angles ``theta``: K (theta - q) = tau_G(q) + m g dy_tip/dq
+    (fixed-point iteration; converges because K dominates the gravity stiffness)."""
+    theta = np.asarray(theta, dtype=float)
+    K = np.asarray(p.stiffness)
+    q = theta.copy()
+    for _ in range(iterations):
+        _, _, tau_g = rigid_terms(p, q, np.zeros(p.n))
+        q_new = theta - (tau_g + tip_mass * p.gravity * _tip_height_gradient(p, q)) / K
+        if np.max(np.abs(q_new - q)) < 1e-15:
+            return q_new
+        q = q_new
+    return q
+
+
+def _tip_height_gradient(p: ArmParameters, q) -> np.ndarray:
+    """d y_tip / d q, m/rad."""
+    phi = np.cumsum(q)
+    c = np.asarray(p.link_lengths) * np.cos(phi)
+    return np.cumsum(c[::-1])[::-1]
+
+
+def _divergence_monitor(plant, diagram, angle_bound: float, velocity_bound: float):
+    n = plant.n
+    bounds = np.concatenate([np.full(2 * n, angle_bound), np.full(2 * n, velocity_bound)])
+
+    def monitor(root_context):
+        x = plant.GetMyContextFromRoot(root_context).get_continuous_state_vector().CopyToVector()
+        if np.all(np.abs(x) < bounds):  # False for NaN
+            return EventStatus.Succeeded()
+        reason = None
+        if not np.all(np.isfinite(x)):
+            reason = "non-finite state"
+        elif np.max(np.abs(x[:2 * n])) > angle_bound:
+            reason = f"|angle| > {angle_bound} rad"
+        elif np.max(np.abs(x[2 * n:])) > velocity_bound:
+            reason = f"|velocity| > {velocity_bound} rad/s"
+        if reason is None:
+            return EventStatus.Succeeded()
+        return EventStatus.Failed(diagram, f"diverged: {reason}")
+
+    return monitor

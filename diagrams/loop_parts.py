@@ -1,0 +1,60 @@
+"""Wiring shared by both closed loops: plant, encoder (with the output step), torque hold, tip
+load and the loggers."""
+
+from __future__ import annotations
+
+from pydrake.systems.primitives import Adder, VectorLogSink, ZeroOrderHold
+
+from systems.arm_parameters import ArmParameters
+from systems.disturbances import StepSignal, TipLoadTorque
+from systems.elastic_joint_plant import ElasticJointPlant
+
+
+def add_plant_side(builder, plant_params: ArmParameters, sample_time: float, tip_load: bool):
+    """Add ``plant``, ``torque_hold`` (ZOH, Ts), ``output_step`` + ``encoder`` (measured angle =
+    theta + output step) and optionally ``tip_load``. Returns a dict of the systems."""
+    n = plant_params.n
+    plant = builder.AddNamedSystem("plant", ElasticJointPlant(plant_params))
+    hold = builder.AddNamedSystem("torque_hold", ZeroOrderHold(sample_time, n))
+    step = builder.AddNamedSystem("output_step", StepSignal(n))
+    encoder = builder.AddNamedSystem("encoder", Adder(2, n))
+    builder.Connect(hold.get_output_port(), plant.GetInputPort("motor_torque"))
+    builder.Connect(plant.GetOutputPort("motor_angle"), encoder.get_input_port(0))
+    builder.Connect(step.GetOutputPort("y"), encoder.get_input_port(1))
+    parts = {"plant": plant, "torque_hold": hold, "output_step": step, "encoder": encoder}
+    if tip_load:
+        load = builder.AddNamedSystem("tip_load", TipLoadTorque(plant_params))
+        builder.Connect(plant.GetOutputPort("link_angle"), load.GetInputPort("link_angle"))
+        builder.Connect(load.GetOutputPort("joint_disturbance_torque"),
+                        plant.GetInputPort("joint_disturbance_torque"))
+        parts["tip_load"] = load
+    else:
+        builder.ExportInput(plant.GetInputPort("joint_disturbance_torque"), "joint_disturbance_torque")
+    builder.ExportOutput(plant.GetOutputPort("motor_angle"), "motor_angle")
+    builder.ExportOutput(encoder.get_output_port(), "measured_motor_angle")
+    builder.ExportOutput(plant.GetOutputPort("link_angle"), "link_angle")
+    builder.ExportOutput(plant.GetOutputPort("tip_position"), "tip_position")
+    builder.ExportOutput(hold.get_output_port(), "motor_torque")
+    return parts
+
+
+def add_logger(builder, name: str, port, sample_time: float):
+    """A ``VectorLogSink`` named ``log_<name>`` sampling ``port`` every Ts."""
+    logger = builder.AddNamedSystem(f"log_{name}", VectorLogSink(port.size(), sample_time))
+    builder.Connect(port, logger.get_input_port())
+    return logger
+
+
+def add_plant_loggers(builder, parts: dict, torque_port, sample_time: float):
+    """Loggers on the true and measured motor angles, link angles and the torque computed at each
+    sample (``torque_port``, before the hold). The tip position is derived from the link angles
+    after the run (:class:`~diagrams.closed_loop.SimulationLog`)."""
+    plant = parts["plant"]
+    loggers = {
+        "motor_angle": add_logger(builder, "motor_angle", plant.GetOutputPort("motor_angle"), sample_time),
+        "measured_motor_angle": add_logger(
+            builder, "measured_motor_angle", parts["encoder"].get_output_port(), sample_time),
+        "link_angle": add_logger(builder, "link_angle", plant.GetOutputPort("link_angle"), sample_time),
+        "torque": add_logger(builder, "torque", torque_port, sample_time),
+    }
+    return loggers

@@ -1,0 +1,110 @@
+"""Fig. 4 as a Drake diagram: the preview H-infinity loop on the nonlinear arm.
+
+    theta_ahead_source --theta_ahead--> preview_controller --u--> compensator --tau--> torque_hold
+           |                                 ^      ^                  ^  ^               |
+           +--> preview_delay --theta_ref----+      |                  |  |             plant
+                                                    +----- encoder ----+--+-- velocity_estimate
+                                                          (theta + output_step)
+
+* ``theta_ahead_source``: theta_d(t + Na Ts) from eq (1) with the nominal (estimated) arm.
+* ``preview_delay``: Drake ``DiscreteTimeDelay(Ts, Na - 1, n)``. Drake evaluates all events of an
+  instant against the pre-update state, so at t = k Ts the controller reads the delay's output
+  *before* the buffer shifts: a buffer of Na - 1 steps is exactly z^-Na at the sample instants,
+  theta_ref[k] = theta_ahead[k - Na] = theta_d(k Ts) (a buffer of Na steps would delay Na + 1).
+  For Na = 0 the two ports are wired together.
+* ``compensator``: eq (4) with the *estimated* parameters, fed with the measured motor angle and
+  the backward-difference velocity estimate; ``torque_hold``: ZOH at Ts after it, so the torque
+  is computed at the sample instants and held (docs/closed_loops.md).
+* ``plant``: the *true* parameters.
+"""
+
+from __future__ import annotations
+
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import DiscreteTimeDelay
+
+from diagrams.closed_loop import ClosedLoop
+from diagrams.loop_parts import add_logger, add_plant_loggers, add_plant_side
+from systems.arm_parameters import ArmParameters
+from systems.preview_hinf_controller import PreviewHinfController
+from systems.reference_sources import MotorReferenceSource
+from systems.references import LinkMotion
+from systems.rigid_compensator import RigidCompensator
+from systems.velocity_estimate import BackwardDifferenceVelocity
+
+
+def build_preview_loop(
+    design,
+    motion: LinkMotion,
+    plant_params: ArmParameters,
+    estimate: ArmParameters | None = None,
+    *,
+    tip_load: bool = False,
+) -> ClosedLoop:
+    """Build Fig. 4.
+
+    Parameters
+    ----------
+    design
+        Controller design: ``sample_time``, ``anticipation_samples`` and ``joints[i].feedback`` /
+        ``.feedforward`` (issue 4's ``ControllerDesign`` or a loaded controller file).
+    motion : LinkMotion
+        Desired link motion q_d; theta_d follows from eq (1) with ``estimate``.
+    plant_params : ArmParameters
+        True arm (changeable per run in the Context).
+    estimate : ArmParameters, optional
+        Arm known to the compensator and the reference (default ``plant_params``).
+    tip_load : bool
+        Include the ``tip_load`` source (experiment 2).
+    """
+    estimate = plant_params if estimate is None else estimate
+    if motion.n != plant_params.n or estimate.n != plant_params.n:
+        raise ValueError(
+            f"motion ({motion.n}), plant_params ({plant_params.n}) and estimate ({estimate.n}) "
+            "must have the same number of joints"
+        )
+    na = getattr(design, "anticipation_samples", None)
+    if not isinstance(na, int) or na < 0:
+        raise ValueError(f"design.anticipation_samples must be an integer >= 0, got {na!r}")
+    controller = PreviewHinfController.from_design(design)
+    if controller.n != plant_params.n:
+        raise ValueError(f"design has {controller.n} joints, plant_params has {plant_params.n}")
+    ts = controller.sample_time
+    n = plant_params.n
+    builder = DiagramBuilder()
+    parts = add_plant_side(builder, plant_params, ts, tip_load)
+    plant, encoder = parts["plant"], parts["encoder"]
+    ahead = builder.AddNamedSystem(
+        "theta_ahead_source", MotorReferenceSource(motion, estimate, lookahead=na * ts))
+    ctrl = builder.AddNamedSystem("preview_controller", controller)
+    vel = builder.AddNamedSystem("velocity_estimate", BackwardDifferenceVelocity(n, ts))
+    comp = builder.AddNamedSystem("compensator", RigidCompensator(estimate))
+    builder.Connect(ahead.GetOutputPort("theta_d"), ctrl.GetInputPort("theta_ahead"))
+    if na >= 1:
+        delay = builder.AddNamedSystem("preview_delay", DiscreteTimeDelay(ts, na - 1, n))
+        builder.Connect(ahead.GetOutputPort("theta_d"), delay.get_input_port())
+        ref_port = delay.get_output_port()
+        parts["delay"] = delay
+    else:
+        ref_port = ahead.GetOutputPort("theta_d")
+    builder.Connect(ref_port, ctrl.GetInputPort("theta_ref"))
+    builder.Connect(encoder.get_output_port(), ctrl.GetInputPort("motor_angle"))
+    builder.Connect(encoder.get_output_port(), vel.GetInputPort("motor_angle"))
+    builder.Connect(ctrl.GetOutputPort("u"), comp.GetInputPort("u"))
+    builder.Connect(encoder.get_output_port(), comp.GetInputPort("motor_angle"))
+    builder.Connect(vel.GetOutputPort("motor_velocity"), comp.GetInputPort("motor_velocity"))
+    builder.Connect(comp.GetOutputPort("motor_torque"), parts["torque_hold"].get_input_port())
+    builder.ExportOutput(ref_port, "theta_ref")
+    builder.ExportOutput(ahead.GetOutputPort("theta_d"), "theta_ahead")
+    builder.ExportOutput(ctrl.GetOutputPort("u"), "u")
+    loggers = add_plant_loggers(builder, parts, comp.GetOutputPort("motor_torque"), ts)
+    loggers["theta_ref"] = add_logger(builder, "theta_ref", ref_port, ts)
+    loggers["theta_ahead"] = add_logger(builder, "theta_ahead", ahead.GetOutputPort("theta_d"), ts)
+    loggers["u"] = add_logger(builder, "u", ctrl.GetOutputPort("u"), ts)
+    diagram = builder.Build()
+    diagram.set_name("preview_hinf_loop")
+    parts.update(velocity_estimate=vel, compensator=comp)
+    return ClosedLoop(
+        kind="preview_hinf", diagram=diagram, plant=plant, reference=ahead, controller=ctrl,
+        sample_time=ts, loggers=loggers, parts=parts,
+    )

@@ -1,0 +1,149 @@
+"""The inversion-based controller of Fig. 10 (Section V-A), discrete at Ts.
+
+    tau[k] = tau_d[k] + R(z) (theta_d[k] - theta[k])
+
+with theta_d from eq (1) and the nominal torque tau_d from eq (2) computed from the desired link
+motion q_d and its derivatives up to the 4th (:mod:`systems.inverse_elastic_model`) with the
+*nominal* (estimated) arm parameters, numeric parameter 0 of the Context. It drives the arm
+directly (the paper's Sigma': no rigid compensator). R is the PID of :mod:`systems.pid`.
+
+The sampling convention is the preview controller's (:mod:`systems.preview_hinf_controller`):
+the PID state advances at t = k Ts; the torque output has direct feedthrough from the current
+inputs and a ``ZeroOrderHold`` after this system holds tau[k] over [k Ts, (k+1) Ts).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from systems.arm_parameters import ArmParameters
+from systems.discrete_lti import stack_siso
+from systems.elastic_joint_plant import _as_float_parameters
+from systems.inverse_elastic_model import check_two_link, nominal_torque
+from systems.pid import PidGains
+from systems.references import ORDERS
+
+
+class InversionBasedController(LeafSystem):
+    """Fig. 10: tau = tau_d(q_d, ..., d^4 q_d) + R(z) (theta_d - theta).
+
+    Parameters
+    ----------
+    estimate : ArmParameters
+        Nominal arm used for theta_d and tau_d (Context numeric parameter 0; n = 2).
+    gains : sequence of PidGains
+        R_i per joint.
+    sample_time : float
+        Ts, s (> 0).
+
+    Ports
+    -----
+    Inputs ``link_reference`` (5 n: q_d, dq_d, ddq_d, d3q_d, d4q_d, order by order) and
+    ``motor_angle`` (rad). Outputs ``motor_torque`` (N m, feedthrough) and ``feedforward``
+    (2 n: theta_d in rad, then tau_d in N m; cached, from ``link_reference`` and the parameters).
+    """
+
+    def __init__(self, estimate: ArmParameters, gains, sample_time: float):
+        super().__init__()
+        if not isinstance(estimate, ArmParameters):
+            raise TypeError(f"estimate must be ArmParameters, got {type(estimate).__name__}")
+        check_two_link(estimate)
+        gains = list(gains)
+        n = estimate.n
+        if len(gains) != n or not all(isinstance(g, PidGains) for g in gains):
+            raise ValueError(f"gains must be {n} PidGains (one per joint), got {gains!r}")
+        try:
+            ts = float(sample_time)
+        except (TypeError, ValueError) as err:
+            raise TypeError(f"sample_time must be a number, got {sample_time!r}") from err
+        if not math.isfinite(ts) or ts <= 0.0:
+            raise ValueError(f"sample_time must be finite and > 0 s, got {sample_time!r}")
+        self._n = n
+        self._ts = ts
+        self._gains = tuple(gains)
+        self._A, self._B, self._C, self._D = stack_siso([g.discrete(ts) for g in gains])
+        self.DeclareNumericParameter(BasicVector(estimate.to_vector()))
+        self._state = self.DeclareDiscreteState(BasicVector(np.zeros(self._A.shape[0])))
+        self._ref = self.DeclareVectorInputPort("link_reference", ORDERS * n)
+        self._theta = self.DeclareVectorInputPort("motor_angle", n)
+        self._ff = self.DeclareVectorOutputPort(
+            "feedforward", 2 * n, self._calc_feedforward,
+            {self._ref.ticket(), self.all_parameters_ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "motor_torque", n, self._calc_torque,
+            {self.xd_ticket(), self._ff.cache_entry().ticket(), self._theta.ticket()},
+        )
+        self.DeclarePeriodicDiscreteUpdateEvent(ts, 0.0, self._update)
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self._n
+
+    @property
+    def sample_time(self) -> float:
+        """Ts, s."""
+        return self._ts
+
+    @property
+    def gains(self) -> tuple[PidGains, ...]:
+        """R_i per joint."""
+        return self._gains
+
+    def get_estimate(self, context) -> ArmParameters:
+        """The nominal parameters held in ``context``."""
+        return _as_float_parameters(context.get_numeric_parameter(0).get_value(), self._n)
+
+    def set_estimate(self, context, estimate: ArmParameters) -> None:
+        """Store a different nominal arm in ``context``."""
+        if not isinstance(estimate, ArmParameters) or estimate.n != self._n:
+            raise ValueError(f"estimate must be ArmParameters with n={self._n}, got {estimate!r}")
+        context.get_mutable_numeric_parameter(0).SetFromVector(estimate.to_vector())
+
+    def rest_state(self, error, output=None) -> np.ndarray:
+        """PID state at rest for a constant error (rad): x = A x + B e and, when ``output`` (the
+        PID torque, N m) is given, C x + D e = output, which fixes the integrators' states.
+        Least squares; exact when every integral gain is non-zero."""
+        e = np.asarray(error, dtype=float).ravel()
+        if e.size != self._n:
+            raise ValueError(f"error must have {self._n} values, got {e.size}")
+        lhs, rhs = np.eye(self._A.shape[0]) - self._A, self._B @ e
+        if output is not None:
+            y = np.asarray(output, dtype=float).ravel()
+            if y.size != self._n:
+                raise ValueError(f"output must have {self._n} values, got {y.size}")
+            lhs, rhs = np.vstack([lhs, self._C]), np.concatenate([rhs, y - self._D @ e])
+        return np.linalg.lstsq(lhs, rhs, rcond=None)[0]
+
+    def set_controller_state(self, context, x) -> None:
+        """Set the PID states (balanced Tustin realization, joint by joint) in the root ``context``."""
+        x = np.asarray(x, dtype=float).ravel()
+        if x.size != self._A.shape[0] or not np.all(np.isfinite(x)):
+            raise ValueError(f"x must be {self._A.shape[0]} finite values, got {x.size}")
+        self.GetMyMutableContextFromRoot(context).get_mutable_discrete_state(self._state).SetFromVector(x)
+
+    def _calc_feedforward(self, context, output):
+        r = self._ref.Eval(context).tolist()
+        n = self._n
+        d = [r[k * n:(k + 1) * n] for k in range(ORDERS)]
+        v = context.get_numeric_parameter(0).get_value().tolist()
+        theta, tau = nominal_torque(v, d)
+        output.SetFromVector(np.array(theta + tau))
+
+    def _error(self, context):
+        ff = self._ff.Eval(context)
+        return ff[:self._n] - self._theta.Eval(context), ff[self._n:]
+
+    def _calc_torque(self, context, output):
+        e, tau_d = self._error(context)
+        x = context.get_discrete_state(self._state).get_value()
+        output.SetFromVector(tau_d + self._C @ x + self._D @ e)
+
+    def _update(self, context, discrete_state):
+        e, _ = self._error(context)
+        x = context.get_discrete_state(self._state).get_value()
+        discrete_state.get_mutable_vector(self._state).SetFromVector(self._A @ x + self._B @ e)

@@ -1,0 +1,160 @@
+"""The discrete two-degree-of-freedom preview H-infinity controller of Fig. 4.
+
+Per joint i, with the controller file's discrete SISO systems (period Ts, issue 4):
+
+    u_i[k] = H_fb,i(z) (theta_ref,i[k] - theta_i[k]) + H_ff,i(z) theta_ahead,i[k]
+
+where theta_ahead is the motor reference Na samples ahead and theta_ref the same signal delayed by
+Na samples (a Drake ``DiscreteTimeDelay`` in the diagram), so that the tracking error obeys
+eq (29), e = S_y (D - G H_ff) theta_ahead with D = z^-Na. Sign convention (DESIGN.md):
+e = theta_ref - theta, u = +H_fb e.
+
+Sampling convention
+-------------------
+The design's linear discrete loop is a ZOH-discretized G(z) closed by H_fb(z) *with* its D term:
+u[k] = C x[k] + D w[k] uses the measurement taken at the same instant k (zero computation delay).
+This system reproduces that exactly: the controller state x lives in the Context's discrete state
+and is advanced by a periodic discrete update at t = k Ts, x[k+1] = A x[k] + B w[k]; the output
+``u`` is C x + D w evaluated from the current inputs (direct feedthrough). In the diagrams a
+``ZeroOrderHold`` placed after the rigid compensator samples the chain u -> tau at t = k Ts;
+Drake evaluates every event at an instant against the pre-update state, so the held torque over
+[k Ts, (k+1) Ts) is computed from x[k] and from theta(k Ts), as on a real-time target.
+Between samples ``u`` follows the continuous motor angle and has no physical meaning: only its
+values at sample instants are applied (and logged).
+
+Implementation
+--------------
+The controller is linear, so it is Drake's own discrete ``LinearSystem`` (C++: x[k+1] = A x[k] +
+B w[k], y[k] = C x[k] + D w[k] with periodic updates at Ts and direct feedthrough, exactly the
+convention above) behind a ``Multiplexer``, wrapped as a small Diagram that exports the named
+ports. The sign convention and the sum u = y_fb + y_ff are folded into its B and D matrices:
+w = [theta_ahead, theta_ref, theta] and e = theta_ref - theta. A Python LeafSystem doing the same
+matrix products cost ~2 x 20 us of callback overhead per sample, about a third of the real-time
+factor budget (docs/closed_loops.md); this one runs no Python during simulation.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import LinearSystem, Multiplexer
+
+from systems.discrete_lti import check_sample_time, siso_matrices, stack_siso
+
+
+class PreviewHinfController(Diagram):
+    """Fig. 4 controller: u = H_fb (theta_ref - theta) + H_ff theta_ahead, discrete at Ts.
+
+    Parameters
+    ----------
+    feedback : sequence
+        H_fb,i per joint: discrete SISO systems (``control.StateSpace`` with dt = Ts, or
+        (A, B, C, D) tuples), input rad, output rad/s^2.
+    feedforward : sequence
+        H_ff,i per joint, same form.
+    sample_time : float
+        Ts, s (> 0).
+
+    Ports
+    -----
+    Inputs ``theta_ahead``, ``theta_ref``, ``motor_angle`` (rad, n each); output ``u`` (rad/s^2,
+    n), direct feedthrough from all three inputs (see the module's sampling convention).
+    """
+
+    def __init__(self, feedback, feedforward, sample_time: float):
+        super().__init__()
+        try:
+            ts = float(sample_time)
+        except (TypeError, ValueError) as err:
+            raise TypeError(f"sample_time must be a number, got {sample_time!r}") from err
+        if not math.isfinite(ts) or ts <= 0.0:
+            raise ValueError(f"sample_time must be finite and > 0 s, got {sample_time!r}")
+        feedback, feedforward = list(feedback), list(feedforward)
+        n = len(feedback)
+        if n < 1 or len(feedforward) != n:
+            raise ValueError(
+                f"feedback and feedforward need one system per joint; got {n} and {len(feedforward)}"
+            )
+        blocks = []
+        for kind, systems in (("feedback", feedback), ("feedforward", feedforward)):
+            for i, sys in enumerate(systems):
+                name = f"{kind}[{i}]"
+                check_sample_time(name, sys, ts)
+                blocks.append(siso_matrices(name, sys))
+        A, B, C, D = stack_siso(blocks)
+        eye, zero = np.eye(n), np.zeros((n, n))
+        # w = [e; theta_ahead] = W [theta_ahead; theta_ref; theta]; u = [I I] y
+        W = np.block([[zero, eye, -eye], [eye, zero, zero]])
+        S = np.hstack([eye, eye])
+        self._n = n
+        self._ts = ts
+        self._orders = tuple(b[0].shape[0] for b in blocks)
+        self._nx = A.shape[0]
+        builder = DiagramBuilder()
+        mux = builder.AddNamedSystem("inputs", Multiplexer([n, n, n]))
+        self._lti = builder.AddNamedSystem("lti", LinearSystem(A, B @ W, S @ C, S @ D @ W, ts))
+        builder.Connect(mux.get_output_port(), self._lti.get_input_port())
+        for k, name in enumerate(("theta_ahead", "theta_ref", "motor_angle")):
+            builder.ExportInput(mux.get_input_port(k), name)
+        builder.ExportOutput(self._lti.get_output_port(), "u")
+        builder.BuildInto(self)
+        self.set_name("preview_controller")
+
+    @classmethod
+    def from_design(cls, design) -> PreviewHinfController:
+        """Build from a controller design (issue 4's ``ControllerDesign`` or anything with
+        ``sample_time`` and ``joints[i].feedback`` / ``joints[i].feedforward``)."""
+        for attr in ("sample_time", "joints"):
+            if not hasattr(design, attr):
+                raise TypeError(f"design must have a '{attr}' attribute, got {type(design).__name__}")
+        return cls(
+            [j.feedback for j in design.joints],
+            [j.feedforward for j in design.joints],
+            design.sample_time,
+        )
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self._n
+
+    @property
+    def sample_time(self) -> float:
+        """Ts, s."""
+        return self._ts
+
+    @property
+    def orders(self) -> tuple[int, ...]:
+        """State dimensions of H_fb,1..n then H_ff,1..n."""
+        return self._orders
+
+    def set_controller_state(self, context, x) -> None:
+        """Set the stacked controller state in the root ``context`` (order: H_fb,1..n then
+        H_ff,1..n, each block balanced)."""
+        x = np.asarray(x, dtype=float).ravel()
+        if x.size != self._nx or not np.all(np.isfinite(x)):
+            raise ValueError(f"x must be {self._nx} finite values, got {x.size}")
+        self._lti.GetMyMutableContextFromRoot(context).SetDiscreteState(x)
+
+    def controller_state(self, context) -> np.ndarray:
+        """The stacked controller state in the root ``context``."""
+        return self._lti.GetMyContextFromRoot(context).get_discrete_state_vector().CopyToVector()
+
+    def rest_state(self, theta_ahead, theta_ref, motor_angle, u=None) -> np.ndarray:
+        """Controller state at rest for constant inputs: x = A x + B w, and, when ``u`` (rad/s^2)
+        is given, C x + D w = u, which fixes the integrators' states (the controller "has been
+        holding the arm"). Solved in least squares; exact when every integrator is observable."""
+        w = np.concatenate(
+            [np.asarray(v, dtype=float).ravel() for v in (theta_ahead, theta_ref, motor_angle)])
+        if w.size != 3 * self._n:
+            raise ValueError(f"inputs must be {self._n} values each, got {w.size} in total")
+        A, B, C, D = self._lti.A(), self._lti.B(), self._lti.C(), self._lti.D()
+        lhs, rhs = np.eye(self._nx) - A, B @ w
+        if u is not None:
+            u = np.asarray(u, dtype=float).ravel()
+            if u.size != self._n:
+                raise ValueError(f"u must have {self._n} values, got {u.size}")
+            lhs, rhs = np.vstack([lhs, C]), np.concatenate([rhs, u - D @ w])
+        return np.linalg.lstsq(lhs, rhs, rcond=None)[0]

@@ -1,0 +1,56 @@
+"""Motor-velocity estimate from sampled encoder angles: a backward difference.
+
+    dtheta_hat[k] = (theta[k] - theta[k-1]) / Ts
+
+as on the real 4 ms controller, which measures motor angles only. It is Drake's discrete
+``LinearSystem`` (C++) with state theta[k-1]: x[k+1] = theta[k], y = (theta - x) / Ts, i.e.
+A = 0, B = I, C = -I / Ts, D = I / Ts, updated at t = k Ts with direct feedthrough from the current
+angle. When the diagram's zero-order hold samples the torque at t = k Ts it therefore sees
+theta[k] and theta[k-1] (the convention of :mod:`systems.preview_hinf_controller`). Between samples
+the output has no physical meaning.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import LinearSystem
+
+
+class BackwardDifferenceVelocity(Diagram):
+    """Input ``motor_angle`` (rad), output ``motor_velocity`` = (theta - theta_prev) / Ts (rad/s).
+
+    Parameters
+    ----------
+    n : int
+        Number of joints (>= 1).
+    sample_time : float
+        Ts, s (> 0).
+    """
+
+    def __init__(self, n: int, sample_time: float):
+        super().__init__()
+        if not isinstance(n, int | np.integer) or n < 1:
+            raise ValueError(f"n must be an integer >= 1, got {n!r}")
+        try:
+            ts = float(sample_time)
+        except (TypeError, ValueError) as err:
+            raise TypeError(f"sample_time must be a number, got {sample_time!r}") from err
+        if not math.isfinite(ts) or ts <= 0.0:
+            raise ValueError(f"sample_time must be finite and > 0 s, got {sample_time!r}")
+        n = int(n)
+        eye = np.eye(n)
+        builder = DiagramBuilder()
+        self._lti = builder.AddNamedSystem(
+            "backward_difference", LinearSystem(np.zeros((n, n)), eye, -eye / ts, eye / ts, ts))
+        builder.ExportInput(self._lti.get_input_port(), "motor_angle")
+        builder.ExportOutput(self._lti.get_output_port(), "motor_velocity")
+        builder.BuildInto(self)
+        self.set_name("velocity_estimate")
+
+    def set_previous_angle(self, context, theta) -> None:
+        """Set theta[k-1] (rad) in the root ``context``; use the initial angle so the first
+        estimate is zero."""
+        self._lti.GetMyMutableContextFromRoot(context).SetDiscreteState(np.asarray(theta, dtype=float))
