@@ -1,0 +1,144 @@
+"""The whole Section IV-A design for every joint: ``design_controllers`` -> ``ControllerDesign``.
+
+This is the interface the closed-loop experiments consume (stable, documented):
+
+- ``ControllerDesign.sample_time`` (s) and ``.anticipation_samples`` (Na);
+- ``ControllerDesign.joints[i].feedback`` and ``.feedforward``: discrete SISO
+  ``control.StateSpace`` with dt = Ts, u in rad/s^2 (the compensator's input);
+- the law u_i = H_fb,i (theta_ref,i - theta_i) + H_ff,i theta_ahead,i with
+  theta_ref = theta_ahead delayed by Na samples (sign convention e = theta_ref - theta, u = +H_fb e);
+- ``.joints[i].margins`` (Table I row), ``.gamma`` (dict), ``.weights`` (dict of parameters),
+  ``.tracking`` (nominal linear errors), plus the intermediate designs for analysis and plots.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from design.discretize import zoh
+from design.feedback import FeedbackDesign, design_feedback
+from design.margins import Margins
+from design.preview import FeedforwardDesign, design_feedforward
+from design.siso_model import SisoModel, siso_approximation
+from design.tracking import TrackingErrors, tracking_errors
+from design.weights import DesignConfig, JointDesignConfig, default_config
+
+
+@dataclass(frozen=True)
+class JointDesign:
+    """Discrete controllers and figures of merit of one joint."""
+
+    feedback: control.StateSpace
+    feedforward: control.StateSpace
+    margins: Margins
+    gamma: dict
+    weights: dict
+    tracking: TrackingErrors
+    model: SisoModel
+    feedback_design: FeedbackDesign
+    feedforward_design: FeedforwardDesign
+    config: JointDesignConfig
+    resonance_hz: tuple
+
+
+@dataclass(frozen=True)
+class ControllerDesign:
+    """Per-joint preview H-infinity controllers, sample time Ts (s) and anticipation Na."""
+
+    sample_time: float
+    anticipation_samples: int
+    joints: tuple
+    config: DesignConfig
+
+
+def _resonance_for(resonance_ranges, cfg: JointDesignConfig, joint: int) -> tuple:
+    rr = np.asarray(resonance_ranges, dtype=float)
+    if rr.ndim != 2 or rr.shape[1] != 2:
+        raise ValueError(f"resonance ranges must be (modes, 2) in Hz, got shape {rr.shape}")
+    if not (0 <= cfg.notch_resonance < rr.shape[0]):
+        raise ValueError(
+            f"joint {joint}: notch_resonance={cfg.notch_resonance} but only {rr.shape[0]} ranges"
+        )
+    return (float(rr[cfg.notch_resonance, 0]), float(rr[cfg.notch_resonance, 1]))
+
+
+def design_joint(
+    G0, w_delta_ii, resonance_hz, cfg: JointDesignConfig, joint: int, ts: float, anticipation: int = 7
+) -> JointDesign:
+    """Feedback and feedforward design of one joint (see the module docstring)."""
+    model = siso_approximation(G0, joint)
+    fb = design_feedback(model, w_delta_ii, resonance_hz, cfg, ts)
+    ff = design_feedforward(model, fb.full, w_delta_ii, fb.weights.notch, cfg, ts, anticipation)
+    Gd = zoh(model.system(0.0), ts)
+    tr = tracking_errors(Gd, fb.discrete, ff.discrete, anticipation, model.system(0.0))
+    gamma = {
+        "feedback_continuous": fb.synthesis.gamma_verified,
+        "feedback_level": fb.synthesis.gamma,
+        "feedback_discrete": fb.gamma_discrete,
+        "feedforward_continuous": ff.synthesis.gamma_verified,
+        "feedforward_level": ff.synthesis.gamma,
+    }
+    weights = {k: getattr(cfg, k) for k in cfg.__dataclass_fields__}
+    weights["resonance_hz"] = list(resonance_hz)
+    return JointDesign(
+        feedback=fb.discrete,
+        feedforward=ff.discrete,
+        margins=fb.margins,
+        gamma=gamma,
+        weights=weights,
+        tracking=tr,
+        model=model,
+        feedback_design=fb,
+        feedforward_design=ff,
+        config=cfg,
+        resonance_hz=tuple(resonance_hz),
+    )
+
+
+def design_controllers(
+    G0, w_delta, resonance_ranges, config: DesignConfig | None = None, anticipation: int = 7
+) -> ControllerDesign:
+    """Design H_fb and H_ff for every joint of the continuous n x n nominal model ``G0``.
+
+    Parameters
+    ----------
+    G0 : control.StateSpace
+        Nominal continuous G_0(s), u (rad/s^2) to theta (rad).
+    w_delta : n x n nested list of control.LTI
+        Uncertainty bounds W_Delta,ab(s); the diagonal is used.
+    resonance_ranges : array_like, shape (modes, 2)
+        (min, max) of each resonance over the configurations, Hz (``IdentifiedModel.resonance_range_hz``).
+    config : DesignConfig, optional
+        Weights per joint (default :func:`design.weights.default_config`).
+    anticipation : int
+        Preview horizon Na, samples.
+    """
+    G0 = control.ss(G0)
+    n = G0.ninputs
+    if G0.noutputs != n:
+        raise ValueError(f"G0 must be square, got {G0.noutputs}x{n}")
+    config = default_config(n) if config is None else config
+    if len(config.joints) != n:
+        raise ValueError(f"config has {len(config.joints)} joints, G0 has {n}")
+    if len(w_delta) != n or any(len(r) != n for r in w_delta):
+        raise ValueError(f"w_delta must be an {n}x{n} nested list")
+    if isinstance(anticipation, bool) or not isinstance(anticipation, (int, np.integer)) or anticipation < 0:
+        raise ValueError(f"anticipation must be an integer >= 0 samples, got {anticipation!r}")
+    joints = tuple(
+        design_joint(
+            G0,
+            w_delta[i][i],
+            _resonance_for(resonance_ranges, config.joints[i], i),
+            config.joints[i],
+            i,
+            config.sample_time,
+            int(anticipation),
+        )
+        for i in range(n)
+    )
+    return ControllerDesign(
+        sample_time=config.sample_time, anticipation_samples=int(anticipation), joints=joints, config=config
+    )
