@@ -261,10 +261,12 @@ def read_csv(path, manifest: Manifest) -> np.ndarray:
     ts = manifest.sample_time
     t = data[:, 0]
     dev = np.abs(t - t[0] - ts * np.arange(N))
-    k = int(np.argmax(dev))
-    if dev[k] > TIME_TOLERANCE * ts:
-        raise _err(path, f"line {k + 2}: t = {t[k]!r} s disagrees with the manifest's sample_time "
-                         f"{ts} s (expected {t[0] + k * ts!r} s, tolerance {TIME_TOLERANCE * ts:g} s)")
+    late = np.flatnonzero(dev > TIME_TOLERANCE * ts)
+    if late.size:
+        k = int(late[0])
+        raise _err(path, f"line {k + 2}: t = {float(t[k])!r} s disagrees with the manifest's "
+                         f"sample_time {ts} s (expected {float(t[0] + k * ts):.9g} s, "
+                         f"tolerance {TIME_TOLERANCE * ts:g} s)")
     return data
 
 
@@ -322,8 +324,8 @@ def _check_complete(path, data, min_realizations):
         incomplete = sorted({e.info.realization for e in data.experiments
                              if e.info.configuration == tuple(cfg)} - set(complete))
         if incomplete:
-            raise _err(path, f"configuration {list(cfg)}: realizations {incomplete} do not excite every "
+            raise _err(path, f"configuration {cfg.tolist()}: realizations {incomplete} do not excite every "
                              f"joint 0..{n - 1} (one experiment per joint per realization is needed)")
         if len(complete) < min_realizations:
-            raise _err(path, f"configuration {list(cfg)}: {len(complete)} realization(s), need at "
+            raise _err(path, f"configuration {cfg.tolist()}: {len(complete)} realization(s), need at "
                              f"least {min_realizations} for the FRF variance of eq (14)")

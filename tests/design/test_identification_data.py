@@ -1,0 +1,178 @@
+"""The data-folder format: exact round trip and one clear error per bad-file case."""
+
+import json
+
+import numpy as np
+import pytest
+
+from design.identification_data import (
+    ExperimentInfo,
+    Manifest,
+    read_data_folder,
+    read_manifest,
+    write_csv,
+    write_manifest,
+)
+
+NP, TS = 8, 0.004
+
+
+def _write_folder(folder, n_real=2, periods=2, seed=0):
+    rng = np.random.default_rng(seed)
+    infos = []
+    for m in range(n_real):
+        for j in range(2):
+            name = f"c0_j{j}_r{m}.csv"
+            N = periods * NP
+            t = np.arange(N) * TS
+            r = np.zeros((N, 2))
+            r[:, j] = rng.normal(size=N)
+            write_csv(folder / name, t, r, rng.normal(size=(N, 2)) * 1e3, rng.normal(size=(N, 2)) / 7)
+            infos.append(ExperimentInfo(name, (0.0, 0.5), j, m, 1))
+    write_manifest(folder, Manifest(TS, NP, 2, tuple(infos)))
+    return folder
+
+
+def _edit_line(path, line_no, new):
+    lines = path.read_text().splitlines()
+    lines[line_no - 1] = new
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_round_trip_is_exact(tmp_path):
+    _write_folder(tmp_path)
+    rng = np.random.default_rng(0)
+    data = read_data_folder(tmp_path)
+    assert len(data.experiments) == 4
+    N = 2 * NP
+    e = data.experiments[0]
+    np.testing.assert_array_equal(e.t, np.arange(N) * TS)
+    r = np.zeros((N, 2))
+    r[:, 0] = rng.normal(size=N)
+    np.testing.assert_array_equal(e.r, r)
+    np.testing.assert_array_equal(e.u, rng.normal(size=(N, 2)) * 1e3)
+    np.testing.assert_array_equal(e.theta, rng.normal(size=(N, 2)) / 7)
+    assert e.info == ExperimentInfo("c0_j0_r0.csv", (0.0, 0.5), 0, 0, 1)
+    np.testing.assert_array_equal(data.configurations(), [[0.0, 0.5]])
+    assert read_manifest(tmp_path).to_dict() == json.loads((tmp_path / "manifest.json").read_text())
+
+
+def test_missing_column(tmp_path):
+    _write_folder(tmp_path)
+    _edit_line(tmp_path / "c0_j1_r0.csv", 1, "t,r_1,r_2,u_1,u_2,theta_1")
+    with pytest.raises(ValueError, match=r"c0_j1_r0.csv: line 1: .*missing columns \['theta_2'\]"):
+        read_data_folder(tmp_path)
+
+
+def test_extra_column(tmp_path):
+    _write_folder(tmp_path)
+    _edit_line(tmp_path / "c0_j0_r1.csv", 1, "t,r_1,r_2,u_1,u_2,theta_1,theta_2,tau_1")
+    with pytest.raises(ValueError, match=r"c0_j0_r1.csv: line 1: .*extra columns \['tau_1'\]"):
+        read_data_folder(tmp_path)
+
+
+def test_row_with_a_missing_value(tmp_path):
+    _write_folder(tmp_path)
+    _edit_line(tmp_path / "c0_j0_r0.csv", 5, "0.016,1,2,3,4,5")
+    with pytest.raises(ValueError, match=r"c0_j0_r0.csv: line 5: 6 values, expected 7"):
+        read_data_folder(tmp_path)
+
+
+def test_non_numeric_value(tmp_path):
+    _write_folder(tmp_path)
+    _edit_line(tmp_path / "c0_j0_r0.csv", 7, "0.024,0,0,abc,0,0,0")
+    with pytest.raises(ValueError, match=r"c0_j0_r0.csv: line 7, column 'u_1': 'abc' is not a number"):
+        read_data_folder(tmp_path)
+
+
+@pytest.mark.parametrize("bad", ["nan", "inf", "-inf"])
+def test_non_finite_value(tmp_path, bad):
+    _write_folder(tmp_path)
+    _edit_line(tmp_path / "c0_j1_r1.csv", 9, f"0.032,0,0,0,0,0,{bad}")
+    with pytest.raises(ValueError, match=r"c0_j1_r1.csv: line 9, column 'theta_2': value .* not finite"):
+        read_data_folder(tmp_path)
+
+
+def test_length_not_whole_periods(tmp_path):
+    _write_folder(tmp_path)
+    path = tmp_path / "c0_j0_r0.csv"
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join(lines[:-3]) + "\n")
+    with pytest.raises(ValueError, match=r"c0_j0_r0.csv: line 14: 13 samples is not a whole number"):
+        read_data_folder(tmp_path)
+
+
+def test_sample_times_disagree_with_manifest(tmp_path):
+    _write_folder(tmp_path)
+    _edit_line(tmp_path / "c0_j1_r0.csv", 11, "0.0365,0,0,0,0,0,0")
+    with pytest.raises(ValueError, match=r"c0_j1_r0.csv: line 11: t = 0.0365 s disagrees with the manifest"):
+        read_data_folder(tmp_path)
+
+
+def test_whole_file_at_another_sample_time(tmp_path):
+    _write_folder(tmp_path)
+    man = json.loads((tmp_path / "manifest.json").read_text())
+    man["sample_time"] = 0.001
+    (tmp_path / "manifest.json").write_text(json.dumps(man))
+    with pytest.raises(ValueError, match=r"c0_j0_r0.csv: line 3: .*sample_time 0.001"):
+        read_data_folder(tmp_path)
+
+
+@pytest.mark.parametrize("key, value, match", [
+    ("format", "something/else", "unknown format/version"),
+    ("version", 2, "unknown format/version"),
+    ("period_samples", 7, "even"),
+    ("n_joints", 0, "n_joints"),
+    ("extra_key", 1, "unknown keys"),
+])
+def test_bad_manifest(tmp_path, key, value, match):
+    _write_folder(tmp_path)
+    man = json.loads((tmp_path / "manifest.json").read_text())
+    man[key] = value
+    (tmp_path / "manifest.json").write_text(json.dumps(man))
+    with pytest.raises(ValueError, match=rf"manifest.json: .*{match}"):
+        read_data_folder(tmp_path)
+
+
+def test_bad_experiment_entries(tmp_path):
+    _write_folder(tmp_path)
+    path = tmp_path / "manifest.json"
+    good = json.loads(path.read_text())
+    for edit, match in [
+        (lambda m: m["experiments"][1].update(excited_joint=2),
+         r"experiments\[1\]: 'excited_joint' must be in 0..1"),
+        (lambda m: m["experiments"][0].update(configuration=[0.0]), r"experiments\[0\]: 'configuration'"),
+        (lambda m: m["experiments"][2].update(file="../x.csv"), r"experiments\[2\]: 'file'"),
+        (lambda m: m["experiments"][3].pop("realization"), r"experiments\[3\]: keys must be"),
+        (lambda m: m["experiments"][0].update(discard_periods=2),
+         r"c0_j0_r0.csv: discard_periods = 2 leaves no period"),
+    ]:
+        m = json.loads(json.dumps(good))
+        edit(m)
+        path.write_text(json.dumps(m))
+        with pytest.raises(ValueError, match=match):
+            read_data_folder(tmp_path)
+
+
+def test_fewer_realizations_than_needed(tmp_path):
+    _write_folder(tmp_path, n_real=2)
+    msg = r"manifest.json: configuration \[0.0, 0.5\]: 2 realization\(s\), need at least 3"
+    with pytest.raises(ValueError, match=msg):
+        read_data_folder(tmp_path, min_realizations=3)
+    man = json.loads((tmp_path / "manifest.json").read_text())
+    man["experiments"] = man["experiments"][:3]  # realization 1 lacks joint 1
+    (tmp_path / "manifest.json").write_text(json.dumps(man))
+    with pytest.raises(ValueError, match=r"realizations \[1\] do not excite every joint"):
+        read_data_folder(tmp_path)
+
+
+def test_missing_file_and_invalid_json(tmp_path):
+    _write_folder(tmp_path)
+    (tmp_path / "c0_j1_r1.csv").unlink()
+    with pytest.raises(ValueError, match=r"c0_j1_r1.csv: file not found"):
+        read_data_folder(tmp_path)
+    (tmp_path / "manifest.json").write_text("{\n  \"format\": oops\n}")
+    with pytest.raises(ValueError, match=r"manifest.json: line 2: not valid JSON"):
+        read_data_folder(tmp_path)
+    with pytest.raises(ValueError, match="manifest.json: file not found"):
+        read_data_folder(tmp_path / "nowhere")
