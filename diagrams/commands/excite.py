@@ -1,0 +1,55 @@
+"""``elastic-hinf excite --out DIR``: multisine reference files and manifest for a robot to play.
+
+Writes one CSV ``t,r_1..r_n`` per experiment (configuration x realization x excited joint,
+``--periods`` periods each) and a ``manifest.json`` (``"content": "references"``). The robot's
+own controller plays r on the excited joint around the listed configuration and logs
+``t,r,u,theta`` in the same folder format for ``elastic-hinf identify``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from design.identification_data import ExperimentInfo, Manifest, write_csv, write_manifest
+from diagrams.identification_options import (
+    add_plan_arguments,
+    arm_from_args,
+    configurations_from_args,
+    plan_from_args,
+)
+
+
+def register(sub) -> None:
+    p = sub.add_parser("excite", help="write multisine reference files (eqs (7)-(10)) and a manifest")
+    p.add_argument("--out", required=True, help="output folder")
+    add_plan_arguments(p)
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    arm = arm_from_args(args)
+    n = arm.n
+    configs = configurations_from_args(args, n)
+    plan = plan_from_args(args, n)
+    if not 0 <= args.discard_periods < args.periods:
+        raise ValueError(f"need 0 <= --discard-periods < --periods, got "
+                         f"{args.discard_periods}, {args.periods}")
+    N = args.periods * plan.period_samples
+    t = np.arange(N) * plan.sample_time
+    infos = []
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    for c, q in enumerate(configs):
+        for m in range(plan.n_realizations):
+            for j in range(n):
+                name = f"c{c}_j{j}_r{m}.csv"
+                write_csv(out / name, t, plan.reference_table(m, j, args.periods))
+                infos.append(ExperimentInfo(name, tuple(q.tolist()), j, m, args.discard_periods))
+    write_manifest(out, Manifest(plan.sample_time, plan.period_samples, n, tuple(infos), "references"))
+    cf = plan.crest_factors()
+    print(f"wrote {len(infos)} reference files and manifest.json to {out}")
+    print(f"{plan.lines.size} odd lines {plan.frequencies[0]:.3f}-{plan.frequencies[-1]:.3f} Hz; "
+          f"crest factors {cf.min():.2f}-{cf.max():.2f}")
+    return 0

@@ -1,0 +1,49 @@
+"""``elastic-hinf experiment --out DIR``: simulate the identification campaign on the arm.
+
+Runs every experiment (configurations x realizations x joints) of the closed-loop
+identification on the simulated arm in parallel processes and writes the data folder
+(manifest.json + one ``t,r,u,theta`` CSV each) that ``elastic-hinf identify`` reads.
+"""
+
+from __future__ import annotations
+
+import time
+
+from diagrams.identification import (
+    DEFAULT_COUNTS_PER_REVOLUTION,
+    DEFAULT_NOISE_STD,
+    Campaign,
+    MeasurementNoise,
+    run_campaign,
+)
+from diagrams.identification_options import (
+    add_plan_arguments,
+    arm_from_args,
+    configurations_from_args,
+    plan_from_args,
+)
+
+
+def register(sub) -> None:
+    p = sub.add_parser("experiment", help="simulate the identification experiments, write a data folder")
+    p.add_argument("--out", required=True, help="output data folder")
+    add_plan_arguments(p)
+    p.add_argument("--counts-per-rev", type=int, default=DEFAULT_COUNTS_PER_REVOLUTION,
+                   help="encoder counts per revolution after the reduction (0: no quantization)")
+    p.add_argument("--noise-std", type=float, default=DEFAULT_NOISE_STD,
+                   help="white measurement noise on theta, rad")
+    p.add_argument("--workers", type=int, default=None, help="processes (default: CPU count)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    arm = arm_from_args(args)
+    plan = plan_from_args(args, arm.n)
+    noise = MeasurementNoise(args.counts_per_rev, args.noise_std)
+    campaign = Campaign(arm, configurations_from_args(args, arm.n), plan, args.periods,
+                        args.discard_periods, noise, args.seed)
+    t0 = time.perf_counter()
+    manifest = run_campaign(campaign, args.out, max_workers=args.workers)
+    print(f"wrote {len(manifest.experiments)} experiments to {args.out} in "
+          f"{time.perf_counter() - t0:.1f} s (seed {args.seed})")
+    return 0

@@ -1,0 +1,48 @@
+"""``elastic-hinf identify DIR --out model.json [--arm arm.json]``: Section III from the files.
+
+Reads only the data folder (simulated or measured), estimates the FRF with its variance per
+configuration (eqs (13)-(14)), fits K, F_v, F_vm per configuration (eqs (15)-(16)) with the rigid
+model of ``--arm`` held fixed (default: the built-in arm; its elastic values are the starting
+point, scaled by ``--start-scale``), computes Delta_G and W_Delta, and writes the identified model.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from design.greybox import WEIGHTINGS
+from diagrams.identification_pipeline import elastic_vector, identify_from_folder
+from systems.arm_parameters import ArmParameters, assist_arm
+
+
+def register(sub) -> None:
+    p = sub.add_parser("identify", help="identify G0, K, Fv, Fvm and W_Delta from a data folder")
+    p.add_argument("folder", type=Path, help="data folder (manifest.json + CSVs)")
+    p.add_argument("--out", required=True, type=Path, help="identified-model JSON to write")
+    p.add_argument("--arm", type=Path, default=None, help="rigid model as ArmParameters JSON")
+    p.add_argument("--weighting", choices=WEIGHTINGS, default="inverse-sigma",
+                   help="W_k of eq (16): the paper's 1/sigma or |G|^2/sigma^2")
+    p.add_argument("--max-order", type=int, default=4, help="largest order of W_Delta")
+    p.add_argument("--start-scale", type=float, default=1.0,
+                   help="starting point of the fit = this x the arm's K, F_v, F_vm")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    rigid = assist_arm() if args.arm is None else ArmParameters.load(args.arm)
+    if not args.start_scale > 0:
+        raise ValueError(f"--start-scale must be > 0, got {args.start_scale}")
+    model = identify_from_folder(args.folder, rigid, initial_guess=args.start_scale * elastic_vector(rigid),
+                                 max_order=args.max_order, weighting=args.weighting)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    model.save(args.out)
+    with np.printoptions(precision=3, suppress=True):
+        print(f"K = {model.stiffness} +/- {model.stiffness_se} N m/rad")
+        print(f"F_v = {model.link_friction} +/- {model.link_friction_se} N m s/rad")
+        print(f"F_vm = {model.motor_friction} +/- {model.motor_friction_se} N m s/rad")
+        print(f"resonances (min, max) over {len(model.configurations)} configurations, Hz: "
+              f"{model.resonance_range_hz.tolist()}")
+    print(f"W_Delta orders {model.metadata['w_delta_order']}; wrote {args.out}")
+    return 0

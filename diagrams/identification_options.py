@@ -1,0 +1,55 @@
+"""Command-line options shared by ``elastic-hinf excite`` and ``elastic-hinf experiment``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from design.excitation import ExcitationPlan
+from systems.arm_parameters import ArmParameters, assist_arm, seven_configurations
+
+
+def add_plan_arguments(p) -> None:
+    """Excitation-plan options (defaults of Section III-C-2)."""
+    p.add_argument("--arm", type=Path, default=None,
+                   help="ArmParameters JSON (default: the built-in arm; see 'elastic-hinf arm')")
+    p.add_argument("--configurations", choices=("seven", "nominal"), default="seven",
+                   help="the seven configurations of Section III-C-2 (n = 2 only) or q = 0 only")
+    p.add_argument("--realizations", type=int, default=6, help="realizations per joint (>= 2)")
+    p.add_argument("--period-samples", type=int, default=4096, help="N_p (even)")
+    p.add_argument("--sample-time", type=float, default=0.004, help="Ts, s")
+    p.add_argument("--f-min", type=float, default=0.5, help="lowest excited frequency, Hz")
+    p.add_argument("--f-max", type=float, default=50.0, help="highest excited frequency, Hz")
+    p.add_argument("--input-rms", type=float, default=4.0, help="target RMS of u per joint, rad/s^2")
+    p.add_argument("--kp", type=float, default=40.0, help="PD gain K_p of F_ident, 1/s^2")
+    p.add_argument("--kd", type=float, default=9.0, help="PD gain K_d of F_ident, 1/s")
+    p.add_argument("--periods", type=int, default=2, help="periods per experiment (whole)")
+    p.add_argument("--discard-periods", type=int, default=1, help="leading transient periods")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random phases (and noise)")
+
+
+def arm_from_args(args) -> ArmParameters:
+    """The arm of ``--arm`` (validated) or the built-in one."""
+    return assist_arm() if args.arm is None else ArmParameters.load(args.arm)
+
+
+def configurations_from_args(args, n: int) -> np.ndarray:
+    """q_0 per configuration (rad)."""
+    if args.configurations == "nominal":
+        return np.zeros((1, n))
+    if n != 2:
+        raise ValueError(f"--configurations seven needs a 2-joint arm, this one has {n}; use nominal")
+    return seven_configurations()
+
+
+def plan_from_args(args, n: int) -> ExcitationPlan:
+    """The ExcitationPlan of the options (two-mass priors of the built-in arm for n = 2)."""
+    kwargs = dict(n_joints=n, period_samples=args.period_samples, sample_time=args.sample_time,
+                  f_min=args.f_min, f_max=args.f_max, n_realizations=args.realizations,
+                  input_rms=(args.input_rms,) * n, kp=(args.kp,) * n, kd=(args.kd,) * n, seed=args.seed)
+    if n != 2:
+        from design.multisine import TwoMassModel
+
+        kwargs["g_ident"] = tuple(TwoMassModel(5.0, 6.0) for _ in range(n))
+    return ExcitationPlan(**kwargs)
