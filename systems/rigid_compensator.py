@@ -72,18 +72,20 @@ def RigidCompensator_(T):
             context.get_mutable_numeric_parameter(0).SetFromVector(estimate.to_vector())
 
         def _calc_torque(self, context, output):
+            if self._fast:
+                u = self._u.EvalBasicVector(context)
+                th = self._theta.EvalBasicVector(context)
+                dth = self._dtheta.EvalBasicVector(context)
+                v = context.get_numeric_parameter(0).get_value().tolist()
+                m11, m12, m22, h1, h2, g1, g2 = rigid_terms_2link(
+                    v, th.GetAtIndex(0), th.GetAtIndex(1), dth.GetAtIndex(0), dth.GetAtIndex(1))
+                u1, u2 = u.GetAtIndex(0), u.GetAtIndex(1)
+                output.SetAtIndex(0, (m11 + v[8]) * u1 + m12 * u2 + h1 + g1)
+                output.SetAtIndex(1, m12 * u1 + (m22 + v[9]) * u2 + h2 + g2)
+                return
             u = self._u.Eval(context)
             th = self._theta.Eval(context)
             dth = self._dtheta.Eval(context)
-            if self._fast:
-                v = context.get_numeric_parameter(0).get_value().tolist()
-                m11, m12, m22, h1, h2, g1, g2 = rigid_terms_2link(v, th[0], th[1], dth[0], dth[1])
-                u1, u2 = u[0], u[1]
-                output.SetFromVector(np.array([
-                    (m11 + v[8]) * u1 + m12 * u2 + h1 + g1,
-                    m12 * u1 + (m22 + v[9]) * u2 + h2 + g2,
-                ]))
-                return
             p = _as_float_parameters(context.get_numeric_parameter(0).get_value(), self._n)
             M, h, tau_g = rigid_terms(p, th, dth)
             M = M + np.diag(p.rotor_inertias)
