@@ -20,6 +20,7 @@ the time and state.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -213,12 +214,11 @@ class ClosedLoop:
         try:
             simulator.AdvanceTo(duration)
         except RuntimeError as err:
-            text = str(err)
-            if "diverged" in text:
-                x = plant_ctx.get_continuous_state_vector().CopyToVector()
-                raise SimulationDivergedError(context.get_time(), x, text.split("diverged", 1)[1].strip(
-                    " :()")) from None
-            raise
+            found = re.search(r"diverged: ([^\"'\n]*)", str(err))
+            if found is None:
+                raise
+            x = plant_ctx.get_continuous_state_vector().CopyToVector()
+            raise SimulationDivergedError(context.get_time(), x, found.group(1).strip()) from None
         signals = {}
         times = None
         for name, logger in self.loggers.items():

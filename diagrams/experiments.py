@@ -1,0 +1,233 @@
+"""Experiments 1 and 2 (Section IV-B2, Figs 7-9) and the Section V-C disturbance, on the nonlinear arm.
+
+Each experiment is a pair: ``build_*_loop(controller, ...)`` builds its closed loop once (either
+controller: a preview design with ``joints`` (Fig. 4) or a :class:`~diagrams.pid_tuning.PidDesign`
+(Fig. 10)), and ``run_*(loop, plant_params=...)`` simulates it for one true arm and returns a
+result dataclass (logs + metrics). A Monte Carlo study builds once and runs per parameter set.
+``*_experiment(...)`` does both for a single run. Plotting is in :mod:`diagrams.experiment_plots`.
+
+Signals (all from rest, the controller holding the arm at theta_d(0), Ts = 4 ms)
+--------------------------------------------------------------------------------
+1. Tracking (Figs 7-8): q_d(t) = q_0 + windowed sinusoids, q_0 = (0, 0) rad, both joints at once:
+   * low-frequency part, t in [1, 11] s: (1.0, 0.5) rad at 0.2 Hz (2 periods; 1 rad on j1 moves
+     the tip 1.35 m vertically), smooth 1.5 s window edges;
+   * high-frequency part, t in [11.5, 14.5] s: (0.05, 0.05) rad at 2 Hz, 0.5 s window edges.
+   theta_d follows from eq (1) with the nominal arm; the paper plots these motor references.
+   Metrics per joint and part: max |e|, RMS e (e = theta_ref - theta at the samples), max |tau|.
+2. Load drop (Fig. 9): hold q_d = (0, 0) with a 1 kg load at the tip; the load is released at
+   t = 1 s; the tip's vertical displacement y(t) - y(t_release), normalized by its final value
+   (mean over the last 0.2 s), and its 5 % settling time. Cases: nominal arm, and arm with a 1 kg
+   payload that stays on (unknown to the controllers).
+3. Output step (Section V-C, Fig. 12): hold (0, 0); at t = 0.5 s a 0.1 rad step is added to the
+   *measured* angle of motor 2 (see :mod:`systems.disturbances`). Reported: measured motor angles,
+   5 % settling time of joint 2's measured angle back to its reference, overshoot (% of 0.1 rad
+   beyond the reference on the other side), peak deviation of joint 1.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from diagrams.closed_loop import ClosedLoop, IntegratorConfig, SimulationLog
+from diagrams.inversion_loop import build_inversion_loop
+from diagrams.preview_loop import build_preview_loop
+from systems.arm_parameters import ArmParameters, assist_arm
+from systems.references import LinkMotion, SinusoidSegment, hold
+
+TRACKING_PARTS = {"low": (1.0, 11.0), "high": (11.5, 14.5)}
+"""Time windows (s) of experiment 1's two parts."""
+TRACKING_DURATION = 15.0
+LOAD_MASS = 1.0
+LOAD_RELEASE_TIME = 1.0
+LOAD_DROP_DURATION = 3.0
+STEP_TIME = 0.5
+STEP_AMPLITUDE = 0.1
+STEP_JOINT = 1
+STEP_DURATION = 2.5
+SETTLING_BAND = 0.05
+
+
+def tracking_motion(q0=(0.0, 0.0)) -> LinkMotion:
+    """Experiment 1's desired link motion (module docstring)."""
+    return LinkMotion(
+        offset=tuple(q0),
+        segments=(
+            SinusoidSegment((1.0, 0.5), 0.2, start=1.0, duration=10.0, ramp=1.5),
+            SinusoidSegment((0.05, 0.05), 2.0, start=11.5, duration=3.0, ramp=0.5),
+        ),
+    )
+
+
+def controller_kind(controller) -> str:
+    """``"preview_hinf"`` for a design with ``joints``, ``"inversion_based"`` for a PID design."""
+    if hasattr(controller, "joints"):
+        return "preview_hinf"
+    if hasattr(controller, "gains"):
+        return "inversion_based"
+    raise TypeError(
+        f"controller must be a preview design (with 'joints') or a PidDesign (with 'gains'), "
+        f"got {type(controller).__name__}"
+    )
+
+
+def build_loop(controller, motion: LinkMotion, plant_params=None, estimate=None, *, tip_load=False):
+    """Fig. 4 or Fig. 10 for ``controller`` (see :func:`controller_kind`)."""
+    plant_params = assist_arm() if plant_params is None else plant_params
+    builder = build_preview_loop if controller_kind(controller) == "preview_hinf" else build_inversion_loop
+    return builder(controller, motion, plant_params, estimate, tip_load=tip_load)
+
+
+@dataclass(frozen=True)
+class JointMetrics:
+    """max |e| (rad), RMS e (rad), max |tau| (N m) of one joint over a time window."""
+
+    max_abs_error: float
+    rms_error: float
+    max_abs_torque: float
+
+
+def joint_metrics(log: SimulationLog, window: tuple[float, float]) -> list[JointMetrics]:
+    """Per-joint metrics of ``log`` over ``window`` (s)."""
+    sel = (log.times >= window[0]) & (log.times <= window[1])
+    if not np.any(sel):
+        raise ValueError(f"window {window} s holds no samples of the log (0 to {log.times[-1]} s)")
+    e = log.motor_error()[sel]
+    tau = log["torque"][sel]
+    return [
+        JointMetrics(float(np.max(np.abs(e[:, i]))), float(np.sqrt(np.mean(e[:, i] ** 2))),
+                     float(np.max(np.abs(tau[:, i]))))
+        for i in range(e.shape[1])
+    ]
+
+
+@dataclass(frozen=True)
+class TrackingResult:
+    """Experiment 1: the logs and metrics per part (``"low"``, ``"high"``, ``"all"``) and joint."""
+
+    controller: str
+    payload: float
+    log: SimulationLog
+    metrics: dict
+
+
+def build_tracking_loop(controller, plant_params=None, estimate=None) -> ClosedLoop:
+    return build_loop(controller, tracking_motion(), plant_params, estimate)
+
+
+def run_tracking(loop: ClosedLoop, plant_params: ArmParameters | None = None, *,
+                 integrator: IntegratorConfig | None = None) -> TrackingResult:
+    """Experiment 1 on ``loop`` (from :func:`build_tracking_loop`) with the true arm ``plant_params``."""
+    log = loop.run(TRACKING_DURATION, plant_params, integrator=integrator)
+    windows = dict(TRACKING_PARTS, all=(TRACKING_PARTS["low"][0], TRACKING_PARTS["high"][1]))
+    metrics = {name: joint_metrics(log, w) for name, w in windows.items()}
+    return TrackingResult(loop.kind, log.plant_params.payload, log, metrics)
+
+
+def tracking_experiment(controller, payload: float = 0.0, plant_params=None, estimate=None,
+                        **kw) -> TrackingResult:
+    """Experiment 1 with a tip payload (kg) unknown to the controllers (the estimate has none)."""
+    plant_params = assist_arm() if plant_params is None else plant_params
+    estimate = plant_params if estimate is None else estimate
+    loop = build_tracking_loop(controller, plant_params, estimate)
+    return run_tracking(loop, plant_params.with_payload(payload), **kw)
+
+
+def settling_time(times, signal, final: float, band: float, start: float) -> float:
+    """Time after ``start`` from which |signal - final| <= band for good, s (inf if never)."""
+    sel = times >= start
+    t, y = times[sel], signal[sel]
+    outside = np.nonzero(np.abs(y - final) > band)[0]
+    if outside.size == 0:
+        return 0.0
+    if outside[-1] == t.size - 1:
+        return math.inf
+    return float(t[outside[-1] + 1] - start)
+
+
+@dataclass(frozen=True)
+class LoadDropResult:
+    """Experiment 2: normalized tip vertical displacement after the release and its 5 % settling."""
+
+    controller: str
+    payload: float
+    log: SimulationLog
+    times: np.ndarray
+    normalized_displacement: np.ndarray
+    final_displacement: float
+    settling_time: float
+
+
+def build_load_drop_loop(controller, plant_params=None, estimate=None) -> ClosedLoop:
+    return build_loop(controller, hold((0.0, 0.0)), plant_params, estimate, tip_load=True)
+
+
+def run_load_drop(loop: ClosedLoop, plant_params: ArmParameters | None = None, *,
+                  integrator: IntegratorConfig | None = None) -> LoadDropResult:
+    """Experiment 2 on ``loop`` (from :func:`build_load_drop_loop`)."""
+    log = loop.run(LOAD_DROP_DURATION, plant_params, tip_load=(LOAD_MASS, LOAD_RELEASE_TIME),
+                   integrator=integrator)
+    t = log.times
+    y = log["tip_position"][:, 1]
+    k0 = int(np.searchsorted(t, LOAD_RELEASE_TIME))
+    dy = y - y[k0]
+    final = float(np.mean(dy[t >= t[-1] - 0.2]))
+    if abs(final) < 1e-9:
+        raise ValueError(f"the load drop moved the tip by only {final} m: no displacement to normalize")
+    norm = dy / final
+    ts = settling_time(t, norm, 1.0, SETTLING_BAND, LOAD_RELEASE_TIME)
+    sel = t >= LOAD_RELEASE_TIME
+    return LoadDropResult(loop.kind, log.plant_params.payload, log, t[sel] - LOAD_RELEASE_TIME,
+                          norm[sel], final, ts)
+
+
+def load_drop_experiment(controller, payload: float = 0.0, plant_params=None, estimate=None,
+                         **kw) -> LoadDropResult:
+    """Experiment 2; ``payload`` (kg) stays on the arm and is unknown to the controllers."""
+    plant_params = assist_arm() if plant_params is None else plant_params
+    estimate = plant_params if estimate is None else estimate
+    loop = build_load_drop_loop(controller, plant_params, estimate)
+    return run_load_drop(loop, plant_params.with_payload(payload), **kw)
+
+
+@dataclass(frozen=True)
+class OutputStepResult:
+    """Section V-C: response of the measured motor angles to a 0.1 rad output step on joint 2."""
+
+    controller: str
+    log: SimulationLog
+    times: np.ndarray
+    deviation: np.ndarray
+    settling_time: float
+    overshoot_percent: float
+    peak_other_joint: float
+
+
+def build_output_step_loop(controller, plant_params=None, estimate=None) -> ClosedLoop:
+    return build_loop(controller, hold((0.0, 0.0)), plant_params, estimate)
+
+
+def run_output_step(loop: ClosedLoop, plant_params: ArmParameters | None = None, *,
+                    integrator: IntegratorConfig | None = None) -> OutputStepResult:
+    """Section V-C disturbance on ``loop`` (from :func:`build_output_step_loop`)."""
+    amp = np.zeros(loop.n)
+    amp[STEP_JOINT] = STEP_AMPLITUDE
+    log = loop.run(STEP_DURATION, plant_params, output_step=(STEP_TIME, amp), integrator=integrator)
+    t = log.times
+    dev = -log.motor_error()  # measured angle minus reference
+    sel = t >= STEP_TIME
+    y = dev[sel, STEP_JOINT] / STEP_AMPLITUDE
+    ts = settling_time(t, dev[:, STEP_JOINT], 0.0, SETTLING_BAND * STEP_AMPLITUDE, STEP_TIME)
+    overshoot = float(max(0.0, -np.min(y)) * 100.0)
+    others = [i for i in range(loop.n) if i != STEP_JOINT]
+    peak = float(np.max(np.abs(dev[sel][:, others]))) if others else 0.0
+    return OutputStepResult(loop.kind, log, t[sel] - STEP_TIME, dev[sel], ts, overshoot, peak)
+
+
+def output_step_experiment(controller, plant_params=None, estimate=None, **kw) -> OutputStepResult:
+    """Section V-C disturbance for one arm."""
+    plant_params = assist_arm() if plant_params is None else plant_params
+    loop = build_output_step_loop(controller, plant_params, estimate)
+    return run_output_step(loop, plant_params, **kw)

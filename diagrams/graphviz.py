@@ -1,0 +1,43 @@
+"""Pictures of the closed-loop diagrams from Drake's own Graphviz output.
+
+:func:`write_diagram_graphviz` writes ``diagram.GetGraphvizString()`` to a ``.dot`` file and, only
+if the Graphviz ``dot`` program is on the PATH, renders it to PNG next to it. (pydot is installed
+but also needs ``dot`` to render, so it adds nothing here.)
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+
+def write_diagram_graphviz(diagram, path, max_depth: int = 1, render: bool = True) -> dict:
+    """Write ``diagram``'s Graphviz source to ``path`` (suffix ``.dot``).
+
+    Parameters
+    ----------
+    diagram : pydrake.systems.framework.Diagram
+    path : str or Path
+        Output file; its suffix is replaced by ``.dot``.
+    max_depth : int
+        Sub-diagram expansion depth (>= 0) passed to ``GetGraphvizString``.
+    render : bool
+        Also render ``.png`` when ``dot`` exists.
+
+    Returns
+    -------
+    dict
+        ``{"dot": Path, "png": Path or None}``.
+    """
+    if not isinstance(max_depth, int) or max_depth < 0:
+        raise ValueError(f"max_depth must be an integer >= 0, got {max_depth!r}")
+    dot_path = Path(path).with_suffix(".dot")
+    dot_path.parent.mkdir(parents=True, exist_ok=True)
+    dot_path.write_text(diagram.GetGraphvizString(max_depth=max_depth))
+    png = None
+    exe = shutil.which("dot")
+    if render and exe is not None:
+        png = dot_path.with_suffix(".png")
+        subprocess.run([exe, "-Tpng", str(dot_path), "-o", str(png)], check=True, capture_output=True)
+    return {"dot": dot_path, "png": png}
