@@ -1,0 +1,119 @@
+"""Run many independent simulations on any ``concurrent.futures.Executor``, Section V campaigns.
+
+A campaign maps a picklable top-level function over items. Each item's outcome is either a result
+or a :class:`Failure` (its index, a description of the item, the error and traceback text): a set
+whose simulation diverges is reported and the others finish. Results come back in item order, so
+they are identical whatever the executor or the number of workers, provided ``func`` itself is
+deterministic (every random draw seeded by its item).
+
+Executors: by default a process pool over all cores ("spawn" start method: pydrake is not
+fork-safe once threads exist); for clusters, ``dask_executor(address)`` returns the executor of a
+``dask.distributed`` client (optional extra ``[dask]``).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import sys
+import traceback
+from collections.abc import Callable, Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from typing import Any
+
+
+@dataclass(frozen=True)
+class Failure:
+    """An item whose evaluation raised."""
+
+    index: int
+    item: str
+    error: str
+    traceback: str
+
+
+@dataclass(frozen=True)
+class CampaignResult:
+    """Outcomes in item order; ``results[k]`` is None where ``failures`` has index k."""
+
+    results: list
+    failures: list[Failure]
+
+    @property
+    def succeeded(self) -> list:
+        """Results of the items that did not fail, in item order."""
+        failed = {f.index for f in self.failures}
+        return [r for k, r in enumerate(self.results) if k not in failed]
+
+    def summary(self) -> str:
+        """One line: how many items ran and how many failed."""
+        n, f = len(self.results), len(self.failures)
+        return f"{n - f} of {n} succeeded, {f} failed"
+
+
+def _guarded(func: Callable, index: int, item: Any):
+    try:
+        return index, True, func(item)
+    except Exception as err:  # noqa: BLE001 - a campaign reports every failure and goes on
+        return index, False, (f"{type(err).__name__}: {err}", traceback.format_exc())
+
+
+def default_executor(max_workers: int | None = None) -> ProcessPoolExecutor:
+    """Process pool over ``max_workers`` (default: all cores) with the spawn start method."""
+    workers = max_workers or os.cpu_count() or 1
+    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+
+
+def dask_executor(address: str):
+    """Executor of a ``dask.distributed`` client connected to the scheduler at ``address``."""
+    try:
+        from distributed import Client
+    except ImportError as err:  # pragma: no cover - depends on the optional extra
+        raise ImportError("the Dask path needs the optional extra: pip install 'elastic-hinf[dask]'") from err
+    return Client(address).get_executor()
+
+
+def run_campaign(func: Callable, items: Sequence, executor: Executor | None = None, *,
+                 max_workers: int | None = None, progress: bool | None = None,
+                 description: str = "campaign") -> CampaignResult:
+    """Evaluate ``func(item)`` for every item and collect results and failures in item order.
+
+    Parameters
+    ----------
+    func : callable
+        Picklable (module-level) function of one item.
+    items : sequence
+        Picklable items (e.g. ArmParameters sets).
+    executor : concurrent.futures.Executor, optional
+        Where to run. ``None`` creates (and shuts down) :func:`default_executor`. Pass
+        ``concurrent.futures.ThreadPoolExecutor(1)`` to run in-process.
+    progress : bool, optional
+        tqdm progress bar; default: only when standard error is a terminal.
+    """
+    items = list(items)
+    if not callable(func):
+        raise TypeError(f"func must be callable, got {func!r}")
+    own = executor is None
+    executor = default_executor(max_workers) if own else executor
+    show = sys.stderr.isatty() if progress is None else bool(progress)
+    results: list = [None] * len(items)
+    failures: list[Failure] = []
+    try:
+        futures = [executor.submit(_guarded, func, k, item) for k, item in enumerate(items)]
+        done = as_completed(futures)
+        if show:
+            from tqdm import tqdm
+
+            done = tqdm(done, total=len(futures), desc=description, file=sys.stderr)
+        for fut in done:
+            k, ok, value = fut.result()
+            if ok:
+                results[k] = value
+            else:
+                failures.append(Failure(k, repr(items[k]), value[0], value[1]))
+    finally:
+        if own:
+            executor.shutdown()
+    failures.sort(key=lambda f: f.index)
+    return CampaignResult(results, failures)
