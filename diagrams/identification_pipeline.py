@@ -52,6 +52,9 @@ def identify_from_folder(folder, rigid: ArmParameters | None = None, *, initial_
         raise TypeError(f"rigid must be ArmParameters, got {type(rigid).__name__}")
     data = read_data_folder(folder, min_realizations=min_realizations)
     man = data.manifest
+    if man.content != "measurements":
+        raise ValueError(f"{Path(folder) / 'manifest.json'}: content is {man.content!r}; identification "
+                         f"needs measured t,r,u,theta files (play the references and log them)")
     if man.n_joints != rigid.n:
         raise ValueError(f"{Path(folder) / 'manifest.json'}: n_joints = {man.n_joints}, the rigid model "
                          f"has {rigid.n} joints")
