@@ -7,25 +7,26 @@ theta_d(0) and the controller in the steady state that holds it there (zero erro
 carrying the holding torque), simulates and returns a :class:`SimulationLog`. A Monte Carlo
 campaign therefore builds a loop once and calls ``run`` once per parameter set.
 
-Integration: Drake's RK3, by default with a fixed step of Ts / 2 (a 4 ms step aligned with the
-controllers' samples; Ts / 2 keeps the integration error on the 20-30 Hz modes well below the
-tracking errors of interest, see docs/closed_loops.md). Error-controlled RK3 is available for
-reference runs.
+Integration: Drake's RK3 with a fixed step of Ts (4 ms, aligned with the controllers' samples, so
+the held torque is constant over every step). On experiment 1 it deviates from an error-controlled
+reference run (accuracy 1e-9) by at most 1e-6 rad on the motor angles, 0.6 % of the smallest
+tracking error of interest (the perfect-model inversion loop's 1.8e-4 rad); see
+docs/closed_loops.md. Error-controlled RK3 (``IntegratorConfig(fixed_step=False)``) is there for
+reference runs and the eq (29) test.
 
-A monitor checks the plant's state at every step: non-finite values, |angle| > ``angle_bound`` or
-|velocity| > ``velocity_bound`` stop the simulation with :class:`SimulationDivergedError` naming
-the time and state.
+The plant's state is checked every ``check_every`` samples (0.1 s by default): non-finite values,
+|angle| > ``angle_bound`` or |velocity| > ``velocity_bound`` stop the simulation with
+:class:`SimulationDivergedError` naming the time and state, and the first logged sample that left
+the bounds.
 """
 
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
-from pydrake.systems.framework import EventStatus
 
 from systems.arm_parameters import ArmParameters
 from systems.rigid_body import rigid_terms
@@ -60,7 +61,7 @@ class IntegratorConfig:
     """
 
     scheme: str = "runge_kutta3"
-    step_fraction: float = 0.5
+    step_fraction: float = 1.0
     fixed_step: bool = True
     accuracy: float = 1e-8
 
@@ -132,9 +133,11 @@ class ClosedLoop:
 
     # ----- the Context -----
     def _set_estimate(self, context, estimate: ArmParameters) -> None:
-        for sys in (self.reference, self.controller, self.parts.get("compensator")):
+        for sys in (self.reference, self.parts.get("compensator")):
             if sys is not None and hasattr(sys, "set_estimate"):
                 sys.set_estimate(sys.GetMyMutableContextFromRoot(context), estimate)
+        if self.kind == "inversion_based":
+            self.controller.set_estimate(context, estimate)  # a Diagram: takes the root context
 
     def theta_d0(self, context) -> np.ndarray:
         """theta_d(0) from eq (1) with the estimate in ``context``, rad."""
@@ -154,6 +157,7 @@ class ClosedLoop:
         integrator: IntegratorConfig | None = None,
         angle_bound: float = 20.0,
         velocity_bound: float = 1.0e3,
+        check_every: int = 25,
     ) -> SimulationLog:
         """Simulate from rest for ``duration`` s and return the logs.
 
@@ -172,11 +176,17 @@ class ClosedLoop:
         integrator : IntegratorConfig, optional
         angle_bound, velocity_bound : float
             Divergence limits, rad and rad/s.
+        check_every : int
+            The plant state is checked against the limits every ``check_every`` samples (a
+            Python monitor at every step would cost ~10 % of the run time); on a violation the
+            logs locate the first sample that left the bounds.
         """
         duration = float(duration)
         if not math.isfinite(duration) or duration <= 0.0:
             raise ValueError(f"duration must be finite and > 0 s, got {duration!r}")
         integrator = IntegratorConfig() if integrator is None else integrator
+        if not isinstance(check_every, int) or check_every < 1:
+            raise ValueError(f"check_every must be an integer >= 1 samples, got {check_every!r}")
         context = self.diagram.CreateDefaultContext()
         plant_ctx = self.plant.GetMyMutableContextFromRoot(context)
         if plant_params is not None:
@@ -194,6 +204,8 @@ class ClosedLoop:
             sys.set_load(sys.GetMyMutableContextFromRoot(context), plant_params, tip_mass, release)
             tip_mass = float(tip_mass)
         if output_step is not None:
+            if "output_step" not in self.parts:
+                raise ValueError("output_step given but this loop was built without an output-step source")
             sys = self.parts["output_step"]
             sys.set_step(sys.GetMyMutableContextFromRoot(context), *output_step)
         theta0 = self.theta_d0(context)
@@ -203,22 +215,29 @@ class ClosedLoop:
         if vel is not None:
             vel.set_previous_angle(context, theta0)
         self._start_controller_at_rest(context, theta0, q0, plant_params, estimate)
+        n = self.n
+        bounds = np.concatenate([np.full(2 * n, angle_bound), np.full(2 * n, velocity_bound)])
         simulator = Simulator(self.diagram, context)
         ResetIntegratorFromFlags(simulator, integrator.scheme, integrator.step_fraction * self.sample_time)
         integ = simulator.get_mutable_integrator()
         integ.set_fixed_step_mode(integrator.fixed_step)
         if not integrator.fixed_step:
             integ.set_target_accuracy(integrator.accuracy)
-        simulator.set_monitor(_divergence_monitor(self.plant, self.diagram, angle_bound, velocity_bound))
         simulator.Initialize()
-        try:
-            simulator.AdvanceTo(duration)
-        except RuntimeError as err:
-            found = re.search(r"diverged: ([^\"'\n]*)", str(err))
-            if found is None:
-                raise
+        chunk = check_every * self.sample_time
+        k = 0
+        while k * chunk < duration:
+            k += 1
+            try:
+                simulator.AdvanceTo(min(duration, k * chunk))
+            except (RuntimeError, ValueError, OverflowError, ZeroDivisionError) as err:
+                # a blow-up inside a chunk: math.cos(inf), an error-controlled step shrinking...
+                x = plant_ctx.get_continuous_state_vector().CopyToVector()
+                self._raise_diverged(context, x, angle_bound, velocity_bound,
+                                     f"{type(err).__name__}: {err}")
             x = plant_ctx.get_continuous_state_vector().CopyToVector()
-            raise SimulationDivergedError(context.get_time(), x, found.group(1).strip()) from None
+            if not np.all(np.abs(x) < bounds):  # False for NaN as well
+                self._raise_diverged(context, x, angle_bound, velocity_bound)
         signals = {}
         times = None
         for name, logger in self.loggers.items():
@@ -254,8 +273,32 @@ class ClosedLoop:
 
     def reference_estimate(self, context) -> ArmParameters:
         """The nominal arm the references are computed with, in ``context``."""
-        sys = self.reference if hasattr(self.reference, "get_estimate") else self.controller
-        return sys.get_estimate(sys.GetMyContextFromRoot(context))
+        if self.kind == "inversion_based":
+            return self.controller.get_estimate(context)
+        return self.reference.get_estimate(self.reference.GetMyContextFromRoot(context))
+
+    def _raise_diverged(self, context, x, angle_bound, velocity_bound, reason=None):
+        """Find the first logged sample outside the bounds and raise with its time and state."""
+        n = self.n
+        if reason is not None:
+            pass
+        elif not np.all(np.isfinite(x)):
+            reason = "non-finite state"
+        elif np.max(np.abs(x[:2 * n])) > angle_bound:
+            reason = f"|angle| > {angle_bound} rad"
+        else:
+            reason = f"|velocity| > {velocity_bound} rad/s"
+        q = self.loggers["link_angle"].FindLog(context)
+        th = self.loggers["motor_angle"].FindLog(context)
+        angles = np.vstack([q.data(), th.data()]).T
+        bad = np.nonzero(~np.all(np.abs(angles) < angle_bound, axis=1))[0]
+        if bad.size:
+            k = int(bad[0])
+            first = (f"; first logged sample outside the bounds: t = {q.sample_times()[k]:.6g} s, "
+                     f"[q, theta] = {np.array2string(angles[k], precision=4)}")
+        else:
+            first = ""
+        raise SimulationDivergedError(context.get_time(), x, reason + first)
 
     def _derived_signals(self, signals: dict, plant_params: ArmParameters) -> None:
         q = signals["link_angle"]
@@ -289,25 +332,3 @@ def _tip_height_gradient(p: ArmParameters, q) -> np.ndarray:
     phi = np.cumsum(q)
     c = np.asarray(p.link_lengths) * np.cos(phi)
     return np.cumsum(c[::-1])[::-1]
-
-
-def _divergence_monitor(plant, diagram, angle_bound: float, velocity_bound: float):
-    n = plant.n
-    bounds = np.concatenate([np.full(2 * n, angle_bound), np.full(2 * n, velocity_bound)])
-
-    def monitor(root_context):
-        x = plant.GetMyContextFromRoot(root_context).get_continuous_state_vector().CopyToVector()
-        if np.all(np.abs(x) < bounds):  # False for NaN
-            return EventStatus.Succeeded()
-        reason = None
-        if not np.all(np.isfinite(x)):
-            reason = "non-finite state"
-        elif np.max(np.abs(x[:2 * n])) > angle_bound:
-            reason = f"|angle| > {angle_bound} rad"
-        elif np.max(np.abs(x[2 * n:])) > velocity_bound:
-            reason = f"|velocity| > {velocity_bound} rad/s"
-        if reason is None:
-            return EventStatus.Succeeded()
-        return EventStatus.Failed(diagram, f"diverged: {reason}")
-
-    return monitor

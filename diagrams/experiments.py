@@ -73,11 +73,12 @@ def controller_kind(controller) -> str:
     )
 
 
-def build_loop(controller, motion: LinkMotion, plant_params=None, estimate=None, *, tip_load=False):
+def build_loop(controller, motion: LinkMotion, plant_params=None, estimate=None, *, tip_load=False,
+               output_step=False):
     """Fig. 4 or Fig. 10 for ``controller`` (see :func:`controller_kind`)."""
     plant_params = assist_arm() if plant_params is None else plant_params
     builder = build_preview_loop if controller_kind(controller) == "preview_hinf" else build_inversion_loop
-    return builder(controller, motion, plant_params, estimate, tip_load=tip_load)
+    return builder(controller, motion, plant_params, estimate, tip_load=tip_load, output_step=output_step)
 
 
 @dataclass(frozen=True)
@@ -206,7 +207,7 @@ class OutputStepResult:
 
 
 def build_output_step_loop(controller, plant_params=None, estimate=None) -> ClosedLoop:
-    return build_loop(controller, hold((0.0, 0.0)), plant_params, estimate)
+    return build_loop(controller, hold((0.0, 0.0)), plant_params, estimate, output_step=True)
 
 
 def run_output_step(loop: ClosedLoop, plant_params: ArmParameters | None = None, *,

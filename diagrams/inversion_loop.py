@@ -28,6 +28,7 @@ def build_inversion_loop(
     estimate: ArmParameters | None = None,
     *,
     tip_load: bool = False,
+    output_step: bool = False,
 ) -> ClosedLoop:
     """Build Fig. 10.
 
@@ -36,7 +37,7 @@ def build_inversion_loop(
     pid
         ``gains`` (one :class:`~systems.pid.PidGains` per joint) and ``sample_time`` (s), e.g. a
         :class:`diagrams.pid_tuning.PidDesign`.
-    motion, plant_params, estimate, tip_load
+    motion, plant_params, estimate, tip_load, output_step
         As :func:`diagrams.preview_loop.build_preview_loop`.
     """
     estimate = plant_params if estimate is None else estimate
@@ -50,12 +51,12 @@ def build_inversion_loop(
             raise TypeError(f"pid must have a '{attr}' attribute, got {type(pid).__name__}")
     ts = float(pid.sample_time)
     builder = DiagramBuilder()
-    parts = add_plant_side(builder, plant_params, ts, tip_load)
+    parts = add_plant_side(builder, plant_params, ts, tip_load, output_step)
     ref = builder.AddNamedSystem("link_reference_source", LinkReferenceSource(motion))
     ctrl = builder.AddNamedSystem(
         "inversion_controller", InversionBasedController(estimate, pid.gains, ts))
     builder.Connect(ref.GetOutputPort("link_reference"), ctrl.GetInputPort("link_reference"))
-    builder.Connect(parts["encoder"].get_output_port(), ctrl.GetInputPort("motor_angle"))
+    builder.Connect(parts["measured"], ctrl.GetInputPort("motor_angle"))
     builder.Connect(ctrl.GetOutputPort("motor_torque"), parts["torque_hold"].get_input_port())
     builder.ExportOutput(ctrl.GetOutputPort("feedforward"), "feedforward")
     loggers = add_plant_loggers(builder, parts, ctrl.GetOutputPort("motor_torque"), ts)

@@ -10,18 +10,23 @@ from systems.disturbances import StepSignal, TipLoadTorque
 from systems.elastic_joint_plant import ElasticJointPlant
 
 
-def add_plant_side(builder, plant_params: ArmParameters, sample_time: float, tip_load: bool):
-    """Add ``plant``, ``torque_hold`` (ZOH, Ts), ``output_step`` + ``encoder`` (measured angle =
-    theta + output step) and optionally ``tip_load``. Returns a dict of the systems."""
+def add_plant_side(builder, plant_params: ArmParameters, sample_time: float, tip_load: bool,
+                   output_step: bool):
+    """Add ``plant``, ``torque_hold`` (ZOH, Ts), and optionally ``tip_load`` and ``output_step`` +
+    ``encoder`` (measured angle = theta + output step). Returns a dict of the systems, with
+    ``measured`` the port every controller reads as the encoder (the plant's ``motor_angle``
+    when there is no output step: no Python callback for an always-zero signal)."""
     n = plant_params.n
     plant = builder.AddNamedSystem("plant", ElasticJointPlant(plant_params))
     hold = builder.AddNamedSystem("torque_hold", ZeroOrderHold(sample_time, n))
-    step = builder.AddNamedSystem("output_step", StepSignal(n))
-    encoder = builder.AddNamedSystem("encoder", Adder(2, n))
     builder.Connect(hold.get_output_port(), plant.GetInputPort("motor_torque"))
-    builder.Connect(plant.GetOutputPort("motor_angle"), encoder.get_input_port(0))
-    builder.Connect(step.GetOutputPort("y"), encoder.get_input_port(1))
-    parts = {"plant": plant, "torque_hold": hold, "output_step": step, "encoder": encoder}
+    parts = {"plant": plant, "torque_hold": hold, "measured": plant.GetOutputPort("motor_angle")}
+    if output_step:
+        step = builder.AddNamedSystem("output_step", StepSignal(n))
+        encoder = builder.AddNamedSystem("encoder", Adder(2, n))
+        builder.Connect(plant.GetOutputPort("motor_angle"), encoder.get_input_port(0))
+        builder.Connect(step.GetOutputPort("y"), encoder.get_input_port(1))
+        parts.update(output_step=step, encoder=encoder, measured=encoder.get_output_port())
     if tip_load:
         load = builder.AddNamedSystem("tip_load", TipLoadTorque(plant_params))
         builder.Connect(plant.GetOutputPort("link_angle"), load.GetInputPort("link_angle"))
@@ -31,7 +36,7 @@ def add_plant_side(builder, plant_params: ArmParameters, sample_time: float, tip
     else:
         builder.ExportInput(plant.GetInputPort("joint_disturbance_torque"), "joint_disturbance_torque")
     builder.ExportOutput(plant.GetOutputPort("motor_angle"), "motor_angle")
-    builder.ExportOutput(encoder.get_output_port(), "measured_motor_angle")
+    builder.ExportOutput(parts["measured"], "measured_motor_angle")
     builder.ExportOutput(plant.GetOutputPort("link_angle"), "link_angle")
     builder.ExportOutput(plant.GetOutputPort("tip_position"), "tip_position")
     builder.ExportOutput(hold.get_output_port(), "motor_torque")
@@ -52,8 +57,7 @@ def add_plant_loggers(builder, parts: dict, torque_port, sample_time: float):
     plant = parts["plant"]
     loggers = {
         "motor_angle": add_logger(builder, "motor_angle", plant.GetOutputPort("motor_angle"), sample_time),
-        "measured_motor_angle": add_logger(
-            builder, "measured_motor_angle", parts["encoder"].get_output_port(), sample_time),
+        "measured_motor_angle": add_logger(builder, "measured_motor_angle", parts["measured"], sample_time),
         "link_angle": add_logger(builder, "link_angle", plant.GetOutputPort("link_angle"), sample_time),
         "torque": add_logger(builder, "torque", torque_port, sample_time),
     }

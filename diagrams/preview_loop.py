@@ -40,6 +40,7 @@ def build_preview_loop(
     estimate: ArmParameters | None = None,
     *,
     tip_load: bool = False,
+    output_step: bool = False,
 ) -> ClosedLoop:
     """Build Fig. 4.
 
@@ -56,6 +57,8 @@ def build_preview_loop(
         Arm known to the compensator and the reference (default ``plant_params``).
     tip_load : bool
         Include the ``tip_load`` source (experiment 2).
+    output_step : bool
+        Include the ``output_step`` source added to the measured motor angles (Section V-C).
     """
     estimate = plant_params if estimate is None else estimate
     if motion.n != plant_params.n or estimate.n != plant_params.n:
@@ -72,8 +75,8 @@ def build_preview_loop(
     ts = controller.sample_time
     n = plant_params.n
     builder = DiagramBuilder()
-    parts = add_plant_side(builder, plant_params, ts, tip_load)
-    plant, encoder = parts["plant"], parts["encoder"]
+    parts = add_plant_side(builder, plant_params, ts, tip_load, output_step)
+    plant, encoder = parts["plant"], parts["measured"]
     ahead = builder.AddNamedSystem(
         "theta_ahead_source", MotorReferenceSource(motion, estimate, lookahead=na * ts))
     ctrl = builder.AddNamedSystem("preview_controller", controller)
@@ -88,10 +91,10 @@ def build_preview_loop(
     else:
         ref_port = ahead.GetOutputPort("theta_d")
     builder.Connect(ref_port, ctrl.GetInputPort("theta_ref"))
-    builder.Connect(encoder.get_output_port(), ctrl.GetInputPort("motor_angle"))
-    builder.Connect(encoder.get_output_port(), vel.GetInputPort("motor_angle"))
+    builder.Connect(encoder, ctrl.GetInputPort("motor_angle"))
+    builder.Connect(encoder, vel.GetInputPort("motor_angle"))
     builder.Connect(ctrl.GetOutputPort("u"), comp.GetInputPort("u"))
-    builder.Connect(encoder.get_output_port(), comp.GetInputPort("motor_angle"))
+    builder.Connect(encoder, comp.GetInputPort("motor_angle"))
     builder.Connect(vel.GetOutputPort("motor_velocity"), comp.GetInputPort("motor_velocity"))
     builder.Connect(comp.GetOutputPort("motor_torque"), parts["torque_hold"].get_input_port())
     builder.ExportOutput(ref_port, "theta_ref")

@@ -30,7 +30,12 @@ def _mul(a, b):
 
 
 def _add(*terms):
-    return (sum(t[0] for t in terms), sum(t[1] for t in terms), sum(t[2] for t in terms))
+    a0 = a1 = a2 = 0.0
+    for t in terms:
+        a0 += t[0]
+        a1 += t[1]
+        a2 += t[2]
+    return (a0, a1, a2)
 
 
 def _scale(k, a):

@@ -4,12 +4,17 @@
 
 with theta_d from eq (1) and the nominal torque tau_d from eq (2) computed from the desired link
 motion q_d and its derivatives up to the 4th (:mod:`systems.inverse_elastic_model`) with the
-*nominal* (estimated) arm parameters, numeric parameter 0 of the Context. It drives the arm
+*nominal* (estimated) arm parameters, a numeric parameter of the Context. It drives the arm
 directly (the paper's Sigma': no rigid compensator). R is the PID of :mod:`systems.pid`.
 
 The sampling convention is the preview controller's (:mod:`systems.preview_hinf_controller`):
 the PID state advances at t = k Ts; the torque output has direct feedthrough from the current
 inputs and a ``ZeroOrderHold`` after this system holds tau[k] over [k Ts, (k+1) Ts).
+
+Implementation: a small Diagram. :class:`NominalFeedforward` (Python LeafSystem, stateless)
+computes [theta_d, tau_d]; the PID bank is Drake's discrete ``LinearSystem`` (C++) on
+w = [theta_d, theta] with e = theta_d - theta folded into its B and D; an ``Adder`` sums tau_d and
+the PID torque. Only one Python callback runs per sample (docs/closed_loops.md).
 """
 
 from __future__ import annotations
@@ -17,7 +22,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import Adder, Demultiplexer, LinearSystem, Multiplexer
 
 from systems.arm_parameters import ArmParameters
 from systems.discrete_lti import stack_siso
@@ -27,13 +33,49 @@ from systems.pid import PidGains
 from systems.references import ORDERS
 
 
-class InversionBasedController(LeafSystem):
+class NominalFeedforward(LeafSystem):
+    """[theta_d, tau_d] of eqs (1)-(2) from ``link_reference`` with the nominal arm.
+
+    Parameters
+    ----------
+    estimate : ArmParameters
+        Nominal arm (numeric parameter 0; n = 2).
+
+    Ports
+    -----
+    Input ``link_reference`` (5 n: q_d, dq_d, ddq_d, d3q_d, d4q_d, order by order); output
+    ``feedforward`` (2 n: theta_d in rad, then tau_d in N m).
+    """
+
+    def __init__(self, estimate: ArmParameters):
+        super().__init__()
+        if not isinstance(estimate, ArmParameters):
+            raise TypeError(f"estimate must be ArmParameters, got {type(estimate).__name__}")
+        check_two_link(estimate)
+        self._n = estimate.n
+        self.DeclareNumericParameter(BasicVector(estimate.to_vector()))
+        self._ref = self.DeclareVectorInputPort("link_reference", ORDERS * self._n)
+        self.DeclareVectorOutputPort(
+            "feedforward", 2 * self._n, self._calc, {self._ref.ticket(), self.all_parameters_ticket()})
+
+    def _calc(self, context, output):
+        r = self._ref.Eval(context).tolist()
+        d = (r[0:2], r[2:4], r[4:6], r[6:8], r[8:10])
+        v = context.get_numeric_parameter(0).get_value().tolist()
+        theta, tau = nominal_torque(v, d)
+        output.SetAtIndex(0, theta[0])
+        output.SetAtIndex(1, theta[1])
+        output.SetAtIndex(2, tau[0])
+        output.SetAtIndex(3, tau[1])
+
+
+class InversionBasedController(Diagram):
     """Fig. 10: tau = tau_d(q_d, ..., d^4 q_d) + R(z) (theta_d - theta).
 
     Parameters
     ----------
     estimate : ArmParameters
-        Nominal arm used for theta_d and tau_d (Context numeric parameter 0; n = 2).
+        Nominal arm used for theta_d and tau_d (n = 2).
     gains : sequence of PidGains
         R_i per joint.
     sample_time : float
@@ -41,9 +83,8 @@ class InversionBasedController(LeafSystem):
 
     Ports
     -----
-    Inputs ``link_reference`` (5 n: q_d, dq_d, ddq_d, d3q_d, d4q_d, order by order) and
-    ``motor_angle`` (rad). Outputs ``motor_torque`` (N m, feedthrough) and ``feedforward``
-    (2 n: theta_d in rad, then tau_d in N m; cached, from ``link_reference`` and the parameters).
+    Inputs ``link_reference`` (5 n) and ``motor_angle`` (rad). Outputs ``motor_torque`` (N m,
+    feedthrough) and ``feedforward`` (2 n: theta_d in rad, then tau_d in N m).
     """
 
     def __init__(self, estimate: ArmParameters, gains, sample_time: float):
@@ -64,20 +105,28 @@ class InversionBasedController(LeafSystem):
         self._n = n
         self._ts = ts
         self._gains = tuple(gains)
-        self._A, self._B, self._C, self._D = stack_siso([g.discrete(ts) for g in gains])
-        self.DeclareNumericParameter(BasicVector(estimate.to_vector()))
-        self._state = self.DeclareDiscreteState(BasicVector(np.zeros(self._A.shape[0])))
-        self._ref = self.DeclareVectorInputPort("link_reference", ORDERS * n)
-        self._theta = self.DeclareVectorInputPort("motor_angle", n)
-        self._ff = self.DeclareVectorOutputPort(
-            "feedforward", 2 * n, self._calc_feedforward,
-            {self._ref.ticket(), self.all_parameters_ticket()},
-        )
-        self.DeclareVectorOutputPort(
-            "motor_torque", n, self._calc_torque,
-            {self.xd_ticket(), self._ff.cache_entry().ticket(), self._theta.ticket()},
-        )
-        self.DeclarePeriodicDiscreteUpdateEvent(ts, 0.0, self._update)
+        A, B, C, D = stack_siso([g.discrete(ts) for g in gains])
+        self._A, self._B, self._C, self._D = A, B, C, D
+        eye = np.eye(n)
+        W = np.hstack([eye, -eye])  # e = [I -I] [theta_d; theta]
+        builder = DiagramBuilder()
+        ff = builder.AddNamedSystem("nominal_feedforward", NominalFeedforward(estimate))
+        split = builder.AddNamedSystem("split", Demultiplexer([n, n]))
+        mux = builder.AddNamedSystem("error_inputs", Multiplexer([n, n]))
+        self._pid = builder.AddNamedSystem("pid", LinearSystem(A, B @ W, C, D @ W, ts))
+        add = builder.AddNamedSystem("sum", Adder(2, n))
+        builder.Connect(ff.GetOutputPort("feedforward"), split.get_input_port())
+        builder.Connect(split.get_output_port(0), mux.get_input_port(0))
+        builder.Connect(mux.get_output_port(), self._pid.get_input_port())
+        builder.Connect(split.get_output_port(1), add.get_input_port(0))
+        builder.Connect(self._pid.get_output_port(), add.get_input_port(1))
+        builder.ExportInput(ff.GetInputPort("link_reference"), "link_reference")
+        builder.ExportInput(mux.get_input_port(1), "motor_angle")
+        builder.ExportOutput(add.get_output_port(), "motor_torque")
+        builder.ExportOutput(ff.GetOutputPort("feedforward"), "feedforward")
+        builder.BuildInto(self)
+        self._ff = ff
+        self.set_name("inversion_controller")
 
     @property
     def n(self) -> int:
@@ -95,14 +144,16 @@ class InversionBasedController(LeafSystem):
         return self._gains
 
     def get_estimate(self, context) -> ArmParameters:
-        """The nominal parameters held in ``context``."""
-        return _as_float_parameters(context.get_numeric_parameter(0).get_value(), self._n)
+        """The nominal parameters held in the root ``context``."""
+        sub = self._ff.GetMyContextFromRoot(context)
+        return _as_float_parameters(sub.get_numeric_parameter(0).get_value(), self._n)
 
     def set_estimate(self, context, estimate: ArmParameters) -> None:
-        """Store a different nominal arm in ``context``."""
+        """Store a different nominal arm in the root ``context``."""
         if not isinstance(estimate, ArmParameters) or estimate.n != self._n:
             raise ValueError(f"estimate must be ArmParameters with n={self._n}, got {estimate!r}")
-        context.get_mutable_numeric_parameter(0).SetFromVector(estimate.to_vector())
+        sub = self._ff.GetMyMutableContextFromRoot(context)
+        sub.get_mutable_numeric_parameter(0).SetFromVector(estimate.to_vector())
 
     def rest_state(self, error, output=None) -> np.ndarray:
         """PID state at rest for a constant error (rad): x = A x + B e and, when ``output`` (the
@@ -124,26 +175,4 @@ class InversionBasedController(LeafSystem):
         x = np.asarray(x, dtype=float).ravel()
         if x.size != self._A.shape[0] or not np.all(np.isfinite(x)):
             raise ValueError(f"x must be {self._A.shape[0]} finite values, got {x.size}")
-        self.GetMyMutableContextFromRoot(context).get_mutable_discrete_state(self._state).SetFromVector(x)
-
-    def _calc_feedforward(self, context, output):
-        r = self._ref.Eval(context).tolist()
-        n = self._n
-        d = [r[k * n:(k + 1) * n] for k in range(ORDERS)]
-        v = context.get_numeric_parameter(0).get_value().tolist()
-        theta, tau = nominal_torque(v, d)
-        output.SetFromVector(np.array(theta + tau))
-
-    def _error(self, context):
-        ff = self._ff.Eval(context)
-        return ff[:self._n] - self._theta.Eval(context), ff[self._n:]
-
-    def _calc_torque(self, context, output):
-        e, tau_d = self._error(context)
-        x = context.get_discrete_state(self._state).get_value()
-        output.SetFromVector(tau_d + self._C @ x + self._D @ e)
-
-    def _update(self, context, discrete_state):
-        e, _ = self._error(context)
-        x = context.get_discrete_state(self._state).get_value()
-        discrete_state.get_mutable_vector(self._state).SetFromVector(self._A @ x + self._B @ e)
+        self._pid.GetMyMutableContextFromRoot(context).SetDiscreteState(x)

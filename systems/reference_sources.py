@@ -59,7 +59,8 @@ class LinkReferenceSource(LeafSystem):
         return self._motion
 
     def _calc(self, context, output):
-        output.SetFromVector(np.array(self._motion.flat(context.get_time() + self._lookahead)))
+        for i, value in enumerate(self._motion.flat(context.get_time() + self._lookahead)):
+            output.SetAtIndex(i, value)
 
 
 class MotorReferenceSource(LeafSystem):
@@ -111,4 +112,6 @@ class MotorReferenceSource(LeafSystem):
     def _calc(self, context, output):
         v = context.get_numeric_parameter(0).get_value().tolist()
         d = self._motion.derivatives(context.get_time() + self._lookahead)
-        output.SetFromVector(np.array(link_angles_to_motor_angles(v, d)))
+        theta = link_angles_to_motor_angles(v, d)
+        output.SetAtIndex(0, theta[0])
+        output.SetAtIndex(1, theta[1])

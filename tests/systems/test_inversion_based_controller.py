@@ -44,6 +44,7 @@ def test_torque_is_tau_d_plus_pid_with_feedthrough():
     np.testing.assert_allclose(tau, tau_d + np.array([A[i][3][0, 0] * e[i] for i in range(2)]), rtol=1e-12)
     # after one sample: D e + C x[1], x[1] = B e
     sim = Simulator(ctrl, ctx)
+    sim.Initialize()
     sim.AdvanceTo(TS)
     tau1 = ctrl.GetOutputPort("motor_torque").Eval(ctx)
     expect = [(A[i][2] @ (A[i][1][:, 0] * e[i]) + A[i][3][0, 0] * e[i])[0] for i in range(2)]

@@ -1,0 +1,88 @@
+"""Figures of the experiments (Figs 7-9 and 12 of the paper), from the result dataclasses of
+:mod:`diagrams.experiments`. Matplotlib with the Agg backend; each function returns the figure
+and, given ``path``, saves it as PNG."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from diagrams.experiments import SETTLING_BAND, TRACKING_PARTS  # noqa: E402
+
+LABELS = {"preview_hinf": "preview H-inf", "inversion_based": "inversion-based (PID)"}
+
+
+def _save(fig, path):
+    if path is not None:
+        fig.savefig(path, dpi=120)
+    return fig
+
+
+def plot_motor_references(result, path=None):
+    """Fig. 7: the motor references theta_d of experiment 1 (j1 solid, j2 dashed)."""
+    fig, ax = plt.subplots(figsize=(7, 3))
+    log = result.log
+    for i, style in enumerate(("-", "--")):
+        ax.plot(log.times, log["theta_ref"][:, i], style, label=f"j{i + 1}")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("theta_d (rad)")
+    ax.legend()
+    ax.set_title("Experiment 1: motor references")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_tracking_errors(results, path=None):
+    """Fig. 8 / Fig. 11: motor tracking error e = theta_ref - theta per joint, one line per result
+    (labelled by controller and payload)."""
+    fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+    for r in results:
+        label = f"{LABELS.get(r.controller, r.controller)}, payload {r.payload:g} kg"
+        e = r.log.motor_error()
+        for i, ax in enumerate(axes):
+            ax.plot(r.log.times, e[:, i] * 1e3, lw=0.8, label=label)
+    for i, ax in enumerate(axes):
+        ax.set_ylabel(f"e_{i + 1} (mrad)")
+        for t0, t1 in TRACKING_PARTS.values():
+            ax.axvspan(t0, t1, color="0.95", zorder=0)
+    axes[-1].set_xlabel("t (s)")
+    axes[0].legend(fontsize=7)
+    axes[0].set_title("Experiment 1: motor tracking error")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_load_drop(results, path=None):
+    """Fig. 9: normalized tip vertical displacement after the load release, 5 % lines."""
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    for r in results:
+        ax.plot(r.times, r.normalized_displacement,
+                label=f"{LABELS.get(r.controller, r.controller)}, payload {r.payload:g} kg "
+                      f"(5 %: {r.settling_time:.3f} s)")
+    for y in (1 - SETTLING_BAND, 1 + SETTLING_BAND):
+        ax.axhline(y, color="k", lw=0.6, ls=":")
+    ax.set_xlabel("t - t_release (s)")
+    ax.set_ylabel("normalized displacement")
+    ax.legend(fontsize=7)
+    ax.set_title("Experiment 2: load drop")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_output_step(results, path=None):
+    """Fig. 12: measured motor angles minus reference after the 0.1 rad output step on joint 2."""
+    fig, axes = plt.subplots(2, 1, figsize=(7, 4.5), sharex=True)
+    for r in results:
+        label = (f"{LABELS.get(r.controller, r.controller)} (5 %: {r.settling_time:.3f} s, "
+                 f"overshoot {r.overshoot_percent:.1f} %)")
+        for i, ax in enumerate(axes):
+            ax.plot(r.times, r.deviation[:, i], label=label)
+    for i, ax in enumerate(axes):
+        ax.set_ylabel(f"theta_{i + 1} - theta_d (rad)")
+    axes[-1].set_xlabel("t - t_step (s)")
+    axes[1].legend(fontsize=7)
+    axes[0].set_title("Section V-C: 0.1 rad output step on joint 2")
+    fig.tight_layout()
+    return _save(fig, path)
