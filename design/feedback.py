@@ -20,7 +20,7 @@ import numpy as np
 
 from design.discretize import discretize_controller, zoh
 from design.hinf import Synthesis, four_block_plant, synthesize
-from design.lti import FrequencyEvaluator, freqresp
+from design.lti import FrequencyEvaluator, freqresp, minimal_balanced
 from design.margins import Margins, loop_margins
 from design.reduction import IsolatedController, Reduction, isolate_integrator, reduce_balanced
 from design.siso_model import SisoModel
@@ -99,6 +99,7 @@ def design_feedback(
             f"joint {model.joint} feedback design: {err} (k1={cfg.k1}, k2={cfg.k2}, k13={cfg.k13})"
         ) from err
     H = control.ss(syn.controller.A, syn.controller.B, syn.controller.C * sigma, syn.controller.D * sigma)
+    H = minimal_balanced(H)  # drops numerically non-minimal states (HSV < 1e-12 of the largest)
     iso = isolate_integrator(H, target=-cfg.eps_i * 2 * np.pi * cfg.w_i_hz)
     red = reduce_balanced(iso.rest, cfg.feedback_order - 1)
     Hc = IsolatedController(iso.integral_gain, 0.0, red.system).system()

@@ -127,6 +127,7 @@ def synthesize(
     tolerance: float = 0.01,
     verify_tolerance: float = 0.01,
     names=("W2", "measurement"),
+    balance: bool = True,
 ) -> Synthesis:
     """Suboptimal H-infinity controller with the smallest verified gamma (relative ``tolerance``).
 
@@ -146,6 +147,8 @@ def synthesize(
         A level gamma is achieved if the verified closed-loop norm <= gamma (1 + verify_tolerance).
     names : (str, str)
         Weight / signal names used in error messages for D12 and D21.
+    balance : bool
+        Re-balance P first (Gramian or diagonal scaling, :func:`design.lti.balanced_ss`).
 
     Raises
     ------
@@ -155,7 +158,8 @@ def synthesize(
     if P.isdtime(strict=True):
         raise ValueError("synthesize needs a continuous-time generalized plant")
     check_regularity(P, nmeas, ncon, names)
-    P = balanced_ss(P)
+    if balance:
+        P = balanced_ss(P)
     iters = 0
     best = None
     g = float(gamma_start)
@@ -304,4 +308,4 @@ def preview_plant(G, H, Dly, W1, W2) -> control.StateSpace:
     D[1, 0] = (W2.D @ Uw)[0, 0]
     D[1, 1] = W2.D[0, 0]
     D[2, 0] = 1.0
-    return balanced_ss(control.ss(A, B, C, D))
+    return control.ss(A, B, C, D)  # blocks already balanced; re-balancing the whole hurt sb10ad

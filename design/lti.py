@@ -104,6 +104,40 @@ def balanced_ss(sys) -> control.StateSpace:
     return control.ss(Ti @ A @ T, Ti @ B, C @ T, D, dt)
 
 
+def minimal_balanced(sys, rtol: float = 1e-12) -> control.StateSpace:
+    """Gramian-balanced realization of a stable system without its numerically non-minimal part.
+
+    States whose Hankel singular value is below ``rtol`` times the largest are removed (their
+    contribution to the transfer function is below 2 n rtol of its H-infinity norm, i.e. round-off);
+    needed for the sb10ad controllers, whose realizations mix poles from 1e-3 to 1e10 rad/s.
+    Unstable input raises ``ValueError``.
+    """
+    s = control.ss(sys)
+    if s.nstates == 0:
+        return s
+    discrete = s.isdtime(strict=True)
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (s.A, s.B, s.C, s.D))
+    ev = np.linalg.eigvals(A)
+    if (np.abs(ev).max() >= 1) if discrete else (ev.real.max() >= 0):
+        raise ValueError("minimal_balanced needs a stable system")
+    _, (sc, _) = sla.matrix_balance(A, permute=False, separate=True)
+    A, B, C = A * (1 / sc)[:, None] * sc[None, :], B / sc[:, None], C * sc[None, :]
+    if discrete:
+        P = sla.solve_discrete_lyapunov(A, B @ B.T)
+        Q = sla.solve_discrete_lyapunov(A.T, C.T @ C)
+    else:
+        P = sla.solve_continuous_lyapunov(A, -B @ B.T)
+        Q = sla.solve_continuous_lyapunov(A.T, -C.T @ C)
+    Lp = _psd_factor((P + P.T) / 2)
+    Lq = _psd_factor((Q + Q.T) / 2)
+    U, sv, Vt = np.linalg.svd(Lq.T @ Lp)
+    r = int(np.sum(sv > rtol * sv[0]))
+    s_half = np.diag(sv[:r] ** -0.5)
+    T = Lp @ Vt[:r].T @ s_half
+    Ti = s_half @ U[:, :r].T @ Lq.T
+    return control.ss(Ti @ A @ T, Ti @ B, C @ T, D, s.dt)
+
+
 def _balancing_transform(A, B, C, discrete):
     if discrete:
         P = sla.solve_discrete_lyapunov(A, B @ B.T)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
+from design.blas import single_threaded_blas
 from design.discretize import zoh
 from design.feedback import FeedbackDesign, design_feedback
 from design.margins import Margins
@@ -127,18 +128,19 @@ def design_controllers(
         raise ValueError(f"w_delta must be an {n}x{n} nested list")
     if isinstance(anticipation, bool) or not isinstance(anticipation, (int, np.integer)) or anticipation < 0:
         raise ValueError(f"anticipation must be an integer >= 0 samples, got {anticipation!r}")
-    joints = tuple(
-        design_joint(
-            G0,
-            w_delta[i][i],
-            _resonance_for(resonance_ranges, config.joints[i], i),
-            config.joints[i],
-            i,
-            config.sample_time,
-            int(anticipation),
+    with single_threaded_blas():
+        joints = tuple(
+            design_joint(
+                G0,
+                w_delta[i][i],
+                _resonance_for(resonance_ranges, config.joints[i], i),
+                config.joints[i],
+                i,
+                config.sample_time,
+                int(anticipation),
+            )
+            for i in range(n)
         )
-        for i in range(n)
-    )
     return ControllerDesign(
         sample_time=config.sample_time, anticipation_samples=int(anticipation), joints=joints, config=config
     )

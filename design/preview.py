@@ -23,6 +23,21 @@ from design.siso_model import SisoModel
 from design.weights import FeedforwardWeights, JointDesignConfig, feedforward_weights
 
 
+def hold_delay(tau: float) -> control.StateSpace:
+    """First-order Pade (1 - s tau/2)/(1 + s tau/2) of the delay e^{-s tau}; tau = 0 gives 1.
+
+    The zero-order hold of the sampled loop delays the plant input by Ts/2 on average; with
+    tau = Ts/2 in the feedforward plant, H_ff uses its preview to compensate it (without it the
+    continuous model-matching leaves a mismatch ~ w Ts/2, 2.5 % at 2 Hz).
+    """
+    if tau < 0:
+        raise ValueError(f"feedforward delay must be >= 0 s, got {tau}")
+    if tau == 0:
+        return control.ss([], [], [], [[1.0]])
+    a = 2.0 / tau
+    return control.ss([[-a]], [[np.sqrt(2 * a)]], [[np.sqrt(2 * a)]], [[-1.0]])
+
+
 @dataclass(frozen=True)
 class FeedforwardDesign:
     """One joint's preview feedforward: full continuous H_ff, its reduction, the discrete H_ff."""
@@ -65,7 +80,7 @@ def design_feedforward(
         Reduced order of H_ff (default ``cfg.feedforward_order``).
     """
     order = cfg.feedforward_order if order is None else int(order)
-    G = model.system(cfg.integrator_shift)
+    G = model.system(cfg.feedforward_shift) * hold_delay(cfg.feedforward_delay_samples * ts)
     Dly = delay_allpass(anticipation, ts)
     W = feedforward_weights(cfg, w_delta, notch)
     P = preview_plant(G, h_fb_full, Dly, W.w1, W.w2)

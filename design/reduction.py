@@ -52,7 +52,7 @@ def isolate_integrator(H: control.StateSpace, target: float) -> IsolatedControll
     target : float
         Expected location of the integral-action pole, rad/s (< 0): -eps_I w_I, the pole of the
         low-frequency weight that the optimal controller copies. The chosen pole must be real,
-        within a factor 2 of ``target`` and 1 % away from every other pole; otherwise
+        within a factor 10 of ``target`` and 1 % away from every other pole; otherwise
         ``ValueError`` (the weights gave no integral action).
     """
     H = balanced_ss(H)
@@ -60,10 +60,14 @@ def isolate_integrator(H: control.StateSpace, target: float) -> IsolatedControll
         raise ValueError(f"integrator target pole must be < 0 rad/s, got {target}")
     A, B, C, D = (np.asarray(m, dtype=float) for m in (H.A, H.B, H.C, H.D))
     ev = np.linalg.eigvals(A)
-    k = int(np.argmin(np.abs(ev - target)))
+    real = np.nonzero(np.abs(ev.imag) <= 1e-9 * np.maximum(1.0, np.abs(ev)))[0]
+    if real.size == 0:
+        raise ValueError("H_fb has no real pole to isolate")
+    dist = np.abs(np.log(np.abs(ev[real].real) + 1e-300) - np.log(-target))
+    k = int(real[np.argmin(dist)])
     lam = ev[k]
     others = np.delete(ev, k)
-    if abs(lam.imag) > 1e-9 * max(1.0, abs(lam)) or not (0.5 < lam.real / target < 2.0):
+    if not (0.1 < lam.real / target < 10.0):
         raise ValueError(
             f"H_fb has no real pole near {target:.4g} rad/s to isolate (nearest {lam:.4g}); "
             "the low-frequency weight W_I gave no integral action"

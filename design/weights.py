@@ -159,7 +159,15 @@ class JointDesignConfig:
     w_delta_corner_hz : float
         Corner of the zeros that make W_Delta biproper.
     integrator_shift : float
-        eps of the integrator shift 1/s -> 1/(s + eps) used for synthesis, rad/s.
+        eps of the integrator shift 1/s -> 1/(s + eps) used for the feedback synthesis, rad/s.
+        Must exceed the W_I pole eps_i w_I (otherwise the isolated loop has a slow unstable pole).
+    feedforward_shift : float
+        The same shift in the feedforward plant of Fig. 6 (rad/s, >= 0). 0 keeps the exact
+        integrator: the feedforward inverts G~_0i, and any shift eps costs an error ~ eps/w in
+        the low-frequency match.
+    feedforward_delay_samples : float
+        Input delay (samples, >= 0, first-order Pade) added to G~_0i in the feedforward plant to
+        model the zero-order hold (0.5 = its mean delay Ts/2).
     feedback_order, feedforward_order : int
         Orders of the reduced H_fb (integrator included) and H_ff.
     gamma_tolerance : float
@@ -185,6 +193,8 @@ class JointDesignConfig:
     eps10: float = 1e-4
     w_delta_corner_hz: float = 200.0
     integrator_shift: float = 1e-3
+    feedforward_shift: float = 0.0
+    feedforward_delay_samples: float = 0.5
     feedback_order: int = 8
     feedforward_order: int = 16
     gamma_tolerance: float = 0.01
@@ -195,6 +205,9 @@ class JointDesignConfig:
             if f.type == "int" or f.name in ("notch_resonance", "feedback_order", "feedforward_order"):
                 if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
                     raise TypeError(f"JointDesignConfig.{f.name} must be an int, got {v!r}")
+            elif f.name in ("feedforward_shift", "feedforward_delay_samples"):
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+                    raise ValueError(f"JointDesignConfig.{f.name} must be finite and >= 0, got {v!r}")
             else:
                 if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
                     raise ValueError(f"JointDesignConfig.{f.name} must be a finite number > 0, got {v!r}")
@@ -211,7 +224,7 @@ class JointDesignConfig:
 
 
 def _default_joints() -> tuple:
-    return (JointDesignConfig(), JointDesignConfig())
+    return default_config(2).joints
 
 
 @dataclass(frozen=True)
@@ -265,12 +278,43 @@ class DesignConfig:
             return cls.from_dict(json.load(fh), n=n)
 
 
+JOINT_1_DEFAULTS = dict(
+    k1=0.3,
+    k2=1.0,
+    k13=0.3,
+    w_i_hz=20.0,
+    eps_i=1e-5,
+    integrator_shift=0.01,
+    k1_ff=3.0,
+    big_k10=2.0,
+    w_c1_hz=100.0,
+    eps10=1e-4,
+    feedforward_order=16,
+)
+"""Default weights of joint 1 (shoulder), chosen on the default arm (docs/design.md)."""
+
+JOINT_2_DEFAULTS = dict(
+    k1=0.3,
+    k2=0.3,
+    k13=1.0,
+    w_i_hz=25.0,
+    eps_i=1e-5,
+    integrator_shift=0.01,
+    k1_ff=3.0,
+    big_k10=2.0,
+    w_c1_hz=100.0,
+    eps10=1e-4,
+    feedforward_order=20,
+)
+"""Default weights of joint 2 (elbow); its second resonance (20-28 Hz) sits at the crossover."""
+
+
 def default_config(n: int = 2) -> DesignConfig:
     """The documented defaults (docs/design.md) for an n-joint arm; joints beyond 2 copy joint 2."""
     if n < 1:
         raise ValueError(f"n must be >= 1, got {n}")
-    j1 = JointDesignConfig()
-    j2 = JointDesignConfig()
+    j1 = JointDesignConfig(**JOINT_1_DEFAULTS)
+    j2 = JointDesignConfig(**JOINT_2_DEFAULTS)
     joints = (j1, j2) + (j2,) * max(0, n - 2)
     return DesignConfig(joints=joints[:n])
 

@@ -1,0 +1,51 @@
+"""Single-threaded BLAS for the small dense problems of the synthesis.
+
+The Riccati solvers of SLICOT (slycot's bundled OpenBLAS) work on 20-80 state matrices; OpenBLAS
+threading on them costs more than it gains (measured: sb10ad on a 35-state plant takes 0.23 s with
+2 threads and 0.014 s with 1). :func:`single_threaded_blas` sets every loaded OpenBLAS (numpy's,
+scipy's, slycot's) to one thread inside the block and restores the previous count after; without
+an OpenBLAS it does nothing.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import re
+from contextlib import contextmanager
+
+_NAMES = ("scipy_openblas_set_num_threads64_", "scipy_openblas_set_num_threads", "openblas_set_num_threads")
+_GET = ("scipy_openblas_get_num_threads64_", "scipy_openblas_get_num_threads", "openblas_get_num_threads")
+
+
+def _handles():
+    try:
+        with open("/proc/self/maps") as fh:
+            paths = set(re.findall(r"(/\S*openblas\S*\.so\S*)", fh.read()))
+    except OSError:
+        return []
+    out = []
+    for p in sorted(paths):
+        try:
+            lib = ctypes.CDLL(p)
+        except OSError:
+            continue
+        for s, g in zip(_NAMES, _GET, strict=True):
+            if hasattr(lib, s) and hasattr(lib, g):
+                out.append((getattr(lib, s), getattr(lib, g)))
+                break
+    return out
+
+
+@contextmanager
+def single_threaded_blas():
+    """Context manager: OpenBLAS limited to one thread inside the block."""
+    handles = _handles()
+    previous = []
+    for set_n, get_n in handles:
+        previous.append(int(get_n()))
+        set_n(1)
+    try:
+        yield
+    finally:
+        for (set_n, _), n in zip(handles, previous, strict=True):
+            set_n(n)
