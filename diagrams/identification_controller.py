@@ -117,32 +117,30 @@ class IdentificationController(LeafSystem):
 
     def _update(self, context, discrete_state):
         n = self._n
-        x = context.get_discrete_state(self._xd).value()
+        x = context.get_discrete_state(self._xd).value().tolist()
         k = int(round(x[0])) + 1
         if k >= self._n_samples:
             raise RuntimeError(
                 f"IdentificationController: sample {k} beyond the {self._n_samples}-sample tables"
             )
-        s = context.get_numeric_parameter(0).get_value()
-        ref = context.get_numeric_parameter(1).get_value()
-        noise = context.get_numeric_parameter(2).get_value()
-        theta = self._theta.Eval(context)
+        s = context.get_numeric_parameter(0).get_value().tolist()
+        ref = context.get_numeric_parameter(1).get_value()[k * n:(k + 1) * n].tolist()
+        noise = context.get_numeric_parameter(2).get_value()[k * n:(k + 1) * n].tolist()
+        theta = self._theta.Eval(context).tolist()
         quantum = s[4 * n]
+        kd_scale = 0.0 if k == 0 else 1.0 / self._ts  # no previous error at the first sample: no kick
         new = [float(k)] + [0.0] * (4 * n)
-        ts = self._ts
         for i in range(n):
-            th = float(theta[i])
+            th = theta[i]
             if quantum > 0:
                 th = quantum * math.floor(th / quantum + 0.5)
-            th += noise[k * n + i]
-            r = ref[k * n + i]
+            th += noise[i]
+            r = ref[i]
             e = s[i] + r - th
-            u = s[n + i] + s[2 * n + i] * e + s[3 * n + i] * (e - x[1 + 3 * n + i]) / ts
-            if k == 0:  # no previous error at the first sample: no derivative kick
-                u = s[n + i] + s[2 * n + i] * e
             new[1 + i] = r
             new[1 + n + i] = th
-            new[1 + 2 * n + i] = u
+            de = (e - x[1 + 3 * n + i]) * kd_scale
+            new[1 + 2 * n + i] = s[n + i] + s[2 * n + i] * e + s[3 * n + i] * de
             new[1 + 3 * n + i] = e
         discrete_state.get_mutable_vector(self._xd).SetFromVector(new)
 
