@@ -232,3 +232,42 @@ def output_step_experiment(controller, plant_params=None, estimate=None, **kw) -
     plant_params = assist_arm() if plant_params is None else plant_params
     loop = build_output_step_loop(controller, plant_params, estimate)
     return run_output_step(loop, plant_params, **kw)
+
+
+@dataclass(frozen=True)
+class PayloadTargets:
+    """Issue 5's experiment-1 targets with a 1 kg payload, per joint.
+
+    ``payload_ratio[i]`` = preview max|e| (1 kg) / preview max|e| (0 kg) over the whole motion
+    (target <= 1.3, the paper's Fig. 8 robustness); ``versus_inversion[i]`` = preview max|e| /
+    inversion-based max|e|, both with 1 kg, on the high-frequency part (target <= 0.5).
+    """
+
+    payload_ratio: tuple[float, ...]
+    versus_inversion: tuple[float, ...]
+
+    @property
+    def met(self) -> bool:
+        return all(r <= 1.3 for r in self.payload_ratio) and all(r <= 0.5 for r in self.versus_inversion)
+
+    def summary(self) -> str:
+        pr = ", ".join(f"{r:.2f}" for r in self.payload_ratio)
+        vi = ", ".join(f"{r:.2f}" for r in self.versus_inversion)
+        return (f"preview max|e| 1 kg / 0 kg per joint: {pr} (target <= 1.3); preview / inversion-based "
+                f"max|e| with 1 kg, high-frequency part: {vi} (target <= 0.5); met: {self.met}")
+
+
+def payload_targets(preview_nominal: TrackingResult, preview_payload: TrackingResult,
+                    inversion_payload: TrackingResult) -> PayloadTargets:
+    """Compute :class:`PayloadTargets` from three experiment-1 results."""
+    for name, r, kind in (("preview_nominal", preview_nominal, "preview_hinf"),
+                          ("preview_payload", preview_payload, "preview_hinf"),
+                          ("inversion_payload", inversion_payload, "inversion_based")):
+        if r.controller != kind:
+            raise ValueError(f"{name} must be a {kind} result, got {r.controller}")
+    pairs = zip(preview_payload.metrics["all"], preview_nominal.metrics["all"], strict=True)
+    ratio = tuple(p.max_abs_error / q.max_abs_error for p, q in pairs)
+    versus = tuple(p.max_abs_error / q.max_abs_error
+                   for p, q in zip(preview_payload.metrics["high"], inversion_payload.metrics["high"],
+                                   strict=True))
+    return PayloadTargets(ratio, versus)

@@ -103,3 +103,22 @@ def predicted_error(design, G_sd: control.StateSpace, theta_ahead_deviation) -> 
     E = preview_error_system(design, G_sd)
     resp = control.forced_response(E, T=np.arange(u.shape[0]) * design.sample_time, U=u.T)
     return np.atleast_2d(resp.outputs).T
+
+
+def input_disturbance_residual(design, G_sd: control.StateSpace, horizon: float = 20.0) -> np.ndarray:
+    """|e(horizon)| / max|e| per joint for a unit step on the input u of joint i (linear loop).
+
+    Integral action in H_fb drives it to ~0; a value near 1 means a constant torque disturbance
+    (experiment 2's load drop) leaves a permanent motor error.
+    """
+    ts = design.sample_time
+    n = len(design.joints)
+    H_fb = _diag([j.feedback for j in design.joints], ts)
+    SG = control.feedback(G_sd, H_fb, sign=-1)  # u-disturbance -> theta
+    T = np.arange(int(round(horizon / ts)) + 1) * ts
+    out = np.zeros(n)
+    for i in range(n):
+        y = np.atleast_2d(control.step_response(SG, T=T, input=i).outputs)
+        y = y.reshape(n, -1)[i]
+        out[i] = abs(y[-1]) / max(np.max(np.abs(y)), 1e-300)
+    return out
