@@ -55,6 +55,48 @@ def mimo_response(sys_d: control.StateSpace, omega) -> np.ndarray:
     return np.moveaxis(np.asarray(sys_d(z)).reshape(sys_d.noutputs, sys_d.ninputs, -1), -1, 0)
 
 
+@dataclass(frozen=True)
+class PortableJoint:
+    """One joint's discrete controllers as (A, B, C, D) arrays: picklable, unlike control.StateSpace."""
+
+    feedback: tuple
+    feedforward: tuple
+
+
+@dataclass(frozen=True)
+class PortableDesign:
+    """The closed-loop interface of a ControllerDesign (Ts, Na, per-joint H_fb and H_ff) in arrays.
+
+    python-control 0.10's StateSpace objects do not pickle (they hold a lambda), so campaigns send
+    this to worker processes; :meth:`restore` gives back an object with the ControllerDesign
+    interface (``sample_time``, ``anticipation_samples``, ``joints[i].feedback / .feedforward``).
+    """
+
+    sample_time: float
+    anticipation_samples: int
+    joints: tuple
+
+    @classmethod
+    def of(cls, design) -> PortableDesign:
+        if isinstance(design, PortableDesign):
+            return design
+
+        def arrays(sys):
+            sys = control.ss(sys)
+            return tuple(np.array(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
+
+        return cls(float(design.sample_time), int(design.anticipation_samples),
+                   tuple(PortableJoint(arrays(j.feedback), arrays(j.feedforward)) for j in design.joints))
+
+    def restore(self):
+        from types import SimpleNamespace
+
+        ts = self.sample_time
+        joints = tuple(SimpleNamespace(feedback=control.ss(*j.feedback, ts),
+                                       feedforward=control.ss(*j.feedforward, ts)) for j in self.joints)
+        return SimpleNamespace(sample_time=ts, anticipation_samples=self.anticipation_samples, joints=joints)
+
+
 def block_diagonal(siso: list) -> control.StateSpace:
     """diag(H_1, ..., H_n) of discrete SISO state-space systems with a common dt."""
     return control.append(*[control.ss(h) for h in siso])
@@ -139,6 +181,9 @@ class SensitivityStudy:
     """
 
     def __init__(self, design, pid, nominal: ArmParameters, q0=(0.0, 0.0), omega=None):
+        self._args = (PortableDesign.of(design), pid, nominal, tuple(np.asarray(q0, dtype=float)),
+                      None if omega is None else np.asarray(omega, dtype=float))
+        design = self._args[0].restore()
         ts = float(design.sample_time)
         if abs(pid.sample_time - ts) > 1e-15:
             raise ValueError(f"PID sample time {pid.sample_time} s differs from the design's {ts} s")
@@ -155,6 +200,10 @@ class SensitivityStudy:
         self._r = mimo_response(self.R, self.omega)
         gp0 = control.c2d(torque_to_motor_angle(nominal, self.q0), ts, method="zoh")
         self._gp0_inv = np.linalg.inv(mimo_response(gp0, self.omega))
+
+    def __reduce__(self):
+        # rebuilt from picklable arguments in worker processes (StateSpace does not pickle)
+        return (SensitivityStudy, self._args)
 
     def plants(self, plant_params: ArmParameters):
         """(G, G') of the set: ZOH-discretized Sigma and Sigma' about q_0."""

@@ -1,0 +1,177 @@
+"""Monte Carlo robustness comparison of Section V: Table II (frequency domain) and Figs 11-12 (time).
+
+Both studies map a picklable callable over parameter sets from
+:func:`systems.uncertain_parameters.sample_parameter_sets` with :func:`diagrams.campaign.run_campaign`,
+so they run on a process pool, on threads or on a Dask cluster with identical results.
+
+* :class:`~diagrams.sensitivity_comparison.SensitivityStudy` (eqs (28)-(31)) evaluates one set in
+  ~15 ms; :func:`table_ii` summarizes 100 of them as the paper's Table II.
+* :class:`TimeDomainStudy` runs experiment 1 (tracking) and the Section V-C output step on the
+  nonlinear arm for both controllers. Each worker process builds the four closed-loop diagrams
+  once (a per-process memo keyed by the study's token) and then only changes the plant
+  parameters in the Context for each set.
+"""
+
+from __future__ import annotations
+
+import uuid
+from dataclasses import dataclass
+
+import numpy as np
+
+from diagrams.experiments import (
+    TRACKING_PARTS,
+    build_output_step_loop,
+    build_tracking_loop,
+    run_output_step,
+    run_tracking,
+)
+from diagrams.sensitivity_comparison import PortableDesign
+from systems.arm_parameters import ArmParameters
+
+METHODS = ("inversion_based", "preview_hinf")
+PAPER_TABLE_II = {
+    "inversion_based": {"S_max_db": 12.35, "T_max_db": 20.08},
+    "preview_hinf": {"S_max_db": 7.02, "T_max_db": 8.46},
+}
+"""Table II of the paper: worst |S|max and |T|max (dB) over 100 uncertain sets."""
+
+_LOOPS: dict[str, dict] = {}  # per-process memo of built diagrams, keyed by TimeDomainStudy.token
+
+
+@dataclass(frozen=True)
+class TableII:
+    """|S|max and |T|max (dB) per method over the sets: worst, median, best, spread (max - min)."""
+
+    rows: dict
+    sets: int
+    failed: int
+
+    @property
+    def advantage_db(self) -> dict:
+        """Worst-case |S|max and |T|max of the inversion-based minus those of the preview H-inf."""
+        inv, pre = self.rows["inversion_based"], self.rows["preview_hinf"]
+        return {"S": inv["S_max_db"]["worst"] - pre["S_max_db"]["worst"],
+                "T": inv["T_max_db"]["worst"] - pre["T_max_db"]["worst"]}
+
+
+def table_ii(results, failed: int = 0) -> TableII:
+    """Summarize :class:`~diagrams.sensitivity_comparison.SensitivityResult` objects (Table II)."""
+    results = list(results)
+    if not results:
+        raise ValueError("table_ii needs at least one successful set")
+    rows = {}
+    columns = (("inversion_based", "s1_peak_db", "t1_peak_db"), ("preview_hinf", "s2_peak_db", "t2_peak_db"))
+    for method, s, t in columns:
+        row = {}
+        for key, attr in (("S_max_db", s), ("T_max_db", t)):
+            v = np.array([getattr(r, attr) for r in results])
+            row[key] = {"worst": float(v.max()), "median": float(np.median(v)), "best": float(v.min()),
+                        "spread": float(v.max() - v.min()), "unstable_sets": int(np.sum(~np.isfinite(v)))}
+        rows[method] = row
+    return TableII(rows, len(results), failed)
+
+
+@dataclass(frozen=True)
+class TimeDomainOutcome:
+    """One set's time-domain results for both methods.
+
+    Attributes
+    ----------
+    payload : float
+        The set's tip payload, kg.
+    tracking : dict
+        method -> part (``low``, ``high``, ``all``) -> list per joint of (max |e|, RMS e) in rad.
+    step_settling_s, step_overshoot_percent : dict
+        method -> 5 % settling time (s) and overshoot of the Section V-C output step.
+    tracking_times, step_times : ndarray
+        Sample times (s) of the stored, decimated series.
+    tracking_error, step_motor_deviation : dict
+        method -> (N, n) motor tracking error (rad) and measured motor deviation after the step (rad).
+    """
+
+    payload: float
+    tracking: dict
+    step_settling_s: dict
+    step_overshoot_percent: dict
+    tracking_times: np.ndarray
+    step_times: np.ndarray
+    tracking_error: dict
+    step_motor_deviation: dict
+
+
+class TimeDomainStudy:
+    """Experiment 1 and the Section V-C output step for one parameter set, both controllers.
+
+    Parameters
+    ----------
+    design : design.pipeline.ControllerDesign
+        Preview H-infinity controllers.
+    pid : diagrams.pid_tuning.PidDesign
+        Inversion-based controller.
+    nominal : ArmParameters
+        The estimated arm (controllers, compensator, inverse model).
+    decimate : int
+        Keep every ``decimate``-th sample of the stored series (figures only; metrics use all).
+    """
+
+    def __init__(self, design, pid, nominal: ArmParameters, decimate: int = 5):
+        if int(decimate) < 1:
+            raise ValueError(f"decimate must be >= 1, got {decimate}")
+        # arrays, not control.StateSpace: the study is sent to worker processes
+        self.design = PortableDesign.of(design)
+        self.pid, self.nominal, self.decimate = pid, nominal, int(decimate)
+        self.token = uuid.uuid4().hex
+
+    def loops(self) -> dict:
+        """The four closed loops, built once per process."""
+        if self.token not in _LOOPS:
+            ctl = {"inversion_based": self.pid, "preview_hinf": self.design.restore()}
+            _LOOPS[self.token] = {
+                m: (build_tracking_loop(ctl[m], self.nominal, self.nominal),
+                    build_output_step_loop(ctl[m], self.nominal, self.nominal))
+                for m in METHODS
+            }
+        return _LOOPS[self.token]
+
+    def __call__(self, plant_params: ArmParameters) -> TimeDomainOutcome:
+        tracking, settle, over, err, dev = {}, {}, {}, {}, {}
+        t_track = t_step = None
+        k = self.decimate
+        for method, (track_loop, step_loop) in self.loops().items():
+            tr = run_tracking(track_loop, plant_params)
+            tracking[method] = {part: [(m.max_abs_error, m.rms_error) for m in tr.metrics[part]]
+                                for part in (*TRACKING_PARTS, "all")}
+            err[method] = tr.log.motor_error()[::k]
+            t_track = tr.log.times[::k]
+            st = run_output_step(step_loop, plant_params)
+            settle[method] = st.settling_time
+            over[method] = st.overshoot_percent
+            dev[method] = st.deviation[::k]
+            t_step = st.times[::k]
+        return TimeDomainOutcome(plant_params.payload, tracking, settle, over, t_track, t_step, err, dev)
+
+
+def time_domain_summary(outcomes) -> dict:
+    """Median and worst over sets of max |e| and RMS e per method, part and joint; settling stats."""
+    outcomes = list(outcomes)
+    if not outcomes:
+        raise ValueError("time_domain_summary needs at least one successful set")
+    out = {}
+    for method in METHODS:
+        parts = {}
+        for part in outcomes[0].tracking[method]:
+            a = np.array([o.tracking[method][part] for o in outcomes])  # sets x joints x (max, rms)
+            parts[part] = {
+                "max_abs_error_median": np.median(a[:, :, 0], axis=0).tolist(),
+                "max_abs_error_worst": a[:, :, 0].max(axis=0).tolist(),
+                "rms_error_median": np.median(a[:, :, 1], axis=0).tolist(),
+                "rms_error_worst": a[:, :, 1].max(axis=0).tolist(),
+            }
+        s = np.array([o.step_settling_s[method] for o in outcomes])
+        ov = np.array([o.step_overshoot_percent[method] for o in outcomes])
+        out[method] = {"tracking": parts,
+                       "step_settling_s": {"median": float(np.median(s)), "worst": float(s.max()),
+                                           "within_1s": int(np.sum(s <= 1.0)), "sets": int(s.size)},
+                       "step_overshoot_percent": {"median": float(np.median(ov)), "worst": float(ov.max())}}
+    return out

@@ -1,0 +1,46 @@
+"""Section V campaigns: Table II summary, time-domain study through the campaign runner."""
+
+from concurrent.futures import ThreadPoolExecutor
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from diagrams.campaign import run_campaign
+from diagrams.monte_carlo import TimeDomainStudy, table_ii, time_domain_summary
+from diagrams.pid_tuning import tune_pid
+from systems.arm_parameters import assist_arm
+from systems.uncertain_parameters import sample_parameter_sets
+from tests.support.fixture_design import fixture_design
+
+
+def test_table_ii_summarizes_worst_median_spread_and_advantage():
+    res = [SimpleNamespace(s1_peak_db=a, t1_peak_db=a + 5, s2_peak_db=b, t2_peak_db=b + 1)
+           for a, b in ((10.0, 4.0), (12.0, 6.0), (11.0, np.inf))]
+    t = table_ii(res)
+    inv, pre = t.rows["inversion_based"], t.rows["preview_hinf"]
+    assert inv["S_max_db"] == {"worst": 12.0, "median": 11.0, "best": 10.0, "spread": 2.0, "unstable_sets": 0}
+    assert pre["S_max_db"]["worst"] == np.inf and pre["S_max_db"]["unstable_sets"] == 1
+    assert inv["T_max_db"]["worst"] == 17.0
+    assert t.advantage_db["S"] == -np.inf  # an unstable preview set destroys the advantage
+    with pytest.raises(ValueError, match="at least one"):
+        table_ii([])
+
+
+@pytest.mark.slow
+def test_time_domain_study_is_the_same_in_a_process_pool_and_in_process():
+    nominal = assist_arm()
+    study = TimeDomainStudy(fixture_design(), tune_pid(nominal), nominal, decimate=10)
+    sets = sample_parameter_sets(nominal, 2, seed=5)
+    with ThreadPoolExecutor(1) as ex:
+        local = run_campaign(study, sets, ex, progress=False)
+    pooled = run_campaign(study, sets, max_workers=2, progress=False)
+    assert not local.failures and not pooled.failures
+    for a, b in zip(local.results, pooled.results, strict=True):
+        assert a.tracking == b.tracking and a.step_settling_s == b.step_settling_s
+        np.testing.assert_array_equal(a.tracking_error["preview_hinf"], b.tracking_error["preview_hinf"])
+    summary = time_domain_summary(local.results)
+    for method in ("inversion_based", "preview_hinf"):
+        worst = summary[method]["tracking"]["all"]["max_abs_error_worst"]
+        assert len(worst) == 2 and all(0 < w < 0.5 for w in worst)  # tracked, not diverged
+        assert summary[method]["step_settling_s"]["sets"] == 2
