@@ -2,11 +2,16 @@
 
 from concurrent.futures import ThreadPoolExecutor
 
+import numpy as np
 import pytest
 
 from diagrams.campaign import run_campaign
+from diagrams.pid_tuning import tune_pid
+from diagrams.sensitivity_comparison import SensitivityStudy
 from systems.arm_parameters import assist_arm
+from systems.uncertain_parameters import sample_parameter_sets
 from tests.support.campaign_tasks import first_resonance_or_fail, noisy_sum
+from tests.support.fixture_design import fixture_design
 
 
 def test_a_failing_set_does_not_abort_the_campaign():
@@ -30,13 +35,20 @@ def test_process_pool_equals_in_process_run():
 
 
 @pytest.mark.slow
-def test_dask_local_cluster_equals_local_run():
+def test_dask_local_cluster_equals_local_run_bit_for_bit():
+    """The Table II campaign (eqs (28)-(31) per set) on a Dask LocalCluster over loopback."""
     import distributed  # in the dev extra, so CI always runs the Dask path
-    seeds = list(range(8))
+
+    nominal = assist_arm()
+    study = SensitivityStudy(fixture_design(), tune_pid(nominal), nominal, omega=np.logspace(-1, 2.8, 300))
+    sets = sample_parameter_sets(nominal, 4, seed=9)
     with ThreadPoolExecutor(1) as ex:
-        local = run_campaign(noisy_sum, seeds, ex, progress=False)
+        local = run_campaign(study.evaluate, sets, ex, progress=False)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1",
                                   dashboard_address=None, processes=True) as cluster, \
             distributed.Client(cluster) as client:
-        remote = run_campaign(noisy_sum, seeds, client.get_executor(), progress=False)
-    assert remote.results == local.results
+        remote = run_campaign(study.evaluate, sets, client.get_executor(), progress=False)
+    assert not local.failures and not remote.failures
+    for a, b in zip(local.results, remote.results, strict=True):
+        for name in ("sigma_s1", "sigma_t1", "sigma_s2", "sigma_t2"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
