@@ -1,0 +1,134 @@
+"""``elastic-hinf simulate DESIGN.json --out DIR [--arm ARM.json] [--experiments 1,2,3]``.
+
+Checks a controller file (issue 4) on the nonlinear arm before it touches hardware: experiments
+1 (tracking, with and without a 1 kg payload unknown to the controllers), 2 (load drop, nominal
+and with a 1 kg payload that stays on) and 3 (Section V-C 0.1 rad output step on joint 2), with
+the preview H-infinity controller of the file and, for comparison, the inversion-based controller
+(PID tuned on the arm as :mod:`diagrams.pid_tuning` says; its margins are printed beside
+Table I). Writes DIR/metrics.json, DIR/figures/*.png and DIR/diagrams/*.dot (Graphviz; PNG too
+when ``dot`` is installed).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict
+from pathlib import Path
+
+from diagrams.experiment_plots import (
+    plot_load_drop,
+    plot_motor_references,
+    plot_output_step,
+    plot_tracking_errors,
+)
+from diagrams.experiments import (
+    build_load_drop_loop,
+    build_output_step_loop,
+    build_tracking_loop,
+    payload_targets,
+    run_load_drop,
+    run_output_step,
+    run_tracking,
+)
+from diagrams.graphviz import write_diagram_graphviz
+from diagrams.pid_tuning import pid_margins, tune_pid
+from systems.arm_parameters import ArmParameters, assist_arm
+
+PAPER_TABLE_I = {  # PM deg, w_c Hz, GM dB, M_tau samples, |S_y|max dB, |T_y|max dB
+    "Joint 1": (71.3, 26.7, 8.37, 1.9, 4.89, 0.0),
+    "Joint 2": (65.9, 31.7, 9.09, 1.5, 4.96, 0.20),
+}
+
+
+def register(sub) -> None:
+    p = sub.add_parser("simulate", help="run experiments 1-3 with a controller file on the nonlinear arm")
+    p.add_argument("design", type=Path, help="controller file (elastic-hinf design)")
+    p.add_argument("--out", required=True, type=Path, help="output folder")
+    p.add_argument("--arm", type=Path, help="ArmParameters JSON (default: the built-in arm)")
+    p.add_argument("--experiments", default="1,2,3", help="comma-separated subset of 1,2,3 (default all)")
+    p.set_defaults(func=run)
+
+
+def _parse_experiments(text: str) -> list[int]:
+    try:
+        chosen = sorted({int(x) for x in text.split(",") if x.strip()})
+    except ValueError as err:
+        raise ValueError(f"--experiments must be a comma-separated subset of 1,2,3, got {text!r}") from err
+    if not chosen or any(x not in (1, 2, 3) for x in chosen):
+        raise ValueError(f"--experiments must be a comma-separated subset of 1,2,3, got {text!r}")
+    return chosen
+
+
+def run(args) -> int:
+    from design.controller_file import load_controllers  # issue 4's loader
+
+    experiments = _parse_experiments(args.experiments)
+    design = load_controllers(args.design)
+    arm = ArmParameters.load(args.arm) if args.arm else assist_arm()
+    pid = tune_pid(arm, sample_time=design.sample_time)
+    out = args.out
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    metrics: dict = {"pid_gains": [asdict(g) for g in pid.gains]}
+    print("inversion-based PID R(z) margins beside Table I (ours | paper's H_fb):")
+    print(f"{'':8} {'PM deg':>8} {'wc Hz':>7} {'GM dB':>7} {'Mtau':>6} {'|S|dB':>6} {'|T|dB':>6}")
+    margins = pid_margins(pid, arm)
+    for i, m in enumerate(margins):
+        name = f"Joint {i + 1}"
+        ours = (m.phase_margin_deg, m.crossover_hz, m.gain_margin_db, m.delay_margin_samples,
+                m.max_sensitivity_db, m.max_complementary_db)
+        print(f"{name:8} " + " ".join(f"{v:7.2f}" for v in ours)
+              + "  | " + " ".join(f"{v:.2f}" for v in PAPER_TABLE_I.get(name, ())))
+    metrics["pid_margins"] = [{k: float(v) for k, v in asdict(m).items()} for m in margins]
+    controllers = {"preview_hinf": design, "inversion_based": pid}
+    for kind, ctrl in controllers.items():
+        write_diagram_graphviz(build_tracking_loop(ctrl, arm).diagram, out / "diagrams" / f"{kind}_loop")
+    if 1 in experiments:
+        results = {}
+        for kind, ctrl in controllers.items():
+            loop = build_tracking_loop(ctrl, arm)
+            for payload in (0.0, 1.0):
+                r = run_tracking(loop, arm.with_payload(payload))
+                results[(kind, payload)] = r
+                for part, rows in r.metrics.items():
+                    for i, m in enumerate(rows):
+                        print(f"exp 1 {kind:16} payload {payload:g} kg {part:4} j{i + 1}: max|e| "
+                              f"{m.max_abs_error:.3e} rad, RMS {m.rms_error:.3e} rad, max|tau| "
+                              f"{m.max_abs_torque:.1f} N m")
+        metrics["experiment_1"] = {f"{k}_{p:g}kg": {part: [asdict(m) for m in rows]
+                                                    for part, rows in r.metrics.items()}
+                                   for (k, p), r in results.items()}
+        targets = payload_targets(results[("preview_hinf", 0.0)], results[("preview_hinf", 1.0)],
+                                  results[("inversion_based", 1.0)])
+        print("targets:", targets.summary())
+        metrics["experiment_1_targets"] = {**asdict(targets), "met": targets.met}
+        plot_motor_references(results[("preview_hinf", 0.0)], out / "figures" / "fig7_motor_references.png")
+        plot_tracking_errors([results[("preview_hinf", 0.0)], results[("preview_hinf", 1.0)]],
+                             out / "figures" / "fig8_tracking_error_preview.png")
+        plot_tracking_errors(list(results.values()), out / "figures" / "fig11_tracking_error_both.png")
+    if 2 in experiments:
+        drops = []
+        for kind, ctrl in controllers.items():
+            loop = build_load_drop_loop(ctrl, arm)
+            for payload in (0.0, 1.0):
+                r = run_load_drop(loop, arm.with_payload(payload))
+                drops.append(r)
+                print(f"exp 2 {kind:16} payload {payload:g} kg: 5 % settling {r.settling_time:.3f} s, "
+                      f"final tip displacement {r.final_displacement * 1e3:.2f} mm")
+        metrics["experiment_2"] = [{"controller": r.controller, "payload": r.payload,
+                                    "settling_time": r.settling_time,
+                                    "final_displacement": r.final_displacement} for r in drops]
+        plot_load_drop(drops, out / "figures" / "fig9_load_drop.png")
+    if 3 in experiments:
+        steps = []
+        for kind, ctrl in controllers.items():
+            r = run_output_step(build_output_step_loop(ctrl, arm), arm)
+            steps.append(r)
+            print(f"exp 3 {kind:16}: 5 % settling {r.settling_time:.3f} s, overshoot "
+                  f"{r.overshoot_percent:.1f} %, peak on joint 1 {r.peak_other_joint:.2e} rad")
+        metrics["experiment_3"] = [{"controller": r.controller, "settling_time": r.settling_time,
+                                    "overshoot_percent": r.overshoot_percent,
+                                    "peak_other_joint": r.peak_other_joint} for r in steps]
+        plot_output_step(steps, out / "figures" / "fig12_output_step.png")
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=float))
+    print(f"wrote {out / 'metrics.json'}, {out / 'figures'}, {out / 'diagrams'}")
+    return 0

@@ -1,0 +1,47 @@
+"""``elastic-hinf simulate`` on a controller file (the TEST-ONLY fixture design written in the
+issue-4 format)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from diagrams.cli import main
+from tests.support.fixture_design import fixture_design
+
+
+def _write_controller_file(path):
+    des = fixture_design()
+
+    def mats(s):
+        return {k: np.asarray(getattr(s, k), dtype=float).tolist() for k in "ABCD"}
+
+    doc = {"format": "elastic-hinf/controller", "version": 1, "sample_time": des.sample_time,
+           "anticipation_samples": des.anticipation_samples,
+           "law": "u = H_fb (theta_ref - theta) + H_ff theta_ahead; theta_ref = theta_ahead delayed by "
+                  "anticipation_samples",
+           "joints": [{"feedback": mats(j.feedback), "feedforward": mats(j.feedforward), "margins": {},
+                       "gamma": {}, "weights": {}} for j in des.joints]}
+    path.write_text(json.dumps(doc))
+
+
+def test_simulate_writes_metrics_figures_and_diagrams(tmp_path, capsys):
+    pytest.importorskip("design.controller_file")
+    design = tmp_path / "design.json"
+    _write_controller_file(design)
+    out = tmp_path / "out"
+    assert main(["simulate", str(design), "--out", str(out), "--experiments", "3"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert {r["controller"] for r in metrics["experiment_3"]} == {"preview_hinf", "inversion_based"}
+    assert all(0.0 < r["settling_time"] < 2.0 for r in metrics["experiment_3"])
+    assert (out / "figures" / "fig12_output_step.png").stat().st_size > 10_000
+    assert "preview_controller" in (out / "diagrams" / "preview_hinf_loop.dot").read_text()
+    assert "Joint 1" in capsys.readouterr().out
+
+
+def test_simulate_rejects_bad_experiment_list(tmp_path, capsys):
+    pytest.importorskip("design.controller_file")
+    design = tmp_path / "design.json"
+    _write_controller_file(design)
+    assert main(["simulate", str(design), "--out", str(tmp_path), "--experiments", "4"]) == 2
+    assert "--experiments" in capsys.readouterr().err
