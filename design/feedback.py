@@ -88,6 +88,14 @@ def design_feedback(
     ts : float
         Sample time, s.
     """
+    w_pole = cfg.eps_i * 2 * np.pi * cfg.w_i_hz
+    if not w_pole < cfg.integrator_shift:
+        raise ValueError(
+            f"joint {model.joint}: the W_I pole eps_i w_I = {w_pole:.4g} rad/s must lie below "
+            f"the integrator shift {cfg.integrator_shift:.4g} rad/s "
+            "(otherwise the isolated loop gets a slow unstable pole); "
+            "lower eps_i or raise integrator_shift"
+        )
     G = model.system(cfg.integrator_shift)
     sigma = 1.0 / abs(freqresp(G, [2 * np.pi * SCALING_FREQUENCY_HZ])[0, 0, 0])
     W = feedback_weights(cfg, w_delta, resonance_hz)
@@ -101,6 +109,13 @@ def design_feedback(
     H = control.ss(syn.controller.A, syn.controller.B, syn.controller.C * sigma, syn.controller.D * sigma)
     H = minimal_balanced(H)  # drops numerically non-minimal states (HSV < 1e-12 of the largest)
     iso = isolate_integrator(H, target=-cfg.eps_i * 2 * np.pi * cfg.w_i_hz)
+    ev = np.linalg.eigvals(iso.rest.A) if iso.rest.nstates else np.array([])
+    if ev.size and ev.real.max() >= 0:
+        raise ValueError(
+            f"joint {model.joint}: H_fb is unstable apart from its integrator "
+            f"(pole {ev[ev.real.argmax()]:.4g} rad/s): the weights "
+            f"(k1={cfg.k1}, k2={cfg.k2}, k13={cfg.k13}) ask for too much; relax k2 or k1"
+        )
     red = reduce_balanced(iso.rest, cfg.feedback_order - 1)
     Hc = IsolatedController(iso.integral_gain, 0.0, red.system).system()
     Hd = discretize_controller(Hc, ts)

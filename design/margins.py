@@ -36,7 +36,14 @@ class Margins:
     stable: bool
 
     def to_dict(self) -> dict:
-        return {k: (float(v) if isinstance(v, float) else v) for k, v in asdict(self).items()}
+        """JSON-compatible dict; an infinite margin (no crossing) is written as None."""
+        out = {}
+        for k, v in asdict(self).items():
+            if isinstance(v, float):
+                out[k] = float(v) if np.isfinite(v) else None
+            else:
+                out[k] = v
+        return out
 
 
 def loop_margins(L: control.StateSpace, f_min_hz: float = 1e-4, n_grid: int = 20000) -> Margins:

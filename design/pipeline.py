@@ -144,3 +144,64 @@ def design_controllers(
     return ControllerDesign(
         sample_time=config.sample_time, anticipation_samples=int(anticipation), joints=joints, config=config
     )
+
+
+@dataclass(frozen=True)
+class AnticipationPoint:
+    """One Na of the sweep: error amplitudes (rad) of the reduced and full-order H_ff."""
+
+    anticipation_samples: int
+    feedforward_order: int
+    full_order: int
+    errors_reduced: tuple
+    errors_full: tuple
+    gamma: float
+
+
+def anticipation_sweep(
+    joint: JointDesign, ts: float, anticipations=range(16), order: int | None = None
+) -> list:
+    """The paper's Na trade-off: redesign H_ff of one joint for each Na (same H_fb and weights).
+
+    Parameters
+    ----------
+    joint : JointDesign
+        A designed joint (its feedback design and weights are reused).
+    ts : float
+        Sample time, s.
+    anticipations : iterable of int
+        Na values (default 0..15).
+    order : int, optional
+        Reduced H_ff order (default: the joint's ``feedforward_order``).
+
+    Returns
+    -------
+    list of AnticipationPoint
+        Nominal linear tracking errors of the experiment-1 components (design.tracking.EXPERIMENT_1).
+    """
+    from design.discretize import discretize_controller
+    from design.lti import minimal_balanced
+
+    model = joint.model
+    fb = joint.feedback_design
+    Gd = zoh(model.system(0.0), ts)
+    out = []
+    with single_threaded_blas():
+        for na in anticipations:
+            ff = design_feedforward(
+                model, fb.full, fb.weights.w_delta, fb.weights.notch, joint.config, ts, int(na), order
+            )
+            full_d = discretize_controller(minimal_balanced(ff.full), ts)
+            red = tracking_errors(Gd, fb.discrete, ff.discrete, int(na), model.system(0.0))
+            full = tracking_errors(Gd, fb.discrete, full_d, int(na), model.system(0.0))
+            out.append(
+                AnticipationPoint(
+                    int(na),
+                    ff.discrete.nstates,
+                    full_d.nstates,
+                    red.preview,
+                    full.preview,
+                    ff.synthesis.gamma_verified,
+                )
+            )
+    return out

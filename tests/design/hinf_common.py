@@ -1,0 +1,19 @@
+"""Shared, cached inputs for the H-infinity design tests (issue 4): the Drake model's G_0,
+W_Delta and resonance ranges (diagrams.design_inputs) and the default design."""
+
+from functools import lru_cache
+
+
+@lru_cache(maxsize=1)
+def inputs():
+    from diagrams.design_inputs import model_design_inputs
+
+    return model_design_inputs()
+
+
+@lru_cache(maxsize=1)
+def default_design():
+    from design.pipeline import design_controllers
+
+    di = inputs()
+    return design_controllers(di.G0, di.w_delta, di.resonance_range_hz)
