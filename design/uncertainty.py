@@ -10,6 +10,7 @@ stable, minimum-phase, biproper transfer function of low order (<= 4 by default)
 with every w, zeta, a > 0 (so all poles and zeros lie in the open left half plane), fitted to
 log Delta_G by an asymmetric least-squares (undershoot costs ``undershoot_weight`` times more)
 and then scaled so that |W(j omega_k)| >= Delta_G(omega_k) at *every* excited line (checked).
+Corner frequencies stay within [w_min / 100, 100 w_max] and dampings within [1e-3, 10].
 """
 
 from __future__ import annotations
@@ -125,6 +126,16 @@ def _initial_guesses(order: int, w: np.ndarray, log_d: np.ndarray):
     return guesses
 
 
+def _bounds(order: int, w: np.ndarray):
+    """Corner frequencies within [w_min / 100, 100 w_max] rad/s, damping within [1e-3, 10]."""
+    n2, n1 = _sections(order)
+    lw = (math.log(w[0] / 100.0), math.log(w[-1] * 100.0))
+    lz = (math.log(1e-3), math.log(10.0))
+    pairs = [(-np.inf, np.inf)] + [lw, lz, lw, lz] * n2 + [lw, lw] * n1
+    lo, hi = zip(*pairs, strict=True)
+    return np.array(lo), np.array(hi)
+
+
 def fit_w_delta(frequencies_hz, delta, max_order: int = 4, undershoot_weight: float = 10.0,
                 margin: float = 1e-3) -> WDeltaFit:
     """Fit W_Delta(s) to one element's Delta_G and scale it to overbound at every line.
@@ -166,8 +177,10 @@ def fit_w_delta(frequencies_hz, delta, max_order: int = 4, undershoot_weight: fl
             e = _log_mag(x, order, w) - log_d
             return np.where(e < 0, undershoot_weight * e, e)
 
+        lo, hi = _bounds(order, w)
         for x0 in _initial_guesses(order, w, log_d):
-            sol = least_squares(resid, x0, method="trf", max_nfev=400)
+            x0 = np.clip(x0, lo + 1e-9, hi - 1e-9)
+            sol = least_squares(resid, x0, bounds=(lo, hi), method="trf", max_nfev=400)
             x = sol.x.copy()
             e = _log_mag(x, order, w) - log_d
             x[0] += max(0.0, -float(np.min(e))) + math.log1p(margin)
