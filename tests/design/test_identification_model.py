@@ -60,3 +60,14 @@ def test_unknown_version_and_bad_shapes_raise(tmp_path):
         IdentifiedModel.from_dict(d)
     with pytest.raises(ValueError, match="element"):
         _model().w_delta_element(2, 0)
+
+
+def test_identification_design_modules_never_import_pydrake():
+    import subprocess
+    import sys
+
+    code = ("import sys; import design.multisine, design.excitation, design.identification_data, "
+            "design.frf, design.greybox, design.uncertainty, design.identified_model; "
+            "print('pydrake' in sys.modules, 'systems' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["False", "False"]
