@@ -5,7 +5,8 @@ Per joint i, with the controller file's discrete SISO systems (period Ts, issue 
     u_i[k] = H_fb,i(z) (theta_ref,i[k] - theta_i[k]) + H_ff,i(z) theta_ahead,i[k]
 
 where theta_ahead is the motor reference Na samples ahead and theta_ref the same signal delayed by
-Na samples (a Drake ``DiscreteTimeDelay`` in the diagram), so that the tracking error obeys
+Na samples (a Drake ``DiscreteTimeDelay(Ts, Na - 1, n)`` in the diagram, see
+:mod:`diagrams.preview_loop`), so that the tracking error obeys
 eq (29), e = S_y (D - G H_ff) theta_ahead with D = z^-Na. Sign convention (DESIGN.md):
 e = theta_ref - theta, u = +H_fb e.
 
@@ -29,7 +30,7 @@ B w[k], y[k] = C x[k] + D w[k] with periodic updates at Ts and direct feedthroug
 convention above) behind a ``Multiplexer``, wrapped as a small Diagram that exports the named
 ports. The sign convention and the sum u = y_fb + y_ff are folded into its B and D matrices:
 w = [theta_ahead, theta_ref, theta] and e = theta_ref - theta. A Python LeafSystem doing the same
-matrix products cost ~2 x 20 us of callback overhead per sample, about a third of the real-time
+matrix products cost ~2 x 10 us of callback overhead per sample, a fifth of the real-time
 factor budget (docs/closed_loops.md); this one runs no Python during simulation.
 """
 
