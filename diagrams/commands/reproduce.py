@@ -1,0 +1,29 @@
+"""``elastic-hinf reproduce --out DIR [--quick] [--seed S]``: the whole paper on the built-in arm."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def register(sub) -> None:
+    p = sub.add_parser("reproduce", help="identification, design, experiments and Monte Carlo, as a report")
+    p.add_argument("--out", required=True, type=Path, help="output folder (report.md, figures/, tables/)")
+    p.add_argument("--quick", action="store_true", help="fewer configurations, realizations and sets")
+    p.add_argument("--seed", type=int, default=0, help="seed of noise, phases and Monte Carlo sets (>= 0)")
+    p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from diagrams.reproduce import ReproduceSettings, reproduce
+
+    if args.seed < 0:
+        raise ValueError(f"--seed must be >= 0, got {args.seed}")
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    settings = ReproduceSettings(quick=args.quick, seed=args.seed, max_workers=args.workers,
+                                 progress=False if args.quiet else None)
+    path = reproduce(args.out, settings)
+    print(f"wrote {path}")
+    return 0

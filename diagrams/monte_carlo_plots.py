@@ -1,0 +1,86 @@
+"""Figures of the Section V Monte Carlo comparison: sigma_max envelopes (Table II), Figs 11 and 12.
+
+Data come from :mod:`diagrams.monte_carlo`; these functions only draw (matplotlib, Agg backend).
+Colours follow the paper: preview H-infinity blue, inversion-based green.
+"""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+COLOURS = {"preview_hinf": "tab:blue", "inversion_based": "tab:green"}
+LABELS = {"preview_hinf": "preview H-inf", "inversion_based": "inversion-based (PID)"}
+
+
+def _save(fig, path):
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+    return fig
+
+
+def plot_sensitivity_envelopes(results, path=None):
+    """sigma_max(S) and sigma_max(T) over frequency: min-max envelope over sets per method."""
+    results = [r for r in results if r is not None]
+    f = results[0].omega / (2 * np.pi)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharex=True)
+    for ax, (name, attrs) in zip(axes, (("S", ("sigma_s1", "sigma_s2")), ("T", ("sigma_t1", "sigma_t2"))),
+                                 strict=True):
+        for method, attr in zip(("inversion_based", "preview_hinf"), attrs, strict=True):
+            db = 20 * np.log10(np.array([getattr(r, attr) for r in results]) + 1e-300)
+            ax.fill_between(f, db.min(axis=0), db.max(axis=0), color=COLOURS[method], alpha=0.3)
+            ax.semilogx(f, db.max(axis=0), color=COLOURS[method], lw=1, label=f"{LABELS[method]} (worst)")
+        ax.set_title(f"sigma_max({name}) over {len(results)} uncertain sets")
+        ax.set_xlabel("frequency (Hz)")
+        ax.set_ylabel("dB")
+        ax.set_ylim(-60, 30)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def plot_fig11(outcomes, path=None):
+    """Fig. 11: motor tracking errors of experiment 1, all sets overlaid, one colour per method."""
+    outcomes = [o for o in outcomes if o is not None]
+    n = outcomes[0].tracking_error["preview_hinf"].shape[1]
+    fig, axes = plt.subplots(n, 1, figsize=(10, 2.6 * n), sharex=True, squeeze=False)
+    for o in outcomes:
+        for method in ("inversion_based", "preview_hinf"):
+            for i in range(n):
+                axes[i, 0].plot(o.tracking_times, o.tracking_error[method][:, i], color=COLOURS[method],
+                                lw=0.6, alpha=0.6)
+    for i in range(n):
+        axes[i, 0].set_ylabel(f"e_{i + 1} (rad)")
+        axes[i, 0].grid(True, alpha=0.3)
+    for method in ("inversion_based", "preview_hinf"):
+        axes[0, 0].plot([], [], color=COLOURS[method], label=LABELS[method])
+    axes[0, 0].legend(fontsize=8)
+    axes[0, 0].set_title(f"Experiment 1, motor tracking error, {len(outcomes)} uncertain sets")
+    axes[-1, 0].set_xlabel("time (s)")
+    return _save(fig, path)
+
+
+def plot_fig12(outcomes, path=None):
+    """Fig. 12: measured motor positions after the 0.1 rad output step on joint 2, all sets."""
+    outcomes = [o for o in outcomes if o is not None]
+    n = outcomes[0].step_motor_deviation["preview_hinf"].shape[1]
+    fig, axes = plt.subplots(n, 1, figsize=(8, 2.6 * n), sharex=True, squeeze=False)
+    for o in outcomes:
+        for method in ("inversion_based", "preview_hinf"):
+            for i in range(n):
+                axes[i, 0].plot(o.step_times, o.step_motor_deviation[method][:, i], color=COLOURS[method],
+                                lw=0.7, alpha=0.6)
+    for i in range(n):
+        axes[i, 0].set_ylabel(f"theta_{i + 1} - ref (rad)")
+        axes[i, 0].grid(True, alpha=0.3)
+    for method in ("inversion_based", "preview_hinf"):
+        axes[0, 0].plot([], [], color=COLOURS[method], label=LABELS[method])
+    axes[0, 0].legend(fontsize=8)
+    axes[0, 0].set_title(f"Output step of 0.1 rad on joint 2, {len(outcomes)} uncertain sets")
+    axes[-1, 0].set_xlabel("time after the step (s)")
+    return _save(fig, path)

@@ -1,0 +1,510 @@
+"""The reproduction report: Markdown + PNG figures + CSV tables, ours beside the paper's numbers.
+
+Every number in ``report.md`` is computed in the run that writes it (:mod:`diagrams.reproduce`);
+the paper's values are quoted constants with their table or section.
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime
+import json
+import math
+import platform
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from design.margins import PAPER_TABLE_I  # noqa: E402
+from diagrams.experiment_plots import (  # noqa: E402
+    plot_load_drop,
+    plot_motor_references,
+    plot_output_step,
+    plot_tracking_errors,
+)
+from diagrams.experiments import build_tracking_loop, payload_targets  # noqa: E402
+from diagrams.graphviz import write_diagram_graphviz  # noqa: E402
+from diagrams.identification_plots import fig2_data, fig2_plot, uncertainty_data, uncertainty_plot  # noqa: E402
+from diagrams.model_report import model_response, plot_model_bode, write_resonance_table  # noqa: E402
+from diagrams.monte_carlo import METHODS, PAPER_TABLE_II  # noqa: E402
+from diagrams.monte_carlo_plots import plot_fig11, plot_fig12, plot_sensitivity_envelopes  # noqa: E402
+
+PAPER_ELASTIC = {"stiffness": (699.7, 645.0), "link_friction": (1.79, 0.42), "motor_friction": (41.44, 5.41)}
+"""Section III-C: the identified elastic parameters of the ASSIST arm (our arm's truth)."""
+PAPER_GAMMA_DISCRETE = (2.25, 2.79)
+"""Section IV-B1: gamma after discretization, joints 1 and 2."""
+PAPER_ORDERS = {"feedback": (12, 8), "feedforward": (30, 12)}
+"""Section IV-B1: synthesis order -> reduced order of H_fb and H_ff."""
+LABEL = {"preview_hinf": "preview H-inf", "inversion_based": "inversion-based (PID)"}
+
+
+def _fmt(x, digits=3):
+    if x is None:
+        return "n/a"
+    if isinstance(x, float) and not math.isfinite(x):
+        return "inf" if x > 0 else "-inf"
+    if isinstance(x, (float, np.floating)):
+        return (
+            f"{x:.{digits}g}" if abs(x) < 1e-2 or abs(x) >= 1e4 else f"{x:.{digits}f}".rstrip("0").rstrip(".")
+        )
+    return str(x)
+
+
+def _cell(v) -> str:
+    return _fmt(v).replace("|", "\\|")  # a literal pipe would split the Markdown cell
+
+
+def _table(header, rows) -> list[str]:
+    lines = ["| " + " | ".join(_cell(h) for h in header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(_cell(v) for v in r) + " |" for r in rows]
+    return lines + [""]
+
+
+def _csv(path, header, rows) -> None:
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        w.writerows(rows)
+
+
+def _save(fig, path):
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def write_report(out_dir, r, wall_time_s: float) -> Path:
+    """Write ``report.md``, ``figures/`` and ``tables/`` for the results ``r`` of ``run_all``."""
+    out = Path(out_dir)
+    figs = out / "figures"
+    tabs = out / "tables"
+    figs.mkdir(parents=True, exist_ok=True)
+    tabs.mkdir(parents=True, exist_ok=True)
+    s = r.settings
+    L: list[str] = []
+    L += ["# elastic-hinf: reproduction of Makarov et al. (2016) on the built-in ASSIST-like arm", ""]
+    if s.quick:
+        L += [
+            "> **Quick run** (`--quick`): 3 identification configurations, 3 realizations, "
+            f"{s.frequency_sets} frequency-domain and {s.time_sets} time-domain Monte Carlo sets. "
+            "Numbers are indicative; run without `--quick` for the full study.",
+            "",
+        ]
+    L += [
+        f"Generated {datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds')} by "
+        f"`elastic-hinf reproduce{' --quick' if s.quick else ''} --seed {s.seed}`; Python "
+        f"{platform.python_version()}; total wall time {wall_time_s:.1f} s.",
+        "",
+    ]
+    L += [
+        "Seeds: measurement noise, multisine phases and Monte Carlo sets all use seed "
+        f"**{s.seed}** (set k of a campaign is drawn from `default_rng([{s.seed}, k])`).",
+        "",
+    ]
+    L += ["## Run time per stage", ""]
+    L += _table(["stage", "wall time (s)"], [[k, v] for k, v in r.timer.stages.items()])
+    _csv(tabs / "stage_times.csv", ["stage", "wall_time_s"], list(r.timer.stages.items()))
+
+    # ---------------- Section II / III-C: the arm and G(s)
+    m = model_response(r.truth, s.configurations)
+    plot_model_bode(m, figs / "model_bode.png")
+    rows = write_resonance_table(m, tabs / "resonances.csv")
+    first = m.resonances_hz[:, 0]
+    L += [
+        "## Section II: the arm and its compensated model G(s)",
+        "",
+        "The simulated truth is `assist_arm()` (the paper's identified K, F_v, F_vm; rigid parameters "
+        "chosen as documented in `systems/arm_parameters.py`). G(s) is Drake's `Linearize` of plant + "
+        "rigid compensator (eq (4)) at each identification configuration.",
+        "",
+        "![G(s) at the identification configurations](figures/model_bode.png)",
+        "",
+    ]
+    L += _table(list(rows[0]), [list(x.values()) for x in rows])
+    L += [
+        f"First resonance {first[0]:.2f} Hz at (0, 0), spread {np.ptp(first):.2f} Hz over the configurations "
+        "(paper: centred around 6 Hz, ca. 1 Hz dispersion); second resonance "
+        f"{m.resonances_hz[:, 1].min():.1f}-{m.resonances_hz[:, 1].max():.1f} Hz (paper: 13-30 Hz).",
+        "",
+    ]
+
+    # ---------------- Section III: identification
+    model = r.model
+    fig2 = fig2_plot(fig2_data(model))
+    _save(fig2, figs / "fig2_frf.png")
+    _save(uncertainty_plot(uncertainty_data(model)), figs / "w_delta.png")
+    L += [
+        "## Section III: frequency-domain identification",
+        "",
+        f"{len(model.configurations)} configurations x {s.realizations} realizations x {r.truth.n} joints "
+        "of odd random-phase multisines (N_p = 4096, Ts = 4 ms, 0.5-50 Hz) in closed loop under the PD "
+        "F_ident, written to `data/` in the documented file format and read back from the files.",
+        "",
+        "![Fig. 2: FRF, sigma and fitted G_0](figures/fig2_frf.png)",
+        "",
+        "![Delta_G and W_Delta](figures/w_delta.png)",
+        "",
+    ]
+    ident_rows = []
+    for field_name, label in (
+        ("stiffness", "K (N m/rad)"),
+        ("link_friction", "F_v (N m s/rad)"),
+        ("motor_friction", "F_vm (N m s/rad)"),
+    ):
+        est = np.asarray(getattr(model, field_name))
+        se = np.asarray(getattr(model, field_name + "_se"))
+        true = np.asarray(getattr(r.truth, field_name))
+        for i in range(r.truth.n):
+            ident_rows.append(
+                [
+                    f"{label}, joint {i + 1}",
+                    PAPER_ELASTIC[field_name][i],
+                    true[i],
+                    est[i],
+                    se[i],
+                    100 * (est[i] - true[i]) / true[i],
+                ]
+            )
+    header = ["parameter", "paper (identified)", "our truth", "our estimate", "std. error", "error (%)"]
+    L += ["Grey-box fit at the nominal configuration (eqs (15)-(16)):", ""] + _table(header, ident_rows)
+    _csv(tabs / "identified_parameters.csv", header, ident_rows)
+
+    # ---------------- Section IV-A: design, Table I
+    d = r.design
+    t1_rows = []
+    for i, j in enumerate(d.joints):
+        mg = j.margins
+        p = PAPER_TABLE_I[i]
+        t1_rows.append(
+            [
+                f"H_fb joint {i + 1} (ours)",
+                mg.phase_margin_deg,
+                mg.crossover_hz,
+                mg.gain_margin_db,
+                mg.delay_margin_samples,
+                mg.max_sensitivity_db,
+                mg.max_complementary_db,
+            ]
+        )
+        t1_rows.append(
+            [
+                f"H_fb joint {i + 1} (paper)",
+                p.phase_margin_deg,
+                p.crossover_hz,
+                p.gain_margin_db,
+                p.delay_margin_samples,
+                p.max_sensitivity_db,
+                p.max_complementary_db,
+            ]
+        )
+    for i, mg in enumerate(r.pid_margins):
+        t1_rows.append(
+            [
+                f"PID R joint {i + 1} (ours, on G')",
+                mg.phase_margin_deg,
+                mg.crossover_hz,
+                mg.gain_margin_db,
+                mg.delay_margin_samples,
+                mg.max_sensitivity_db,
+                mg.max_complementary_db,
+            ]
+        )
+    header = [
+        "controller",
+        "PM (deg)",
+        "crossover (Hz)",
+        "GM (dB)",
+        "delay margin (samples)",
+        "max |S_y| (dB)",
+        "max |T_y| (dB)",
+    ]
+    L += [
+        "## Section IV-A: H-infinity design (Table I)",
+        "",
+        "Discrete controllers on the nominal identified model (ZOH G~_0i with the Tustin H_fb); the PID "
+        "rows are the inversion-based controller's R(z) on the nominal arm G' (Section V-A: gains chosen "
+        "to approach H_fb's robustness and bandwidth).",
+        "",
+    ] + _table(header, t1_rows)
+    _csv(tabs / "table1_margins.csv", header, t1_rows)
+    g_rows = []
+    for i, j in enumerate(d.joints):
+        g_rows.append(
+            [
+                f"joint {i + 1}",
+                j.gamma.get("feedback_continuous"),
+                j.gamma.get("feedback_discrete"),
+                PAPER_GAMMA_DISCRETE[i],
+                j.feedback_design.isolated.rest.nstates + 1,
+                j.feedback.nstates,
+                j.feedforward_design.full.nstates,
+                j.feedforward.nstates,
+            ]
+        )
+    header = [
+        "joint",
+        "gamma (continuous)",
+        "gamma (discrete)",
+        "paper gamma (discrete)",
+        "H_fb synthesis order",
+        "H_fb order",
+        "H_ff synthesis order",
+        "H_ff order",
+    ]
+    L += [
+        f"Orders and gamma (paper: H_fb {PAPER_ORDERS['feedback'][0]} -> {PAPER_ORDERS['feedback'][1]}, "
+        f"H_ff {PAPER_ORDERS['feedforward'][0]} -> {PAPER_ORDERS['feedforward'][1]}; "
+        "gamma itself is no target: "
+        "scaling the weights scales it):",
+        "",
+    ] + _table(header, g_rows)
+    _csv(tabs / "design_orders_gamma.csv", header, g_rows)
+    tr_rows = []
+    for i, j in enumerate(d.joints):
+        for k, comp in enumerate(j.tracking.components):
+            tr_rows.append(
+                [
+                    f"joint {i + 1}",
+                    f"{comp[0]:g} rad at {comp[1]:g} Hz",
+                    j.tracking.preview[k],
+                    j.tracking.feedback_only[k],
+                    j.tracking.zoh_inverse[k],
+                ]
+            )
+    header = [
+        "joint",
+        "reference",
+        f"preview Na={d.anticipation_samples} (rad)",
+        "feedback only (rad)",
+        "ZOH inverse-model feedforward (rad)",
+    ]
+    L += ["Nominal linear steady-state error amplitudes (discrete loop):", ""] + _table(header, tr_rows)
+    _csv(tabs / "nominal_tracking.csv", header, tr_rows)
+
+    # ---------------- Section IV-B: experiments
+    tr = r.tracking
+    plot_motor_references(tr[("preview_hinf", 0.0)], figs / "fig7_references.png")
+    plot_tracking_errors([tr[("preview_hinf", 0.0)], tr[("preview_hinf", 1.0)]], figs / "fig8_tracking.png")
+    plot_tracking_errors([tr[(c, p)] for c in METHODS for p in (0.0, 1.0)], figs / "fig8_both.png")
+    plt.close("all")
+    ex_rows = []
+    for (c, p), res in tr.items():
+        for part in ("low", "high"):
+            for i, jm in enumerate(res.metrics[part]):
+                ex_rows.append([LABEL[c], p, part, i + 1, jm.max_abs_error, jm.rms_error, jm.max_abs_torque])
+    header = [
+        "controller",
+        "payload (kg)",
+        "part",
+        "joint",
+        "max |e| (rad)",
+        "RMS e (rad)",
+        "max |tau| (N m)",
+    ]
+    targets = payload_targets(
+        tr[("preview_hinf", 0.0)], tr[("preview_hinf", 1.0)], tr[("inversion_based", 1.0)]
+    )
+    L += [
+        "## Section IV-B: experiments on the nonlinear arm",
+        "",
+        "Experiment 1 (Figs 7-8): desired link motion q_d = (1.0, 0.5) rad at 0.2 Hz on [1, 11] s, then "
+        "(0.05, 0.05) rad at 2 Hz on [11.5, 14.5] s; theta_d from eq (1). The 1 kg payload is unknown to "
+        "the controllers and the compensator.",
+        "",
+        "![Fig. 7: motor references](figures/fig7_references.png)",
+        "",
+        "![Fig. 8: preview H-inf tracking error, without and with 1 kg](figures/fig8_tracking.png)",
+        "",
+        "![Fig. 8 with the inversion-based controller](figures/fig8_both.png)",
+        "",
+    ]
+    L += _table(header, ex_rows)
+    _csv(tabs / "experiment1_metrics.csv", header, ex_rows)
+    L += [f"Targets (issue 5): {targets.summary()}", ""]
+    ld = r.load_drop
+    plot_load_drop([ld[k] for k in ld], figs / "fig9_load_drop.png")
+    plt.close("all")
+    ld_rows = [[LABEL[c], p, res.final_displacement, res.settling_time] for (c, p), res in ld.items()]
+    header = ["controller", "payload kept on (kg)", "final tip displacement (m)", "5 % settling time (s)"]
+    L += [
+        "Experiment 2 (Fig. 9): 1 kg released from the tip at rest at (0, 0); paper: vibrations damped "
+        "within 1 s, with and without payload.",
+        "",
+        "![Fig. 9](figures/fig9_load_drop.png)",
+        "",
+    ]
+    L += _table(header, ld_rows)
+    _csv(tabs / "experiment2_load_drop.csv", header, ld_rows)
+    os_ = r.output_step
+    plot_output_step([os_[c] for c in METHODS], figs / "output_step_nominal.png")
+    plt.close("all")
+    st_rows = [
+        [LABEL[c], res.settling_time, res.overshoot_percent, res.peak_other_joint] for c, res in os_.items()
+    ]
+    header = ["controller", "5 % settling (s)", "overshoot (%)", "peak |theta_1 - ref| (rad)"]
+    L += [
+        "Section V-C output step (0.1 rad on joint 2, nominal arm):",
+        "",
+        "![output step, nominal](figures/output_step_nominal.png)",
+        "",
+    ] + _table(header, st_rows)
+    _csv(tabs / "output_step_nominal.csv", header, st_rows)
+
+    # ---------------- Section V: Monte Carlo
+    t2 = r.table2
+    plot_sensitivity_envelopes(r.sensitivity_results, figs / "table2_envelopes.png")
+    rows2 = []
+    for c in METHODS:
+        row = t2.rows[c]
+        rows2.append(
+            [
+                LABEL[c],
+                row["S_max_db"]["worst"],
+                PAPER_TABLE_II[c]["S_max_db"],
+                row["S_max_db"]["median"],
+                row["S_max_db"]["spread"],
+                row["T_max_db"]["worst"],
+                PAPER_TABLE_II[c]["T_max_db"],
+                row["T_max_db"]["median"],
+                row["T_max_db"]["spread"],
+            ]
+        )
+    header = [
+        "method",
+        "worst |S|max (dB)",
+        "paper",
+        "median",
+        "spread",
+        "worst |T|max (dB)",
+        "paper",
+        "median",
+        "spread",
+    ]
+    adv = t2.advantage_db
+    paper_adv = {"S": 12.35 - 7.02, "T": 20.08 - 8.46}
+    L += [
+        "## Section V: Monte Carlo comparison",
+        "",
+        "Uncertain sets: rigid-body parameters +/-10 %, K, F_v, F_vm +/-30 %, tip payload 0-3 kg, "
+        "around the "
+        "controllers' (identified) arm; the controllers and the compensator keep the nominal parameters. "
+        f"Frequency domain: {t2.sets} sets ({t2.failed} failed); time domain: "
+        f"{len([o for o in r.time_outcomes if o is not None])} sets ({len(r.time_failures)} failed).",
+        "",
+        "### Table II (eqs (28)-(31), linearized at (0, 0), MIMO sigma_max)",
+        "",
+    ] + _table(header, rows2)
+    _csv(tabs / "table2.csv", header, rows2)
+    L += [
+        f"Preview H-inf advantage in worst |S|max: {adv['S']:.2f} dB (paper {paper_adv['S']:.2f} dB, target "
+        f">= 5.3 dB: {'met' if adv['S'] >= 5.3 else 'NOT met'}); in worst |T|max: {adv['T']:.2f} dB (paper "
+        f"{paper_adv['T']:.2f} dB, target >= 11.6 dB: {'met' if adv['T'] >= 11.6 else 'NOT met'}).",
+        "",
+        "![sigma_max envelopes](figures/table2_envelopes.png)",
+        "",
+    ]
+    outcomes = [o for o in r.time_outcomes if o is not None]
+    if outcomes:
+        plot_fig11(outcomes, figs / "fig11_tracking_mc.png")
+        plot_fig12(outcomes, figs / "fig12_output_step_mc.png")
+        L += [
+            "### Figs 11-12 (nonlinear simulations over the time-domain sets)",
+            "",
+            "![Fig. 11](figures/fig11_tracking_mc.png)",
+            "",
+            "![Fig. 12](figures/fig12_output_step_mc.png)",
+            "",
+        ]
+        td_rows = []
+        for c in METHODS:
+            for part, v in r.time_summary[c]["tracking"].items():
+                for i in range(r.truth.n):
+                    td_rows.append(
+                        [
+                            LABEL[c],
+                            part,
+                            i + 1,
+                            v["max_abs_error_median"][i],
+                            v["max_abs_error_worst"][i],
+                            v["rms_error_median"][i],
+                            v["rms_error_worst"][i],
+                        ]
+                    )
+        header = [
+            "method",
+            "part",
+            "joint",
+            "max |e| median (rad)",
+            "max |e| worst (rad)",
+            "RMS e median (rad)",
+            "RMS e worst (rad)",
+        ]
+        L += _table(header, td_rows)
+        _csv(tabs / "time_domain_tracking.csv", header, td_rows)
+        st_rows = [
+            [
+                LABEL[c],
+                r.time_summary[c]["step_settling_s"]["median"],
+                r.time_summary[c]["step_settling_s"]["worst"],
+                "{within_1s} / {sets}".format(**r.time_summary[c]["step_settling_s"]),
+                r.time_summary[c]["step_overshoot_percent"]["median"],
+            ]
+            for c in METHODS
+        ]
+        header = [
+            "method",
+            "5 % settling median (s)",
+            "worst (s)",
+            "sets settled within 1 s",
+            "overshoot median (%)",
+        ]
+        L += _table(header, st_rows)
+        _csv(tabs / "time_domain_output_step.csv", header, st_rows)
+        ok = r.time_summary["preview_hinf"]["step_settling_s"]
+        L += [
+            "Target: the disturbance settles (5 %) within 1 s for every set with the preview H-inf "
+            "controller: "
+            f"{ok['within_1s']} of {ok['sets']} ({'met' if ok['within_1s'] == ok['sets'] else 'NOT met'}).",
+            "",
+        ]
+    if r.frequency_failures or r.time_failures:
+        L += ["Failed sets (parameters and error):", ""]
+        for f in list(r.frequency_failures) + list(r.time_failures):
+            L += [f"- set {f.index}: {f.error} — `{f.item[:300]}`"]
+        L += [""]
+
+    # ---------------- Diagrams
+    L += [
+        "## The Drake diagrams",
+        "",
+        "Pictures drawn by Graphviz from each diagram's own `GetGraphvizString()`.",
+        "",
+    ]
+    for name, ctl in (("preview_loop", r.design), ("inversion_loop", r.pid)):
+        loop = build_tracking_loop(ctl, r.truth, r.estimate)
+        files = write_diagram_graphviz(loop.diagram, figs / f"{name}.dot")
+        if files.get("png") is not None:
+            L += [f"![{name}](figures/{Path(files['png']).name})", ""]
+        L += [f"Graphviz source: [figures/{name}.dot](figures/{name}.dot)", ""]
+
+    L += [
+        "## Artifacts",
+        "",
+        "- `model.json`: the identified model (format `elastic-hinf/identified-model`).",
+        "- `design.json`: the discrete controllers (format `elastic-hinf/controller`).",
+        "- `data/`: the identification data folder (manifest.json + one CSV per experiment).",
+        "- `tables/*.csv`: every table above.",
+        "",
+    ]
+    (out / "settings.json").write_text(
+        json.dumps(
+            {"quick": s.quick, "seed": s.seed, "anticipation": s.anticipation, "stages_s": r.timer.stages},
+            indent=2,
+        )
+    )
+    path = out / "report.md"
+    path.write_text("\n".join(L) + "\n")
+    return path

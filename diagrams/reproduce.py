@@ -1,0 +1,182 @@
+"""``elastic-hinf reproduce``: the paper's Sections III-V end to end on the built-in arm.
+
+Stages (each timed; the report prints the breakdown):
+
+1. identification (Section III): the simulated closed-loop multisine campaign written as data
+   files, read back, FRF + variance, grey-box fit per configuration, Delta_G and W_Delta;
+2. design (Section IV-A): H_fb and preview H_ff per joint from the identified G_0 and W_Delta,
+   the controller file; the inversion-based PID R(z) tuned on the nominal model (Section V-A);
+3. experiments (Section IV-B): experiment 1 with and without a 1 kg payload, experiment 2 (load
+   drop), the Section V-C output step, both controllers;
+4. Monte Carlo (Section V): Table II over the frequency-domain sets, Figs 11-12 over the
+   time-domain sets, all seeded by ``seed``.
+
+The controllers know only the identified model: the rigid parameters of the default arm (taken as
+known from CAD and rigid identification, as in the paper) with the identified K, F_v, F_vm.
+``quick`` uses 3 configurations, 3 realizations, 20 + 4 Monte Carlo sets.
+"""
+
+from __future__ import annotations
+
+import time
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from design.controller_file import from_design, save_controllers
+from design.excitation import ExcitationPlan
+from design.pipeline import design_controllers
+from diagrams.campaign import run_campaign
+from diagrams.experiments import (
+    load_drop_experiment,
+    output_step_experiment,
+    tracking_experiment,
+)
+from diagrams.identification_pipeline import run_identification
+from diagrams.monte_carlo import TimeDomainStudy, table_ii, time_domain_summary
+from diagrams.pid_tuning import pid_margins, tune_pid
+from diagrams.sensitivity_comparison import SensitivityStudy
+from systems.arm_parameters import ArmParameters, assist_arm, seven_configurations
+from systems.uncertain_parameters import sample_parameter_sets
+
+
+@dataclass(frozen=True)
+class ReproduceSettings:
+    """Sizes and seeds of a run.
+
+    Attributes
+    ----------
+    quick : bool
+        Fewer configurations, realizations and sets (CI, first looks); the report says so.
+    seed : int
+        Seed of the measurement noise, the multisine phases and the Monte Carlo sets.
+    max_workers : int, optional
+        Worker processes (default: all cores).
+    progress : bool, optional
+        Progress bars (default: only on a terminal).
+    anticipation : int
+        Na, samples (the paper's 7).
+    """
+
+    quick: bool = False
+    seed: int = 0
+    max_workers: int | None = None
+    progress: bool | None = None
+    anticipation: int = 7
+
+    @property
+    def configurations(self) -> np.ndarray:
+        c = seven_configurations()
+        return c[[0, 3, 4]] if self.quick else c
+
+    @property
+    def realizations(self) -> int:
+        return 3 if self.quick else 6
+
+    @property
+    def frequency_sets(self) -> int:
+        return 20 if self.quick else 100
+
+    @property
+    def time_sets(self) -> int:
+        return 4 if self.quick else 20
+
+
+@dataclass
+class Timer:
+    """Wall time per stage, s."""
+
+    stages: dict = field(default_factory=dict)
+
+    @contextmanager
+    def stage(self, name: str):
+        start = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.stages[name] = time.perf_counter() - start
+
+
+@dataclass
+class RunResults:
+    """Everything the report needs (plain values and result objects)."""
+
+    settings: ReproduceSettings
+    truth: ArmParameters
+    estimate: ArmParameters
+    model: object
+    design: object
+    pid: object
+    pid_margins: list
+    tracking: dict
+    load_drop: dict
+    output_step: dict
+    table2: object
+    sensitivity_results: list
+    frequency_failures: list
+    time_outcomes: list
+    time_failures: list
+    time_summary: dict
+    timer: Timer
+
+
+def estimated_arm(rigid: ArmParameters, model) -> ArmParameters:
+    """The controllers' arm: known rigid parameters with the identified K, F_v, F_vm."""
+    return rigid.replace(stiffness=tuple(model.stiffness), link_friction=tuple(model.link_friction),
+                         motor_friction=tuple(model.motor_friction))
+
+
+def run_all(out_dir, settings: ReproduceSettings = ReproduceSettings()) -> RunResults:
+    """Run every stage, writing data, model and controller files into ``out_dir``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    timer = Timer()
+    truth = assist_arm()
+    with timer.stage("identification"):
+        plan = ExcitationPlan(n_joints=truth.n, n_realizations=settings.realizations, seed=settings.seed)
+        model = run_identification(out / "data", plant_params=truth, rigid=truth,
+                                   configurations=settings.configurations, plan=plan, seed=settings.seed,
+                                   max_workers=settings.max_workers)
+        model.save(out / "model.json")
+    estimate = estimated_arm(truth, model)
+    with timer.stage("design"):
+        design = design_controllers(model.G0, model.w_delta, model.resonance_range_hz,
+                                    anticipation=settings.anticipation)
+        save_controllers(out / "design.json", from_design(design))
+        pid = tune_pid(estimate, design.sample_time)
+        margins_pid = pid_margins(pid, estimate)
+    with timer.stage("experiments"):
+        tracking = {(c, p): tracking_experiment(ctl, payload=p, plant_params=truth, estimate=estimate)
+                    for c, ctl in (("preview_hinf", design), ("inversion_based", pid)) for p in (0.0, 1.0)}
+        load_drop = {(c, p): load_drop_experiment(ctl, payload=p, plant_params=truth, estimate=estimate)
+                     for c, ctl in (("preview_hinf", design), ("inversion_based", pid)) for p in (0.0, 1.0)}
+        output_step = {c: output_step_experiment(ctl, plant_params=truth, estimate=estimate)
+                       for c, ctl in (("preview_hinf", design), ("inversion_based", pid))}
+    with timer.stage("monte_carlo_frequency"):
+        study = SensitivityStudy(design, pid, estimate)
+        sets = sample_parameter_sets(estimate, settings.frequency_sets, seed=settings.seed)
+        with ThreadPoolExecutor(1) as ex:  # ~15 ms per set: worker start-up would cost more
+            freq = run_campaign(study.evaluate, sets, ex, progress=settings.progress,
+                                description="Table II sets")
+        t2 = table_ii(freq.succeeded, failed=len(freq.failures))
+    with timer.stage("monte_carlo_time"):
+        tstudy = TimeDomainStudy(design, pid, estimate)
+        tsets = sample_parameter_sets(estimate, settings.time_sets, seed=settings.seed)
+        timed = run_campaign(tstudy, tsets, max_workers=settings.max_workers, progress=settings.progress,
+                             description="time-domain sets")
+        summary = time_domain_summary(timed.succeeded) if timed.succeeded else {}
+    return RunResults(settings, truth, estimate, model, design, pid, margins_pid, tracking, load_drop,
+                      output_step, t2, freq.results, freq.failures, timed.results, timed.failures, summary,
+                      timer)
+
+
+def reproduce(out_dir, settings: ReproduceSettings = ReproduceSettings()) -> Path:
+    """Run everything and write ``out_dir/report.md`` with figures, tables and artifacts."""
+    from diagrams.report import write_report
+
+    start = time.perf_counter()
+    results = run_all(out_dir, settings)
+    return write_report(out_dir, results, time.perf_counter() - start)
