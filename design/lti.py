@@ -135,7 +135,17 @@ def minimal_balanced(sys, rtol: float = 1e-12) -> control.StateSpace:
     s_half = np.diag(sv[:r] ** -0.5)
     T = Lp @ Vt[:r].T @ s_half
     Ti = s_half @ U[:, :r].T @ Lq.T
-    return control.ss(Ti @ A @ T, Ti @ B, C @ T, D, s.dt)
+    out = control.ss(Ti @ A @ T, Ti @ B, C @ T, D, s.dt)
+    if is_stable(out):
+        return out
+    # inaccurate Gramians (widely spread poles): fall back to SLICOT's balancing-free truncation
+    try:
+        out = control.balred(control.ss(A, B, C, D, s.dt), r, method="truncate")
+        if is_stable(out):
+            return balanced_ss(out)
+    except Exception:  # noqa: BLE001 - any SLICOT failure: keep the full realization
+        pass
+    return balanced_ss(s)
 
 
 def _balancing_transform(A, B, C, discrete):

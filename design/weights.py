@@ -136,7 +136,7 @@ def biproper_bound(w_delta, corner: float) -> control.StateSpace:
 
 @dataclass(frozen=True)
 class JointDesignConfig:
-    """Weights and orders of one joint's design (defaults documented in docs/design.md).
+    """Weights and orders of one joint's design (field defaults = joint 1's, docs/design.md).
 
     Attributes (rad/s unless ``_hz``)
     ----------
@@ -174,25 +174,25 @@ class JointDesignConfig:
         Relative width of the final gamma bisection bracket.
     """
 
-    k1: float = 1.0
+    k1: float = 0.3
     k2: float = 1.0
-    k13: float = 1.0
+    k13: float = 0.3
     eps_max: float = 0.1
     eps_bar: float = 0.5
     notch_resonance: int = 0
     notch_widen: float = 1.0
-    w_i_hz: float = 2.0
-    eps_i: float = 1e-4
+    w_i_hz: float = 20.0
+    eps_i: float = 1e-5
     big_k13: float = 2.0
     w_c13_hz: float = 20.0
     eps13: float = 1e-3
-    k1_ff: float = 30.0
+    k1_ff: float = 1.0
     k2_ff: float = 1.0
     big_k10: float = 2.0
-    w_c1_hz: float = 5.0
+    w_c1_hz: float = 100.0
     eps10: float = 1e-4
     w_delta_corner_hz: float = 200.0
-    integrator_shift: float = 1e-3
+    integrator_shift: float = 0.01
     feedforward_shift: float = 0.0
     feedforward_delay_samples: float = 0.5
     feedback_order: int = 8
@@ -218,6 +218,13 @@ class JointDesignConfig:
         if self.feedforward_order < 1:
             raise ValueError(
                 f"JointDesignConfig.feedforward_order must be >= 1, got {self.feedforward_order}"
+            )
+        w_pole = self.eps_i * 2 * math.pi * self.w_i_hz
+        if not w_pole < self.integrator_shift:
+            raise ValueError(
+                f"JointDesignConfig: the W_I pole eps_i w_I = {w_pole:.4g} rad/s must lie below "
+                f"integrator_shift = {self.integrator_shift:.4g} rad/s (else the isolated loop has a slow "
+                "unstable pole)"
             )
         if self.notch_widen < 1:
             raise ValueError(f"JointDesignConfig.notch_widen must be >= 1, got {self.notch_widen}")
@@ -285,7 +292,7 @@ JOINT_1_DEFAULTS = dict(
     w_i_hz=20.0,
     eps_i=1e-5,
     integrator_shift=0.01,
-    k1_ff=3.0,
+    k1_ff=1.0,
     big_k10=2.0,
     w_c1_hz=100.0,
     eps10=1e-4,
@@ -304,7 +311,7 @@ JOINT_2_DEFAULTS = dict(
     big_k10=2.0,
     w_c1_hz=100.0,
     eps10=1e-4,
-    feedforward_order=20,
+    feedforward_order=24,
 )
 """Default weights of joint 2 (elbow); its second resonance (20-28 Hz) sits at the crossover."""
 

@@ -90,13 +90,24 @@ def test_infeasible_weights_name_the_weight():
     m = siso_approximation(di.G0, 0)
     wd, rr = di.w_delta[0][0], di.resonance_range_hz[0]
     # a W_I pole above the plant's integrator shift: the isolated loop would be unstable
-    cfg = JointDesignConfig(w_i_hz=20.0, eps_i=1e-3, integrator_shift=0.01, k1=0.3, k2=1.0)
     with pytest.raises(ValueError, match="W_I pole"):
-        design_feedback(m, wd, rr, cfg, 0.004)
-    # an uncertainty weight far too large: no admissible (stable) controller
-    cfg = JointDesignConfig(w_i_hz=20.0, eps_i=1e-5, integrator_shift=0.01, k1=0.3, k2=1e8)
-    with pytest.raises(ValueError, match="k2"):
-        design_feedback(m, wd, rr, cfg, 0.004)
+        JointDesignConfig(w_i_hz=20.0, eps_i=1e-3, integrator_shift=0.01)
+    # ill-posed notch parameters and resonance range
+    with pytest.raises(ValueError, match="eps_max"):
+        design_feedback(m, wd, rr, JointDesignConfig(eps_max=0.6, eps_bar=0.5), 0.004)
+    with pytest.raises(ValueError, match="resonance range"):
+        design_feedback(m, wd, (6.5, 5.7), JointDesignConfig(), 0.004)
+    # an infeasible level: the four-block optimum of joint 1 is ~2.9 > gamma_max = 1
+    from design.feedback import four_block_plant as fbp
+    from design.weights import feedback_weights
+
+    cfg = JointDesignConfig(w_i_hz=20.0, eps_i=1e-5, integrator_shift=0.01, k1=0.3, k2=1.0, k13=0.3)
+    W = feedback_weights(cfg, wd, rr)
+    G = m.system(cfg.integrator_shift)
+    sigma = 1 / abs(freqresp(G, [2 * np.pi * 25])[0, 0, 0])
+    P = fbp(G * sigma, W.w1, W.w2 * sigma, W.w3 * (1 / sigma))
+    with pytest.raises(ValueError, match="W2_fb"):
+        synthesize(P, 1, 1, gamma_start=0.5, gamma_max=1.0, names=("W2_fb", "theta_ref"))
 
 
 def test_feedback_has_exact_integrator_and_zero_static_error():

@@ -1,0 +1,62 @@
+"""Preview feedforward H_ff (issue 4): Na = 7 against Na = 0, the tracking targets, and a
+time-domain check of the frequency-domain error amplitudes."""
+
+import numpy as np
+import pytest
+
+from design.discretize import discretize_controller, zoh
+from design.lti import minimal_balanced
+from design.pipeline import anticipation_sweep
+from design.tracking import TARGET_ERRORS, simulate_error
+from tests.design.hinf_common import default_design
+
+
+def _total(errors):
+    return float(sum(errors))
+
+
+@pytest.mark.parametrize("joint", [0, 1])
+def test_preview_na7_beats_na0_by_3_at_equal_order(joint):
+    d = default_design()
+    j = d.joints[joint]
+    p0, p7 = anticipation_sweep(j, d.sample_time, [0, 7])
+    r_full = _total(p0.errors_full) / _total(p7.errors_full)
+    r_red = _total(p0.errors_reduced) / _total(p7.errors_reduced)
+    print(
+        f"\njoint {joint + 1}: Na=0 -> Na=7 error ratio: full order ({p0.full_order}/{p7.full_order}) "
+        f"{r_full:.1f}, reduced order {p7.feedforward_order}: {r_red:.1f}"
+    )
+    assert p0.feedforward_order == p7.feedforward_order == j.config.feedforward_order
+    assert r_full >= 3
+    assert r_red >= 3
+
+
+@pytest.mark.parametrize("joint", [0, 1])
+def test_tracking_targets_na7(joint):
+    j = default_design().joints[joint]
+    t = j.tracking
+    print(
+        f"\njoint {joint + 1}: preview {t.preview}, feedback alone {t.feedback_only}, "
+        f"ZOH inverse {t.zoh_inverse}"
+    )
+    for k, target in enumerate(TARGET_ERRORS):
+        assert t.preview[k] <= target
+        assert t.preview[k] < t.feedback_only[k]
+        assert t.preview[k] < t.zoh_inverse[k]
+
+
+def test_frequency_domain_error_matches_simulation():
+    d = default_design()
+    j = d.joints[0]
+    Gd = zoh(j.model.system(0.0), d.sample_time)
+    for (a, f), amp in zip(j.tracking.components, j.tracking.preview, strict=True):
+        sim = simulate_error(Gd, j.feedback, j.feedforward, d.anticipation_samples, f, a, periods=12)
+        assert sim == pytest.approx(amp, rel=0.05)
+
+
+def test_feedforward_is_stable_and_full_order_discretization_is_consistent():
+    d = default_design()
+    for j in d.joints:
+        assert np.abs(np.linalg.eigvals(j.feedforward.A)).max() < 1
+        full = discretize_controller(minimal_balanced(j.feedforward_design.full), d.sample_time)
+        assert np.abs(np.linalg.eigvals(full.A)).max() < 1
