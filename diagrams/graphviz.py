@@ -1,8 +1,8 @@
 """Pictures of the closed-loop diagrams from Drake's own Graphviz output.
 
 :func:`write_diagram_graphviz` writes ``diagram.GetGraphvizString()`` to a ``.dot`` file and, only
-if the Graphviz ``dot`` program is on the PATH, renders it to PNG next to it. (pydot is installed
-but also needs ``dot`` to render, so it adds nothing here.)
+if a renderer exists (Graphviz's ``dot``, or the ``graphviz-pure`` port the project depends on),
+renders it to PNG next to it.
 """
 
 from __future__ import annotations
@@ -10,6 +10,16 @@ from __future__ import annotations
 import shutil
 import subprocess
 from pathlib import Path
+
+
+def graphviz_executable() -> str | None:
+    """Graphviz's ``dot``, else the ``graphviz-pure`` port installed with the project (a pip
+    dependency, so a fresh machine renders the pictures without system packages)."""
+    import sys
+    from pathlib import Path as _P
+
+    local = _P(sys.executable).with_name("graphviz-pure")
+    return shutil.which("dot") or shutil.which("graphviz-pure") or (str(local) if local.exists() else None)
 
 
 def write_diagram_graphviz(diagram, path, max_depth: int = 1, render: bool = True) -> dict:
@@ -36,7 +46,7 @@ def write_diagram_graphviz(diagram, path, max_depth: int = 1, render: bool = Tru
     dot_path.parent.mkdir(parents=True, exist_ok=True)
     dot_path.write_text(diagram.GetGraphvizString(max_depth=max_depth))
     png = None
-    exe = shutil.which("dot")
+    exe = graphviz_executable()
     if render and exe is not None:
         png = dot_path.with_suffix(".png")
         subprocess.run([exe, "-Tpng", str(dot_path), "-o", str(png)], check=True, capture_output=True)
