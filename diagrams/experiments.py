@@ -16,8 +16,8 @@ Signals (all from rest, the controller holding the arm at theta_d(0), Ts = 4 ms)
    Metrics per joint and part: max |e|, RMS e (e = theta_ref - theta at the samples), max |tau|.
 2. Load drop (Fig. 9): hold q_d = (0, 0) with a 1 kg load at the tip; the load is released at
    t = 1 s; the tip's vertical displacement y(t) - y(t_release), normalized by its final value
-   (mean over the last 0.2 s), and its 5 % settling time. Cases: nominal arm, and arm with a 1 kg
-   payload that stays on (unknown to the controllers).
+   (mean over the last 0.2 s of a 4 s record after the release), and its 5 % settling time.
+   Cases: nominal arm, and arm with a 1 kg payload that stays on (unknown to the controllers).
 3. Output step (Section V-C, Fig. 12): hold (0, 0); at t = 0.5 s a 0.1 rad step is added to the
    *measured* angle of motor 2 (see :mod:`systems.disturbances`). Reported: measured motor angles,
    5 % settling time of joint 2's measured angle back to its reference, overshoot (% of 0.1 rad
@@ -42,7 +42,7 @@ TRACKING_PARTS = {"low": (1.0, 11.0), "high": (11.5, 14.5)}
 TRACKING_DURATION = 15.0
 LOAD_MASS = 1.0
 LOAD_RELEASE_TIME = 1.0
-LOAD_DROP_DURATION = 3.0
+LOAD_DROP_DURATION = 5.0
 STEP_TIME = 0.5
 STEP_AMPLITUDE = 0.1
 STEP_JOINT = 1
