@@ -181,7 +181,9 @@ def _psd_factor(P):
 class FrequencyEvaluator:
     """Fast repeated evaluation of C (p I - A)^-1 B + D, p = j w or e^{j w dt}.
 
-    A is reduced once to Hessenberg form; frequencies are solved in batches (vectorized LAPACK).
+    If A is diagonalizable with a well-conditioned eigenvector matrix (cond < 1e6) the response is
+    the modal sum sum_k (C v_k)(w_k^T B)/(p - lambda_k) (relative round-off ~ cond * 1e-16);
+    otherwise A is reduced once to Hessenberg form and frequencies are solved in batches.
     """
 
     def __init__(self, sys):
@@ -191,9 +193,18 @@ class FrequencyEvaluator:
         A, B, C, D = (np.asarray(m, dtype=float) for m in (s.A, s.B, s.C, s.D))
         self.D = D
         self.n = A.shape[0]
+        self.modal = False
         if self.n:
-            H, Q = sla.hessenberg(A, calc_q=True)
-            self.H, self.B, self.C = H, Q.T @ B, C @ Q
+            lam, V = np.linalg.eig(A)
+            if np.linalg.cond(V) < 1e6:
+                # diagonalizable and well conditioned: O(n) per frequency
+                self.modal = True
+                self.lam = lam
+                self.Cv = C @ V
+                self.Bv = np.linalg.solve(V, B.astype(complex))
+            else:
+                H, Q = sla.hessenberg(A, calc_q=True)
+                self.H, self.B, self.C = H, Q.T @ B, C @ Q
 
     def __call__(self, w) -> np.ndarray:
         w = np.atleast_1d(np.asarray(w, dtype=float))
@@ -202,6 +213,10 @@ class FrequencyEvaluator:
         if self.n == 0:
             out[:] = self.D[:, :, None]
             return out
+        if self.modal:
+            inv = 1.0 / (pts[:, None] - self.lam[None, :])  # (N, n)
+            r = np.einsum("in,kn,nj->ijk", self.Cv, inv, self.Bv)
+            return r + self.D[:, :, None]
         eye = np.eye(self.n)
         for start in range(0, w.size, 512):
             p = pts[start : start + 512]
@@ -260,6 +275,13 @@ def hinf_norm(
         wn = wn[(wn > w_min) & (wn < w_top)]
         grid = np.unique(np.concatenate([grid, wn, wn * 0.999, wn * 1.001, [w_top]]))
     ev_f = FrequencyEvaluator(s)
+    if not ev_f.modal:
+        try:  # a balanced realization usually has well-conditioned eigenvectors (fast modal path)
+            ev_b = FrequencyEvaluator(minimal_balanced(s, rtol=1e-14))
+            if ev_b.modal:
+                ev_f = ev_b
+        except (ValueError, np.linalg.LinAlgError):
+            pass
     vals = ev_f.sigma_max(grid)
     best = float(vals.max())
     wbest = float(grid[vals.argmax()])
