@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import Linearize
+from pydrake.systems.primitives import Demultiplexer, Linearize
 
 from systems.arm_parameters import ArmParameters
 from systems.elastic_joint_plant import ElasticJointPlant
@@ -33,8 +33,13 @@ def build_compensated_arm(plant_params: ArmParameters, estimate: ArmParameters |
     plant = builder.AddNamedSystem("plant", ElasticJointPlant(plant_params))
     comp = builder.AddNamedSystem("compensator", RigidCompensator(estimate))
     builder.Connect(comp.GetOutputPort("motor_torque"), plant.GetInputPort("motor_torque"))
-    builder.Connect(plant.GetOutputPort("motor_angle"), comp.GetInputPort("motor_angle"))
-    builder.Connect(plant.GetOutputPort("motor_velocity"), comp.GetInputPort("motor_velocity"))
+    # theta and dtheta reach the compensator through a C++ Demultiplexer of the plant state: two
+    # Python callbacks fewer per derivative evaluation than the plant's motor_* ports (docs/model.md)
+    n = plant_params.n
+    split = builder.AddNamedSystem("state_split", Demultiplexer([n, n, n, n]))
+    builder.Connect(plant.GetOutputPort("state"), split.get_input_port(0))
+    builder.Connect(split.get_output_port(1), comp.GetInputPort("motor_angle"))
+    builder.Connect(split.get_output_port(3), comp.GetInputPort("motor_velocity"))
     builder.ExportInput(comp.GetInputPort("u"), "u")
     builder.ExportInput(plant.GetInputPort("joint_disturbance_torque"), "joint_disturbance_torque")
     for name in ("motor_angle", "motor_velocity", "link_angle", "state", "tip_position"):

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd, ExtractValue
-from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.systems.framework import BasicVector_, ContinuousStateIndex, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from systems.arm_parameters import ArmParameters
@@ -65,7 +65,9 @@ def ElasticJointPlant_(T):
             self.DeclareVectorOutputPort("motor_angle", n, self._calc_motor_angle, xc)
             self.DeclareVectorOutputPort("motor_velocity", n, self._calc_motor_velocity, xc)
             self.DeclareVectorOutputPort("link_angle", n, self._calc_link_angle, xc)
-            self.DeclareVectorOutputPort("state", 4 * n, self._calc_state, xc)
+            # the full state is copied in C++ (no Python callback): diagrams that need theta and
+            # dtheta at every derivative evaluation split it with a Demultiplexer
+            self.DeclareStateOutputPort("state", ContinuousStateIndex(0))
             self.DeclareVectorOutputPort(
                 "tip_position", 2, self._calc_tip, {self.xc_ticket(), self.all_parameters_ticket()}
             )
@@ -162,9 +164,6 @@ def ElasticJointPlant_(T):
             x = context.get_continuous_state_vector()
             for i in range(self._n):
                 output.SetAtIndex(i, x.GetAtIndex(i))
-
-        def _calc_state(self, context, output):
-            output.SetFromVector(context.get_continuous_state_vector().CopyToVector())
 
         def _calc_tip(self, context, output):
             x = context.get_continuous_state_vector().CopyToVector()
