@@ -4,7 +4,6 @@ issue-4 format)."""
 import json
 
 import numpy as np
-import pytest
 
 from diagrams.cli import main
 from tests.support.fixture_design import fixture_design
@@ -26,7 +25,6 @@ def _write_controller_file(path):
 
 
 def test_simulate_writes_metrics_figures_and_diagrams(tmp_path, capsys):
-    pytest.importorskip("design.controller_file")
     design = tmp_path / "design.json"
     _write_controller_file(design)
     out = tmp_path / "out"
@@ -40,7 +38,6 @@ def test_simulate_writes_metrics_figures_and_diagrams(tmp_path, capsys):
 
 
 def test_simulate_rejects_bad_experiment_list(tmp_path, capsys):
-    pytest.importorskip("design.controller_file")
     design = tmp_path / "design.json"
     _write_controller_file(design)
     assert main(["simulate", str(design), "--out", str(tmp_path), "--experiments", "4"]) == 2
