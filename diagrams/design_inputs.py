@@ -122,3 +122,42 @@ def model_design_inputs(
         delta_g=np.moveaxis(dg, 2, 0),
         models=models,
     )
+
+
+def exact_identified_model(arm: ArmParameters | None = None, ts: float = 0.004):
+    """An ``IdentifiedModel`` built from exact linearizations (no experiment, sigma = 0).
+
+    For running ``elastic-hinf design`` and its tests without an identification campaign: the FRFs
+    are the seven configurations' exact G_i(j w) on the grid of :func:`model_design_inputs`, the
+    fitted parameters are the arm's own, W_Delta and the resonance ranges as there.
+    """
+    from design.identified_model import IdentifiedModel
+
+    arm = assist_arm() if arm is None else arm
+    di = model_design_inputs(arm)
+    cfgs = seven_configurations()
+    w = 2 * np.pi * di.frequencies_hz
+    frf = np.stack([np.moveaxis(freqresp(m, w), 2, 0) for m in di.models])
+    n = di.G0.ninputs
+    params = np.array([[arm.stiffness, arm.link_friction, arm.motor_friction]] * len(cfgs), dtype=float)
+    wd = [[control.tf(di.w_delta[a][b]) for b in range(n)] for a in range(n)]
+    return IdentifiedModel(
+        sample_time=ts,
+        configurations=cfgs,
+        stiffness=np.array(arm.stiffness),
+        link_friction=np.array(arm.link_friction),
+        motor_friction=np.array(arm.motor_friction),
+        stiffness_se=np.zeros(n),
+        link_friction_se=np.zeros(n),
+        motor_friction_se=np.zeros(n),
+        frequencies=di.frequencies_hz,
+        frf=frf,
+        sigma=np.zeros(frf.shape),
+        delta_g=di.delta_g,
+        G0=di.G0,
+        w_delta=wd,
+        resonance_range_hz=di.resonance_range_hz,
+        configuration_parameters=params,
+        configuration_standard_errors=np.zeros(params.shape),
+        metadata={"source": "exact linearizations"},
+    )

@@ -50,7 +50,7 @@ def table_rows(design) -> list[dict]:
             p = PAPER_TABLE_I[i].to_dict()
             prow = {"joint": i + 1, "source": "paper"}
             prow.update({k: p[k] for k, _ in COLUMNS})
-            prow["gamma_continuous"] = None
+            prow["gamma_continuous"] = None  # not given in the paper
             prow["gamma_discrete"] = (2.25, 2.79)[i]
             prow["stable"] = True
             rows.append(prow)
@@ -59,7 +59,7 @@ def table_rows(design) -> list[dict]:
 
 def _fmt(v) -> str:
     if v is None:
-        return "inf"
+        return "-"
     if isinstance(v, bool):
         return "yes" if v else "NO"
     if isinstance(v, float):
