@@ -42,7 +42,9 @@ def build_compensated_arm(plant_params: ArmParameters, estimate: ArmParameters |
     builder.Connect(split.get_output_port(3), comp.GetInputPort("motor_velocity"))
     builder.ExportInput(comp.GetInputPort("u"), "u")
     builder.ExportInput(plant.GetInputPort("joint_disturbance_torque"), "joint_disturbance_torque")
-    for name in ("motor_angle", "motor_velocity", "link_angle", "state", "tip_position"):
+    for name, port in (("link_angle", 0), ("motor_angle", 1), ("motor_velocity", 3)):
+        builder.ExportOutput(split.get_output_port(port), name)
+    for name in ("state", "tip_position"):
         builder.ExportOutput(plant.GetOutputPort(name), name)
     builder.ExportOutput(comp.GetOutputPort("motor_torque"), "motor_torque")
     diagram = builder.Build()

@@ -3,7 +3,7 @@ load and the loggers."""
 
 from __future__ import annotations
 
-from pydrake.systems.primitives import Adder, VectorLogSink, ZeroOrderHold
+from pydrake.systems.primitives import Adder, Demultiplexer, VectorLogSink, ZeroOrderHold
 
 from systems.arm_parameters import ArmParameters
 from systems.disturbances import StepSignal, TipLoadTorque
@@ -20,24 +20,30 @@ def add_plant_side(builder, plant_params: ArmParameters, sample_time: float, tip
     plant = builder.AddNamedSystem("plant", ElasticJointPlant(plant_params))
     hold = builder.AddNamedSystem("torque_hold", ZeroOrderHold(sample_time, n))
     builder.Connect(hold.get_output_port(), plant.GetInputPort("motor_torque"))
-    parts = {"plant": plant, "torque_hold": hold, "measured": plant.GetOutputPort("motor_angle")}
+    # q and theta through a C++ Demultiplexer of the plant's C++ state port: no Python callback
+    # (the plant's motor_angle / link_angle ports cost ~10 us per evaluation, docs/model.md)
+    split = builder.AddNamedSystem("state_split", Demultiplexer([n, n, n, n]))
+    builder.Connect(plant.GetOutputPort("state"), split.get_input_port(0))
+    link_angle, motor_angle = split.get_output_port(0), split.get_output_port(1)
+    parts = {"plant": plant, "torque_hold": hold, "measured": motor_angle, "motor_angle": motor_angle,
+             "link_angle": link_angle}
     if output_step:
         step = builder.AddNamedSystem("output_step", StepSignal(n))
         encoder = builder.AddNamedSystem("encoder", Adder(2, n))
-        builder.Connect(plant.GetOutputPort("motor_angle"), encoder.get_input_port(0))
+        builder.Connect(motor_angle, encoder.get_input_port(0))
         builder.Connect(step.GetOutputPort("y"), encoder.get_input_port(1))
         parts.update(output_step=step, encoder=encoder, measured=encoder.get_output_port())
     if tip_load:
         load = builder.AddNamedSystem("tip_load", TipLoadTorque(plant_params))
-        builder.Connect(plant.GetOutputPort("link_angle"), load.GetInputPort("link_angle"))
+        builder.Connect(link_angle, load.GetInputPort("link_angle"))
         builder.Connect(load.GetOutputPort("joint_disturbance_torque"),
                         plant.GetInputPort("joint_disturbance_torque"))
         parts["tip_load"] = load
     else:
         builder.ExportInput(plant.GetInputPort("joint_disturbance_torque"), "joint_disturbance_torque")
-    builder.ExportOutput(plant.GetOutputPort("motor_angle"), "motor_angle")
+    builder.ExportOutput(motor_angle, "motor_angle")
     builder.ExportOutput(parts["measured"], "measured_motor_angle")
-    builder.ExportOutput(plant.GetOutputPort("link_angle"), "link_angle")
+    builder.ExportOutput(link_angle, "link_angle")
     builder.ExportOutput(plant.GetOutputPort("tip_position"), "tip_position")
     builder.ExportOutput(hold.get_output_port(), "motor_torque")
     return parts
@@ -54,11 +60,10 @@ def add_plant_loggers(builder, parts: dict, torque_port, sample_time: float):
     """Loggers on the true and measured motor angles, link angles and the torque computed at each
     sample (``torque_port``, before the hold). The tip position is derived from the link angles
     after the run (:class:`~diagrams.closed_loop.SimulationLog`)."""
-    plant = parts["plant"]
     loggers = {
-        "motor_angle": add_logger(builder, "motor_angle", plant.GetOutputPort("motor_angle"), sample_time),
+        "motor_angle": add_logger(builder, "motor_angle", parts["motor_angle"], sample_time),
         "measured_motor_angle": add_logger(builder, "measured_motor_angle", parts["measured"], sample_time),
-        "link_angle": add_logger(builder, "link_angle", plant.GetOutputPort("link_angle"), sample_time),
+        "link_angle": add_logger(builder, "link_angle", parts["link_angle"], sample_time),
         "torque": add_logger(builder, "torque", torque_port, sample_time),
     }
     return loggers
