@@ -44,43 +44,35 @@ def plot_sensitivity_envelopes(results, path=None):
     return _save(fig, path)
 
 
-def plot_fig11(outcomes, path=None):
-    """Fig. 11: motor tracking errors of experiment 1, all sets overlaid, one colour per method."""
+def _overlay(outcomes, times, series, ylabel, title, xlabel, path, width):
+    """All sets overlaid, one colour per method, one axis per joint."""
     outcomes = [o for o in outcomes if o is not None]
-    n = outcomes[0].tracking_error["preview_hinf"].shape[1]
-    fig, axes = plt.subplots(n, 1, figsize=(10, 2.6 * n), sharex=True, squeeze=False)
+    n = series(outcomes[0], "preview_hinf").shape[1]
+    fig, axes = plt.subplots(n, 1, figsize=(width, 2.6 * n), sharex=True, squeeze=False)
     for o in outcomes:
         for method in ("inversion_based", "preview_hinf"):
+            y = series(o, method)
             for i in range(n):
-                axes[i, 0].plot(o.tracking_times, o.tracking_error[method][:, i], color=COLOURS[method],
-                                lw=0.6, alpha=0.6)
+                axes[i, 0].plot(times(o), y[:, i], color=COLOURS[method], lw=0.6, alpha=0.6)
     for i in range(n):
-        axes[i, 0].set_ylabel(f"e_{i + 1} (rad)")
+        axes[i, 0].set_ylabel(ylabel.format(i + 1))
         axes[i, 0].grid(True, alpha=0.3)
     for method in ("inversion_based", "preview_hinf"):
         axes[0, 0].plot([], [], color=COLOURS[method], label=LABELS[method])
     axes[0, 0].legend(fontsize=8)
-    axes[0, 0].set_title(f"Experiment 1, motor tracking error, {len(outcomes)} uncertain sets")
-    axes[-1, 0].set_xlabel("time (s)")
+    axes[0, 0].set_title(title.format(len(outcomes)))
+    axes[-1, 0].set_xlabel(xlabel)
     return _save(fig, path)
+
+
+def plot_fig11(outcomes, path=None):
+    """Fig. 11: motor tracking errors of experiment 1, all sets overlaid, one colour per method."""
+    return _overlay(outcomes, lambda o: o.tracking_times, lambda o, m: o.tracking_error[m], "e_{} (rad)",
+                    "Experiment 1, motor tracking error, {} uncertain sets", "time (s)", path, 10)
 
 
 def plot_fig12(outcomes, path=None):
     """Fig. 12: measured motor positions after the 0.1 rad output step on joint 2, all sets."""
-    outcomes = [o for o in outcomes if o is not None]
-    n = outcomes[0].step_motor_deviation["preview_hinf"].shape[1]
-    fig, axes = plt.subplots(n, 1, figsize=(8, 2.6 * n), sharex=True, squeeze=False)
-    for o in outcomes:
-        for method in ("inversion_based", "preview_hinf"):
-            for i in range(n):
-                axes[i, 0].plot(o.step_times, o.step_motor_deviation[method][:, i], color=COLOURS[method],
-                                lw=0.7, alpha=0.6)
-    for i in range(n):
-        axes[i, 0].set_ylabel(f"theta_{i + 1} - ref (rad)")
-        axes[i, 0].grid(True, alpha=0.3)
-    for method in ("inversion_based", "preview_hinf"):
-        axes[0, 0].plot([], [], color=COLOURS[method], label=LABELS[method])
-    axes[0, 0].legend(fontsize=8)
-    axes[0, 0].set_title(f"Output step of 0.1 rad on joint 2, {len(outcomes)} uncertain sets")
-    axes[-1, 0].set_xlabel("time after the step (s)")
-    return _save(fig, path)
+    return _overlay(outcomes, lambda o: o.step_times, lambda o, m: o.step_motor_deviation[m],
+                    "theta_{} - ref (rad)", "Output step of 0.1 rad on joint 2, {} uncertain sets",
+                    "time after the step (s)", path, 8)
