@@ -13,7 +13,7 @@ Stages (each timed; the report prints the breakdown):
 
 The controllers know only the identified model: the rigid parameters of the default arm (taken as
 known from CAD and rigid identification, as in the paper) with the identified K, F_v, F_vm.
-``quick`` uses 3 configurations, 3 realizations, 20 + 4 Monte Carlo sets.
+``quick`` uses 3 configurations, 3 realizations of 1 recorded period, 20 + 4 Monte Carlo sets.
 """
 
 from __future__ import annotations
@@ -75,6 +75,11 @@ class ReproduceSettings:
     @property
     def realizations(self) -> int:
         return 3 if self.quick else 6
+
+    @property
+    def periods(self) -> int:
+        """Recorded periods per experiment (after one discarded transient period)."""
+        return 1 if self.quick else 2
 
     @property
     def frequency_sets(self) -> int:
@@ -139,7 +144,7 @@ def run_all(out_dir, settings: ReproduceSettings = ReproduceSettings()) -> RunRe
         plan = ExcitationPlan(n_joints=truth.n, n_realizations=settings.realizations, seed=settings.seed)
         model = run_identification(out / "data", plant_params=truth, rigid=truth,
                                    configurations=settings.configurations, plan=plan, seed=settings.seed,
-                                   max_workers=settings.max_workers)
+                                   n_periods=settings.periods, max_workers=settings.max_workers)
         model.save(out / "model.json")
     estimate = estimated_arm(truth, model)
     with timer.stage("design"):
