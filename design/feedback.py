@@ -20,7 +20,7 @@ import numpy as np
 
 from design.discretize import discretize_controller, zoh
 from design.hinf import Synthesis, four_block_plant, synthesize
-from design.lti import FrequencyEvaluator, freqresp, minimal_balanced
+from design.lti import FrequencyEvaluator, freqresp, is_stable, minimal_balanced
 from design.margins import Margins, loop_margins
 from design.reduction import IsolatedController, Reduction, isolate_integrator, reduce_balanced
 from design.siso_model import SisoModel
@@ -107,7 +107,8 @@ def design_feedback(
             f"joint {model.joint} feedback design: {err} (k1={cfg.k1}, k2={cfg.k2}, k13={cfg.k13})"
         ) from err
     H = control.ss(syn.controller.A, syn.controller.B, syn.controller.C * sigma, syn.controller.D * sigma)
-    H = minimal_balanced(H)  # drops numerically non-minimal states (HSV < 1e-12 of the largest)
+    if is_stable(H):
+        H = minimal_balanced(H)  # drops numerically non-minimal states (HSV < 1e-12 of the largest)
     iso = isolate_integrator(H, target=-cfg.eps_i * 2 * np.pi * cfg.w_i_hz)
     ev = np.linalg.eigvals(iso.rest.A) if iso.rest.nstates else np.array([])
     if ev.size and ev.real.max() >= 0:

@@ -7,6 +7,8 @@ high-order or widely spread dynamics break the Riccati solvers and amplify round
 
 from __future__ import annotations
 
+import warnings
+
 import control
 import numpy as np
 import scipy.linalg as sla
@@ -140,7 +142,9 @@ def minimal_balanced(sys, rtol: float = 1e-12) -> control.StateSpace:
         return out
     # inaccurate Gramians (widely spread poles): fall back to SLICOT's balancing-free truncation
     try:
-        out = control.balred(control.ss(A, B, C, D, s.dt), r, method="truncate")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # SLICOT notes that r exceeds the minimal order
+            out = control.balred(control.ss(A, B, C, D, s.dt), r, method="truncate")
         if is_stable(out):
             return balanced_ss(out)
     except Exception:  # noqa: BLE001 - any SLICOT failure: keep the full realization
