@@ -205,3 +205,32 @@ def anticipation_sweep(
                 )
             )
     return out
+
+
+def loop_shapes(joint: JointDesign, f_hz=None) -> dict:
+    """Frequency-domain data for plots (weights against S_y, T_y, H S_y), continuous reduced loop.
+
+    Returns a dict of arrays over ``f_hz`` (Hz, default 1e-2..125 Hz): ``S``, ``T``, ``KS`` (|H_fb S_y|)
+    of the discrete nominal loop, and the design bounds ``gamma/|W1_fb|`` (for S_y) and
+    ``gamma/|W2_fb|`` (for H S_y), plus ``G`` (|G~_0i|) and ``W_delta``.
+    """
+    from design.lti import freqresp
+
+    f = np.logspace(-2, np.log10(0.499 / joint.feedback.dt), 600) if f_hz is None else np.asarray(f_hz)
+    w = 2 * np.pi * f
+    Gd = zoh(joint.model.system(0.0), joint.feedback.dt)
+    g = freqresp(Gd, w)[0, 0]
+    h = freqresp(joint.feedback, w)[0, 0]
+    s = 1 / (1 + g * h)
+    W = joint.feedback_design.weights
+    gam = joint.gamma["feedback_continuous"]
+    return {
+        "f_hz": f,
+        "S": np.abs(s),
+        "T": np.abs(g * h * s),
+        "KS": np.abs(h * s),
+        "S_bound": gam / np.abs(freqresp(W.w1, w)[0, 0]),
+        "KS_bound": gam / np.abs(freqresp(W.w2, w)[0, 0]),
+        "G": np.abs(freqresp(joint.model.system(0.0), w)[0, 0]),
+        "W_delta": np.abs(freqresp(W.w_delta, w)[0, 0]),
+    }

@@ -60,3 +60,33 @@ def test_feedforward_is_stable_and_full_order_discretization_is_consistent():
         assert np.abs(np.linalg.eigvals(j.feedforward.A)).max() < 1
         full = discretize_controller(minimal_balanced(j.feedforward_design.full), d.sample_time)
         assert np.abs(np.linalg.eigvals(full.A)).max() < 1
+
+
+def test_loop_shapes_respect_the_weights():
+    from design.pipeline import loop_shapes
+
+    d = default_design()
+    for j in d.joints:
+        ls = loop_shapes(j)
+        # the continuous design bound |S| <= gamma/|W1| holds on the discrete loop below 10 Hz
+        low = ls["f_hz"] < 10
+        assert np.all(ls["S"][low] <= ls["S_bound"][low] * 1.05)
+        assert np.all(ls["KS"][low] <= ls["KS_bound"][low] * 1.05)
+
+
+@pytest.mark.slow
+def test_anticipation_sweep_0_to_15():
+    d = default_design()
+    for i, j in enumerate(d.joints):
+        pts = anticipation_sweep(j, d.sample_time, range(16))
+        print(f"\njoint {i + 1}: Na, H_ff order (reduced/full), errors reduced, errors full (rad)")
+        for p in pts:
+            print(
+                f"  {p.anticipation_samples:2d} {p.feedforward_order}/{p.full_order} "
+                f"{p.errors_reduced[0]:.2e} {p.errors_reduced[1]:.2e} "
+                f"{p.errors_full[0]:.2e} {p.errors_full[1]:.2e}"
+            )
+        full = [sum(p.errors_full) for p in pts]
+        # preview pays: every Na >= 5 beats Na = 0 by 3 at full order; the full order grows with Na
+        assert all(e * 3 <= full[0] for e in full[5:])
+        assert pts[15].full_order > pts[0].full_order
