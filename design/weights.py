@@ -290,14 +290,14 @@ JOINT_1_DEFAULTS = dict(
     k2=1.0,
     k13=0.3,
     w_i_hz=22.0,
-    eps_i=1e-5,
+    eps_i=2.5e-3,
     eps_max=0.2,
     eps_bar=0.5,
-    integrator_shift=0.01,
-    k1_ff=1.0,
+    integrator_shift=2.0,
+    k1_ff=0.5,
     big_k10=2.0,
     w_c1_hz=100.0,
-    eps10=1e-4,
+    eps10=1e-5,
     feedforward_order=16,
 )
 """Default weights of joint 1 (shoulder), chosen on the default arm (docs/design.md)."""
