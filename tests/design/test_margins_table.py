@@ -67,7 +67,7 @@ def test_table_i_targets_joint_2_except_complementary_peak():
     assert all(ok.values()), ok
 
 
-@pytest.mark.xfail(strict=True, reason="joint 2's |T_y| peak is 0.8 dB (target 0.5 dB); see docs/design.md")
+@pytest.mark.xfail(strict=True, reason="joint 2's |T_y| peak is 0.7 dB (target 0.5 dB); see docs/design.md")
 def test_table_i_joint_2_complementary_peak():
     m = default_design().joints[1].margins
     assert m.max_complementary_db <= TARGETS["max_complementary_db"][1]
