@@ -303,12 +303,12 @@ JOINT_1_DEFAULTS = dict(
 """Default weights of joint 1 (shoulder), chosen on the default arm (docs/design.md)."""
 
 JOINT_2_DEFAULTS = dict(
-    k1=0.5,
-    k2=0.6,
+    k1=0.6,
+    k2=0.5,
     k13=1.0,
     w_i_hz=22.0,
     eps_i=1e-3,
-    eps_max=0.45,
+    eps_max=0.4,
     eps_bar=0.97,
     integrator_shift=1.5,
     k1_ff=3.0,

@@ -59,15 +59,9 @@ def test_table_i_targets_joint_1():
     assert all(ok.values()), ok
 
 
-def test_table_i_targets_joint_2_except_complementary_peak():
+def test_table_i_targets_joint_2():
+    # joint 2 meets the targets on a knife edge (PM 65.01 deg for a 65 deg target): docs/design.md
     m = default_design().joints[1].margins
     assert m.stable
     ok = meets_targets(m)
-    ok.pop("max_complementary_db")
     assert all(ok.values()), ok
-
-
-@pytest.mark.xfail(strict=True, reason="joint 2's |T_y| peak is 0.7 dB (target 0.5 dB); see docs/design.md")
-def test_table_i_joint_2_complementary_peak():
-    m = default_design().joints[1].margins
-    assert m.max_complementary_db <= TARGETS["max_complementary_db"][1]
