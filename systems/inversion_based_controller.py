@@ -11,10 +11,10 @@ The sampling convention is the preview controller's (:mod:`systems.preview_hinf_
 the PID state advances at t = k Ts; the torque output has direct feedthrough from the current
 inputs and a ``ZeroOrderHold`` after this system holds tau[k] over [k Ts, (k+1) Ts).
 
-Implementation: a small Diagram. :class:`NominalFeedforward` (Python LeafSystem, stateless)
-computes [theta_d, tau_d]; the PID bank is Drake's discrete ``LinearSystem`` (C++) on
-w = [theta_d, theta] with e = theta_d - theta folded into its B and D; an ``Adder`` sums tau_d and
-the PID torque. Only one Python callback runs per sample (docs/closed_loops.md).
+Implementation: one LeafSystem (the design card's shape). The PID bank's state is the Context's
+discrete state, advanced at t = k Ts with e = theta_d - theta folded into constant stacked
+matrices; [theta_d, tau_d] is the cached ``feedforward`` output port, which both the update and
+the torque output read, so eqs (1)-(2) are evaluated once per sample.
 """
 
 from __future__ import annotations
@@ -22,8 +22,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import Adder, Demultiplexer, LinearSystem, Multiplexer
+from pydrake.systems.framework import BasicVector, LeafSystem
 
 from systems.arm_parameters import ArmParameters
 from systems.discrete_lti import stack_siso
@@ -33,43 +32,7 @@ from systems.pid import PidGains
 from systems.references import ORDERS
 
 
-class NominalFeedforward(LeafSystem):
-    """[theta_d, tau_d] of eqs (1)-(2) from ``link_reference`` with the nominal arm.
-
-    Parameters
-    ----------
-    estimate : ArmParameters
-        Nominal arm (numeric parameter 0; n = 2).
-
-    Ports
-    -----
-    Input ``link_reference`` (5 n: q_d, dq_d, ddq_d, d3q_d, d4q_d, order by order); output
-    ``feedforward`` (2 n: theta_d in rad, then tau_d in N m).
-    """
-
-    def __init__(self, estimate: ArmParameters):
-        super().__init__()
-        if not isinstance(estimate, ArmParameters):
-            raise TypeError(f"estimate must be ArmParameters, got {type(estimate).__name__}")
-        check_two_link(estimate)
-        self._n = estimate.n
-        self.DeclareNumericParameter(BasicVector(estimate.to_vector()))
-        self._ref = self.DeclareVectorInputPort("link_reference", ORDERS * self._n)
-        self.DeclareVectorOutputPort(
-            "feedforward", 2 * self._n, self._calc, {self._ref.ticket(), self.all_parameters_ticket()})
-
-    def _calc(self, context, output):
-        r = self._ref.Eval(context).tolist()
-        d = (r[0:2], r[2:4], r[4:6], r[6:8], r[8:10])
-        v = context.get_numeric_parameter(0).get_value().tolist()
-        theta, tau = nominal_torque(v, d)
-        output.SetAtIndex(0, theta[0])
-        output.SetAtIndex(1, theta[1])
-        output.SetAtIndex(2, tau[0])
-        output.SetAtIndex(3, tau[1])
-
-
-class InversionBasedController(Diagram):
+class InversionBasedController(LeafSystem):
     """Fig. 10: tau = tau_d(q_d, ..., d^4 q_d) + R(z) (theta_d - theta).
 
     Parameters
@@ -109,24 +72,41 @@ class InversionBasedController(Diagram):
         self._A, self._B, self._C, self._D = A, B, C, D
         eye = np.eye(n)
         W = np.hstack([eye, -eye])  # e = [I -I] [theta_d; theta]
-        builder = DiagramBuilder()
-        ff = builder.AddNamedSystem("nominal_feedforward", NominalFeedforward(estimate))
-        split = builder.AddNamedSystem("split", Demultiplexer([n, n]))
-        mux = builder.AddNamedSystem("error_inputs", Multiplexer([n, n]))
-        self._pid = builder.AddNamedSystem("pid", LinearSystem(A, B @ W, C, D @ W, ts))
-        add = builder.AddNamedSystem("sum", Adder(2, n))
-        builder.Connect(ff.GetOutputPort("feedforward"), split.get_input_port())
-        builder.Connect(split.get_output_port(0), mux.get_input_port(0))
-        builder.Connect(mux.get_output_port(), self._pid.get_input_port())
-        builder.Connect(split.get_output_port(1), add.get_input_port(0))
-        builder.Connect(self._pid.get_output_port(), add.get_input_port(1))
-        builder.ExportInput(ff.GetInputPort("link_reference"), "link_reference")
-        builder.ExportInput(mux.get_input_port(1), "motor_angle")
-        builder.ExportOutput(add.get_output_port(), "motor_torque")
-        builder.ExportOutput(ff.GetOutputPort("feedforward"), "feedforward")
-        builder.BuildInto(self)
-        self._ff = ff
+        self._BW, self._DW = B @ W, D @ W
+        self.DeclareNumericParameter(BasicVector(estimate.to_vector()))
+        self._xd = self.DeclareDiscreteState(A.shape[0])
+        self._ref = self.DeclareVectorInputPort("link_reference", ORDERS * n)
+        self._theta = self.DeclareVectorInputPort("motor_angle", n)
+        self._ff = self.DeclareVectorOutputPort(
+            "feedforward", 2 * n, self._calc_feedforward, {self._ref.ticket(), self.all_parameters_ticket()})
+        self.DeclareVectorOutputPort("motor_torque", n, self._calc_torque)
+        self.DeclarePeriodicDiscreteUpdateEvent(ts, 0.0, self._update)
         self.set_name("inversion_controller")
+
+    def _calc_feedforward(self, context, output):
+        """[theta_d, tau_d] of eqs (1)-(2) with the nominal arm."""
+        r = self._ref.Eval(context).tolist()
+        d = (r[0:2], r[2:4], r[4:6], r[6:8], r[8:10])
+        v = context.get_numeric_parameter(0).get_value().tolist()
+        theta, tau = nominal_torque(v, d)
+        output.SetAtIndex(0, theta[0])
+        output.SetAtIndex(1, theta[1])
+        output.SetAtIndex(2, tau[0])
+        output.SetAtIndex(3, tau[1])
+
+    def _w(self, context):
+        ff = self._ff.Eval(context)
+        return ff, np.concatenate([ff[:self._n], self._theta.EvalBasicVector(context).value()])
+
+    def _update(self, context, discrete_state):
+        x = context.get_discrete_state(self._xd).value()
+        _, w = self._w(context)
+        discrete_state.get_mutable_vector(self._xd).SetFromVector(self._A @ x + self._BW @ w)
+
+    def _calc_torque(self, context, output):
+        x = context.get_discrete_state(self._xd).value()
+        ff, w = self._w(context)
+        output.SetFromVector(ff[self._n:] + self._C @ x + self._DW @ w)
 
     @property
     def n(self) -> int:
@@ -145,14 +125,14 @@ class InversionBasedController(Diagram):
 
     def get_estimate(self, context) -> ArmParameters:
         """The nominal parameters held in the root ``context``."""
-        sub = self._ff.GetMyContextFromRoot(context)
+        sub = self.GetMyContextFromRoot(context)
         return _as_float_parameters(sub.get_numeric_parameter(0).get_value(), self._n)
 
     def set_estimate(self, context, estimate: ArmParameters) -> None:
         """Store a different nominal arm in the root ``context``."""
         if not isinstance(estimate, ArmParameters) or estimate.n != self._n:
             raise ValueError(f"estimate must be ArmParameters with n={self._n}, got {estimate!r}")
-        sub = self._ff.GetMyMutableContextFromRoot(context)
+        sub = self.GetMyMutableContextFromRoot(context)
         sub.get_mutable_numeric_parameter(0).SetFromVector(estimate.to_vector())
 
     def rest_state(self, error, output=None) -> np.ndarray:
@@ -175,4 +155,4 @@ class InversionBasedController(Diagram):
         x = np.asarray(x, dtype=float).ravel()
         if x.size != self._A.shape[0] or not np.all(np.isfinite(x)):
             raise ValueError(f"x must be {self._A.shape[0]} finite values, got {x.size}")
-        self._pid.GetMyMutableContextFromRoot(context).SetDiscreteState(x)
+        self.GetMyMutableContextFromRoot(context).SetDiscreteState(self._xd, x)

@@ -25,13 +25,10 @@ values at sample instants are applied (and logged).
 
 Implementation
 --------------
-The controller is linear, so it is Drake's own discrete ``LinearSystem`` (C++: x[k+1] = A x[k] +
-B w[k], y[k] = C x[k] + D w[k] with periodic updates at Ts and direct feedthrough, exactly the
-convention above) behind a ``Multiplexer``, wrapped as a small Diagram that exports the named
-ports. The sign convention and the sum u = y_fb + y_ff are folded into its B and D matrices:
-w = [theta_ahead, theta_ref, theta] and e = theta_ref - theta. A Python LeafSystem doing the same
-matrix products cost ~2 x 10 us of callback overhead per sample, a fifth of the real-time
-factor budget (docs/closed_loops.md); this one runs no Python during simulation.
+A LeafSystem (the design card's shape) whose discrete state is the stacked state of H_fb,1..n and
+H_ff,1..n; the sign convention and the sum u = y_fb + y_ff are folded into constant stacked
+matrices: w = [theta_ahead, theta_ref, theta] and e = theta_ref - theta. Each sample costs two
+Python callbacks (the update and one evaluation of ``u``), about 2 x 10 us (docs/closed_loops.md).
 """
 
 from __future__ import annotations
@@ -39,13 +36,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import LinearSystem, Multiplexer
+from pydrake.systems.framework import LeafSystem
 
 from systems.discrete_lti import check_sample_time, siso_matrices, stack_siso
 
 
-class PreviewHinfController(Diagram):
+class PreviewHinfController(LeafSystem):
     """Fig. 4 controller: u = H_fb (theta_ref - theta) + H_ff theta_ahead, discrete at Ts.
 
     Parameters
@@ -93,15 +89,25 @@ class PreviewHinfController(Diagram):
         self._ts = ts
         self._orders = tuple(b[0].shape[0] for b in blocks)
         self._nx = A.shape[0]
-        builder = DiagramBuilder()
-        mux = builder.AddNamedSystem("inputs", Multiplexer([n, n, n]))
-        self._lti = builder.AddNamedSystem("lti", LinearSystem(A, B @ W, S @ C, S @ D @ W, ts))
-        builder.Connect(mux.get_output_port(), self._lti.get_input_port())
-        for k, name in enumerate(("theta_ahead", "theta_ref", "motor_angle")):
-            builder.ExportInput(mux.get_input_port(k), name)
-        builder.ExportOutput(self._lti.get_output_port(), "u")
-        builder.BuildInto(self)
+        # constant stacked matrices (not state): x[k+1] = A x + B w, u = C x + D w
+        self._A, self._B, self._C, self._D = A, B @ W, S @ C, S @ D @ W
+        self._xd = self.DeclareDiscreteState(self._nx)
+        self._inputs = [self.DeclareVectorInputPort(name, n) for name in ("theta_ahead", "theta_ref",
+                                                                            "motor_angle")]
+        self.DeclarePeriodicDiscreteUpdateEvent(ts, 0.0, self._update)
+        self.DeclareVectorOutputPort("u", n, self._calc_u)
         self.set_name("preview_controller")
+
+    def _w(self, context) -> np.ndarray:
+        return np.concatenate([p.EvalBasicVector(context).value() for p in self._inputs])
+
+    def _update(self, context, discrete_state):
+        x = context.get_discrete_state(self._xd).value()
+        discrete_state.get_mutable_vector(self._xd).SetFromVector(self._A @ x + self._B @ self._w(context))
+
+    def _calc_u(self, context, output):
+        x = context.get_discrete_state(self._xd).value()
+        output.SetFromVector(self._C @ x + self._D @ self._w(context))
 
     @classmethod
     def from_design(cls, design) -> PreviewHinfController:
@@ -137,11 +143,11 @@ class PreviewHinfController(Diagram):
         x = np.asarray(x, dtype=float).ravel()
         if x.size != self._nx or not np.all(np.isfinite(x)):
             raise ValueError(f"x must be {self._nx} finite values, got {x.size}")
-        self._lti.GetMyMutableContextFromRoot(context).SetDiscreteState(x)
+        self.GetMyMutableContextFromRoot(context).SetDiscreteState(self._xd, x)
 
     def controller_state(self, context) -> np.ndarray:
         """The stacked controller state in the root ``context``."""
-        return self._lti.GetMyContextFromRoot(context).get_discrete_state_vector().CopyToVector()
+        return self.GetMyContextFromRoot(context).get_discrete_state(self._xd).CopyToVector()
 
     def rest_state(self, theta_ahead, theta_ref, motor_angle, u=None) -> np.ndarray:
         """Controller state at rest for constant inputs: x = A x + B w, and, when ``u`` (rad/s^2)
@@ -151,7 +157,7 @@ class PreviewHinfController(Diagram):
             [np.asarray(v, dtype=float).ravel() for v in (theta_ahead, theta_ref, motor_angle)])
         if w.size != 3 * self._n:
             raise ValueError(f"inputs must be {self._n} values each, got {w.size} in total")
-        A, B, C, D = self._lti.A(), self._lti.B(), self._lti.C(), self._lti.D()
+        A, B, C, D = self._A, self._B, self._C, self._D
         lhs, rhs = np.eye(self._nx) - A, B @ w
         if u is not None:
             u = np.asarray(u, dtype=float).ravel()
