@@ -20,9 +20,9 @@ import numpy as np
 
 from design.discretize import discretize_controller, zoh
 from design.hinf import Synthesis, four_block_plant, synthesize
-from design.lti import FrequencyEvaluator, freqresp, is_stable, minimal_balanced
+from design.lti import FrequencyEvaluator, balanced_ss, freqresp, is_stable, minimal_balanced
 from design.margins import Margins, loop_margins
-from design.reduction import IsolatedController, Reduction, isolate_integrator, reduce_balanced
+from design.reduction import IsolatedController, Reduction, isolate_integrator, reduce_balanced, split_stable
 from design.siso_model import SisoModel
 from design.weights import FeedbackWeights, JointDesignConfig, feedback_weights
 
@@ -91,7 +91,7 @@ def design_feedback(
     w_pole = cfg.eps_i * 2 * np.pi * cfg.w_i_hz
     if not w_pole < cfg.integrator_shift:
         raise ValueError(
-            f"joint {model.joint}: the W_I pole eps_i w_I = {w_pole:.4g} rad/s must lie below "
+            f"joint {model.joint + 1}: the W_I pole eps_i w_I = {w_pole:.4g} rad/s must lie below "
             f"the integrator shift {cfg.integrator_shift:.4g} rad/s "
             "(otherwise the isolated loop gets a slow unstable pole); "
             "lower eps_i or raise integrator_shift"
@@ -104,20 +104,24 @@ def design_feedback(
         syn = synthesize(P, 1, 1, tolerance=cfg.gamma_tolerance, names=("W2_fb = k2 W_Delta", "theta_ref"))
     except ValueError as err:
         raise ValueError(
-            f"joint {model.joint} feedback design: {err} (k1={cfg.k1}, k2={cfg.k2}, k13={cfg.k13})"
+            f"joint {model.joint + 1} feedback design: {err} (k1={cfg.k1}, k2={cfg.k2}, k13={cfg.k13})"
         ) from err
     H = control.ss(syn.controller.A, syn.controller.B, syn.controller.C * sigma, syn.controller.D * sigma)
     if is_stable(H):
         H = minimal_balanced(H)  # drops numerically non-minimal states (HSV < 1e-12 of the largest)
     iso = isolate_integrator(H, target=-cfg.eps_i * 2 * np.pi * cfg.w_i_hz)
-    ev = np.linalg.eigvals(iso.rest.A) if iso.rest.nstates else np.array([])
-    if ev.size and ev.real.max() >= 0:
+    # an H-infinity controller may be unstable: reduce its stable part, keep the rest whole
+    stable, unstable = split_stable(iso.rest)
+    keep = cfg.feedback_order - 1 - unstable.nstates
+    if keep < 0:
         raise ValueError(
-            f"joint {model.joint}: H_fb is unstable apart from its integrator "
-            f"(pole {ev[ev.real.argmax()]:.4g} rad/s): the weights "
-            f"(k1={cfg.k1}, k2={cfg.k2}, k13={cfg.k13}) ask for too much; relax k2 or k1"
+            f"joint {model.joint + 1}: H_fb has {unstable.nstates} unstable poles, more than "
+            f"feedback_order - 1 = {cfg.feedback_order - 1}; raise feedback_order or relax the weights "
+            f"(k1={cfg.k1}, k2={cfg.k2})"
         )
-    red = reduce_balanced(iso.rest, cfg.feedback_order - 1)
+    red = reduce_balanced(stable, keep)
+    if unstable.nstates:
+        red = Reduction(balanced_ss(red.system + unstable), red.bound, red.error, red.hankel_singular_values)
     Hc = IsolatedController(iso.integral_gain, 0.0, red.system).system()
     Hd = discretize_controller(Hc, ts)
     Gd = zoh(model.system(0.0), ts)

@@ -95,14 +95,14 @@ def design_feedforward(
         )
     except ValueError as err:
         raise ValueError(
-            f"joint {model.joint} feedforward design (Na={anticipation}): {err} "
+            f"joint {model.joint + 1} feedforward design (Na={anticipation}): {err} "
             f"(k1_ff={cfg.k1_ff}, k2_ff={cfg.k2_ff})"
         ) from err
     K = syn.controller
     H = control.ss(K.A, K.B, K.C * sigma, K.D * sigma)
     ev = np.linalg.eigvals(H.A) if H.nstates else np.array([])
     if ev.size and ev.real.max() >= 0:
-        raise ValueError(f"joint {model.joint}: H_ff is unstable (pole {ev[ev.real.argmax()]:.4g})")
+        raise ValueError(f"joint {model.joint + 1}: H_ff is unstable (pole {ev[ev.real.argmax()]:.4g})")
     red = reduce_balanced(H, order)
     Hd = discretize_controller(red.system, ts)
     return FeedforwardDesign(

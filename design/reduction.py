@@ -146,3 +146,32 @@ def reduce_balanced(sys: control.StateSpace, order: int, method: str = "matchdc"
     bound = 2.0 * float(np.sum(hsv[order:]))
     err, _ = hinf_norm(control.ss(sys) - red, w_min=1e-6)
     return Reduction(red, bound, float(err), hsv)
+
+
+def split_stable(sys: control.StateSpace) -> tuple[control.StateSpace, control.StateSpace]:
+    """sys = stable + antistable (continuous): ordered real Schur form and a Sylvester decoupling.
+
+    Returns (stable part with D, antistable part without D). An H-infinity controller may be
+    unstable (the closed loop is what must be stable); only its stable part can be balanced and
+    truncated, so the antistable part is kept whole.
+    """
+    s = control.ss(sys)
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (s.A, s.B, s.C, s.D))
+    T, Z, k = sla.schur(A, output="real", sort="lhp")
+    n = A.shape[0]
+    if k == n:
+        return s, control.ss(
+            np.zeros((0, 0)), np.zeros((0, B.shape[1])), np.zeros((C.shape[0], 0)), np.zeros_like(D)
+        )
+    A11, A12, A22 = T[:k, :k], T[:k, k:], T[k:, k:]
+    # X solves A11 X - X A22 = -A12, then [[I, X], [0, I]] block-diagonalizes T
+    X = sla.solve_sylvester(A11, -A22, -A12)
+    M = np.eye(n)
+    M[:k, k:] = X
+    Mi = np.eye(n)
+    Mi[:k, k:] = -X
+    Bt = Mi @ Z.T @ B
+    Ct = C @ Z @ M
+    stable = control.ss(A11, Bt[:k], Ct[:, :k], D)
+    unstable = control.ss(A22, Bt[k:], Ct[:, k:], np.zeros_like(D))
+    return stable, unstable

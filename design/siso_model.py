@@ -106,7 +106,7 @@ def siso_approximation(
     slow_z = zeros[np.abs(zeros) < slow_limit]
     if len(slow_p) - len(slow_z) != 1:
         raise ValueError(
-            f"joint {joint}: {len(slow_p)} poles and {len(slow_z)} zeros below "
+            f"joint {joint + 1}: {len(slow_p)} poles and {len(slow_z)} zeros below "
             f"slow_limit={slow_limit} rad/s; "
             "expected one net (rigid-body) integrator"
         )

@@ -173,3 +173,13 @@ def test_decentralized_loop_stable_at_seven_configurations():
         worst = max(worst, smax)
     print(f"worst max sigma(S) over the seven configurations: {20 * np.log10(worst):.2f} dB")
     assert np.isfinite(worst)
+
+
+def test_split_stable_is_exact():
+    from design.reduction import split_stable
+
+    s = control.ss(control.tf([1.0, 2.0, 3.0], [1.0, 1.0, -2.0, 0.5]) * control.tf([1.0], [1.0, 3.0]))
+    st, un = split_stable(s)
+    assert np.linalg.eigvals(st.A).real.max() < 0 and np.linalg.eigvals(un.A).real.min() > 0
+    w = np.array([0.3, 1.0, 10.0, 100.0])
+    assert np.allclose(freqresp(st, w) + freqresp(un, w), freqresp(s, w), rtol=1e-10)
