@@ -88,7 +88,7 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
     L += ["# elastic-hinf: reproduction of Makarov et al. (2016) on the built-in ASSIST-like arm", ""]
     if s.quick:
         L += [
-            "> **Quick run** (`--quick`): 3 identification configurations, 3 realizations of 1 period, "
+            "> **Quick run** (`--quick`): 3 identification configurations, 3 realizations, "
             f"{s.frequency_sets} frequency-domain and {s.time_sets} time-domain Monte Carlo sets. "
             "Numbers are indicative; run without `--quick` for the full study.",
             "",
@@ -140,7 +140,7 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
         "## Section III: frequency-domain identification",
         "",
         f"{len(model.configurations)} configurations x {s.realizations} realizations x {r.truth.n} joints "
-        f"({s.periods} recorded period(s) each, after one discarded) "
+        f"({s.periods} periods each, the first discarded as transient) "
         "of odd random-phase multisines (N_p = 4096, Ts = 4 ms, 0.5-50 Hz) in closed loop under the PD "
         "F_ident, written to `data/` in the documented file format and read back from the files.",
         "",

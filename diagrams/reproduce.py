@@ -13,7 +13,7 @@ Stages (each timed; the report prints the breakdown):
 
 The controllers know only the identified model: the rigid parameters of the default arm (taken as
 known from CAD and rigid identification, as in the paper) with the identified K, F_v, F_vm.
-``quick`` uses 3 configurations, 3 realizations of 1 recorded period, 20 + 4 Monte Carlo sets.
+``quick`` uses 3 configurations, 3 realizations, 20 + 4 Monte Carlo sets.
 """
 
 from __future__ import annotations
@@ -78,8 +78,8 @@ class ReproduceSettings:
 
     @property
     def periods(self) -> int:
-        """Recorded periods per experiment (after one discarded transient period)."""
-        return 1 if self.quick else 2
+        """Simulated periods per experiment, the first discarded as transient (issue 3: 2)."""
+        return 2
 
     @property
     def frequency_sets(self) -> int:
