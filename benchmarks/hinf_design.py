@@ -5,7 +5,7 @@ preview feedforward (model matching, reduction, Tustin) of both joints of the de
 the Drake model's G_0 and W_Delta (the inputs are computed once, not timed). Prints the wall and
 CPU time of each of 3 runs and their median. Run::
 
-    .venv/bin/python benchmarks/design.py
+    .venv/bin/python benchmarks/hinf_design.py
 """
 
 from __future__ import annotations
