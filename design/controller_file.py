@@ -13,7 +13,8 @@ Format (issue 4)::
 Matrices are SISO discrete state space (x[k+1] = A x[k] + B e[k], u[k] = C x[k] + D e[k]), u in
 the compensator's acceleration units (rad/s^2), floats written with ``repr`` precision so loading
 gives back the same systems exactly. :func:`load_controllers` is strict: unknown format or
-version, missing keys, wrong shapes, non-finite entries or an unstable H_ff raise ``ValueError``.
+version, missing keys, wrong shapes, non-finite entries or an unstable H_ff raise ``ValueError``
+(H_fb may be unstable: only the closed loop must be stable).
 """
 
 from __future__ import annotations
@@ -191,8 +192,7 @@ def load_controllers(path) -> ControllerFile:
             raise ValueError(
                 f"{where}.feedforward is unstable (|pole| = {np.abs(np.linalg.eigvals(ff.A)).max():.6g} >= 1)"
             )
-        if fb.nstates and np.abs(np.linalg.eigvals(fb.A)).max() > 1 + 1e-9:
-            raise ValueError(f"{where}.feedback has a pole outside the unit circle")
+        # H_fb may itself be unstable (an H-infinity controller only needs a stable closed loop)
         for k in ("margins", "gamma", "weights"):
             if not isinstance(j[k], dict):
                 raise ValueError(f"{where}.{k} must be an object")
