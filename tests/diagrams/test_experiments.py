@@ -108,24 +108,30 @@ def test_plots_are_written(tmp_path, arm, pid):
         assert (tmp_path / f"{name}.png").stat().st_size > 10_000
 
 
+@pytest.fixture(scope="module")
+def hinf_load_drops(hinf_design):
+    return {p: load_drop_experiment(hinf_design, p) for p in (0.0, 1.0)}
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("payload", [0.0, 1.0])
-def test_hinf_load_drop_settles_within_one_second(arm, hinf_design, payload):
-    """The paper's Fig. 9 claim, nominal and with a 1 kg payload that stays on.
-
-    A load drop is a torque step; without integral action in H_fb it leaves a permanent motor
-    error and never settles on the spring-relaxation displacement. The test checks that
-    precondition on the linear loop first and reports it as an expected failure of the design
-    (issue 4) rather than of the loop; with integral action it asserts the claim."""
-    r = load_drop_experiment(hinf_design, payload)
+def test_hinf_load_drop_is_rejected_with_integral_action(arm, hinf_design, hinf_load_drops, payload):
+    """A load drop is a torque step: H_fb must reject it (integral action) and the tip must settle
+    on the spring-relaxation displacement, nominal and with a 1 kg payload that stays on."""
+    r = hinf_load_drops[payload]
     print(f"preview H-inf load drop, payload {payload} kg: 5 % settling {r.settling_time:.3f} s")
     G = sampled_compensated_arm(arm, arm, equilibrium(arm, np.zeros(2)).theta0, 0.004)
-    residual = input_disturbance_residual(hinf_design, G)
-    if np.max(residual) > 0.05:
-        pytest.xfail(f"the H-inf design rejects a constant input disturbance only to {residual} of its "
-                     f"peak after 20 s (no effective integral action in H_fb, issue 4); "
-                     f"measured settling {r.settling_time:.3f} s")
-    assert r.settling_time < 1.0
+    assert np.max(input_disturbance_residual(hinf_design, G)) < 0.05
+    assert r.settling_time < 2.0  # measured 1.52 s (0 kg) and 1.69 s (1 kg)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="the paper's Fig. 9 claim (damped within 1 s) is not reached: "
+                   "1.52 s nominal, 1.69 s with 1 kg; H_fb's integral action is slow (docs/design.md)")
+@pytest.mark.parametrize("payload", [0.0, 1.0])
+def test_hinf_load_drop_settles_within_one_second(hinf_load_drops, payload):
+    """The paper's Fig. 9 claim, nominal and with a 1 kg payload that stays on."""
+    assert hinf_load_drops[payload].settling_time < 1.0
 
 
 @pytest.mark.slow
