@@ -95,11 +95,19 @@ def model_design_inputs(
     f_min_hz: float = 0.05,
     f_max_hz: float = 100.0,
     n_freq: int = 400,
+    arms=None,
 ) -> DesignInputs:
-    """G_0, W_Delta and resonance ranges of the Drake model (see the module docstring)."""
+    """G_0, W_Delta and resonance ranges of the Drake model (see the module docstring).
+
+    ``arms`` (optional, one ArmParameters per configuration) are the true arms linearized at each
+    configuration, with ``arm`` as the compensator's estimate; by default ``arm`` everywhere.
+    """
     arm = assist_arm() if arm is None else arm
     cfgs = seven_configurations() if configurations is None else np.asarray(configurations, dtype=float)
-    models = [linearize_compensated_arm(arm, q) for q in cfgs]
+    arms = [arm] * len(cfgs) if arms is None else list(arms)
+    if len(arms) != len(cfgs):
+        raise ValueError(f"arms has {len(arms)} entries for {len(cfgs)} configurations")
+    models = [linearize_compensated_arm(a, q, estimate=arm) for a, q in zip(arms, cfgs, strict=True)]
     G0 = models[0]
     f = np.logspace(np.log10(f_min_hz), np.log10(f_max_hz), n_freq)
     res = np.array([_resonances(m) for m in models])
@@ -161,3 +169,21 @@ def exact_identified_model(arm: ArmParameters | None = None, ts: float = 0.004):
         configuration_standard_errors=np.zeros(params.shape),
         metadata={"source": "exact linearizations"},
     )
+
+
+def identified_design_inputs(model, rigid: ArmParameters, n_freq: int = 400) -> DesignInputs:
+    """Design inputs from an identified model's *parametric* per-configuration fits.
+
+    G_0 is the identified nominal model; Delta_G is the spread max_i |G_i - G_0| of the grey-box
+    models fitted at each configuration (``model.configuration_parameters``: K, F_v, F_vm per
+    configuration, with the rigid model ``rigid`` held fixed), evaluated on a dense grid from
+    0.05 to 100 Hz, and W_Delta its bound (:func:`fit_bound`). Unlike the FRF-based Delta_G of
+    Section III-D, this spread carries no FRF noise and extends beyond the excited band (the
+    paper allows Delta_G to "include model variations due to uncertain parameters"); see
+    docs/design.md for why the reproduction designs with it.
+    """
+    nominal = rigid.replace(stiffness=tuple(model.stiffness), link_friction=tuple(model.link_friction),
+                            motor_friction=tuple(model.motor_friction))
+    arms = [rigid.replace(stiffness=tuple(p[0]), link_friction=tuple(p[1]), motor_friction=tuple(p[2]))
+            for p in np.asarray(model.configuration_parameters, dtype=float)]
+    return model_design_inputs(nominal, model.configurations, n_freq=n_freq, arms=arms)

@@ -201,6 +201,11 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
                 p.max_complementary_db,
             ]
         )
+    for i, j in enumerate(r.design_frf.joints):
+        mg = j.margins
+        t1_rows.append([f"H_fb joint {i + 1} (ours, FRF-based W_Delta)", mg.phase_margin_deg, mg.crossover_hz,
+                        mg.gain_margin_db, mg.delay_margin_samples, mg.max_sensitivity_db,
+                        mg.max_complementary_db])
     for i, mg in enumerate(r.pid_margins):
         t1_rows.append(
             [
@@ -225,9 +230,12 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
     L += [
         "## Section IV-A: H-infinity design (Table I)",
         "",
-        "Discrete controllers on the nominal identified model (ZOH G~_0i with the Tustin H_fb); the PID "
-        "rows are the inversion-based controller's R(z) on the nominal arm G' (Section V-A: gains chosen "
-        "to approach H_fb's robustness and bandwidth).",
+        "Discrete controllers on the nominal identified model (ZOH G~_0i with the Tustin H_fb). The "
+        "design's W_Delta bounds the spread of the per-configuration grey-box models; the rows "
+        "'FRF-based W_Delta' are the same weights designed with the Section III-D bound from the "
+        "measured FRFs (shown above), whose noise-inflated high-frequency part degrades the loops "
+        "(docs/design.md). The PID rows are the inversion-based controller's R(z) on the nominal arm "
+        "G' (Section V-A: gains chosen to approach H_fb's robustness and bandwidth).",
         "",
     ] + _table(header, t1_rows)
     _csv(tabs / "table1_margins.csv", header, t1_rows)

@@ -30,6 +30,7 @@ from design.controller_file import from_design, save_controllers
 from design.excitation import ExcitationPlan
 from design.pipeline import design_controllers
 from diagrams.campaign import run_campaign
+from diagrams.design_inputs import identified_design_inputs
 from diagrams.experiments import (
     load_drop_experiment,
     output_step_experiment,
@@ -114,6 +115,7 @@ class RunResults:
     estimate: ArmParameters
     model: object
     design: object
+    design_frf: object
     pid: object
     pid_margins: list
     tracking: dict
@@ -130,8 +132,11 @@ class RunResults:
 
 def estimated_arm(rigid: ArmParameters, model) -> ArmParameters:
     """The controllers' arm: known rigid parameters with the identified K, F_v, F_vm."""
-    return rigid.replace(stiffness=tuple(model.stiffness), link_friction=tuple(model.link_friction),
-                         motor_friction=tuple(model.motor_friction))
+    return rigid.replace(
+        stiffness=tuple(model.stiffness),
+        link_friction=tuple(model.link_friction),
+        motor_friction=tuple(model.motor_friction),
+    )
 
 
 def run_all(out_dir, settings: ReproduceSettings = ReproduceSettings()) -> RunResults:
@@ -142,40 +147,86 @@ def run_all(out_dir, settings: ReproduceSettings = ReproduceSettings()) -> RunRe
     truth = assist_arm()
     with timer.stage("identification"):
         plan = ExcitationPlan(n_joints=truth.n, n_realizations=settings.realizations, seed=settings.seed)
-        model = run_identification(out / "data", plant_params=truth, rigid=truth,
-                                   configurations=settings.configurations, plan=plan, seed=settings.seed,
-                                   n_periods=settings.periods, max_workers=settings.max_workers)
+        model = run_identification(
+            out / "data",
+            plant_params=truth,
+            rigid=truth,
+            configurations=settings.configurations,
+            plan=plan,
+            seed=settings.seed,
+            n_periods=settings.periods,
+            max_workers=settings.max_workers,
+        )
         model.save(out / "model.json")
     estimate = estimated_arm(truth, model)
     with timer.stage("design"):
-        design = design_controllers(model.G0, model.w_delta, model.resonance_range_hz,
-                                    anticipation=settings.anticipation)
+        # W_Delta of the design: the spread of the per-configuration grey-box models (no FRF noise,
+        # defined beyond the excited band); the FRF-based bound of Section III-D is designed too,
+        # for the report (docs/design.md: with it joint 2's H_fb loses its phase margin)
+        inputs = identified_design_inputs(model, truth)
+        design = design_controllers(
+            model.G0, inputs.w_delta, model.resonance_range_hz, anticipation=settings.anticipation
+        )
+        design_frf = design_controllers(
+            model.G0, model.w_delta, model.resonance_range_hz, anticipation=settings.anticipation
+        )
         save_controllers(out / "design.json", from_design(design))
         pid = tune_pid(estimate, design.sample_time)
         margins_pid = pid_margins(pid, estimate)
     with timer.stage("experiments"):
-        tracking = {(c, p): tracking_experiment(ctl, payload=p, plant_params=truth, estimate=estimate)
-                    for c, ctl in (("preview_hinf", design), ("inversion_based", pid)) for p in (0.0, 1.0)}
-        load_drop = {(c, p): load_drop_experiment(ctl, payload=p, plant_params=truth, estimate=estimate)
-                     for c, ctl in (("preview_hinf", design), ("inversion_based", pid)) for p in (0.0, 1.0)}
-        output_step = {c: output_step_experiment(ctl, plant_params=truth, estimate=estimate)
-                       for c, ctl in (("preview_hinf", design), ("inversion_based", pid))}
+        tracking = {
+            (c, p): tracking_experiment(ctl, payload=p, plant_params=truth, estimate=estimate)
+            for c, ctl in (("preview_hinf", design), ("inversion_based", pid))
+            for p in (0.0, 1.0)
+        }
+        load_drop = {
+            (c, p): load_drop_experiment(ctl, payload=p, plant_params=truth, estimate=estimate)
+            for c, ctl in (("preview_hinf", design), ("inversion_based", pid))
+            for p in (0.0, 1.0)
+        }
+        output_step = {
+            c: output_step_experiment(ctl, plant_params=truth, estimate=estimate)
+            for c, ctl in (("preview_hinf", design), ("inversion_based", pid))
+        }
     with timer.stage("monte_carlo_frequency"):
         study = SensitivityStudy(design, pid, estimate)
         sets = sample_parameter_sets(estimate, settings.frequency_sets, seed=settings.seed)
         with ThreadPoolExecutor(1) as ex:  # ~15 ms per set: worker start-up would cost more
-            freq = run_campaign(study.evaluate, sets, ex, progress=settings.progress,
-                                description="Table II sets")
+            freq = run_campaign(
+                study.evaluate, sets, ex, progress=settings.progress, description="Table II sets"
+            )
         t2 = table_ii(freq.succeeded, failed=len(freq.failures))
     with timer.stage("monte_carlo_time"):
         tstudy = TimeDomainStudy(design, pid, estimate)
         tsets = sample_parameter_sets(estimate, settings.time_sets, seed=settings.seed)
-        timed = run_campaign(tstudy, tsets, max_workers=settings.max_workers, progress=settings.progress,
-                             description="time-domain sets")
+        timed = run_campaign(
+            tstudy,
+            tsets,
+            max_workers=settings.max_workers,
+            progress=settings.progress,
+            description="time-domain sets",
+        )
         summary = time_domain_summary(timed.succeeded) if timed.succeeded else {}
-    return RunResults(settings, truth, estimate, model, design, pid, margins_pid, tracking, load_drop,
-                      output_step, t2, freq.results, freq.failures, timed.results, timed.failures, summary,
-                      timer)
+    return RunResults(
+        settings,
+        truth,
+        estimate,
+        model,
+        design,
+        design_frf,
+        pid,
+        margins_pid,
+        tracking,
+        load_drop,
+        output_step,
+        t2,
+        freq.results,
+        freq.failures,
+        timed.results,
+        timed.failures,
+        summary,
+        timer,
+    )
 
 
 def reproduce(out_dir, settings: ReproduceSettings = ReproduceSettings()) -> Path:
