@@ -11,8 +11,9 @@ ZOH-discretize it at Ts, and choose a PID with a lead-type derivative,
 whose derivative zero and filter pole sit a factor sqrt(b) below and above the target crossover
 w_c, with k_p scaled so that |L(e^{j w_c Ts})| = 1 exactly. The lead ratio b and the integral
 ratio r_i are picked on a grid to maximize the phase margin with a gain margin of at least 6 dB.
-:func:`loop_margins` computes Table I's quantities on a dense grid (taking the *last* 0 dB
-crossing, as the loop can cross 0 dB several times around the antiresonance).
+:func:`pid_margins` reports Table I's quantities with :func:`design.margins.loop_margins`, the
+calculator of the H_fb rows (the *last* 0 dB crossing, as the loop can cross 0 dB several times
+around the antiresonance).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ import control
 import numpy as np
 from pydrake.systems.primitives import Linearize
 
+from design.margins import Margins, loop_margins
 from systems.arm_parameters import ArmParameters
 from systems.elastic_joint_plant import ElasticJointPlant
 from systems.pid import PidGains
@@ -39,22 +41,6 @@ class PidDesign:
 
     gains: tuple[PidGains, ...]
     sample_time: float
-
-
-@dataclass(frozen=True)
-class LoopMargins:
-    """Table I's margins of one SISO discrete loop L = G R.
-
-    Attributes: phase margin (deg), crossover (Hz, the last 0 dB crossing), gain margin (dB, the
-    smallest above the crossover), delay margin (samples), max |S| and max |T| (dB).
-    """
-
-    phase_margin_deg: float
-    crossover_hz: float
-    gain_margin_db: float
-    delay_margin_samples: float
-    max_sensitivity_db: float
-    max_complementary_db: float
 
 
 def torque_to_motor_angle(params: ArmParameters, q0=(0.0, 0.0)) -> control.StateSpace:
@@ -87,8 +73,10 @@ def discrete_response(sys_d, omega, sample_time: float) -> np.ndarray:
     return np.asarray(control.frequency_response(sys_d, omega).complex).ravel()
 
 
-def loop_margins(L, omega, sample_time: float) -> LoopMargins:
-    """Margins of a discrete SISO loop from its frequency response ``L`` on ``omega`` (rad/s)."""
+def _grid_margins(L, omega) -> tuple[float, float]:
+    """(phase margin in deg at the last 0 dB crossing, smallest gain margin above it in dB) of a
+    discrete SISO loop from its response ``L`` on ``omega``: the tuner's fast screen. The reported
+    margins come from :func:`design.margins.loop_margins`, Table I's own calculator."""
     mag = np.abs(L)
     cross = np.nonzero((mag[:-1] >= 1.0) & (mag[1:] < 1.0))[0]
     if cross.size == 0:
@@ -97,26 +85,14 @@ def loop_margins(L, omega, sample_time: float) -> LoopMargins:
     f = (0.0 - np.log(mag[k])) / (np.log(mag[k + 1]) - np.log(mag[k]))
     wc = omega[k] * (omega[k + 1] / omega[k]) ** f
     phase = np.unwrap(np.angle(L))
-    ph_c = phase[k] + f * (phase[k + 1] - phase[k])
-    pm = math.degrees((ph_c + np.pi) % (2 * np.pi) - 0.0)
+    pm = math.degrees((phase[k] + f * (phase[k + 1] - phase[k]) + np.pi) % (2 * np.pi))
     pm = pm if pm <= 180.0 else pm - 360.0
+    wrapped = (phase + np.pi) % (2 * np.pi) - np.pi
     above = omega > wc
-    wrapped = (phase + np.pi) % (2 * np.pi) - np.pi  # angle of L in (-pi, pi]
-    gm = math.inf
     idx = np.nonzero(above[:-1] & (np.sign(np.sin(wrapped[:-1])) != np.sign(np.sin(wrapped[1:])))
                      & (np.cos(wrapped[:-1]) < 0))[0]
-    for j in idx:
-        gm = min(gm, -20 * math.log10(max(mag[j], mag[j + 1])))
-    S = 1.0 / (1.0 + L)
-    T = L / (1.0 + L)
-    return LoopMargins(
-        phase_margin_deg=pm,
-        crossover_hz=wc / (2 * np.pi),
-        gain_margin_db=gm,
-        delay_margin_samples=math.radians(pm) / (wc * sample_time),
-        max_sensitivity_db=20 * math.log10(np.max(np.abs(S))),
-        max_complementary_db=20 * math.log10(np.max(np.abs(T))),
-    )
+    gm = min((-20 * math.log10(max(mag[j], mag[j + 1])) for j in idx), default=math.inf)
+    return pm, gm
 
 
 def _gains(kp, wc, b, ri, scale):
@@ -168,13 +144,13 @@ def tune_pid(
                 g = _gains(1.0, wc, b, ri, scale)
                 L = Gi * g.frequency_response(omega, sample_time)
                 try:
-                    m = loop_margins(L, omega, sample_time)
+                    pm, gm = _grid_margins(L, omega)
                 except ValueError:
                     continue
-                if m.gain_margin_db < min_gain_margin_db:
+                if gm < min_gain_margin_db:
                     continue
-                if best is None or m.phase_margin_deg > best[0]:
-                    best = (m.phase_margin_deg, g)
+                if best is None or pm > best[0]:
+                    best = (pm, g)
         if best is None:
             raise ValueError(
                 f"no PID reaches a {min_gain_margin_db} dB gain margin at crossover_hz[{i}] = {fc} Hz"
@@ -183,12 +159,12 @@ def tune_pid(
     return PidDesign(gains=tuple(gains), sample_time=float(sample_time))
 
 
-def pid_margins(design: PidDesign, plant_params: ArmParameters, q0=(0.0, 0.0)) -> list[LoopMargins]:
-    """Table I's margins of each joint's R_i(z) G'_ii(z) on ``plant_params`` (ZOH G')."""
+def pid_margins(design: PidDesign, plant_params: ArmParameters, q0=(0.0, 0.0)) -> list[Margins]:
+    """Table I's margins of each joint's R_i(z) G'_ii(z) on ``plant_params`` (ZOH G'), computed by
+    :func:`design.margins.loop_margins` exactly as for H_fb."""
     ts = design.sample_time
     G = control.c2d(torque_to_motor_angle(plant_params, q0), ts, method="zoh")
-    omega = frequency_grid(ts)
-    return [
-        loop_margins(discrete_response(G[i, i], omega, ts) * g.frequency_response(omega, ts), omega, ts)
-        for i, g in enumerate(design.gains)
-    ]
+    # minreal: the SISO element keeps the other joint's rigid pole at z = 1, which no input of this
+    # loop reaches; left in, it reads as a marginally unstable closed loop
+    return [loop_margins(control.minreal(G[i, i], verbose=False) * control.ss(*g.discrete(ts), ts))
+            for i, g in enumerate(design.gains)]
