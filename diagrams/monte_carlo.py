@@ -55,8 +55,24 @@ class TableII:
                 "T": inv["T_max_db"]["worst"] - pre["T_max_db"]["worst"]}
 
 
-def table_ii(results, failed: int = 0) -> TableII:
-    """Summarize :class:`~diagrams.sensitivity_comparison.SensitivityResult` objects (Table II)."""
+BAND_HZ = 50.0
+"""Upper end of the identification band (Section III-C): Table II is also reported below it."""
+
+
+def _band_peak_db(r, attr: str, stable: bool, band_hz: float) -> float:
+    if not stable:
+        return np.inf
+    sel = r.omega <= 2 * np.pi * band_hz
+    return float(20 * np.log10(np.max(getattr(r, attr)[sel])))
+
+
+def table_ii(results, failed: int = 0, band_hz: float = BAND_HZ) -> TableII:
+    """Summarize :class:`~diagrams.sensitivity_comparison.SensitivityResult` objects (Table II).
+
+    Besides the peaks over the whole grid (to Nyquist), ``S_band_db`` and ``T_band_db`` are the
+    peaks below ``band_hz`` (default: the 50 Hz identification band), where the references and
+    the identified model live.
+    """
     results = list(results)
     if not results:
         raise ValueError("table_ii needs at least one successful set")
@@ -66,6 +82,11 @@ def table_ii(results, failed: int = 0) -> TableII:
         row = {}
         for key, attr in (("S_max_db", s), ("T_max_db", t)):
             v = np.array([getattr(r, attr) for r in results])
+            row[key] = {"worst": float(v.max()), "median": float(np.median(v)), "best": float(v.min()),
+                        "spread": float(v.max() - v.min()), "unstable_sets": int(np.sum(~np.isfinite(v)))}
+        stable_attr = "inversion_stable" if method == "inversion_based" else "preview_stable"
+        for key, attr in (("S_band_db", "sigma_" + s[:2]), ("T_band_db", "sigma_" + t[:2])):
+            v = np.array([_band_peak_db(r, attr, getattr(r, stable_attr), band_hz) for r in results])
             row[key] = {"worst": float(v.max()), "median": float(np.median(v)), "best": float(v.min()),
                         "spread": float(v.max() - v.min()), "unstable_sets": int(np.sum(~np.isfinite(v)))}
         rows[method] = row

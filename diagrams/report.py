@@ -30,7 +30,7 @@ from diagrams.experiments import build_tracking_loop, payload_targets  # noqa: E
 from diagrams.graphviz import write_diagram_graphviz  # noqa: E402
 from diagrams.identification_plots import fig2_data, fig2_plot, uncertainty_data, uncertainty_plot  # noqa: E402
 from diagrams.model_report import model_response, plot_model_bode, write_resonance_table  # noqa: E402
-from diagrams.monte_carlo import METHODS, PAPER_TABLE_II  # noqa: E402
+from diagrams.monte_carlo import BAND_HZ, METHODS, PAPER_TABLE_II  # noqa: E402
 from diagrams.monte_carlo_plots import plot_fig11, plot_fig12, plot_sensitivity_envelopes  # noqa: E402
 
 PAPER_ELASTIC = {"stiffness": (699.7, 645.0), "link_friction": (1.79, 0.42), "motor_friction": (41.44, 5.41)}
@@ -203,9 +203,17 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
         )
     for i, j in enumerate(r.design_frf.joints):
         mg = j.margins
-        t1_rows.append([f"H_fb joint {i + 1} (ours, FRF-based W_Delta)", mg.phase_margin_deg, mg.crossover_hz,
-                        mg.gain_margin_db, mg.delay_margin_samples, mg.max_sensitivity_db,
-                        mg.max_complementary_db])
+        t1_rows.append(
+            [
+                f"H_fb joint {i + 1} (ours, FRF-based W_Delta)",
+                mg.phase_margin_deg,
+                mg.crossover_hz,
+                mg.gain_margin_db,
+                mg.delay_margin_samples,
+                mg.max_sensitivity_db,
+                mg.max_complementary_db,
+            ]
+        )
     for i, mg in enumerate(r.pid_margins):
         t1_rows.append(
             [
@@ -379,6 +387,8 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
                 PAPER_TABLE_II[c]["T_max_db"],
                 row["T_max_db"]["median"],
                 row["T_max_db"]["spread"],
+                row["S_band_db"]["worst"],
+                row["T_band_db"]["worst"],
             ]
         )
     header = [
@@ -391,8 +401,12 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
         "paper",
         "median",
         "spread",
+        f"worst |S|max below {BAND_HZ:g} Hz",
+        f"worst |T|max below {BAND_HZ:g} Hz",
     ]
     adv = t2.advantage_db
+    inv_row, pre_row = t2.rows["inversion_based"], t2.rows["preview_hinf"]
+    band_adv = {k: inv_row[f"{k}_band_db"]["worst"] - pre_row[f"{k}_band_db"]["worst"] for k in ("S", "T")}
     paper_adv = {"S": 12.35 - 7.02, "T": 20.08 - 8.46}
     L += [
         "## Section V: Monte Carlo comparison",
@@ -411,6 +425,12 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
         f"Preview H-inf advantage in worst |S|max: {adv['S']:.2f} dB (paper {paper_adv['S']:.2f} dB, target "
         f">= 5.3 dB: {'met' if adv['S'] >= 5.3 else 'NOT met'}); in worst |T|max: {adv['T']:.2f} dB (paper "
         f"{paper_adv['T']:.2f} dB, target >= 11.6 dB: {'met' if adv['T'] >= 11.6 else 'NOT met'}).",
+        "",
+        f"Below {BAND_HZ:g} Hz the advantage is {band_adv['S']:.2f} dB in |S| "
+        f"and {band_adv['T']:.2f} dB in |T|. "
+        "Where the full-grid preview peaks sit near the Nyquist frequency (see the envelopes), they come "
+        "from H_ff's high-frequency gain times the ZOH plant there: no reference of the experiments has "
+        "content at those frequencies, but Table II over the whole grid counts them.",
         "",
         "![sigma_max envelopes](figures/table2_envelopes.png)",
         "",

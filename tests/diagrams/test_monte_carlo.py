@@ -15,9 +15,23 @@ from tests.support.fixture_design import fixture_design
 
 
 def test_table_ii_summarizes_worst_median_spread_and_advantage():
-    res = [SimpleNamespace(s1_peak_db=a, t1_peak_db=a + 5, s2_peak_db=b, t2_peak_db=b + 1)
-           for a, b in ((10.0, 4.0), (12.0, 6.0), (11.0, np.inf))]
+    omega = 2 * np.pi * np.array([1.0, 10.0, 100.0])  # rad/s: two lines in the 50 Hz band, one above
+
+    def result(a, b):
+        stable2 = np.isfinite(b)
+        def sig(peak):
+            return np.array([10 ** ((peak - 6) / 20), 10 ** ((peak - 3) / 20), 10 ** (peak / 20)])
+
+        return SimpleNamespace(s1_peak_db=a, t1_peak_db=a + 5, s2_peak_db=b, t2_peak_db=b + 1, omega=omega,
+                               sigma_s1=sig(a), sigma_t1=sig(a + 5), sigma_s2=sig(b if stable2 else 0.0),
+                               sigma_t2=sig(b + 1 if stable2 else 0.0), inversion_stable=True,
+                               preview_stable=bool(stable2))
+
+    res = [result(a, b) for a, b in ((10.0, 4.0), (12.0, 6.0), (11.0, np.inf))]
     t = table_ii(res)
+    # below 50 Hz the peak is the 10 Hz line, 3 dB under the full-grid peak
+    assert t.rows["inversion_based"]["S_band_db"]["worst"] == pytest.approx(9.0)
+    assert t.rows["preview_hinf"]["T_band_db"]["unstable_sets"] == 1
     inv, pre = t.rows["inversion_based"], t.rows["preview_hinf"]
     assert inv["S_max_db"] == {"worst": 12.0, "median": 11.0, "best": 10.0, "spread": 2.0, "unstable_sets": 0}
     assert pre["S_max_db"]["worst"] == np.inf and pre["S_max_db"]["unstable_sets"] == 1
