@@ -158,6 +158,14 @@ class JointDesignConfig:
         K, w_c1 (Hz) and eps of 1/W10 (27).
     w_delta_corner_hz : float
         Corner of the zeros that make W_Delta biproper.
+    effort_hf : float
+        Gain of a high-pass term k_hf s / (s + w_hf) added to W2_ff (>= 0; 0 disables), per
+        rad/s^2 of u. W_Delta alone falls with |G| above the band, so W2_ff = k2_ff W_Delta barely
+        penalizes effort there: H_ff then inverts G up to s -> infinity, which Tustin maps onto the
+        Nyquist frequency (|H_ff| reached 5e6 at 125 Hz and sigma_max(S2), sigma_max(T2) 20 dB
+        there). The default 1e-5 caps it without touching the 0.2-2 Hz errors (docs/design.md).
+    effort_hf_corner_hz : float
+        w_hf / (2 pi), Hz (> 0): above the band the references occupy (default 60 Hz).
     integrator_shift : float
         eps of the integrator shift 1/s -> 1/(s + eps) used for the feedback synthesis, rad/s.
         Must exceed the W_I pole eps_i w_I (otherwise the isolated loop has a slow unstable pole).
@@ -192,6 +200,8 @@ class JointDesignConfig:
     w_c1_hz: float = 100.0
     eps10: float = 1e-4
     w_delta_corner_hz: float = 200.0
+    effort_hf: float = 1e-5
+    effort_hf_corner_hz: float = 60.0
     integrator_shift: float = 0.01
     feedforward_shift: float = 0.0
     feedforward_delay_samples: float = 0.5
@@ -205,7 +215,7 @@ class JointDesignConfig:
             if f.type == "int" or f.name in ("notch_resonance", "feedback_order", "feedforward_order"):
                 if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
                     raise TypeError(f"JointDesignConfig.{f.name} must be an int, got {v!r}")
-            elif f.name in ("feedforward_shift", "feedforward_delay_samples"):
+            elif f.name in ("feedforward_shift", "feedforward_delay_samples", "effort_hf"):
                 if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
                     raise ValueError(f"JointDesignConfig.{f.name} must be finite and >= 0, got {v!r}")
             else:
@@ -298,6 +308,7 @@ JOINT_1_DEFAULTS = dict(
     big_k10=2.0,
     w_c1_hz=100.0,
     eps10=1e-5,
+    effort_hf=1e-5,
     feedforward_order=16,
 )
 """Default weights of joint 1 (shoulder), chosen on the default arm (docs/design.md)."""
@@ -315,6 +326,7 @@ JOINT_2_DEFAULTS = dict(
     big_k10=2.0,
     w_c1_hz=100.0,
     eps10=1e-4,
+    effort_hf=3e-6,
     feedforward_order=24,
 )
 """Default weights of joint 2 (elbow); its second resonance (20-28 Hz) sits at the crossover."""
@@ -376,11 +388,15 @@ def feedback_weights(cfg: JointDesignConfig, w_delta, resonance_hz) -> FeedbackW
 
 
 def feedforward_weights(cfg: JointDesignConfig, w_delta, notch) -> FeedforwardWeights:
-    """Eqs (26)-(27): W1_ff = k1_ff W_notch W10, W2_ff = k2_ff W_Delta (biproper)."""
+    """Eqs (26)-(27): W1_ff = k1_ff W_notch W10, W2_ff = k2_ff W_Delta (biproper) + the
+    high-frequency effort term k_hf s / (s + w_hf) (``JointDesignConfig.effort_hf``)."""
     w10 = _inverse(w10_inverse(cfg.big_k10, 2 * np.pi * cfg.w_c1_hz, cfg.eps10))
     w1 = balanced_ss(cfg.k1_ff * notch * w10)
-    w2 = balanced_ss(cfg.k2_ff * biproper_bound(w_delta, 2 * np.pi * cfg.w_delta_corner_hz))
-    return FeedforwardWeights(w1=w1, w2=w2)
+    w2 = cfg.k2_ff * biproper_bound(w_delta, 2 * np.pi * cfg.w_delta_corner_hz)
+    if cfg.effort_hf > 0:
+        w_hf = 2 * np.pi * cfg.effort_hf_corner_hz
+        w2 = control.parallel(w2, control.ss(control.tf([cfg.effort_hf, 0.0], [1.0, w_hf])))
+    return FeedforwardWeights(w1=w1, w2=balanced_ss(w2))
 
 
 def _inverse(sys: control.StateSpace) -> control.StateSpace:

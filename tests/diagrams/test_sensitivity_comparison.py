@@ -82,3 +82,18 @@ def test_an_unstable_loop_reports_infinite_peaks():
                      sample_time=TS)
     r = SensitivityStudy(fixture_design(na=7, ts=TS), wild, nominal).evaluate(nominal)
     assert not r.inversion_stable and r.s1_peak_db == np.inf and r.t1_peak_db == np.inf
+
+
+@pytest.mark.slow
+def test_default_design_has_no_peak_near_nyquist():
+    """With W2_ff's high-frequency effort term, the nominal preview loop's sigma_max(S2) and
+    sigma_max(T2) stay below 6 dB up to Nyquist (without it: 20 dB at 100-125 Hz)."""
+    from design.pipeline import design_controllers
+    from diagrams.design_inputs import model_design_inputs
+
+    nominal = assist_arm()
+    inputs = model_design_inputs(nominal)
+    design = design_controllers(inputs.G0, inputs.w_delta, inputs.resonance_range_hz)
+    r = SensitivityStudy(design, tune_pid(nominal, TS), nominal).evaluate(nominal)
+    assert r.preview_stable
+    assert r.s2_peak_db < 6.0 and r.t2_peak_db < 6.0, (r.s2_peak_db, r.t2_peak_db)
