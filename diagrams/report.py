@@ -19,7 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from design.margins import PAPER_TABLE_I  # noqa: E402
+from design.margins import PAPER_TABLE_I, TARGETS, meets_targets  # noqa: E402
 from diagrams.experiment_plots import (  # noqa: E402
     plot_load_drop,
     plot_motor_references,
@@ -427,10 +427,14 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
         f"{paper_adv['T']:.2f} dB, target >= 11.6 dB: {'met' if adv['T'] >= 11.6 else 'NOT met'}).",
         "",
         f"Below {BAND_HZ:g} Hz the advantage is {band_adv['S']:.2f} dB in |S| "
-        f"and {band_adv['T']:.2f} dB in |T|. "
-        "Where the full-grid preview peaks sit near the Nyquist frequency (see the envelopes), they come "
-        "from H_ff's high-frequency gain times the ZOH plant there: no reference of the experiments has "
-        "content at those frequencies, but Table II over the whole grid counts them.",
+        f"and {band_adv['T']:.2f} dB in |T|."
+        + (
+            " The preview's full-grid peaks lie above the band (see the envelopes): where H_ff's "
+            "high-frequency gain meets the ZOH plant near Nyquist; no reference of the experiments has "
+            "content there, but Table II over the whole grid counts them."
+            if pre_row["S_max_db"]["worst"] > pre_row["S_band_db"]["worst"] + 1.0
+            else ""
+        ),
         "",
         "![sigma_max envelopes](figures/table2_envelopes.png)",
         "",
@@ -504,6 +508,54 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
         for f in list(r.frequency_failures) + list(r.time_failures):
             L += [f"- set {f.index}: {f.error} — `{f.item[:300]}`"]
         L += [""]
+
+    # ---------------- Differences from the paper
+    L += ["## Where we differ from the paper, and why", ""]
+    for i, j in enumerate(r.design.joints):
+        missed = [
+            f"{k} = {_fmt(getattr(j.margins, k))} (target {TARGETS[k][0]} {TARGETS[k][1]})"
+            for k, ok in meets_targets(j.margins).items()
+            if not ok
+        ]
+        L += [
+            f"- Table I, joint {i + 1}: "
+            + (
+                "every margin target met."
+                if not missed
+                else "missed " + "; ".join(missed) + ". The default weights were tuned on the noise-free "
+                "model; with the second resonance (20-28 Hz) at joint 2's crossover its margins move "
+                "erratically with the weights and the model (docs/design.md)."
+            )
+        ]
+    ld_p = r.load_drop[("preview_hinf", 0.0)].settling_time
+    ld_p1 = r.load_drop[("preview_hinf", 1.0)].settling_time
+    inv_s = t2.rows["inversion_based"]["S_max_db"]["worst"]
+    if max(ld_p, ld_p1) > 1.0:
+        L += [
+            f"- Fig. 9: the load drop settles (5 %) in {ld_p:.2f} s (nominal) and {ld_p1:.2f} s "
+            "(1 kg kept on), not within 1 s: H_fb's integral action, restored by the low-frequency "
+            "weight factor, is slow against a torque step (docs/design.md)."
+        ]
+    if max(targets.payload_ratio) > 1.3:
+        ratios = " and ".join(f"{x:.1f}x (joint {i + 1})" for i, x in enumerate(targets.payload_ratio))
+        L += [
+            f"- Fig. 8: the 1 kg payload raises the preview controller's max |e| by {ratios}, where the "
+            "paper reports a very limited impact. The error is dominated by the coupling between the "
+            "joints, which the per-joint SISO designs do not model (the uncompensated friction of eq (4) "
+            "leaves G coupled below 2 Hz; docs/closed_loops.md)."
+        ]
+    L += [
+        "- Identification: the default weights were tuned on noise-free models; designed with the "
+        "FRF-based W_Delta of Section III-D they lose joint 2's phase margin (Table I rows above), so "
+        "the design uses the spread of the per-configuration grey-box models (docs/design.md).",
+    ]
+    if inv_s > PAPER_TABLE_II["inversion_based"]["S_max_db"] + 1.0:
+        L += [
+            f"- Table II: our inversion-based worst |S|max ({inv_s:.1f} dB) exceeds the paper's 12.35 dB: "
+            "its feedforward inverts the nominal model exactly, so payloads up to 3 kg, which move the "
+            "first resonance well below the nominal one, leave a large I - G' G'_0^-1 near the resonances."
+        ]
+    L += [""]
 
     # ---------------- Diagrams
     L += [
