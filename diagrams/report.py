@@ -64,6 +64,15 @@ def _table(header, rows) -> list[str]:
     return lines + [""]
 
 
+MARGIN_FIELDS = ("phase_margin_deg", "crossover_hz", "gain_margin_db", "delay_margin_samples",
+                 "max_sensitivity_db", "max_complementary_db")
+"""Table I's columns, in order."""
+
+
+def _margin_row(label: str, margins) -> list:
+    return [label] + [getattr(margins, f) for f in MARGIN_FIELDS]
+
+
 def _csv(path, header, rows) -> None:
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
@@ -177,55 +186,11 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
     d = r.design
     t1_rows = []
     for i, j in enumerate(d.joints):
-        mg = j.margins
-        p = PAPER_TABLE_I[i]
-        t1_rows.append(
-            [
-                f"H_fb joint {i + 1} (ours)",
-                mg.phase_margin_deg,
-                mg.crossover_hz,
-                mg.gain_margin_db,
-                mg.delay_margin_samples,
-                mg.max_sensitivity_db,
-                mg.max_complementary_db,
-            ]
-        )
-        t1_rows.append(
-            [
-                f"H_fb joint {i + 1} (paper)",
-                p.phase_margin_deg,
-                p.crossover_hz,
-                p.gain_margin_db,
-                p.delay_margin_samples,
-                p.max_sensitivity_db,
-                p.max_complementary_db,
-            ]
-        )
-    for i, j in enumerate(r.design_frf.joints):
-        mg = j.margins
-        t1_rows.append(
-            [
-                f"H_fb joint {i + 1} (ours, FRF-based W_Delta)",
-                mg.phase_margin_deg,
-                mg.crossover_hz,
-                mg.gain_margin_db,
-                mg.delay_margin_samples,
-                mg.max_sensitivity_db,
-                mg.max_complementary_db,
-            ]
-        )
-    for i, mg in enumerate(r.pid_margins):
-        t1_rows.append(
-            [
-                f"PID R joint {i + 1} (ours, on G')",
-                mg.phase_margin_deg,
-                mg.crossover_hz,
-                mg.gain_margin_db,
-                mg.delay_margin_samples,
-                mg.max_sensitivity_db,
-                mg.max_complementary_db,
-            ]
-        )
+        t1_rows.append(_margin_row(f"H_fb joint {i + 1} (ours)", j.margins))
+        t1_rows.append(_margin_row(f"H_fb joint {i + 1} (paper)", PAPER_TABLE_I[i]))
+    t1_rows += [_margin_row(f"H_fb joint {i + 1} (ours, FRF-based W_Delta)", j.margins)
+                for i, j in enumerate(r.design_frf.joints)]
+    t1_rows += [_margin_row(f"PID R joint {i + 1} (ours, on G')", mg) for i, mg in enumerate(r.pid_margins)]
     header = [
         "controller",
         "PM (deg)",
