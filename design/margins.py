@@ -2,14 +2,29 @@
 
 ``control.stability_margins`` reported wrong margins on these loops: L = G~_0,d H_fb,d crosses
 0 dB three times around the antiresonance. Here every crossing of a dense log grid (1e-4 Hz to
-Nyquist) is located and refined by bisection on the frequency:
+Nyquist) is located and refined by bisection on the frequency.
 
-- gain crossovers (|L| = 1): the crossover frequency is the *last* one; the phase margin and the
-  delay margin are the minima over all crossovers (delay margin = PM_k / w_k, in samples);
-- phase crossovers (arg L = -180 deg mod 360): the gain margin is the smallest 1/|L| above 1
-  there (upward gain margin);
-- max |S_y| and max |T_y| on the same grid, S_y = 1/(1 + L), T_y = L/(1 + L);
-- the closed loop's stability by its eigenvalues (a margin of an unstable loop is meaningless).
+Definitions (unity negative feedback, e = r - y, L(e^{j w Ts}) the open loop, Ts in s):
+
+- gain crossovers (|L| = 1): the crossover frequency (Hz) is the *last* one. At a crossover the
+  phase margin is the angular distance of L to -1, ``PM_k = 180 deg - |arg L|`` with
+  ``arg L`` in (-180, 180] deg, so it is never negative and is the same for a lag or a lead of
+  the same size. The delay margin at a crossover is the smallest delay tau >= 0 with
+  ``L e^{-j w_k tau} = -1``: ``tau_k = ((180 deg + arg L) mod 360 deg) / w_k``, in samples
+  ``tau_k / Ts``. For a lagging crossing (arg L <= 0) this is PM_k / w_k; for a leading one
+  (arg L > 0) the delay must turn the phase through 180 deg + arg L > PM_k. The loop's phase
+  margin and delay margin are the minima over the crossovers;
+- phase crossovers (L real and negative, arg L = 180 deg), including the Nyquist frequency:
+  the (upward) gain margin is the smallest ``-20 log10 |L|`` over those with |L| < 1 (the gain
+  increase that reaches -1), the downward gain margin the smallest ``20 log10 |L|`` over those
+  with |L| > 1 (the gain reduction that reaches -1); both in dB, positive, inf if none;
+- max |S_y| and max |T_y| on the same grid (plus the Nyquist frequency), S_y = 1/(1 + L),
+  T_y = L/(1 + L);
+- the balanced (skew 0) disk margin ``alpha = 1 / max_w |S_y - 1/2|`` and the gain and phase
+  variations it guarantees simultaneously: ``20 log10((2 + alpha)/(2 - alpha))`` dB (inf for
+  alpha >= 2) and ``2 atan(alpha/2)`` deg;
+- the closed loop's stability by its eigenvalues (a margin of an unstable loop is meaningless;
+  its disk margin is reported as 0).
 """
 
 from __future__ import annotations
@@ -21,10 +36,49 @@ import numpy as np
 
 from design.lti import FrequencyEvaluator
 
+_NAN = float("nan")
+
 
 @dataclass(frozen=True)
 class Margins:
-    """Table I row: PM (deg), crossover (Hz), GM (dB), delay margin (samples), max |S_y|, |T_y| (dB)."""
+    """Table I row and the detail behind it (module docstring for the definitions).
+
+    The first eight fields are Table I's; the others default to "not computed" (nan or an empty
+    tuple) so that a Table I row from the paper can be written with eight values.
+
+    Attributes
+    ----------
+    phase_margin_deg : float
+        Minimum over the gain crossovers of 180 deg - |arg L|, deg; inf if |L| never crosses 1.
+    crossover_hz : float
+        The last (highest) gain crossover frequency, Hz; nan if none.
+    gain_margin_db : float
+        Upward gain margin, dB (positive); inf if no phase crossover has |L| < 1.
+    delay_margin_samples : float
+        Minimum over the gain crossovers of the smallest delay making L e^{-j w tau} = -1, in
+        samples of Ts; inf if none.
+    max_sensitivity_db, max_complementary_db : float
+        max_w |S_y| and max_w |T_y|, dB.
+    n_gain_crossovers : int
+        Number of gain crossovers found.
+    stable : bool
+        Closed-loop stability by the eigenvalues of the closed-loop state matrix.
+    crossings_hz : tuple of float
+        Every gain crossover frequency, Hz, ascending.
+    crossing_phase_margins_deg : tuple of float
+        180 deg - |arg L| at each of ``crossings_hz``, deg.
+    phase_crossings_hz : tuple of float
+        Every phase crossover frequency (L real and negative), Hz, ascending.
+    gain_margin_down_db : float
+        Downward gain margin, dB (positive): the smallest 20 log10 |L| over the phase crossovers
+        with |L| > 1; inf if none.
+    disk_margin : float
+        Balanced disk margin alpha = 1 / max_w |S_y - 1/2| (dimensionless); 0 if unstable.
+    disk_gain_margin_db : float
+        20 log10((2 + alpha)/(2 - alpha)), dB; inf for alpha >= 2.
+    disk_phase_margin_deg : float
+        2 atan(alpha / 2), deg.
+    """
 
     phase_margin_deg: float
     crossover_hz: float
@@ -34,16 +88,75 @@ class Margins:
     max_complementary_db: float
     n_gain_crossovers: int
     stable: bool
+    crossings_hz: tuple = ()
+    crossing_phase_margins_deg: tuple = ()
+    phase_crossings_hz: tuple = ()
+    gain_margin_down_db: float = _NAN
+    disk_margin: float = _NAN
+    disk_gain_margin_db: float = _NAN
+    disk_phase_margin_deg: float = _NAN
 
     def to_dict(self) -> dict:
-        """JSON-compatible dict; an infinite margin (no crossing) is written as None."""
-        out = {}
-        for k, v in asdict(self).items():
+        """JSON-compatible dict: tuples become lists, an infinite or nan float becomes None."""
+
+        def conv(v):
+            if isinstance(v, (tuple, list)):
+                return [conv(x) for x in v]
             if isinstance(v, float):
-                out[k] = float(v) if np.isfinite(v) else None
-            else:
-                out[k] = v
-        return out
+                return float(v) if np.isfinite(v) else None
+            return v
+
+        return {k: conv(v) for k, v in asdict(self).items()}
+
+
+def balanced_disk_margin(s) -> float:
+    """Balanced (skew 0) disk margin from a frequency response of the sensitivity S.
+
+    Parameters
+    ----------
+    s : array_like
+        S = (I + L)^-1 at a set of frequencies: shape (n_freq,) for a SISO loop or
+        (n_freq, n, n) for a MIMO loop with n channels.
+
+    Returns
+    -------
+    float
+        alpha = 1 / max_w sigma_max(S - I/2) (dimensionless; inf if S = I/2 everywhere). For a
+        SISO loop this is the disk margin. For a MIMO loop it is the margin against one
+        unstructured complex perturbation of all channels at once, which is conservative: for a
+        diagonal (loop-at-a-time, independent per channel) perturbation structure the true
+        multiloop disk margin is at least this value. The function does not know whether the
+        closed loop is stable; the margin of an unstable loop is 0 (:func:`loop_margins` does
+        that).
+    """
+    s = np.asarray(s, dtype=complex)
+    if s.size == 0:
+        raise ValueError("balanced_disk_margin: empty frequency response")
+    if s.ndim == 1:
+        peak = np.abs(s - 0.5).max()
+    elif s.ndim == 3 and s.shape[1] == s.shape[2]:
+        eye = np.eye(s.shape[1])
+        peak = np.linalg.norm(s - 0.5 * eye[None], ord=2, axis=(1, 2)).max()
+    else:
+        raise ValueError(f"balanced_disk_margin: shape {s.shape} is neither (n_freq,) nor (n_freq, n, n)")
+    return float(1.0 / peak) if peak > 0 else float("inf")
+
+
+def disk_gain_phase_margins(alpha: float) -> tuple[float, float]:
+    """Gain (dB) and phase (deg) variations guaranteed by a balanced disk margin ``alpha``.
+
+    Parameters
+    ----------
+    alpha : float
+        Balanced disk margin, >= 0.
+
+    Returns
+    -------
+    (float, float)
+        20 log10((2 + alpha)/(2 - alpha)) dB (inf for alpha >= 2) and 2 atan(alpha/2) deg.
+    """
+    gm = float("inf") if alpha >= 2 else float(20 * np.log10((2 + alpha) / (2 - alpha)))
+    return gm, float(np.degrees(2 * np.arctan(alpha / 2)))
 
 
 def loop_margins(L: control.StateSpace, f_min_hz: float = 1e-4, n_grid: int = 20000) -> Margins:
@@ -52,11 +165,18 @@ def loop_margins(L: control.StateSpace, f_min_hz: float = 1e-4, n_grid: int = 20
     Parameters
     ----------
     L : control.StateSpace
-        Discrete loop transfer G_d H_d (e = r - y, u = H e).
+        Discrete loop transfer G_d H_d (e = r - y, u = H e), sample time Ts = L.dt in s.
     f_min_hz : float
         Lowest grid frequency, Hz (slow unstable poles hide above 0.01 Hz).
     n_grid : int
-        Log-spaced grid points up to the Nyquist frequency.
+        Log-spaced grid points up to the Nyquist frequency 1/(2 Ts), Hz.
+
+    Returns
+    -------
+    Margins
+        With the definitions of the module docstring. The phase margin at a gain crossover is
+        180 deg - |arg L|; the delay margin there is ((180 deg + arg L) mod 360 deg) / (w_k Ts)
+        samples, the smallest delay >= 0 that puts L e^{-j w_k tau} on -1.
     """
     L = control.ss(L)
     if not L.isdtime(strict=True):
@@ -88,29 +208,37 @@ def loop_margins(L: control.StateSpace, f_min_hz: float = 1e-4, n_grid: int = 20
     def resp(x):
         return ev(np.array([2 * np.pi * x]))[0, 0, 0]
 
+    # gain crossovers
     lg = np.log(mag)
     gc = []
     for k in np.nonzero(np.sign(lg[:-1]) != np.sign(lg[1:]))[0]:
-        fc = refine(lambda x: np.log(abs(resp(x))), f[k], f[k + 1])
-        gc.append(fc)
+        gc.append(float(refine(lambda x: np.log(abs(resp(x))), f[k], f[k + 1])))
     pms = []
     dms = []
     for fc in gc:
-        ph = np.angle(resp(fc))  # in (-pi, pi]; PM = 180 + arg L
-        pm = np.pi + ph if ph <= 0 else ph - np.pi
-        pm = (pm + np.pi) % (2 * np.pi) - np.pi
-        pms.append(np.degrees(pm))
-        dms.append(pm / (2 * np.pi * fc) / ts)
-    # phase crossovers: Im L = 0 with Re L < 0
+        ph = float(np.angle(resp(fc)))  # in [-pi, pi]
+        pms.append(float(np.degrees(np.pi - abs(ph))))
+        lag = (np.pi + ph) % (2 * np.pi)  # phase a delay must add to reach -1, in [0, 2 pi)
+        dms.append(float(lag / (2 * np.pi * fc) / ts))
+    # phase crossovers: Im L = 0 with Re L < 0, on the grid and at the Nyquist frequency
     im = h.imag
-    gms = []
+    pc = []
     for k in np.nonzero(np.sign(im[:-1]) != np.sign(im[1:]))[0]:
-        fp = refine(lambda x: resp(x).imag, f[k], f[k + 1])
+        fp = float(refine(lambda x: resp(x).imag, f[k], f[k + 1]))
         v = resp(fp)
-        if v.real < 0 and abs(v) < 1:
-            gms.append(-20 * np.log10(abs(v)))
-    s = 1 / (1 + h)
-    t = h / (1 + h)
+        if v.real < 0:
+            pc.append((fp, abs(v)))
+    h_nyq = resp(f_nyq)  # real for a real loop
+    if np.isfinite(h_nyq) and h_nyq.real < 0:
+        pc.append((f_nyq, abs(h_nyq.real)))
+    gms = [-20 * np.log10(a) for _, a in pc if a < 1]
+    gms_down = [20 * np.log10(a) for _, a in pc if a > 1]
+    # sensitivities and disk margin on the grid plus the Nyquist frequency
+    hh = np.append(h, h_nyq.real) if np.isfinite(h_nyq) else h
+    s = 1 / (1 + hh)
+    t = hh / (1 + hh)
+    alpha = balanced_disk_margin(s) if stable else 0.0
+    dgm, dpm = disk_gain_phase_margins(alpha)
     return Margins(
         phase_margin_deg=float(min(pms)) if pms else float("inf"),
         crossover_hz=float(gc[-1]) if gc else float("nan"),
@@ -120,6 +248,13 @@ def loop_margins(L: control.StateSpace, f_min_hz: float = 1e-4, n_grid: int = 20
         max_complementary_db=float(20 * np.log10(np.abs(t).max())),
         n_gain_crossovers=len(gc),
         stable=stable,
+        crossings_hz=tuple(gc),
+        crossing_phase_margins_deg=tuple(pms),
+        phase_crossings_hz=tuple(fp for fp, _ in pc),
+        gain_margin_down_db=float(min(gms_down)) if gms_down else float("inf"),
+        disk_margin=float(alpha),
+        disk_gain_margin_db=dgm,
+        disk_phase_margin_deg=dpm,
     )
 
 
