@@ -78,7 +78,7 @@ def run(args) -> int:
                 m.max_sensitivity_db, m.max_complementary_db)
         print(f"{name:8} " + " ".join(f"{v:7.2f}" for v in ours)
               + "  | " + " ".join(f"{v:.2f}" for v in PAPER_TABLE_I.get(name, ())))
-    metrics["pid_margins"] = [{k: float(v) for k, v in asdict(m).items()} for m in margins]
+    metrics["pid_margins"] = [m.to_dict() for m in margins]
     controllers = {"preview_hinf": design, "inversion_based": pid}
     for kind, ctrl in controllers.items():
         write_diagram_graphviz(build_tracking_loop(ctrl, arm).diagram, out / "diagrams" / f"{kind}_loop")
