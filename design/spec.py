@@ -1,0 +1,155 @@
+"""The written specification a feedback design is tuned and verified against.
+
+The vocabulary is MATLAB ``systune``'s, since control engineers know it: requirements are
+*tuning goals* enforced over an array of models, one per identified configuration.
+
+- ``margins`` (``TuningGoal.Margins``): at the nominal configuration, Table I of the paper as
+  lower/upper bounds (phase margin, crossover, gain margin, delay margin, max |S_y|, max |T_y|);
+  at every configuration, a balanced disk margin (skew 0) ``alpha = 1 / max|S_y - 1/2|``. A disk
+  margin of 1 tolerates gain changes of +/-9.5 dB and phase changes of +/-53 deg together.
+- ``poles`` (``TuningGoal.Poles``): every pole of the decentralized MIMO loop whose frequency is
+  above ``decay_above_hz`` decays at least at ``min_decay_rate`` (1/s), at every configuration;
+  the MIMO loop must be stable.
+- ``step_rejection`` (``TuningGoal.StepRejection``): the response of each motor angle to a step at
+  its own plant input (the compensator's acceleration input, i.e. an input torque disturbance
+  through M_hat^-1) settles within ``band`` of its peak in ``settling_time_s``, on the sampled
+  nominal loop.
+
+The defaults are the paper's Table I (PM >= 65 deg, crossover >= 20 Hz, GM >= 8 dB, delay margin
+>= 1.5 samples, max|S_y| <= 5 dB, max|T_y| <= 0.5 dB, rounded from the values of both joints), a
+disk margin of 1, poles above 1 Hz decaying at 2 1/s and a 0.5 s (5 %) step rejection. A spec file
+is the JSON of :meth:`DesignSpec.to_dict`; a file may give only the values it changes.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+FORMAT = "elastic-hinf/design-spec"
+
+_BOUNDS = {
+    # name: (kind, comparison, unit) ; ">=" means the measured value must be at least the bound
+    "phase_margin_deg": ("nominal", ">=", "deg"),
+    "crossover_hz": ("nominal", ">=", "Hz"),
+    "gain_margin_db": ("nominal", ">=", "dB"),
+    "delay_margin_samples": ("nominal", ">=", "samples"),
+    "max_sensitivity_db": ("nominal", "<=", "dB"),
+    "max_complementary_db": ("nominal", "<=", "dB"),
+    "disk_margin": ("every configuration", ">=", ""),
+    "min_decay_rate": ("every configuration", ">=", "1/s"),
+    "settling_time_s": ("nominal", "<=", "s"),
+}
+
+
+def _finite(name: str, value, lower: float | None = None, strict: bool = False) -> float:
+    """One validator for every number of the spec: finite, and above ``lower`` if given."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise TypeError(f"design spec: {name} must be a number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ValueError(f"design spec: {name} must be finite, got {value!r}")
+    if lower is not None and (v <= lower if strict else v < lower):
+        raise ValueError(f"design spec: {name} must be {'>' if strict else '>='} {lower}, got {value!r}")
+    return v
+
+
+@dataclass(frozen=True)
+class DesignSpec:
+    """Tuning goals of one joint's feedback (the same for every joint); see the module docstring.
+
+    Attributes
+    ----------
+    phase_margin_deg, crossover_hz, gain_margin_db, delay_margin_samples : float
+        Lower bounds at the nominal configuration (deg, Hz, dB, samples of Ts). The phase and
+        delay margins are minima over every gain crossover; the crossover is the last one.
+    max_sensitivity_db, max_complementary_db : float
+        Upper bounds of max|S_y| and max|T_y| at the nominal configuration, dB.
+    disk_margin : float
+        Lower bound of the balanced disk margin of each joint's loop at every configuration.
+    min_decay_rate : float
+        Lower bound (1/s) of -Re(s) of every MIMO closed-loop pole above ``decay_above_hz``, at
+        every configuration (s = ln(z)/Ts).
+    decay_above_hz : float
+        Poles slower than this (rad/s / 2 pi, Hz) are exempt (integral action, rigid modes).
+    settling_time_s : float
+        Step input-disturbance settling time bound, s.
+    settling_band : float
+        Relative band of the settling time (0.05 = 5 % of the peak).
+    """
+
+    phase_margin_deg: float = 65.0
+    crossover_hz: float = 20.0
+    gain_margin_db: float = 8.0
+    delay_margin_samples: float = 1.5
+    max_sensitivity_db: float = 5.0
+    max_complementary_db: float = 0.5
+    disk_margin: float = 1.0
+    min_decay_rate: float = 2.0
+    decay_above_hz: float = 1.0
+    settling_time_s: float = 0.5
+    settling_band: float = 0.05
+
+    def __post_init__(self):
+        for f in fields(self):
+            name = f.name
+            if name in ("max_sensitivity_db", "max_complementary_db", "gain_margin_db"):
+                _finite(name, getattr(self, name))
+            elif name == "settling_band":
+                v = _finite(name, self.settling_band, 0.0, strict=True)
+                if v >= 1:
+                    raise ValueError(f"design spec: settling_band must be < 1, got {v}")
+            else:
+                _finite(name, getattr(self, name), 0.0)
+        if not self.phase_margin_deg < 180:
+            raise ValueError(f"design spec: phase_margin_deg must be < 180, got {self.phase_margin_deg}")
+        if not self.disk_margin < 2:
+            raise ValueError(f"design spec: disk_margin must be < 2 (alpha >= 2 is unreachable), "
+                             f"got {self.disk_margin}")
+
+    @staticmethod
+    def goal(name: str) -> tuple[str, str, str]:
+        """(where it applies, comparison, unit) of bound ``name``."""
+        return _BOUNDS[name]
+
+    @staticmethod
+    def bound_names() -> tuple[str, ...]:
+        """Names of the bounds, in report order."""
+        return tuple(_BOUNDS)
+
+    def to_dict(self) -> dict:
+        """The spec file's JSON object."""
+        return {"format": FORMAT, "version": 1, **asdict(self)}
+
+    @classmethod
+    def from_dict(cls, d: dict, source: str = "design spec") -> DesignSpec:
+        """Spec from a JSON object; missing values keep their defaults, unknown keys raise."""
+        if not isinstance(d, dict):
+            raise TypeError(f"{source}: must be a JSON object, got {type(d).__name__}")
+        d = dict(d)
+        fmt = d.pop("format", FORMAT)
+        version = d.pop("version", 1)
+        if fmt != FORMAT or version != 1:
+            raise ValueError(f"{source}: expected format {FORMAT!r} version 1, "
+                             f"got {fmt!r} version {version!r}")
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ValueError(f"{source}: unknown keys {unknown}; valid keys are {sorted(names)}")
+        return cls(**d)
+
+    def save(self, path) -> None:
+        """Write the spec file (JSON)."""
+        Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+
+    @classmethod
+    def load(cls, path) -> DesignSpec:
+        """Read a spec file written by :meth:`save` or by hand."""
+        path = Path(path)
+        try:
+            doc = json.loads(path.read_text())
+        except json.JSONDecodeError as err:
+            raise ValueError(f"{path}: not valid JSON: {err}") from err
+        return cls.from_dict(doc, source=str(path))

@@ -1,0 +1,230 @@
+"""Verification of discrete feedback controllers against a :class:`~design.spec.DesignSpec`.
+
+Every check is made on the *sampled* loop: the zero-order-hold discretization of each
+identified configuration's continuous model G_i(s) (n x n, u in rad/s^2 to theta in rad) with
+the discrete controllers H_fb,j(z), unity negative feedback e = theta_ref - theta, u = +H_fb e.
+
+- per joint and configuration: the Table I margins of the SISO loop G_i,jj,d H_fb,j
+  (:func:`design.margins.loop_margins`, every crossing) and its balanced disk margin from the
+  frequency response of 1/(1 + L). That SISO loop leaves the other joints open: away from the
+  nominal configuration their slow rigid poles (gravity evaluated at theta in eq (4)) can be
+  slightly unstable, so the SISO closed loop's eigenvalue test (``Margins.stable``) is not the
+  physical stability test; the MIMO loop's is;
+- per configuration: the decentralized MIMO loop G_i,d diag(H_fb,j): closed-loop eigenvalues
+  (stability, and the decay rate -Re(s), s = ln(z)/Ts, of every pole above ``decay_above_hz``)
+  and its unstructured balanced disk margin 1/max sigma_max(S - I/2), S = (I + G diag(H))^-1;
+- step rejection: each motor angle's response to a unit step at its own plant input on the
+  nominal MIMO loop, simulated at Ts for ``horizon_s``; the settling time is the first sample
+  after which |theta_j| stays within ``settling_band`` of its peak.
+
+The nominal configuration is the first model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from design.discretize import zoh
+from design.lti import freqresp
+from design.margins import balanced_disk_margin, loop_margins
+from design.spec import DesignSpec
+
+
+@dataclass(frozen=True)
+class Miss:
+    """One target missed: bound ``name`` on ``joint`` (1-based, 0 = the MIMO loop) at
+    configuration ``configuration`` (0-based index of the models), measured ``value`` against
+    ``limit``."""
+
+    name: str
+    joint: int
+    configuration: int
+    value: float
+    limit: float
+    comparison: str
+
+    @property
+    def shortfall(self) -> float:
+        """How far the value is on the wrong side of the limit, in the bound's unit (>= 0)."""
+        return float(self.limit - self.value if self.comparison == ">=" else self.value - self.limit)
+
+    def describe(self, configurations=None) -> str:
+        """One line for a person: what, where, by how much."""
+        where = "MIMO loop" if self.joint == 0 else f"joint {self.joint}"
+        cfg = f"configuration {self.configuration + 1}"
+        if configurations is not None:
+            q = np.asarray(configurations, dtype=float)[self.configuration]
+            cfg += " (q = " + ", ".join(f"{v:+.3g}" for v in q) + " rad)"
+        unit = DesignSpec.goal(self.name)[2] if self.name in DesignSpec.bound_names() else ""
+        return (f"{self.name} {self.value:.4g} {unit} {'<' if self.comparison == '>=' else '>'} "
+                f"{self.limit:.4g} (by {self.shortfall:.3g}) on {where} at {cfg}").replace("  ", " ")
+
+
+@dataclass(frozen=True)
+class Verification:
+    """The measured values behind the spec check.
+
+    Attributes
+    ----------
+    margins : tuple of tuple of Margins
+        ``margins[i][j]``: configuration i, joint j.
+    disk_margin : tuple of tuple of float
+        ``disk_margin[i][j]``: balanced disk margin of joint j's loop at configuration i.
+    mimo_stable : tuple of bool
+        Decentralized MIMO loop stable, per configuration.
+    mimo_disk_margin : tuple of float
+        Unstructured balanced disk margin of the MIMO loop, per configuration (0 if unstable).
+    min_decay_rate : tuple of float
+        Smallest -Re(s) (1/s) of the MIMO closed-loop poles above ``decay_above_hz``, per
+        configuration (inf if none).
+    settling_time_s : tuple of float
+        Step input-disturbance settling time per joint on the nominal loop, s (inf if it does not
+        settle within the horizon).
+    misses : tuple of Miss
+    """
+
+    margins: tuple
+    disk_margin: tuple
+    mimo_stable: tuple
+    mimo_disk_margin: tuple
+    min_decay_rate: tuple
+    settling_time_s: tuple
+    misses: tuple
+
+    @property
+    def met(self) -> bool:
+        """Every target met."""
+        return not self.misses
+
+    def worst(self, joint: int) -> dict:
+        """Worst value over the configurations of each Table I quantity of ``joint`` (0-based)."""
+        rows = [m[joint] for m in self.margins]
+        lo = ("phase_margin_deg", "crossover_hz", "gain_margin_db", "delay_margin_samples")
+        hi = ("max_sensitivity_db", "max_complementary_db")
+        out = {k: float(min(getattr(r, k) for r in rows)) for k in lo}
+        out.update({k: float(max(getattr(r, k) for r in rows)) for k in hi})
+        out["disk_margin"] = float(min(d[joint] for d in self.disk_margin))
+        return out
+
+    def violation(self, spec: DesignSpec) -> float:
+        """Largest shortfall, each relative to a scale of its bound (0 when every target is met);
+        used to rank candidate designs."""
+        scale = {"phase_margin_deg": 10.0, "crossover_hz": 5.0, "gain_margin_db": 2.0,
+                 "delay_margin_samples": 0.3, "max_sensitivity_db": 1.0, "max_complementary_db": 0.5,
+                 "disk_margin": 0.1, "min_decay_rate": 1.0, "settling_time_s": 0.2, "stability": 0.01}
+        return max((m.shortfall / scale[m.name] if np.isfinite(m.shortfall) else 1e3 for m in self.misses),
+                   default=0.0)
+
+
+def _decay_rates(ev: np.ndarray, ts: float, above_hz: float) -> np.ndarray:
+    s = np.log(ev.astype(complex)) / ts
+    fast = np.abs(s) / (2 * np.pi) > above_hz  # natural frequency, as systune's TuningGoal.Poles
+    return -s.real[fast]
+
+
+def settling_time(y: np.ndarray, ts: float, band: float) -> float:
+    """First time (s) after which |y| stays within ``band`` times its peak; inf if never."""
+    a = np.abs(np.asarray(y, dtype=float))
+    peak = a.max(initial=0.0)
+    if not np.isfinite(peak) or peak == 0:
+        return float("inf") if not np.isfinite(peak) else 0.0
+    out = np.nonzero(a > band * peak)[0]
+    k = int(out[-1]) + 1
+    return float("inf") if k >= a.size else float(k * ts)
+
+
+def verify_feedback(feedback, models, spec: DesignSpec | None = None, *, n_grid: int = 20000,
+                    horizon_s: float = 3.0) -> Verification:
+    """Check discrete per-joint feedback controllers on every configuration's sampled loop.
+
+    Parameters
+    ----------
+    feedback : sequence of control.StateSpace
+        Discrete SISO H_fb,j, all with the same dt = Ts (s).
+    models : sequence of control.StateSpace
+        Continuous n x n G_i(s) per configuration, the nominal first.
+    spec : DesignSpec, optional
+        Default :class:`DesignSpec()`.
+    n_grid : int
+        Frequency grid of the margins (a search screens with a coarser one).
+    horizon_s : float
+        Simulated time of the step-rejection test, s.
+    """
+    spec = DesignSpec() if spec is None else spec
+    feedback = [control.ss(h) for h in feedback]
+    models = [control.ss(g) for g in models]
+    n = len(feedback)
+    if not models:
+        raise ValueError("verify_feedback: models must hold at least the nominal configuration")
+    ts = float(feedback[0].dt) if feedback[0].dt else 0.0
+    if ts <= 0 or any(float(h.dt or 0) != ts for h in feedback):
+        raise ValueError("verify_feedback: every H_fb must be discrete with the same sample time")
+    for i, g in enumerate(models):
+        if g.isdtime(strict=True) or g.ninputs != n or g.noutputs != n:
+            raise ValueError(f"verify_feedback: model {i} must be continuous {n}x{n}, "
+                             f"got {g.noutputs}x{g.ninputs} dt={g.dt}")
+    f = np.logspace(-3, np.log10(0.4999 / ts), 1500)
+    w = 2 * np.pi * f
+    hresp = np.array([freqresp(h, w)[0, 0] for h in feedback])
+    hdiag = control.append(*feedback)
+    margins, disks, stable, disk, decay = [], [], [], [], []
+    misses: list[Miss] = []
+    settle = ()
+    for i, g in enumerate(models):
+        gd = zoh(g, ts)
+        row = []
+        for j in range(n):
+            gjj = control.ss(gd.A, gd.B[:, [j]], gd.C[[j], :], gd.D[[j]][:, [j]], ts)
+            row.append(loop_margins(gjj * feedback[j], n_grid=n_grid))
+        margins.append(tuple(row))
+        gr = np.moveaxis(freqresp(gd, w), 2, 0)
+        disks.append(tuple(balanced_disk_margin(1.0 / (1.0 + gr[:, j, j] * hresp[j])) for j in range(n)))
+        cl = control.feedback(gd * hdiag, np.eye(n))
+        ev = np.linalg.eigvals(cl.A)
+        st = bool(np.abs(ev).max() < 1.0)
+        stable.append(st)
+        rates = _decay_rates(ev, ts, spec.decay_above_hz)
+        decay.append(float(rates.min()) if rates.size else float("inf"))
+        s = np.linalg.inv(np.eye(n)[None] + gr * hresp.T[:, None, :])
+        disk.append(balanced_disk_margin(s) if st else 0.0)
+        if i == 0:
+            k = int(round(horizon_s / ts))
+            t = np.arange(k) * ts
+            ys = []
+            for j in range(n):
+                resp = control.forced_response(
+                    control.feedback(gd, hdiag), t, np.outer(np.eye(n)[j], np.ones(k))
+                )
+                ys.append(settling_time(np.asarray(resp.outputs)[j], ts, spec.settling_band))
+            settle = tuple(ys)
+        if not st:
+            misses.append(Miss("stability", 0, i, 0.0, 1.0, ">="))
+        if decay[-1] < spec.min_decay_rate:
+            misses.append(Miss("min_decay_rate", 0, i, decay[-1], spec.min_decay_rate, ">="))
+        for j in range(n):
+            if not disks[-1][j] >= spec.disk_margin:
+                misses.append(Miss("disk_margin", j + 1, i, float(disks[-1][j]), spec.disk_margin, ">="))
+    nominal = margins[0]
+    for j in range(n):
+        for name in ("phase_margin_deg", "crossover_hz", "gain_margin_db", "delay_margin_samples",
+                     "max_sensitivity_db", "max_complementary_db"):
+            v = float(getattr(nominal[j], name))
+            lim = float(getattr(spec, name))
+            op = DesignSpec.goal(name)[1]
+            ok = (v >= lim) if op == ">=" else (v <= lim)
+            if not ok:
+                misses.append(Miss(name, j + 1, 0, v, lim, op))
+        if not settle[j] <= spec.settling_time_s:
+            misses.append(Miss("settling_time_s", j + 1, 0, settle[j], spec.settling_time_s, "<="))
+    return Verification(
+        margins=tuple(margins),
+        disk_margin=tuple(disks),
+        mimo_stable=tuple(stable),
+        mimo_disk_margin=tuple(disk),
+        min_decay_rate=tuple(decay),
+        settling_time_s=settle,
+        misses=tuple(misses),
+    )
