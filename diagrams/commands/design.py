@@ -1,8 +1,20 @@
-"""``elastic-hinf design MODEL.json --out design.json [--anticipation 7] [--config weights.json]``.
+"""``elastic-hinf design MODEL.json --out design.json [--arm arm.json] [--spec spec.json] ...``.
 
 Designs the preview H-infinity controllers (Section IV-A) from an identified model, writes the
 controller file, prints Table I (ours beside the paper's) and the nominal tracking errors, and
 writes them as CSV next to the controller file (``<out stem>_margins.csv``, ``_tracking.csv``).
+
+It then verifies the discrete feedback against the design spec (:mod:`design.spec`, default: the
+paper's Table I, disk margin 1 at every configuration, MIMO poles above 1 Hz decaying at 2 1/s,
+step rejection in 0.5 s) on the sampled loop of every identified configuration (the grey-box
+model fitted there, with the rigid model of ``--arm``) and on the decentralized MIMO loop, prints
+Table I at the nominal configuration and the worst over configurations, and lists every target
+missed (by how much, at which configuration). The controller file is written either way; the
+exit status tells a script whether to ship it:
+
+- 0: every target met (or ``--allow-missed-targets``);
+- 3 (:data:`EXIT_TARGETS_MISSED`): targets missed;
+- 2: bad input (unreadable model, spec or weights file).
 """
 
 from __future__ import annotations
@@ -12,9 +24,14 @@ import time
 from pathlib import Path
 
 from design.controller_file import from_design, save_controllers
-from design.margins import PAPER_TABLE_I, TARGETS
+from design.margins import PAPER_TABLE_I
 from design.pipeline import design_controllers
+from design.spec import DesignSpec
+from design.verification import verify_feedback
 from design.weights import DesignConfig
+
+EXIT_TARGETS_MISSED = 3
+"""Exit status of ``design`` when the controller misses targets of the spec."""
 
 COLUMNS = (
     ("phase_margin_deg", "PM (deg)"),
@@ -32,6 +49,12 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, type=Path, help="controller file to write (JSON)")
     p.add_argument("--anticipation", type=int, default=7, help="preview horizon Na in samples (default 7)")
     p.add_argument("--config", type=Path, help="JSON overrides of the default weights")
+    p.add_argument("--arm", type=Path, default=None,
+                   help="rigid model as ArmParameters JSON, as given to identify (default: the built-in arm)")
+    p.add_argument("--spec", type=Path, default=None,
+                   help="design spec JSON (default: Table I; 'elastic-hinf spec' writes one)")
+    p.add_argument("--allow-missed-targets", action="store_true",
+                   help=f"exit 0 even if targets are missed (default: exit {EXIT_TARGETS_MISSED})")
     p.set_defaults(func=run)
 
 
@@ -67,9 +90,43 @@ def _fmt(v) -> str:
     return str(v)
 
 
+def print_verification(v, spec: DesignSpec, configurations) -> None:
+    """Table I at the nominal configuration and the worst over configurations, MIMO figures,
+    every miss."""
+    print(f"verification on the sampled loops of {len(v.margins)} identified configurations "
+          "(nominal first):")
+    head = ["joint", "where"] + [c for _, c in COLUMNS] + ["disk margin", "crossings (Hz)"]
+    print(" | ".join(head))
+    for j in range(len(v.margins[0])):
+        m = v.margins[0][j]
+        nom = [getattr(m, k) for k, _ in COLUMNS] + [v.disk_margin[0][j]]
+        crossings = ", ".join(f"{c:.3g}" for c in m.crossings_hz)
+        print(" | ".join([str(j + 1), "nominal"] + [_fmt(float(x)) for x in nom] + [crossings]))
+        w = v.worst(j)
+        worst = [_fmt(w[k]) for k, _ in COLUMNS] + [_fmt(w["disk_margin"]), ""]
+        print(" | ".join([str(j + 1), "worst"] + worst))
+    print("MIMO loop per configuration: stable " + ", ".join(_fmt(s) for s in v.mimo_stable)
+          + "; disk margin " + ", ".join(f"{d:.3g}" for d in v.mimo_disk_margin)
+          + "; slowest decay above " + f"{spec.decay_above_hz:g} Hz (1/s) "
+          + ", ".join(f"{d:.3g}" for d in v.min_decay_rate))
+    print("step input-disturbance settling (s): " + ", ".join(f"{t:.3g}" for t in v.settling_time_s))
+    targets = ", ".join(f"{k} {DesignSpec.goal(k)[1]} {getattr(spec, k):g}" for k in DesignSpec.bound_names())
+    print(f"targets: {targets}")
+    if v.met:
+        print("every target met")
+    else:
+        print(f"{len(v.misses)} target(s) missed:")
+        for miss in v.misses:
+            print("  " + miss.describe(configurations))
+
+
 def run(args) -> int:
     from design.identified_model import IdentifiedModel
+    from diagrams.design_inputs import identified_design_inputs
+    from systems.arm_parameters import ArmParameters, assist_arm
 
+    spec = DesignSpec() if args.spec is None else DesignSpec.load(args.spec)
+    rigid = assist_arm() if args.arm is None else ArmParameters.load(args.arm)
     model = IdentifiedModel.load(args.model)
     config = DesignConfig.load(args.config, n=model.n) if args.config else None
     t0 = time.perf_counter()
@@ -84,7 +141,6 @@ def run(args) -> int:
     print(" | ".join(head))
     for r in rows:
         print(" | ".join(_fmt(r[k]) for k in keys))
-    print("targets: " + ", ".join(f"{k} {op} {v}" for k, (op, v) in TARGETS.items()))
     stem = args.out.with_suffix("")
     with open(f"{stem}_margins.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=keys)
@@ -116,4 +172,11 @@ def run(args) -> int:
                     f"ZOH inverse model {zi:.3e}"
                 )
     print(f"wrote {args.out}, {stem}_margins.csv, {stem}_tracking.csv")
+    models = identified_design_inputs(model, rigid).models
+    v = verify_feedback([j.feedback for j in design.joints], models, spec)
+    print_verification(v, spec, model.configurations)
+    if not v.met and not args.allow_missed_targets:
+        print(f"design: {len(v.misses)} target(s) of the spec missed; the controller file was written but "
+              f"should not be shipped (exit status {EXIT_TARGETS_MISSED}; --allow-missed-targets accepts it)")
+        return EXIT_TARGETS_MISSED
     return 0

@@ -1,11 +1,14 @@
-"""``elastic-hinf design`` (issue 4) on an identified model built from exact linearizations."""
+"""``elastic-hinf design`` on an identified model built from exact linearizations."""
 
 import csv
+import json
 
 import pytest
 
 from design.controller_file import load_controllers
+from design.spec import DesignSpec
 from diagrams.cli import main
+from diagrams.commands.design import EXIT_TARGETS_MISSED
 from diagrams.design_inputs import exact_identified_model
 
 
@@ -18,7 +21,9 @@ def model_file(tmp_path_factory):
 
 def test_design_command_writes_file_and_tables(model_file, tmp_path, capsys):
     out = tmp_path / "design.json"
-    assert main(["design", str(model_file), "--out", str(out), "--anticipation", "5"]) == 0
+    status = main(["design", str(model_file), "--out", str(out), "--anticipation", "5",
+                   "--allow-missed-targets"])
+    assert status == 0
     text = capsys.readouterr().out
     assert "Table I" in text and "paper" in text
     cf = load_controllers(out)
@@ -36,3 +41,47 @@ def test_design_command_config_errors(model_file, tmp_path, capsys):
     cfg.write_text('{"joints": [{"k9": 1}, {}]}')
     assert main(["design", str(model_file), "--out", str(tmp_path / "d.json"), "--config", str(cfg)]) == 2
     assert "k9" in capsys.readouterr().err
+
+
+def _relaxed_spec(path):
+    """A spec every reasonable design meets: the exit status then depends on the verification only."""
+    DesignSpec(phase_margin_deg=30.0, crossover_hz=5.0, gain_margin_db=3.0, delay_margin_samples=0.5,
+               max_sensitivity_db=10.0, max_complementary_db=6.0, disk_margin=0.5, min_decay_rate=0.1,
+               settling_time_s=2.9).save(path)
+    return path
+
+
+def test_design_exit_status_says_whether_the_spec_is_met(model_file, tmp_path, capsys):
+    out = tmp_path / "design.json"
+    relaxed = _relaxed_spec(tmp_path / "relaxed.json")
+    assert main(["design", str(model_file), "--out", str(out), "--spec", str(relaxed)]) == 0
+    assert "every target met" in capsys.readouterr().out
+    # a disk margin of 1.9 at every configuration is out of reach: the file is written, exit 3
+    strict = tmp_path / "strict.json"
+    strict.write_text(json.dumps({"disk_margin": 1.9}))
+    out.unlink()
+    assert main(["design", str(model_file), "--out", str(out), "--spec", str(strict)]) == EXIT_TARGETS_MISSED
+    text = capsys.readouterr().out
+    assert out.exists() and "disk_margin" in text and "configuration 1 (q = +0, +0 rad)" in text
+    assert main(["design", str(model_file), "--out", str(out), "--spec", str(strict),
+                 "--allow-missed-targets"]) == 0
+
+
+@pytest.mark.slow
+def test_infeasible_sample_time_gets_a_clear_message_and_the_exit_status(model_file, tmp_path, capsys):
+    # Ts = 20 ms: the Nyquist frequency is 25 Hz, so a 20 Hz crossover with 65 deg of phase margin
+    # and 1.5 samples (30 ms) of delay margin cannot coexist with the ZOH lag (w Ts/2 = 72 deg at 20 Hz)
+    cfg = tmp_path / "ts20.json"
+    cfg.write_text(json.dumps({"sample_time": 0.02}))
+    out = tmp_path / "design.json"
+    status = main(["design", str(model_file), "--out", str(out), "--config", str(cfg)])
+    text = capsys.readouterr().out
+    assert status == EXIT_TARGETS_MISSED
+    assert "target(s) missed" in text and "exit status 3" in text
+    assert "crossover_hz" in text or "phase_margin_deg" in text
+
+
+def test_spec_command_writes_the_default_spec(tmp_path):
+    p = tmp_path / "spec.json"
+    assert main(["spec", "--out", str(p)]) == 0
+    assert DesignSpec.load(p) == DesignSpec()
