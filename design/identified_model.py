@@ -1,15 +1,25 @@
 """The identified model of Section III: fitted elastic parameters, FRF data, Delta_G and W_Delta.
 
-This is the artifact the H-infinity design (Section IV) consumes. It is saved as JSON with a
-``format`` and ``version`` field; floats are written with ``repr`` precision, so
-:meth:`IdentifiedModel.load` gives back identical numbers (complex arrays are stored as real and
-imaginary parts, state-space and transfer-function objects as their matrices / coefficients).
+This is the artifact the H-infinity design (Section IV) consumes: every design takes
+``w_delta`` as it is. It bounds the spread of the per-configuration grey-box models and the
+noise-subtracted FRF deviation (see :mod:`design.uncertainty`; ``metadata["w_delta_source"]``
+names the route). The FRF-based Delta_G of Section III-D and its own bound are kept as
+diagnostics (``delta_g_frf``, ``w_delta_frf``).
+
+It is saved as JSON with a ``format`` and ``version`` field; floats are written with ``repr``
+precision, so :meth:`IdentifiedModel.load` gives back identical numbers (complex arrays are
+stored as real and imaginary parts, state-space and transfer-function objects as their
+matrices / coefficients). Version 1 files (written before the parametric route) still load: their
+only bound is the Section III-D one, so ``w_delta`` and ``w_delta_frf`` are both that bound,
+the parametric fields are None, ``metadata["w_delta_source"]`` is ``LEGACY_W_DELTA_SOURCE`` and
+a warning tells the user to re-run ``elastic-hinf identify``.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,7 +27,9 @@ import control
 import numpy as np
 
 MODEL_FORMAT = "elastic-hinf/identified-model"
-MODEL_VERSION = 1
+MODEL_VERSION = 2
+W_DELTA_SOURCE = "parametric spread + noise-subtracted FRF deviation"
+LEGACY_W_DELTA_SOURCE = "FRF-based Delta_G of Section III-D (model file version 1)"
 
 
 def _real_array(name, value, shape=None, ndim=None) -> np.ndarray:
@@ -33,6 +45,10 @@ def _real_array(name, value, shape=None, ndim=None) -> np.ndarray:
         raise ValueError(f"IdentifiedModel.{name} must be finite, got non-finite entries")
     a.setflags(write=False)
     return a
+
+
+def _tfs_from(rows) -> list:
+    return [[control.tf(e["num"], e["den"]) for e in row] for row in rows]
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,14 +72,20 @@ class IdentifiedModel:
         u_b to theta_a.
     sigma : ndarray, same shape as ``frf``
         Sample standard deviation of the mean, eq (14).
-    delta_g : ndarray, shape (n_freq, n, n)
-        Delta_G(omega_k) = max_i |G_0(omega_k) - G_hat_i(omega_k)| per element (Section III-D).
+    delta_g_frf : ndarray, shape (n_freq, n, n)
+        Diagnostic: Delta_G(omega_k) = max_i |G_0(omega_k) - G_hat_i(omega_k)| per element
+        (Section III-D, G_0 ZOH-discretized like the data), rad per rad/s^2.
+    w_delta_frf : list of list of control.TransferFunction
+        Diagnostic: n x n stable, minimum-phase bounds of ``delta_g_frf`` at every excited line
+        (:func:`design.uncertainty.fit_w_delta`). FRF noise inflates it above ~30 Hz; no design
+        uses it.
     G0 : control.StateSpace
         Nominal continuous model G_0(s), n x n, linearized at configuration 0 with the fitted
         parameters (not discretized).
     w_delta : list of list of control.TransferFunction
-        n x n continuous SISO bounds W_Delta,ab(s): stable, minimum phase, with
-        |W_Delta,ab(j omega_k)| >= Delta_G,ab(omega_k) at every excited line.
+        n x n continuous SISO bounds W_Delta,ab(s) the design uses: stable, minimum phase, with
+        |W_Delta,ab| >= ``delta_g_spread`` on ``spread_frequencies`` and >=
+        ``delta_g_frf_noise_subtracted`` / hold gain at every excited line.
     resonance_range_hz : ndarray, shape (n, 2)
         Row r: (min, max) over the configurations of the r-th resonance (r = 0 first, 1 second,
         ...) of the fitted parametric models, Hz; used for the notch weight.
@@ -72,7 +94,16 @@ class IdentifiedModel:
     configuration_standard_errors : ndarray, shape (n_config, 3, n)
         Their standard errors.
     metadata : dict
-        JSON-compatible provenance (seeds, noise levels, data folder, fit cost ...).
+        JSON-compatible provenance (seeds, noise levels, data folder, fit cost, ``w_delta_source``,
+        the FRF/parametric ratios per band ...).
+    spread_frequencies : ndarray, shape (n_grid,), optional
+        Dense grid of the parametric spread, Hz (None in version 1 files).
+    delta_g_spread : ndarray, shape (n_grid, n, n), optional
+        Parametric spread max_i |G_i(j omega) - G_0(j omega)| of the continuous grey-box models
+        fitted per configuration, rad per rad/s^2.
+    delta_g_frf_noise_subtracted : ndarray, shape (n_freq, n, n), optional
+        Delta_FRF(omega_k) = max_i max(0, |G_0 - G_hat_i| - c sigma_i), eq (14)'s sigma, c in
+        ``metadata["noise_coverage"]``, G_0 ZOH-discretized, rad per rad/s^2.
     """
 
     sample_time: float
@@ -86,13 +117,17 @@ class IdentifiedModel:
     frequencies: np.ndarray
     frf: np.ndarray
     sigma: np.ndarray
-    delta_g: np.ndarray
+    delta_g_frf: np.ndarray
+    w_delta_frf: list
     G0: control.StateSpace
     w_delta: list
     resonance_range_hz: np.ndarray
     configuration_parameters: np.ndarray
     configuration_standard_errors: np.ndarray
     metadata: dict = field(default_factory=dict)
+    spread_frequencies: np.ndarray | None = None
+    delta_g_spread: np.ndarray | None = None
+    delta_g_frf_noise_subtracted: np.ndarray | None = None
 
     def __post_init__(self):
         ts = self.sample_time
@@ -125,7 +160,23 @@ class IdentifiedModel:
         if np.any(sigma < 0):
             raise ValueError("IdentifiedModel.sigma must be >= 0")
         object.__setattr__(self, "sigma", sigma)
-        object.__setattr__(self, "delta_g", _real_array("delta_g", self.delta_g, shape=(nf, n, n)))
+        object.__setattr__(self, "delta_g_frf",
+                           _real_array("delta_g_frf", self.delta_g_frf, shape=(nf, n, n)))
+        if (self.spread_frequencies is None) != (self.delta_g_spread is None):
+            raise ValueError("IdentifiedModel.spread_frequencies and delta_g_spread must be given together")
+        if self.spread_frequencies is not None:
+            grid = _real_array("spread_frequencies", self.spread_frequencies, ndim=1)
+            if grid.size < 2 or np.any(grid <= 0) or np.any(np.diff(grid) <= 0):
+                raise ValueError(
+                    "IdentifiedModel.spread_frequencies must be positive and strictly increasing (Hz)"
+                )
+            object.__setattr__(self, "spread_frequencies", grid)
+            object.__setattr__(self, "delta_g_spread",
+                               _real_array("delta_g_spread", self.delta_g_spread, shape=(grid.size, n, n)))
+        if self.delta_g_frf_noise_subtracted is not None:
+            object.__setattr__(self, "delta_g_frf_noise_subtracted",
+                               _real_array("delta_g_frf_noise_subtracted", self.delta_g_frf_noise_subtracted,
+                                           shape=(nf, n, n)))
         object.__setattr__(self, "resonance_range_hz",
                            _real_array("resonance_range_hz", self.resonance_range_hz, shape=(n, 2)))
         for name in ("configuration_parameters", "configuration_standard_errors"):
@@ -134,17 +185,18 @@ class IdentifiedModel:
             raise TypeError(f"IdentifiedModel.G0 must be a control.StateSpace, got {type(self.G0).__name__}")
         if self.G0.ninputs != n or self.G0.noutputs != n or not self.G0.isctime(strict=True):
             raise ValueError(f"IdentifiedModel.G0 must be a continuous {n}x{n} system, got {self.G0!r}")
-        w = self.w_delta
-        if len(w) != n or any(len(row) != n for row in w):
-            raise ValueError(f"IdentifiedModel.w_delta must be an {n}x{n} nested list")
-        for row in w:
-            for tf in row:
-                ok = isinstance(tf, control.TransferFunction) and tf.issiso() and tf.isctime(strict=True)
-                if not ok:
-                    raise TypeError(
-                        "IdentifiedModel.w_delta entries must be continuous SISO TransferFunctions"
-                    )
-        object.__setattr__(self, "w_delta", [list(row) for row in w])
+        for name in ("w_delta", "w_delta_frf"):
+            w = getattr(self, name)
+            if len(w) != n or any(len(row) != n for row in w):
+                raise ValueError(f"IdentifiedModel.{name} must be an {n}x{n} nested list")
+            for row in w:
+                for tf in row:
+                    ok = isinstance(tf, control.TransferFunction) and tf.issiso() and tf.isctime(strict=True)
+                    if not ok:
+                        raise TypeError(
+                            f"IdentifiedModel.{name} entries must be continuous SISO TransferFunctions"
+                        )
+            object.__setattr__(self, name, [list(row) for row in w])
         if not isinstance(self.metadata, dict):
             raise TypeError(f"IdentifiedModel.metadata must be a dict, got {type(self.metadata).__name__}")
 
@@ -170,6 +222,14 @@ class IdentifiedModel:
     def to_dict(self) -> dict:
         """JSON-ready dictionary (format + version)."""
         G0 = self.G0
+
+        def tfs(w):
+            return [[{"num": np.asarray(tf.num[0][0], dtype=float).tolist(),
+                      "den": np.asarray(tf.den[0][0], dtype=float).tolist()} for tf in row] for row in w]
+
+        def opt(a):
+            return None if a is None else a.tolist()
+
         return {
             "format": MODEL_FORMAT,
             "version": MODEL_VERSION,
@@ -185,12 +245,14 @@ class IdentifiedModel:
             "frf_real": self.frf.real.tolist(),
             "frf_imag": self.frf.imag.tolist(),
             "sigma": self.sigma.tolist(),
-            "delta_g": self.delta_g.tolist(),
+            "delta_g_frf": self.delta_g_frf.tolist(),
+            "w_delta_frf": tfs(self.w_delta_frf),
             "G0": {"A": np.asarray(G0.A).tolist(), "B": np.asarray(G0.B).tolist(),
                    "C": np.asarray(G0.C).tolist(), "D": np.asarray(G0.D).tolist()},
-            "w_delta": [[{"num": np.asarray(tf.num[0][0], dtype=float).tolist(),
-                          "den": np.asarray(tf.den[0][0], dtype=float).tolist()} for tf in row]
-                        for row in self.w_delta],
+            "w_delta": tfs(self.w_delta),
+            "spread_frequencies_hz": opt(self.spread_frequencies),
+            "delta_g_spread": opt(self.delta_g_spread),
+            "delta_g_frf_noise_subtracted": opt(self.delta_g_frf_noise_subtracted),
             "resonance_range_hz": self.resonance_range_hz.tolist(),
             "configuration_parameters": self.configuration_parameters.tolist(),
             "configuration_standard_errors": self.configuration_standard_errors.tolist(),
@@ -202,16 +264,34 @@ class IdentifiedModel:
         """Inverse of :meth:`to_dict`; raises ``ValueError`` naming ``source`` on bad input."""
         if not isinstance(d, dict):
             raise ValueError(f"{source}: expected a JSON object, got {type(d).__name__}")
-        if d.get("format") != MODEL_FORMAT or d.get("version") != MODEL_VERSION:
+        version = d.get("version")
+        if d.get("format") != MODEL_FORMAT or version not in (1, MODEL_VERSION):
             raise ValueError(
-                f"{source}: unknown format/version {d.get('format')!r}/{d.get('version')!r}, "
-                f"expected {MODEL_FORMAT!r}/{MODEL_VERSION}"
+                f"{source}: unknown format/version {d.get('format')!r}/{version!r}, "
+                f"expected {MODEL_FORMAT!r}/{MODEL_VERSION} (or the older 1)"
             )
         try:
             g = d["G0"]
             G0 = control.ss(np.array(g["A"], dtype=float), np.array(g["B"], dtype=float),
                             np.array(g["C"], dtype=float), np.array(g["D"], dtype=float))
-            w = [[control.tf(e["num"], e["den"]) for e in row] for row in d["w_delta"]]
+            w = _tfs_from(d["w_delta"])
+            metadata = dict(d.get("metadata", {}))
+            if version == 1:
+                warnings.warn(
+                    f"{source}: model file version 1: its W_Delta is the FRF-based bound of Section "
+                    "III-D (inflated by FRF noise above ~30 Hz), not the parametric-spread bound the "
+                    "designs are tuned for; re-run `elastic-hinf identify DATA --out MODEL.json` "
+                    "(with the same --arm) to rebuild it", UserWarning, stacklevel=3)
+                metadata["w_delta_source"] = LEGACY_W_DELTA_SOURCE
+                extra = {"delta_g_frf": d["delta_g"], "w_delta_frf": [list(row) for row in w]}
+            else:
+                extra = {
+                    "delta_g_frf": d["delta_g_frf"],
+                    "w_delta_frf": _tfs_from(d["w_delta_frf"]),
+                    "spread_frequencies": d["spread_frequencies_hz"],
+                    "delta_g_spread": d["delta_g_spread"],
+                    "delta_g_frf_noise_subtracted": d["delta_g_frf_noise_subtracted"],
+                }
             return cls(
                 sample_time=d["sample_time"],
                 configurations=d["configurations"],
@@ -224,13 +304,13 @@ class IdentifiedModel:
                 frequencies=d["frequencies_hz"],
                 frf=np.array(d["frf_real"], dtype=float) + 1j * np.array(d["frf_imag"], dtype=float),
                 sigma=d["sigma"],
-                delta_g=d["delta_g"],
                 G0=G0,
                 w_delta=w,
                 resonance_range_hz=d["resonance_range_hz"],
                 configuration_parameters=d["configuration_parameters"],
                 configuration_standard_errors=d["configuration_standard_errors"],
-                metadata=d.get("metadata", {}),
+                metadata=metadata,
+                **extra,
             )
         except KeyError as err:
             raise ValueError(f"{source}: missing field {err}") from err

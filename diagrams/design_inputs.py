@@ -1,11 +1,15 @@
-"""Design inputs straight from the Drake model, without an identification experiment.
+"""Design inputs from Drake linearizations: the parametric spread and its bound W_Delta.
 
-For development, tests and benchmarks of the H-infinity design (issue 4) when no identified model
-(``design.identified_model.IdentifiedModel``) is at hand: G_0 is the linearization of Sigma at the
-nominal configuration q = (0, 0); Delta_G,ab(w) = max_i |G_i,ab - G_0,ab| over the seven
-configurations' linearizations (Section III-D with exact FRFs); W_Delta,ab is a stable,
-minimum-phase rational upper bound of it fitted here; the resonance ranges are the spreads of the
-linearizations' lightly damped pole pairs.
+G_0 is the linearization of Sigma (eq (5)) at the nominal configuration; Delta_G,ab(w) =
+max_i |G_i,ab - G_0,ab| over the configurations' linearizations (Section III-D with exact
+models); W_Delta,ab its stable, minimum-phase bound (:func:`design.uncertainty.spread_bound`); the
+resonance ranges are the spreads of the linearizations' lightly damped pole pairs.
+
+:func:`parametric_design_inputs` is the one implementation of the identified W_Delta's parametric
+part: the linearizations of the grey-box models fitted per configuration (eqs (15)-(16)) with the
+rigid model held fixed. ``elastic-hinf identify`` calls it (and writes the result into the
+identified model); :func:`model_design_inputs` with the true arm serves development, tests and
+benchmarks when no identified model is at hand.
 """
 
 from __future__ import annotations
@@ -14,9 +18,9 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
-from scipy.optimize import least_squares
 
-from design.lti import freqresp, ss_from_zpk
+from design.lti import freqresp
+from design.uncertainty import spread_bound
 from diagrams.compensated_arm import linearize_compensated_arm
 from systems.arm_parameters import ArmParameters, assist_arm, seven_configurations
 
@@ -37,56 +41,6 @@ def _resonances(sys) -> np.ndarray:
     ev = np.linalg.eigvals(sys.A)
     up = ev[(ev.imag > 1e-6) & (-ev.real / np.abs(ev) < 0.5)]
     return np.sort(np.abs(up)) / (2 * np.pi)
-
-
-def fit_bound(f_hz: np.ndarray, envelope: np.ndarray, n_peaks: int | None = None) -> control.TransferFunction:
-    """Stable, minimum-phase, biproper W(s) with |W(j 2 pi f)| >= envelope on the grid.
-
-    Structure k (s + z0)/(s + p0) prod_r [(s^2 + 2 zz_r w_r s + w_r^2)/(s^2 + 2 zp_r w_r s + w_r^2)]
-    (s + z2)/(s + p2): a low-frequency step, one resonant peak per local maximum of the envelope,
-    a high-frequency step; fitted in log magnitude, then scaled up to bound every grid point.
-    """
-    f = np.asarray(f_hz, dtype=float)
-    env = np.maximum(np.asarray(envelope, dtype=float), 1e-30)
-    w = 2 * np.pi * f
-    le = np.log(env)
-    # local maxima (peaks) above 1 Hz, by prominence
-    idx = [k for k in range(1, len(f) - 1) if le[k] >= le[k - 1] and le[k] >= le[k + 1] and f[k] > 1.0]
-    idx = sorted(idx, key=lambda k: -(le[k] - np.min(le[max(0, k - 40) : k + 1])))
-    idx = sorted(idx[: (2 if n_peaks is None else n_peaks)])
-    wr0 = w[idx]
-
-    def model(p):
-        k, z0, p0, z2, p2 = np.exp(p[:5])
-        s = 1j * w
-        h = k * (s + z0) / (s + p0) * (s + z2) / (s + p2)
-        for r in range(len(idx)):
-            wr, zz, zp = np.exp(p[5 + 3 * r : 8 + 3 * r])
-            h = h * (s**2 + 2 * zz * wr * s + wr**2) / (s**2 + 2 * zp * wr * s + wr**2)
-        return h
-
-    def resid(p):
-        r = np.log(np.abs(model(p))) - le
-        return np.where(r < 0, 3.0 * r, r)
-
-    p0 = [np.log(env[-1]), np.log(w[0] * 10), np.log(w[0]), np.log(w[-1] / 3), np.log(w[len(w) // 2])]
-    for wr in wr0:
-        p0 += [np.log(wr), np.log(0.3), np.log(0.03)]
-    lw, hw = np.log(w[0] / 10), np.log(w[-1] * 10)
-    lb = [-np.inf, lw, lw, lw, lw] + [lw, np.log(1e-3), np.log(1e-3)] * len(idx)
-    ub = [np.inf, hw, hw, hw, hw] + [hw, np.log(2.0), np.log(2.0)] * len(idx)
-    p0 = np.clip(p0, np.array(lb) + 1e-9, np.array(ub) - 1e-9)
-    sol = least_squares(resid, p0, bounds=(lb, ub), method="trf")
-    p = sol.x
-    scale = float(np.max(env / np.abs(model(p))))
-    k, z0, p0_, z2, p2 = np.exp(p[:5])
-    zeros = [-z0, -z2]
-    poles = [-p0_, -p2]
-    for r in range(len(idx)):
-        wr, zz, zp = np.exp(p[5 + 3 * r : 8 + 3 * r])
-        zeros += list(np.roots([1, 2 * zz * wr, wr**2]))
-        poles += list(np.roots([1, 2 * zp * wr, wr**2]))
-    return control.tf(ss_from_zpk(zeros, poles, k * scale * 1.0001))
 
 
 def model_design_inputs(
@@ -113,23 +67,10 @@ def model_design_inputs(
     res = np.array([_resonances(m) for m in models])
     f = np.unique(np.concatenate([f, res.ravel()]))
     w = 2 * np.pi * f
-    r0 = freqresp(G0, w)
-    dg = (
-        np.max([np.abs(freqresp(m, w) - r0) for m in models[1:]], axis=0)
-        if len(models) > 1
-        else np.zeros_like(r0.real)
-    )
-    n = G0.ninputs
-    wd = [[fit_bound(f, np.maximum(dg[a, b], 1e-3 * np.abs(r0[a, b]))) for b in range(n)] for a in range(n)]
+    r0 = np.moveaxis(freqresp(G0, w), 2, 0)
+    dg, wd = spread_bound(f, r0, np.stack([np.moveaxis(freqresp(m, w), 2, 0) for m in models]))
     rr = np.stack([res.min(axis=0), res.max(axis=0)], axis=1)
-    return DesignInputs(
-        G0=G0,
-        w_delta=wd,
-        resonance_range_hz=rr,
-        frequencies_hz=f,
-        delta_g=np.moveaxis(dg, 2, 0),
-        models=models,
-    )
+    return DesignInputs(G0=G0, w_delta=wd, resonance_range_hz=rr, frequencies_hz=f, delta_g=dg, models=models)
 
 
 def exact_identified_model(arm: ArmParameters | None = None, ts: float = 0.004):
@@ -137,7 +78,9 @@ def exact_identified_model(arm: ArmParameters | None = None, ts: float = 0.004):
 
     For running ``elastic-hinf design`` and its tests without an identification campaign: the FRFs
     are the seven configurations' exact G_i(j w) on the grid of :func:`model_design_inputs`, the
-    fitted parameters are the arm's own, W_Delta and the resonance ranges as there.
+    fitted parameters are the arm's own, W_Delta and the resonance ranges as there. With exact
+    FRFs (sigma = 0) the FRF-based Delta_G, its noise-subtracted form and the parametric spread
+    coincide, and so do ``w_delta`` and ``w_delta_frf``.
     """
     from design.identified_model import IdentifiedModel
 
@@ -161,29 +104,60 @@ def exact_identified_model(arm: ArmParameters | None = None, ts: float = 0.004):
         frequencies=di.frequencies_hz,
         frf=frf,
         sigma=np.zeros(frf.shape),
-        delta_g=di.delta_g,
+        delta_g_frf=di.delta_g,
+        w_delta_frf=[list(row) for row in wd],
         G0=di.G0,
         w_delta=wd,
+        spread_frequencies=di.frequencies_hz,
+        delta_g_spread=di.delta_g,
+        delta_g_frf_noise_subtracted=di.delta_g,
         resonance_range_hz=di.resonance_range_hz,
         configuration_parameters=params,
         configuration_standard_errors=np.zeros(params.shape),
-        metadata={"source": "exact linearizations"},
+        metadata={"source": "exact linearizations",
+                  "w_delta_source": "parametric spread (exact linearizations)"},
     )
 
 
-def identified_design_inputs(model, rigid: ArmParameters, n_freq: int = 400) -> DesignInputs:
-    """Design inputs from an identified model's *parametric* per-configuration fits.
+def parametric_design_inputs(rigid: ArmParameters, configurations, configuration_parameters,
+                             n_freq: int = 400) -> DesignInputs:
+    """G_0, the parametric spread and its bound W_Delta from grey-box fits per configuration.
 
-    G_0 is the identified nominal model; Delta_G is the spread max_i |G_i - G_0| of the grey-box
-    models fitted at each configuration (``model.configuration_parameters``: K, F_v, F_vm per
-    configuration, with the rigid model ``rigid`` held fixed), evaluated on a dense grid from
-    0.05 to 100 Hz, and W_Delta its bound (:func:`fit_bound`). Unlike the FRF-based Delta_G of
-    Section III-D, this spread carries no FRF noise and extends beyond the excited band (the
-    paper allows Delta_G to "include model variations due to uncertain parameters"); see
-    docs/design.md for why the reproduction designs with it.
+    The one implementation of the parametric part of the identified W_Delta (``elastic-hinf
+    identify`` calls it). Configuration i's model is Sigma linearized (eq (5)) at q_i with the
+    rigid model ``rigid`` and that configuration's fitted K, F_v, F_vm (eqs (15)-(16)); row 0 is
+    the nominal fit, so G_0 is the identified nominal model. Delta_par = max_i |G_i - G_0| is
+    evaluated on a dense grid from 0.05 to 100 Hz (plus the models' resonances) and bounded by
+    :func:`design.uncertainty.spread_bound`. Unlike the FRF-based Delta_G of Section III-D it
+    carries no FRF noise and extends beyond the excited band (the paper allows Delta_G to
+    "include model variations due to uncertain parameters").
+
+    Parameters
+    ----------
+    rigid : ArmParameters
+        The rigid model held fixed in the fit (its K, F_v, F_vm are replaced).
+    configurations : array_like, shape (n_config, n)
+        q_i, rad; row 0 nominal.
+    configuration_parameters : array_like, shape (n_config, 3, n)
+        Fitted [K (N m/rad), F_v, F_vm (N m s/rad)] per configuration.
+    n_freq : int
+        Points of the logarithmic grid.
     """
-    nominal = rigid.replace(stiffness=tuple(model.stiffness), link_friction=tuple(model.link_friction),
-                            motor_friction=tuple(model.motor_friction))
+    params = np.asarray(configuration_parameters, dtype=float)
+    cfgs = np.asarray(configurations, dtype=float)
+    if params.ndim != 3 or params.shape[0] != cfgs.shape[0] or params.shape[1] != 3:
+        raise ValueError(f"configuration_parameters must have shape ({cfgs.shape[0]}, 3, n), "
+                         f"got {params.shape}")
     arms = [rigid.replace(stiffness=tuple(p[0]), link_friction=tuple(p[1]), motor_friction=tuple(p[2]))
-            for p in np.asarray(model.configuration_parameters, dtype=float)]
-    return model_design_inputs(nominal, model.configurations, n_freq=n_freq, arms=arms)
+            for p in params]
+    return model_design_inputs(arms[0], cfgs, n_freq=n_freq, arms=arms)
+
+
+def identified_design_inputs(model, rigid: ArmParameters, n_freq: int = 400) -> DesignInputs:
+    """:func:`parametric_design_inputs` of an identified model (``model.configuration_parameters``).
+
+    ``model.w_delta`` already holds the design's bound (built from this spread by
+    ``elastic-hinf identify``); this recomputes the parametric part, e.g. for an older model file.
+    """
+    return parametric_design_inputs(rigid, model.configurations, model.configuration_parameters,
+                                    n_freq=n_freq)

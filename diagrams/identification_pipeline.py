@@ -4,6 +4,11 @@
 the same path; :func:`run_identification` simulates the campaign on the built-in (or any) arm,
 writes the data folder and then calls it. The configuration listed first in the manifest is the
 nominal one (G_0); with :func:`~systems.arm_parameters.seven_configurations` that is q = (0, 0).
+
+The W_Delta written into the model is the one every design uses: the bound of the spread of the
+grey-box models fitted per configuration (:func:`diagrams.design_inputs.parametric_design_inputs`),
+raised where the noise-subtracted FRF deviation exceeds it (:func:`design.uncertainty.raise_bound`).
+The Section III-D bound of the raw FRF deviation is kept as a diagnostic (``w_delta_frf``).
 """
 
 from __future__ import annotations
@@ -16,8 +21,21 @@ from design.excitation import ExcitationPlan
 from design.frf import frf_from_experiments
 from design.greybox import fit_configurations
 from design.identification_data import read_data_folder
-from design.identified_model import IdentifiedModel
-from design.uncertainty import additive_uncertainty, fit_w_delta, resonance_frequencies
+from design.identified_model import W_DELTA_SOURCE, IdentifiedModel
+from design.lti import freqresp
+from design.uncertainty import (
+    FALSE_ALARM,
+    SPREAD_FLOOR,
+    additive_uncertainty,
+    band_maxima,
+    coverage_factor,
+    fit_w_delta,
+    hold_gain,
+    noise_subtracted_deviation,
+    raise_bound,
+    resonance_frequencies,
+)
+from diagrams.design_inputs import parametric_design_inputs
 from diagrams.identification import Campaign, MeasurementNoise, run_campaign
 from diagrams.identification_model import CompensatedArmModel
 from systems.arm_parameters import ArmParameters, assist_arm, seven_configurations
@@ -30,7 +48,7 @@ def elastic_vector(p: ArmParameters) -> np.ndarray:
 
 def identify_from_folder(folder, rigid: ArmParameters | None = None, *, initial_guess=None,
                          weighting: str = "inverse-sigma", max_order: int = 4,
-                         min_realizations: int = 2) -> IdentifiedModel:
+                         min_realizations: int = 2, noise_coverage: float | None = None) -> IdentifiedModel:
     """Identify the model from a data folder (see :mod:`design.identification_data`).
 
     Parameters
@@ -45,7 +63,20 @@ def identify_from_folder(folder, rigid: ArmParameters | None = None, *, initial_
     weighting : str
         W_k of eq (16), see :func:`design.greybox.log_magnitude_weights`.
     max_order : int
-        Largest order of each W_Delta element.
+        Largest order of each element of the Section III-D bound ``w_delta_frf`` and of the factor
+        that raises the parametric bound where the FRF needs it.
+    min_realizations : int
+        Fewest realizations per experiment the reader accepts (N_e of eqs (13)-(14)).
+    noise_coverage : float, optional
+        c of Delta_FRF = max_i max(0, |G_0 - G_hat_i| - c sigma_i) (default:
+        :func:`design.uncertainty.coverage_factor` of each configuration's N_e, 3.07 for 6).
+
+    Returns
+    -------
+    IdentifiedModel
+        With ``w_delta`` the design's bound (``metadata["w_delta_source"]``); the metadata also
+        hold the ratios of Delta_FRF to the parametric spread and to its bound per band
+        (``frf_bands_hz``, ``frf_to_spread``, ``frf_to_w_parametric``, [band][a][b]).
     """
     rigid = assist_arm() if rigid is None else rigid
     if not isinstance(rigid, ArmParameters):
@@ -75,10 +106,22 @@ def identify_from_folder(folder, rigid: ArmParameters | None = None, *, initial_
     G0_lines = model(nominal.parameters, configs[0])
     frf = np.stack([e.G for e in estimates])
     sigma = np.stack([e.sigma for e in estimates])
+    # Section III-D, kept as a diagnostic
     delta = additive_uncertainty(G0_lines, frf)
     w_fits = [[fit_w_delta(freqs, delta[:, a, b], max_order=max_order) for b in range(n)] for a in range(n)]
     resonances = np.array([resonance_frequencies(model.continuous(f.parameters, f.configuration), n)
                            for f in fits])
+    config_params = np.stack([np.stack(f.split()) for f in fits])
+    # the design's W_Delta: parametric spread, raised where the noise-subtracted FRF deviation needs it
+    spread = parametric_design_inputs(rigid, configs, config_params)
+    coverage = ([coverage_factor(len(e.blocks)) for e in estimates] if noise_coverage is None
+                else [float(noise_coverage)] * len(estimates))
+    delta_net = noise_subtracted_deviation(G0_lines, frf, sigma, coverage)
+    delta_net_c = delta_net / hold_gain(freqs, man.sample_time)[:, None, None]
+    raised = [[raise_bound(spread.w_delta[a][b], spread.frequencies_hz, freqs, delta_net_c[:, a, b],
+                           max_order=max_order) for b in range(n)] for a in range(n)]
+    w_design = [[w for w, _ in row] for row in raised]
+    ratios = _frf_to_parametric(freqs, delta_net_c, spread)
     K, Fv, Fvm = nominal.split()
     sK, sFv, sFvm = nominal.split_errors()
     return IdentifiedModel(
@@ -86,11 +129,15 @@ def identify_from_folder(folder, rigid: ArmParameters | None = None, *, initial_
         configurations=configs,
         stiffness=K, link_friction=Fv, motor_friction=Fvm,
         stiffness_se=sK, link_friction_se=sFv, motor_friction_se=sFvm,
-        frequencies=freqs, frf=frf, sigma=sigma, delta_g=delta,
+        frequencies=freqs, frf=frf, sigma=sigma, delta_g_frf=delta,
+        w_delta_frf=[[w.tf for w in row] for row in w_fits],
         G0=model.continuous(nominal.parameters, configs[0]),
-        w_delta=[[w.tf for w in row] for row in w_fits],
+        w_delta=w_design,
+        spread_frequencies=spread.frequencies_hz,
+        delta_g_spread=spread.delta_g,
+        delta_g_frf_noise_subtracted=delta_net,
         resonance_range_hz=np.column_stack([resonances.min(axis=0), resonances.max(axis=0)]),
-        configuration_parameters=np.stack([np.stack(f.split()) for f in fits]),
+        configuration_parameters=config_params,
         configuration_standard_errors=np.stack([np.stack(f.split_errors()) for f in fits]),
         metadata={
             "data_folder": str(folder),
@@ -99,11 +146,47 @@ def identify_from_folder(folder, rigid: ArmParameters | None = None, *, initial_
             "rigid_model": rigid.to_dict(),
             "fit_cost": [f.cost for f in fits],
             "fit_success": [f.success for f in fits],
-            "w_delta_order": [[w.order for w in row] for row in w_fits],
-            "w_delta_min_ratio": [[w.min_ratio for w in row] for row in w_fits],
+            "w_delta_source": W_DELTA_SOURCE,
+            "w_delta_order": [[len(w.poles()) for w in row] for row in w_design],
+            "w_delta_raised_by_frf": [[bool(x > 1.0) for _, x in row] for row in raised],
+            "w_delta_min_ratio": _min_ratio(w_design, spread),
+            "spread_floor": SPREAD_FLOOR,
+            "noise_coverage": coverage,
+            "noise_false_alarm": FALSE_ALARM if noise_coverage is None else None,
+            **ratios,
+            "w_delta_frf_order": [[w.order for w in row] for row in w_fits],
+            "w_delta_frf_min_ratio": [[w.min_ratio for w in row] for row in w_fits],
             "realizations": len(estimates[0].blocks),
         },
     )
+
+
+def _min_ratio(w_design, spread) -> list:
+    """min |W_Delta| / max(Delta_par, SPREAD_FLOOR |G_0|) on the spread's grid, per element."""
+    f = spread.frequencies_hz
+    r0 = np.moveaxis(freqresp(spread.G0, 2 * np.pi * f), 2, 0)
+    env = np.maximum(spread.delta_g, SPREAD_FLOOR * np.abs(r0))
+    return [[float(np.min(np.abs(np.asarray(w(2j * np.pi * f)).reshape(-1)) / env[:, a, b]))
+             for b, w in enumerate(row)] for a, row in enumerate(w_design)]
+
+
+def _frf_to_parametric(freqs, delta_net_c, spread) -> dict:
+    """Max over each band of Delta_FRF / Delta_par and Delta_FRF / |W_par| at the lines.
+
+    ``delta_net_c`` is Delta_FRF referred to the continuous plant (divided by the hold gain);
+    Delta_par is floored at ``SPREAD_FLOOR`` |G_0| as in its bound.
+    """
+    w = 2 * np.pi * freqs
+    r0 = np.moveaxis(freqresp(spread.G0, w), 2, 0)
+    par = additive_uncertainty(r0, np.stack([np.moveaxis(freqresp(m, w), 2, 0) for m in spread.models]))
+    par = np.maximum(par, SPREAD_FLOOR * np.abs(r0))
+    n = r0.shape[1]
+    w_par = np.stack([[np.abs(np.asarray(spread.w_delta[a][b](1j * w)).reshape(-1)) for b in range(n)]
+                      for a in range(n)])
+    bands, to_spread = band_maxima(freqs, delta_net_c / par)
+    _, to_w = band_maxima(freqs, delta_net_c / np.moveaxis(w_par, 2, 0))
+    return {"frf_bands_hz": [list(b) for b in bands], "frf_to_spread": to_spread.tolist(),
+            "frf_to_w_parametric": to_w.tolist()}
 
 
 def run_identification(out_dir, *, plant_params: ArmParameters | None = None,

@@ -1,5 +1,6 @@
-"""Fig. 2 of the paper (MIMO FRF in all configurations, sigma_hat, fitted G_0) and Delta_G with
-W_Delta (Section III-D), from an :class:`~design.identified_model.IdentifiedModel`.
+"""Fig. 2 of the paper (MIMO FRF in all configurations, sigma_hat, fitted G_0) and the Delta_G
+envelopes with their bounds (Section III-D; the design's W_Delta and the FRF-based diagnostic),
+from an :class:`~design.identified_model.IdentifiedModel`.
 
 Data functions (``*_data``) are separate from plotting functions (``*_plot``), as in
 python-control; the plots use matplotlib's Agg backend and return the Figure.
@@ -87,35 +88,74 @@ def fig2_plot(data: Fig2Data):
 
 @dataclass(frozen=True)
 class UncertaintyData:
-    """Delta_G at the lines and |W_Delta| on a dense grid, dB."""
+    """The Delta_G envelopes and the bounds per element, dB (rad per rad/s^2) against Hz.
+
+    Attributes
+    ----------
+    frequencies : ndarray (n_freq,)
+        Excited lines.
+    delta_frf_db : ndarray (n_freq, n, n)
+        FRF-based Delta_G of Section III-D.
+    delta_net_db : ndarray (n_freq, n, n) or None
+        Noise-subtracted FRF deviation (NaN where it is 0); None for a version-1 model file.
+    spread_frequencies, spread_db : ndarray or None
+        Grid and parametric spread of the per-configuration grey-box models.
+    model_frequencies : ndarray (n_grid,)
+        Grid of the bounds.
+    w_delta_db, w_delta_frf_db : ndarray (n_grid, n, n)
+        |W_Delta| (the design's) and |W_Delta,FRF| (the Section III-D diagnostic).
+    """
 
     frequencies: np.ndarray
-    delta_db: np.ndarray
+    delta_frf_db: np.ndarray
+    delta_net_db: np.ndarray | None
+    spread_frequencies: np.ndarray | None
+    spread_db: np.ndarray | None
     model_frequencies: np.ndarray
     w_delta_db: np.ndarray
+    w_delta_frf_db: np.ndarray
 
 
 def uncertainty_data(model: IdentifiedModel, n_grid: int = 600) -> UncertaintyData:
-    """Delta_G(omega_k) and |W_Delta(j omega)| per element."""
+    """Delta_G (FRF, noise-subtracted, parametric spread), |W_Delta| and |W_Delta,FRF| per element."""
     f = model.frequencies
-    grid = np.geomspace(f[0], f[-1], n_grid)
+    lo, hi = f[0], f[-1]
+    if model.spread_frequencies is not None:
+        lo, hi = min(lo, model.spread_frequencies[0]), max(hi, model.spread_frequencies[-1])
+    grid = np.geomspace(lo, hi, n_grid)
     n = model.n
-    w = np.empty((n_grid, n, n))
-    for a in range(n):
-        for b in range(n):
-            w[:, a, b] = _db(np.asarray(model.w_delta[a][b](2j * np.pi * grid)).reshape(-1))
-    return UncertaintyData(f, _db(model.delta_g), grid, w)
+
+    def mags(ws):
+        out = np.empty((n_grid, n, n))
+        for a in range(n):
+            for b in range(n):
+                out[:, a, b] = _db(np.asarray(ws[a][b](2j * np.pi * grid)).reshape(-1))
+        return out
+
+    net = model.delta_g_frf_noise_subtracted
+    net_db = None if net is None else _db(np.where(net > 0, net, np.nan))
+    spread_db = None if model.delta_g_spread is None else _db(model.delta_g_spread)
+    return UncertaintyData(f, _db(model.delta_g_frf), net_db, model.spread_frequencies, spread_db, grid,
+                           mags(model.w_delta), mags(model.w_delta_frf))
 
 
 def uncertainty_plot(data: UncertaintyData):
-    """n x n grid of Delta_G (dots) and the fitted W_Delta (line)."""
-    n = data.delta_db.shape[1]
+    """n x n grid: the Delta_G envelopes (dots, thin line) and the bounds (lines)."""
+    n = data.delta_frf_db.shape[1]
     fig, axes = plt.subplots(n, n, figsize=(4.5 * n, 3.0 * n), sharex=True, squeeze=False)
     for a in range(n):
         for b in range(n):
             ax = axes[a][b]
-            ax.semilogx(data.frequencies, data.delta_db[:, a, b], ".", ms=2, color="tab:red",
-                        label="$\\Delta_G$")
+            ax.semilogx(data.frequencies, data.delta_frf_db[:, a, b], ".", ms=2, color="0.7",
+                        label="$\\Delta_G$ FRF (III-D)")
+            if data.delta_net_db is not None:
+                ax.semilogx(data.frequencies, data.delta_net_db[:, a, b], ".", ms=2, color="tab:red",
+                            label="FRF, noise subtracted")
+            if data.spread_db is not None:
+                ax.semilogx(data.spread_frequencies, data.spread_db[:, a, b], "-", lw=1, color="tab:blue",
+                            label="parametric spread")
+            ax.semilogx(data.model_frequencies, data.w_delta_frf_db[:, a, b], "--", lw=1, color="0.5",
+                        label="$W_{\\Delta,FRF}$")
             ax.semilogx(data.model_frequencies, data.w_delta_db[:, a, b], "-", color="k", label="$W_\\Delta$")
             ax.set_title(f"element {a + 1}{b + 1}")
             ax.grid(True, which="both", alpha=0.3)
@@ -123,6 +163,6 @@ def uncertainty_plot(data: UncertaintyData):
                 ax.set_xlabel("frequency, Hz")
             if b == 0:
                 ax.set_ylabel("magnitude, dB")
-    axes[0][0].legend(fontsize=8)
+    axes[0][0].legend(fontsize=7)
     fig.tight_layout()
     return fig

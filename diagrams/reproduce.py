@@ -30,7 +30,6 @@ from design.controller_file import from_design, save_controllers
 from design.excitation import ExcitationPlan
 from design.pipeline import design_controllers
 from diagrams.campaign import run_campaign
-from diagrams.design_inputs import identified_design_inputs
 from diagrams.experiments import (
     load_drop_experiment,
     output_step_experiment,
@@ -139,6 +138,14 @@ def estimated_arm(rigid: ArmParameters, model) -> ArmParameters:
     )
 
 
+def design_bounds(model) -> tuple[list, list]:
+    """(W_Delta of the design, the Section III-D diagnostic bound) of an identified model.
+
+    The design uses ``model.w_delta`` as it is, like ``elastic-hinf design model.json``.
+    """
+    return model.w_delta, model.w_delta_frf
+
+
 def run_all(out_dir, settings: ReproduceSettings = ReproduceSettings()) -> RunResults:
     """Run every stage, writing data, model and controller files into ``out_dir``."""
     out = Path(out_dir)
@@ -160,15 +167,14 @@ def run_all(out_dir, settings: ReproduceSettings = ReproduceSettings()) -> RunRe
         model.save(out / "model.json")
     estimate = estimated_arm(truth, model)
     with timer.stage("design"):
-        # W_Delta of the design: the spread of the per-configuration grey-box models (no FRF noise,
-        # defined beyond the excited band); the FRF-based bound of Section III-D is designed too,
-        # for the report (docs/design.md: with it joint 2's H_fb loses its phase margin)
-        inputs = identified_design_inputs(model, truth)
+        # the model's W_Delta, as `elastic-hinf design model.json` uses it; the Section III-D
+        # diagnostic bound is designed too, for the report (docs/identification.md)
+        w_delta, w_delta_frf = design_bounds(model)
         design = design_controllers(
-            model.G0, inputs.w_delta, model.resonance_range_hz, anticipation=settings.anticipation
+            model.G0, w_delta, model.resonance_range_hz, anticipation=settings.anticipation
         )
         design_frf = design_controllers(
-            model.G0, model.w_delta, model.resonance_range_hz, anticipation=settings.anticipation
+            model.G0, w_delta_frf, model.resonance_range_hz, anticipation=settings.anticipation
         )
         save_controllers(out / "design.json", from_design(design))
         pid = tune_pid(estimate, design.sample_time)

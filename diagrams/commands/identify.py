@@ -3,7 +3,9 @@
 Reads only the data folder (simulated or measured), estimates the FRF with its variance per
 configuration (eqs (13)-(14)), fits K, F_v, F_vm per configuration (eqs (15)-(16)) with the rigid
 model of ``--arm`` held fixed (default: the built-in arm; its elastic values are the starting
-point, scaled by ``--start-scale``), computes Delta_G and W_Delta, and writes the identified model.
+point, scaled by ``--start-scale``), computes W_Delta (the bound of the per-configuration grey-box
+models' spread, raised where the noise-subtracted FRF deviation exceeds it; the one every design
+uses) and the Section III-D FRF-based bound as a diagnostic, and writes the identified model.
 """
 
 from __future__ import annotations
@@ -24,7 +26,8 @@ def register(sub) -> None:
     p.add_argument("--arm", type=Path, default=None, help="rigid model as ArmParameters JSON")
     p.add_argument("--weighting", choices=WEIGHTINGS, default="inverse-sigma",
                    help="W_k of eq (16): the paper's 1/sigma or |G|^2/sigma^2")
-    p.add_argument("--max-order", type=int, default=4, help="largest order of W_Delta")
+    p.add_argument("--max-order", type=int, default=4,
+                   help="largest order of the FRF-based W_Delta (diagnostic) and of the FRF raise factor")
     p.add_argument("--start-scale", type=float, default=1.0,
                    help="starting point of the fit = this x the arm's K, F_v, F_vm")
     p.set_defaults(func=run)
@@ -44,5 +47,19 @@ def run(args) -> int:
         print(f"F_vm = {model.motor_friction} +/- {model.motor_friction_se} N m s/rad")
         print(f"resonances (min, max) over {len(model.configurations)} configurations, Hz: "
               f"{model.resonance_range_hz.tolist()}")
-    print(f"W_Delta orders {model.metadata['w_delta_order']}; wrote {args.out}")
+    print_w_delta_summary(model)
+    print(f"wrote {args.out}")
     return 0
+
+
+def print_w_delta_summary(model) -> None:
+    """The W_Delta route and, per joint and band, max Delta_FRF / Delta_par and / |W_par|."""
+    md = model.metadata
+    print(f"W_Delta ({md['w_delta_source']}): orders {md['w_delta_order']}, raised by the FRF "
+          f"{md['w_delta_raised_by_frf']}; noise coverage c = "
+          f"{', '.join(f'{c:.2f}' for c in sorted(set(md['noise_coverage'])))}")
+    print("noise-subtracted FRF deviation / parametric spread (/ its bound |W_par|), max per band:")
+    for j in range(model.n):
+        cells = [f"{lo:.1f}-{hi:.1f} Hz {r[j][j]:.3g} ({q[j][j]:.3g})" for (lo, hi), r, q
+                 in zip(md["frf_bands_hz"], md["frf_to_spread"], md["frf_to_w_parametric"], strict=True)]
+        print(f"  joint {j + 1}: " + "; ".join(cells))

@@ -6,7 +6,7 @@ import control
 import numpy as np
 import pytest
 
-from design.identified_model import IdentifiedModel
+from design.identified_model import LEGACY_W_DELTA_SOURCE, W_DELTA_SOURCE, IdentifiedModel
 
 
 def _model(seed=0):
@@ -16,16 +16,19 @@ def _model(seed=0):
     G0 = control.ss(rng.normal(size=(4, 4)), rng.normal(size=(4, 2)), rng.normal(size=(2, 4)),
                     np.zeros((2, 2)))
     w = [[control.tf([0.1 + i, 1.0 / 3.0], [1.0, np.pi]) for i in range(n)] for _ in range(n)]
+    w_frf = [[control.tf([2.0 + i, 1.0 / 7.0], [1.0, np.e]) for i in range(n)] for _ in range(n)]
     return IdentifiedModel(
         sample_time=0.004, configurations=rng.normal(size=(n_config, n)),
         stiffness=[699.7, 645.0], link_friction=[1.79, 0.42], motor_friction=[41.44, 5.41],
         stiffness_se=[1.0 / 3, 0.2], link_friction_se=[0.1, 0.01], motor_friction_se=[0.5, 0.05],
         frequencies=np.linspace(0.5, 50, nf), frf=frf, sigma=np.abs(frf) / 7,
-        delta_g=rng.random((nf, n, n)), G0=G0, w_delta=w,
+        delta_g_frf=rng.random((nf, n, n)), w_delta_frf=w_frf, G0=G0, w_delta=w,
+        spread_frequencies=np.geomspace(0.05, 100.0, 7), delta_g_spread=rng.random((7, n, n)),
+        delta_g_frf_noise_subtracted=rng.random((nf, n, n)),
         resonance_range_hz=[[5.6, 6.5], [20.0, 28.0]],
         configuration_parameters=rng.random((n_config, 3, n)),
         configuration_standard_errors=rng.random((n_config, 3, n)),
-        metadata={"seed": 3},
+        metadata={"seed": 3, "w_delta_source": W_DELTA_SOURCE},
     )
 
 
@@ -35,8 +38,9 @@ def test_round_trip_is_exact(tmp_path):
     m.save(path)
     back = IdentifiedModel.load(path)
     for name in ("configurations", "stiffness", "link_friction", "motor_friction", "stiffness_se",
-                 "frequencies", "frf", "sigma", "delta_g", "resonance_range_hz",
-                 "configuration_parameters", "configuration_standard_errors"):
+                 "frequencies", "frf", "sigma", "delta_g_frf", "resonance_range_hz",
+                 "configuration_parameters", "configuration_standard_errors", "spread_frequencies",
+                 "delta_g_spread", "delta_g_frf_noise_subtracted"):
         np.testing.assert_array_equal(getattr(back, name), getattr(m, name), err_msg=name)
     for a in "ABCD":
         np.testing.assert_array_equal(getattr(back.G0, a), getattr(m.G0, a))
@@ -44,7 +48,54 @@ def test_round_trip_is_exact(tmp_path):
         for j in range(2):
             np.testing.assert_array_equal(back.w_delta_element(i, j).num[0][0], m.w_delta[i][j].num[0][0])
             np.testing.assert_array_equal(back.w_delta_element(i, j).den[0][0], m.w_delta[i][j].den[0][0])
+            np.testing.assert_array_equal(back.w_delta_frf[i][j].num[0][0], m.w_delta_frf[i][j].num[0][0])
+            np.testing.assert_array_equal(back.w_delta_frf[i][j].den[0][0], m.w_delta_frf[i][j].den[0][0])
     assert back.sample_time == m.sample_time and back.metadata == m.metadata
+
+
+def _as_version_1(d: dict) -> dict:
+    """What a version-1 file held: one FRF-based Delta_G ("delta_g") and its bound ("w_delta")."""
+    d = dict(d, version=1, delta_g=d["delta_g_frf"], w_delta=d["w_delta_frf"],
+             metadata={k: v for k, v in d["metadata"].items() if k != "w_delta_source"})
+    for key in ("delta_g_frf", "w_delta_frf", "spread_frequencies_hz", "delta_g_spread",
+                "delta_g_frf_noise_subtracted"):
+        del d[key]
+    return d
+
+
+def test_version_1_file_loads_with_its_frf_bound_and_says_so(tmp_path):
+    m = _model()
+    path = tmp_path / "old.json"
+    path.write_text(json.dumps(_as_version_1(m.to_dict())))
+    with pytest.warns(UserWarning, match="old.json.*version 1.*re-run `elastic-hinf identify"):
+        back = IdentifiedModel.load(path)
+    assert back.metadata["w_delta_source"] == LEGACY_W_DELTA_SOURCE and back.metadata["seed"] == 3
+    np.testing.assert_array_equal(back.delta_g_frf, m.delta_g_frf)
+    for i in range(2):
+        for j in range(2):
+            for w in (back.w_delta[i][j], back.w_delta_frf[i][j]):  # both are the old FRF-based bound
+                np.testing.assert_array_equal(w.num[0][0], m.w_delta_frf[i][j].num[0][0])
+    assert back.spread_frequencies is None and back.delta_g_spread is None
+    assert back.delta_g_frf_noise_subtracted is None
+    # saved again it is a version-2 file that still says where its W_Delta came from, without warning
+    back.save(tmp_path / "again.json")
+    assert json.loads((tmp_path / "again.json").read_text())["version"] == 2
+    assert IdentifiedModel.load(tmp_path / "again.json").metadata["w_delta_source"] == LEGACY_W_DELTA_SOURCE
+
+
+def test_spread_grid_and_values_go_together():
+    d = _model().to_dict()
+    d["delta_g_spread"] = None
+    with pytest.raises(ValueError, match="spread_frequencies and delta_g_spread"):
+        IdentifiedModel.from_dict(d)
+    d = _model().to_dict()
+    d["delta_g_spread"] = d["delta_g_spread"][:-1]
+    with pytest.raises(ValueError, match="delta_g_spread"):
+        IdentifiedModel.from_dict(d)
+    d = _model().to_dict()
+    del d["w_delta_frf"]
+    with pytest.raises(ValueError, match="missing field 'w_delta_frf'"):
+        IdentifiedModel.from_dict(d)
 
 
 def test_unknown_version_and_bad_shapes_raise(tmp_path):

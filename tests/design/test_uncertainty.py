@@ -1,10 +1,23 @@
-"""Delta_G (Section III-D) and the fitted bound W_Delta: stable, minimum phase, overbounding."""
+"""Delta_G (Section III-D), the parametric spread, the noise-subtracted FRF deviation and the
+bounds W_Delta: stable, minimum phase, overbounding."""
 
 import control
 import numpy as np
 import pytest
 
-from design.uncertainty import additive_uncertainty, fit_w_delta, overbound_ratio, resonance_frequencies
+from design.uncertainty import (
+    additive_uncertainty,
+    band_maxima,
+    coverage_factor,
+    fit_bound,
+    fit_w_delta,
+    hold_gain,
+    noise_subtracted_deviation,
+    overbound_ratio,
+    raise_bound,
+    resonance_frequencies,
+    spread_bound,
+)
 
 F = np.arange(9, 820, 2) / (4096 * 0.004)  # the default odd lines, Hz
 
@@ -63,3 +76,79 @@ def test_resonance_frequencies():
     np.testing.assert_allclose(resonance_frequencies(sys, 2), [5.0, 20.0], rtol=1e-9)
     with pytest.raises(ValueError, match="resonances"):
         resonance_frequencies(sys, 3)
+
+
+def test_coverage_factor_has_the_stated_false_alarm_rate():
+    # c(6) = 3.07: P(F(2, 10) > c^2) = (1 + c^2 / 5)^-5 = 0.5 %
+    assert coverage_factor(6) == pytest.approx(3.0703, abs=1e-4)
+    assert coverage_factor(3) == pytest.approx(5.1268, abs=1e-4)
+    # Monte Carlo of eqs (13)-(14) with circular complex Gaussian noise, N_e = 4: 2e5 draws, the
+    # rate 0.5 % has a standard deviation of 0.016 %, the check allows 5 of them
+    rng = np.random.default_rng(1)
+    ne, draws = 4, 200_000
+    g = rng.normal(size=(draws, ne)) + 1j * rng.normal(size=(draws, ne))
+    mean = g.mean(axis=1)
+    sigma = np.sqrt(np.sum(np.abs(g - mean[:, None]) ** 2, axis=1) / (ne * (ne - 1)))
+    rate = np.mean(np.abs(mean) > coverage_factor(ne) * sigma)
+    assert abs(rate - 5e-3) < 5 * np.sqrt(5e-3 * (1 - 5e-3) / draws)
+    with pytest.raises(ValueError, match="n_realizations"):
+        coverage_factor(1)
+    with pytest.raises(ValueError, match="false_alarm"):
+        coverage_factor(6, false_alarm=0.0)
+
+
+def test_noise_subtracted_deviation_is_the_max_of_the_positive_excess():
+    G0 = np.ones((2, 1, 1), dtype=complex)
+    frfs = np.array([[[[1.5]], [[1.1]]], [[[1.0 + 0.2j]], [[3.0]]]])
+    sigma = np.full(frfs.shape, 0.1)
+    got = noise_subtracted_deviation(G0, frfs, sigma, [3.0, 1.0])
+    np.testing.assert_allclose(got[:, 0, 0], [max(0.5 - 0.3, 0.2 - 0.1), 2.0 - 0.1])
+    assert noise_subtracted_deviation(G0, frfs, sigma, 30.0).max() == 0.0
+    with pytest.raises(ValueError, match="shape"):
+        noise_subtracted_deviation(G0, frfs, sigma[:1], 3.0)
+
+
+def test_hold_gain():
+    ts = 0.004
+    np.testing.assert_allclose(hold_gain([50.0], ts), np.sin(np.pi * 50 * ts) / (np.pi * 50 * ts), rtol=1e-12)
+    assert hold_gain([1e-3], ts)[0] == pytest.approx(1.0, abs=1e-9)
+
+
+def test_spread_bound_overbounds_the_floored_spread_on_its_grid():
+    f = np.geomspace(0.05, 100.0, 400)
+    G0 = _two_mass(f, 5.7, 5.2)[:, None, None]
+    resp = np.stack([_two_mass(f, fr, 0.91 * fr)[:, None, None] for fr in (5.7, 5.4, 6.1)])
+    delta, w = spread_bound(f, G0, resp)
+    np.testing.assert_allclose(delta, np.max(np.abs(resp - G0[None]), axis=0), rtol=1e-12)
+    ratio = overbound_ratio(w[0][0], f, np.maximum(delta[:, 0, 0], 1e-3 * np.abs(G0[:, 0, 0])))
+    assert ratio.min() >= 1.0
+    assert np.all(w[0][0].poles().real < 0) and np.all(w[0][0].zeros().real < 0)
+    # fit_bound is the same fit
+    env = np.maximum(delta[:, 0, 0], 1e-3 * np.abs(G0[:, 0, 0]))
+    np.testing.assert_array_equal(fit_bound(f, env).num[0][0], w[0][0].num[0][0])
+
+
+def test_raise_bound_leaves_a_sufficient_bound_alone_and_covers_an_excess_locally():
+    w = control.tf([2.0, 20.0], [1.0, 200.0])
+    grid = np.geomspace(0.05, 100.0, 300)
+    mag = np.abs(w(2j * np.pi * F))
+    same, excess = raise_bound(w, grid, F, 0.9 * mag)
+    assert same is w and excess == pytest.approx(0.9)
+    # 1.5x too small around 1-2 Hz
+    need = mag * np.where((F > 1.0) & (F < 2.0), 1.5, 0.5)
+    raised, excess = raise_bound(w, grid, F, need)
+    assert excess == pytest.approx(1.5)
+    assert overbound_ratio(raised, F, need).min() >= 1.0
+    assert overbound_ratio(raised, grid, np.abs(w(2j * np.pi * grid))).min() >= 1.0
+    assert np.all(raised.poles().real < 0) and np.all(raised.zeros().real < 0)
+    # local: far from the excess the bound is raised by much less than 1.5 (measured 1.04-1.05)
+    s_far = 2j * np.pi * np.array([0.05, 30.0, 100.0])
+    far = np.abs(raised(s_far)) / np.abs(w(s_far))
+    assert np.all(far < 1.25)
+
+
+def test_band_maxima():
+    f = np.array([1.0, 5.0, 12.0, 40.0, 45.0])
+    bands, m = band_maxima(f, np.array([1.0, 3.0, 2.0, 7.0, 5.0]))
+    assert bands == [(1.0, 5.0), (12.0, 12.0), (40.0, 45.0)]
+    np.testing.assert_array_equal(m, [3.0, 2.0, 7.0])
