@@ -1,6 +1,6 @@
 """The controller file: discrete per-joint H_fb and H_ff as JSON a real-time target can load.
 
-Format (issue 4)::
+Format::
 
     {"format": "elastic-hinf/controller", "version": 1, "sample_time": 0.004,
      "anticipation_samples": 7,

@@ -272,7 +272,7 @@ TARGETS = {
     "max_sensitivity_db": ("<=", 5.0),
     "max_complementary_db": ("<=", 0.5),
 }
-"""Issue 4's targets for the default arm, per joint."""
+"""The Table I targets for the default arm, per joint (the same numbers as design.spec.DesignSpec)."""
 
 
 def meets_targets(m: Margins) -> dict:

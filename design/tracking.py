@@ -20,11 +20,11 @@ import numpy as np
 from design.lti import freqresp
 
 EXPERIMENT_1 = ((1.0, 0.2), (0.05, 2.0))
-"""Experiment-1 reference components (amplitude rad, frequency Hz) used for the targets of issue 4:
+"""Experiment-1 reference components (amplitude rad, frequency Hz) used for the nominal tracking targets:
 a high-amplitude low-frequency and a low-amplitude higher-frequency motor sinusoid."""
 
 TARGET_ERRORS = (1e-4, 5e-5)
-"""Issue 4's targets of the steady-state error amplitude (rad) for the two components, Na = 7."""
+"""Targets of the steady-state error amplitude (rad) for the two components, Na = 7."""
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,7 @@ x[k+1] = A x[k] + B w[k], y[k] = C x[k] + D w[k]. This module validates the (A, 
 stacks them so a controller's Drake callbacks do one matrix product per sample instead of a
 Python loop over blocks. Each block is first balanced by a diagonal similarity
 (``scipy.linalg.matrix_balance``), which leaves its transfer function unchanged and reduces
-round-off in badly scaled Tustin realizations (DESIGN.md).
+round-off in badly scaled Tustin realizations (docs/design.md).
 """
 
 from __future__ import annotations

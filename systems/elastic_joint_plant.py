@@ -109,7 +109,7 @@ def ElasticJointPlant_(T):
         def DoCalcTimeDerivatives(self, context, derivatives):
             n = self._n
             if self._fast:
-                # hot path: scalar math, no numpy temporaries beyond the one result (DESIGN.md)
+                # hot path: scalar math, no numpy temporaries beyond the one result (docs/model.md)
                 tau = self._tau.EvalBasicVector(context)
                 q1, q2, t1, t2, dq1, dq2, dt1, dt2 = context.get_continuous_state_vector().value().tolist()
                 v = context.get_numeric_parameter(0).get_value().tolist()

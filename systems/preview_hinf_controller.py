@@ -1,13 +1,13 @@
 """The discrete two-degree-of-freedom preview H-infinity controller of Fig. 4.
 
-Per joint i, with the controller file's discrete SISO systems (period Ts, issue 4):
+Per joint i, with the controller file's discrete SISO systems (period Ts):
 
     u_i[k] = H_fb,i(z) (theta_ref,i[k] - theta_i[k]) + H_ff,i(z) theta_ahead,i[k]
 
 where theta_ahead is the motor reference Na samples ahead and theta_ref the same signal delayed by
 Na samples (a Drake ``DiscreteTimeDelay(Ts, Na - 1, n)`` in the diagram, see
 :mod:`diagrams.preview_loop`), so that the tracking error obeys
-eq (29), e = S_y (D - G H_ff) theta_ahead with D = z^-Na. Sign convention (DESIGN.md):
+eq (29), e = S_y (D - G H_ff) theta_ahead with D = z^-Na. Sign convention:
 e = theta_ref - theta, u = +H_fb e.
 
 Sampling convention
@@ -111,7 +111,7 @@ class PreviewHinfController(LeafSystem):
 
     @classmethod
     def from_design(cls, design) -> PreviewHinfController:
-        """Build from a controller design (issue 4's ``ControllerDesign`` or anything with
+        """Build from a controller design (a ``ControllerDesign`` or anything with
         ``sample_time`` and ``joints[i].feedback`` / ``joints[i].feedforward``)."""
         for attr in ("sample_time", "joints"):
             if not hasattr(design, attr):

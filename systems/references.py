@@ -12,7 +12,7 @@ whose 1st to 4th derivatives vanish at x = 0 and x = 1, so q_d is C^4: the inver
 feedforward tau_d, which needs d^4 q_d / dt^4 (Section V-A, eqs (1)-(2)), stays continuous.
 
 Everything here is plain float arithmetic without numpy, because a reference is evaluated once per
-4 ms sample inside the controllers' callbacks (DESIGN.md: no numpy on 2-vectors in hot paths).
+4 ms sample inside the controllers' callbacks (numpy on 2-vectors costs ~10x per call).
 Angles in rad, time in s, frequencies in Hz.
 """
 

@@ -7,7 +7,7 @@ Two implementations of the same formulas:
   point mass on the last link) and builds M_L from the planar Jacobians, C dq from the
   Christoffel symbols (analytic dM/dq) and tau_G from the potential energy.
 * :func:`rigid_terms_2link` is the float fast path for n = 2 in scalar ``math`` code (numpy on
-  2-vectors costs about 10x per call, DESIGN.md).
+  2-vectors costs about 10x per call).
 
 Joint 1 is measured from the horizontal, joint i > 1 relative to link i - 1; absolute link angle
 phi_k = q_1 + ... + q_k. Gravity acts along -y. SI units.

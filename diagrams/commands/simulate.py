@@ -1,6 +1,6 @@
 """``elastic-hinf simulate DESIGN.json --out DIR [--arm ARM.json] [--experiments 1,2,3]``.
 
-Checks a controller file (issue 4) on the nonlinear arm before it touches hardware: experiments
+Checks a controller file on the nonlinear arm before it touches hardware: experiments
 1 (tracking, with and without a 1 kg payload unknown to the controllers), 2 (load drop, nominal
 and with a 1 kg payload that stays on) and 3 (Section V-C 0.1 rad output step on joint 2), with
 the preview H-infinity controller of the file and, for comparison, the inversion-based controller
@@ -60,7 +60,7 @@ def _parse_experiments(text: str) -> list[int]:
 
 
 def run(args) -> int:
-    from design.controller_file import load_controllers  # issue 4's loader
+    from design.controller_file import load_controllers
 
     experiments = _parse_experiments(args.experiments)
     design = load_controllers(args.design)
