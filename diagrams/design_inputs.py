@@ -43,6 +43,35 @@ def _resonances(sys) -> np.ndarray:
     return np.sort(np.abs(up)) / (2 * np.pi)
 
 
+def _linearizations(estimate: ArmParameters, configurations, arms=None) -> list:
+    """Sigma linearized at each configuration: arm ``arms[i]`` (default ``estimate``) under the
+    compensator of ``estimate`` (eq (4))."""
+    arms = [estimate] * len(configurations) if arms is None else list(arms)
+    if len(arms) != len(configurations):
+        raise ValueError(f"arms has {len(arms)} entries for {len(configurations)} configurations")
+    return [linearize_compensated_arm(a, q, estimate=estimate)
+            for a, q in zip(arms, configurations, strict=True)]
+
+
+def _configuration_arms(rigid: ArmParameters, configurations, configuration_parameters) -> list:
+    """``rigid`` with each configuration's fitted [K, F_v, F_vm] (shape (n_config, 3, n))."""
+    params = np.asarray(configuration_parameters, dtype=float)
+    if params.ndim != 3 or params.shape[0] != len(configurations) or params.shape[1] != 3:
+        raise ValueError(f"configuration_parameters must have shape ({len(configurations)}, 3, n), "
+                         f"got {params.shape}")
+    return [rigid.replace(stiffness=tuple(p[0]), link_friction=tuple(p[1]), motor_friction=tuple(p[2]))
+            for p in params]
+
+
+def configuration_models(rigid: ArmParameters, configurations, configuration_parameters) -> list:
+    """The continuous n x n G_i(s) of each identified configuration: Sigma linearized at q_i with
+    ``rigid`` and that configuration's fitted K, F_v, F_vm, under the compensator of the nominal
+    (row 0) fit; the models of :func:`parametric_design_inputs`, without fitting W_Delta."""
+    cfgs = np.asarray(configurations, dtype=float)
+    arms = _configuration_arms(rigid, cfgs, configuration_parameters)
+    return _linearizations(arms[0], cfgs, arms)
+
+
 def model_design_inputs(
     arm: ArmParameters | None = None,
     configurations=None,
@@ -58,10 +87,7 @@ def model_design_inputs(
     """
     arm = assist_arm() if arm is None else arm
     cfgs = seven_configurations() if configurations is None else np.asarray(configurations, dtype=float)
-    arms = [arm] * len(cfgs) if arms is None else list(arms)
-    if len(arms) != len(cfgs):
-        raise ValueError(f"arms has {len(arms)} entries for {len(cfgs)} configurations")
-    models = [linearize_compensated_arm(a, q, estimate=arm) for a, q in zip(arms, cfgs, strict=True)]
+    models = _linearizations(arm, cfgs, arms)
     G0 = models[0]
     f = np.logspace(np.log10(f_min_hz), np.log10(f_max_hz), n_freq)
     res = np.array([_resonances(m) for m in models])
@@ -143,13 +169,8 @@ def parametric_design_inputs(rigid: ArmParameters, configurations, configuration
     n_freq : int
         Points of the logarithmic grid.
     """
-    params = np.asarray(configuration_parameters, dtype=float)
     cfgs = np.asarray(configurations, dtype=float)
-    if params.ndim != 3 or params.shape[0] != cfgs.shape[0] or params.shape[1] != 3:
-        raise ValueError(f"configuration_parameters must have shape ({cfgs.shape[0]}, 3, n), "
-                         f"got {params.shape}")
-    arms = [rigid.replace(stiffness=tuple(p[0]), link_friction=tuple(p[1]), motor_friction=tuple(p[2]))
-            for p in params]
+    arms = _configuration_arms(rigid, cfgs, configuration_parameters)
     return model_design_inputs(arms[0], cfgs, n_freq=n_freq, arms=arms)
 
 

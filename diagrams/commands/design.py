@@ -50,7 +50,8 @@ def register(sub) -> None:
     p.add_argument("--anticipation", type=int, default=7, help="preview horizon Na in samples (default 7)")
     p.add_argument("--config", type=Path, help="JSON overrides of the default weights")
     p.add_argument("--arm", type=Path, default=None,
-                   help="rigid model as ArmParameters JSON, as given to identify (default: the built-in arm)")
+                   help="rigid model as ArmParameters JSON (default: the one identify recorded in the "
+                        "model file, else the built-in arm)")
     p.add_argument("--spec", type=Path, default=None,
                    help="design spec JSON (default: Table I; 'elastic-hinf spec' writes one)")
     p.add_argument("--allow-missed-targets", action="store_true",
@@ -120,14 +121,26 @@ def print_verification(v, spec: DesignSpec, configurations) -> None:
             print("  " + miss.describe(configurations))
 
 
-def run(args) -> int:
-    from design.identified_model import IdentifiedModel
-    from diagrams.design_inputs import identified_design_inputs
+def rigid_model(model, arm_path=None):
+    """The rigid model the verification linearizes with: ``--arm`` if given, else the one
+    ``identify`` held fixed (``metadata["rigid_model"]``), else the built-in arm."""
     from systems.arm_parameters import ArmParameters, assist_arm
 
+    if arm_path is not None:
+        return ArmParameters.load(arm_path)
+    recorded = model.metadata.get("rigid_model")
+    if recorded is not None:
+        return ArmParameters.from_dict(recorded, source="the model file's metadata.rigid_model")
+    return assist_arm()
+
+
+def run(args) -> int:
+    from design.identified_model import IdentifiedModel
+    from diagrams.design_inputs import configuration_models
+
     spec = DesignSpec() if args.spec is None else DesignSpec.load(args.spec)
-    rigid = assist_arm() if args.arm is None else ArmParameters.load(args.arm)
     model = IdentifiedModel.load(args.model)
+    rigid = rigid_model(model, args.arm)
     config = DesignConfig.load(args.config, n=model.n) if args.config else None
     t0 = time.perf_counter()
     design = design_controllers(model.G0, model.w_delta, model.resonance_range_hz, config, args.anticipation)
@@ -172,7 +185,7 @@ def run(args) -> int:
                     f"ZOH inverse model {zi:.3e}"
                 )
     print(f"wrote {args.out}, {stem}_margins.csv, {stem}_tracking.csv")
-    models = identified_design_inputs(model, rigid).models
+    models = configuration_models(rigid, model.configurations, model.configuration_parameters)
     v = verify_feedback([j.feedback for j in design.joints], models, spec)
     print_verification(v, spec, model.configurations)
     if not v.met and not args.allow_missed_targets:

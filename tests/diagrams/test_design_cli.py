@@ -85,3 +85,20 @@ def test_spec_command_writes_the_default_spec(tmp_path):
     p = tmp_path / "spec.json"
     assert main(["spec", "--out", str(p)]) == 0
     assert DesignSpec.load(p) == DesignSpec()
+
+
+def test_verification_uses_the_rigid_model_identify_recorded(model_file, tmp_path):
+    import dataclasses
+
+    from design.identified_model import IdentifiedModel
+    from diagrams.commands.design import rigid_model
+    from systems.arm_parameters import ArmParameters, assist_arm
+
+    model = IdentifiedModel.load(model_file)
+    assert rigid_model(model) == assist_arm()  # nothing recorded: the built-in arm
+    heavy = assist_arm().with_payload(0.7)
+    recorded = dataclasses.replace(model, metadata={**model.metadata, "rigid_model": heavy.to_dict()})
+    assert rigid_model(recorded) == heavy
+    p = tmp_path / "arm.json"
+    assist_arm().save(p)
+    assert rigid_model(recorded, p) == ArmParameters.load(p)  # --arm wins
