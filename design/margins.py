@@ -35,6 +35,7 @@ import control
 import numpy as np
 
 from design.lti import FrequencyEvaluator
+from design.spec import DesignSpec
 
 _NAN = float("nan")
 
@@ -264,15 +265,13 @@ PAPER_TABLE_I = (
 )
 """Table I of the paper (discretized H_fb on the nominal model, ASSIST arm); per joint."""
 
-TARGETS = {
-    "phase_margin_deg": (">=", 65.0),
-    "crossover_hz": (">=", 20.0),
-    "gain_margin_db": (">=", 8.0),
-    "delay_margin_samples": (">=", 1.5),
-    "max_sensitivity_db": ("<=", 5.0),
-    "max_complementary_db": ("<=", 0.5),
-}
-"""The Table I targets for the default arm, per joint (the same numbers as design.spec.DesignSpec)."""
+TABLE_I_FIELDS = ("phase_margin_deg", "crossover_hz", "gain_margin_db", "delay_margin_samples",
+                  "max_sensitivity_db", "max_complementary_db")
+"""The six Table I quantities, in the paper's column order."""
+
+TARGETS = {k: (DesignSpec.goal(k)[1], float(getattr(DesignSpec(), k))) for k in TABLE_I_FIELDS}
+"""The Table I targets per joint: {field: (comparison, bound)}, read from the default
+:class:`design.spec.DesignSpec` (their one home)."""
 
 
 def meets_targets(m: Margins) -> dict:

@@ -29,7 +29,7 @@ import numpy as np
 
 from design.discretize import zoh
 from design.lti import freqresp
-from design.margins import balanced_disk_margin, loop_margins
+from design.margins import TABLE_I_FIELDS, balanced_disk_margin, loop_margins
 from design.spec import DesignSpec
 
 
@@ -102,10 +102,8 @@ class Verification:
     def worst(self, joint: int) -> dict:
         """Worst value over the configurations of each Table I quantity of ``joint`` (0-based)."""
         rows = [m[joint] for m in self.margins]
-        lo = ("phase_margin_deg", "crossover_hz", "gain_margin_db", "delay_margin_samples")
-        hi = ("max_sensitivity_db", "max_complementary_db")
-        out = {k: float(min(getattr(r, k) for r in rows)) for k in lo}
-        out.update({k: float(max(getattr(r, k) for r in rows)) for k in hi})
+        pick = {">=": min, "<=": max}  # the worst side of each bound
+        out = {k: float(pick[DesignSpec.goal(k)[1]](getattr(r, k) for r in rows)) for k in TABLE_I_FIELDS}
         out["disk_margin"] = float(min(d[joint] for d in self.disk_margin))
         return out
 
@@ -191,15 +189,10 @@ def verify_feedback(feedback, models, spec: DesignSpec | None = None, *, n_grid:
         s = np.linalg.inv(np.eye(n)[None] + gr * hresp.T[:, None, :])
         disk.append(balanced_disk_margin(s) if st else 0.0)
         if i == 0:
-            k = int(round(horizon_s / ts))
-            t = np.arange(k) * ts
-            ys = []
-            for j in range(n):
-                resp = control.forced_response(
-                    control.feedback(gd, hdiag), t, np.outer(np.eye(n)[j], np.ones(k))
-                )
-                ys.append(settling_time(np.asarray(resp.outputs)[j], ts, spec.settling_band))
-            settle = tuple(ys)
+            # theta = G (d - H theta): every input's step at once, outputs[j, j] is joint j's own
+            t = np.arange(int(round(horizon_s / ts))) * ts
+            y = np.asarray(control.step_response(control.feedback(gd, hdiag), t).outputs)
+            settle = tuple(settling_time(y[j, j], ts, spec.settling_band) for j in range(n))
         if not st:
             misses.append(Miss("stability", 0, i, 0.0, 1.0, ">="))
         if decay[-1] < spec.min_decay_rate:
@@ -209,8 +202,7 @@ def verify_feedback(feedback, models, spec: DesignSpec | None = None, *, n_grid:
                 misses.append(Miss("disk_margin", j + 1, i, float(disks[-1][j]), spec.disk_margin, ">="))
     nominal = margins[0]
     for j in range(n):
-        for name in ("phase_margin_deg", "crossover_hz", "gain_margin_db", "delay_margin_samples",
-                     "max_sensitivity_db", "max_complementary_db"):
+        for name in TABLE_I_FIELDS:
             v = float(getattr(nominal[j], name))
             lim = float(getattr(spec, name))
             op = DesignSpec.goal(name)[1]
