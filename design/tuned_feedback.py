@@ -41,7 +41,7 @@ from design.preview import hold_delay
 from design.reduction import IsolatedController, Reduction, isolate_integrator, reduce_balanced, split_stable
 from design.siso_model import SisoModel
 from design.spec import DesignSpec
-from design.weights import FeedbackWeights, _inverse, biproper_bound, notch_weight
+from design.weights import FeedbackWeights, _inverse, _positive, biproper_bound, notch_weight
 
 PI_TO_SLOW_POLE = 100.0
 """w_PI / w_c13: the copied slow pole sits two decades below the PI corner."""
@@ -63,9 +63,7 @@ class ShapingParameters:
 
     def __post_init__(self):
         for name in ("crossover_hz", "lead_zero_ratio", "lead_pole_ratio", "pi_ratio", "k1"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not math.isfinite(float(v)) or float(v) <= 0:
-                raise ValueError(f"ShapingParameters.{name} must be finite and > 0, got {v!r}")
+            _positive(f"ShapingParameters.{name}", getattr(self, name))
         if not 0 < self.eps_max < self.eps_bar < 1:
             raise ValueError(f"ShapingParameters: need 0 < eps_max < eps_bar < 1, got {self.eps_max}, "
                              f"{self.eps_bar}")
@@ -232,6 +230,7 @@ def tune_feedback(model: SisoModel, w_delta, resonance_hz, sampled_models, spec:
         if best is None or key < best[0]:
             best = (key, v, nv, p, d)
     _, v, nv, p, d = best
-    final = shaped_feedback(model, w_delta, resonance_hz, p, ts)
+    # the selected design was screened with a coarse margins grid: only its Table I is recomputed
+    final = replace(d, margins=loop_margins(zoh(model.system(0.0), ts) * d.discrete))
     return TuningResult(parameters=p, violation=float(v), neighbour_violation=float(nv),
-                        candidates=len(evaluated) + 1, design=final)
+                        candidates=len(evaluated), design=final)
