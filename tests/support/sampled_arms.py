@@ -24,9 +24,7 @@ measurements behind it are in tests/diagrams/test_sampled_arms_identification.py
 
 Everything a run leaves is a JSON/CSV file in its work directory (``arm.json``,
 ``declared.json``, ``data/``, ``model.json`` and ``run.json`` with the command lines and wall
-times); with ``reuse=True``, :func:`identify_sampled_arm` loads a directory whose ``run.json``
-records the same arm and commands instead of running again (it cannot tell whether the project's
-code changed since: use it for a directory of this session only).
+times).
 """
 
 from __future__ import annotations
@@ -114,7 +112,7 @@ class SampledArmRun:
     model : IdentifiedModel
         ``model.json`` loaded.
     experiment_seconds, identify_seconds : float
-        Wall times of the two commands (of the run that wrote the files, when reused).
+        Wall times of the two commands.
     """
 
     seed: int
@@ -158,8 +156,8 @@ def _run(cmd: list[str], cwd: Path, log: Path) -> float:
 
 
 def identify_sampled_arm(seed: int, index: int, workdir, *, plan: tuple[str, ...] = REDUCED_PLAN,
-                         experiment_workers: int = 1, identify_options: tuple[str, ...] = (),
-                         reuse: bool = False) -> SampledArmRun:
+                         experiment_workers: int = 1,
+                         identify_options: tuple[str, ...] = ()) -> SampledArmRun:
     """Draw arm (seed, index), write arm.json / declared.json in ``workdir``, run ``experiment`` and
     ``identify`` as subprocesses and load the identified model.
 
@@ -171,9 +169,6 @@ def identify_sampled_arm(seed: int, index: int, workdir, *, plan: tuple[str, ...
         ``experiment --workers`` (1 when arms already run in parallel).
     identify_options : tuple of str
         Extra ``identify`` options.
-    reuse : bool
-        Load the files of an earlier run in ``workdir`` with the same arm and commands instead of
-        running again.
     """
     work = Path(workdir).resolve()
     work.mkdir(parents=True, exist_ok=True)
@@ -187,21 +182,18 @@ def identify_sampled_arm(seed: int, index: int, workdir, *, plan: tuple[str, ...
                 "--out", str(model_path), *identify_options]
     commands = {"arm": true_arm.to_dict(), "declared": declared.to_dict(),
                 "experiment": experiment[len(cli_command()):], "identify": identify[len(cli_command()):]}
-    record = json.loads(record_path.read_text()) if reuse and record_path.exists() else None
-    if record is None or record.get("commands") != commands or not model_path.exists():
-        true_arm.save(arm_path)
-        declared.save(declared_path)
-        model_path.unlink(missing_ok=True)
-        shutil.rmtree(data_dir, ignore_errors=True)
-        t_exp = _run(experiment, work, work / "experiment.log")
-        t_id = _run(identify, work, work / "identify.log")
-        record = {"commands": commands, "experiment_seconds": t_exp, "identify_seconds": t_id}
-        record_path.write_text(json.dumps(record, indent=2))
+    true_arm.save(arm_path)
+    declared.save(declared_path)
+    model_path.unlink(missing_ok=True)
+    shutil.rmtree(data_dir, ignore_errors=True)
+    t_exp = _run(experiment, work, work / "experiment.log")
+    t_id = _run(identify, work, work / "identify.log")
+    record_path.write_text(json.dumps({"commands": commands, "experiment_seconds": t_exp,
+                                       "identify_seconds": t_id}, indent=2))
     return SampledArmRun(seed=seed, index=index, workdir=work, arm_path=arm_path,
                          declared_path=declared_path, data_dir=data_dir, model_path=model_path,
                          true_arm=true_arm, declared=declared, model=IdentifiedModel.load(model_path),
-                         experiment_seconds=float(record["experiment_seconds"]),
-                         identify_seconds=float(record["identify_seconds"]))
+                         experiment_seconds=t_exp, identify_seconds=t_id)
 
 
 def identify_sampled_arms(root, *, seed: int = SEED, indices=range(N_ARMS), workers: int = 2,
