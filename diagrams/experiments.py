@@ -236,7 +236,7 @@ def output_step_experiment(controller, plant_params=None, estimate=None, **kw) -
 
 @dataclass(frozen=True)
 class PayloadTargets:
-    """Issue 5's experiment-1 targets with a 1 kg payload, per joint.
+    """Experiment-1 targets with a 1 kg payload, per joint.
 
     ``payload_ratio[i]`` = preview max|e| (1 kg) / preview max|e| (0 kg) over the whole motion
     (target <= 1.3, the paper's Fig. 8 robustness); ``versus_inversion[i]`` = preview max|e| /

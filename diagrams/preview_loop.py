@@ -48,7 +48,7 @@ def build_preview_loop(
     ----------
     design
         Controller design: ``sample_time``, ``anticipation_samples`` and ``joints[i].feedback`` /
-        ``.feedforward`` (issue 4's ``ControllerDesign`` or a loaded controller file).
+        ``.feedforward`` (a ``ControllerDesign`` or a loaded controller file).
     motion : LinkMotion
         Desired link motion q_d; theta_d follows from eq (1) with ``estimate``.
     plant_params : ArmParameters

@@ -305,7 +305,7 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
     ]
     L += _table(header, ex_rows)
     _csv(tabs / "experiment1_metrics.csv", header, ex_rows)
-    L += [f"Targets (issue 5): {targets.summary()}", ""]
+    L += [f"Targets: {targets.summary()}", ""]
     ld = r.load_drop
     plot_load_drop([ld[k] for k in ld], figs / "fig9_load_drop.png")
     plt.close("all")

@@ -78,7 +78,7 @@ class ReproduceSettings:
 
     @property
     def periods(self) -> int:
-        """Simulated periods per experiment, the first discarded as transient (issue 3: 2)."""
+        """Simulated periods per experiment, the first discarded as transient (default 2)."""
         return 2
 
     @property
