@@ -67,17 +67,22 @@ def _resonance_for(resonance_ranges, cfg: JointDesignConfig, joint: int) -> tupl
 
 
 def design_joint(
-    G0, w_delta_ii, resonance_hz, cfg: JointDesignConfig, joint: int, ts: float, anticipation: int = 7
+    G0, w_delta_ii, resonance_hz, cfg: JointDesignConfig, joint: int, ts: float, anticipation: int = 7,
+    feedback=None,
 ) -> JointDesign:
-    """Feedback and feedforward design of one joint (see the module docstring)."""
+    """Feedback and feedforward design of one joint (see the module docstring); ``feedback`` (a
+    callable ``(model, w_delta_ii, resonance_hz, cfg, ts) -> FeedbackDesign``) replaces the
+    four-block synthesis of :func:`design.feedback.design_feedback`."""
     model = siso_approximation(G0, joint)
-    fb = design_feedback(model, w_delta_ii, resonance_hz, cfg, ts)
+    fb = (design_feedback if feedback is None else feedback)(model, w_delta_ii, resonance_hz, cfg, ts)
     ff = design_feedforward(model, fb.full, w_delta_ii, fb.weights.notch, cfg, ts, anticipation)
     Gd = zoh(model.system(0.0), ts)
     tr = tracking_errors(Gd, fb.discrete, ff.discrete, anticipation, model.system(0.0))
+    # a structured H_fb has no synthesis: its gamma is eq (21) on the sampled loop only
+    synthesized = {} if fb.synthesis is None else {
+        "feedback_continuous": fb.synthesis.gamma_verified, "feedback_level": fb.synthesis.gamma}
     gamma = {
-        "feedback_continuous": fb.synthesis.gamma_verified,
-        "feedback_level": fb.synthesis.gamma,
+        **synthesized,
         "feedback_discrete": fb.gamma_discrete,
         "feedforward_continuous": ff.synthesis.gamma_verified,
         "feedforward_level": ff.synthesis.gamma,
@@ -100,7 +105,8 @@ def design_joint(
 
 
 def design_controllers(
-    G0, w_delta, resonance_ranges, config: DesignConfig | None = None, anticipation: int = 7
+    G0, w_delta, resonance_ranges, config: DesignConfig | None = None, anticipation: int = 7,
+    feedback=None,
 ) -> ControllerDesign:
     """Design H_fb and H_ff for every joint of the continuous n x n nominal model ``G0``.
 
@@ -116,6 +122,9 @@ def design_controllers(
         Weights per joint (default :func:`design.weights.default_config`).
     anticipation : int
         Preview horizon Na, samples.
+    feedback : sequence of callables, optional
+        Per joint, a replacement of the four-block feedback synthesis (see :func:`design_joint`),
+        e.g. the structured design of :mod:`design.structured_feedback`.
     """
     G0 = control.ss(G0)
     n = G0.ninputs
@@ -138,6 +147,7 @@ def design_controllers(
                 i,
                 config.sample_time,
                 int(anticipation),
+                None if feedback is None else feedback[i],
             )
             for i in range(n)
         )
@@ -223,7 +233,7 @@ def loop_shapes(joint: JointDesign, f_hz=None) -> dict:
     h = freqresp(joint.feedback, w)[0, 0]
     s = 1 / (1 + g * h)
     W = joint.feedback_design.weights
-    gam = joint.gamma["feedback_continuous"]
+    gam = joint.gamma.get("feedback_continuous", joint.gamma["feedback_discrete"])
     return {
         "f_hz": f,
         "S": np.abs(s),

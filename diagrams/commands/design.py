@@ -4,6 +4,12 @@ Designs the preview H-infinity controllers (Section IV-A) from an identified mod
 controller file, prints Table I (ours beside the paper's) and the nominal tracking errors, and
 writes them as CSV next to the controller file (``<out stem>_margins.csv``, ``_tracking.csv``).
 
+The feedback is, by default (``--feedback structured``), the fixed-structure H_fb of
+:mod:`design.structured_feedback`, tuned against the spec on every identified configuration
+(its parameters and the number of candidates evaluated are printed and written to
+``<out stem>_tuning.json``); ``--feedback four-block`` is the paper's four-block synthesis with
+the weights of :mod:`design.weights` (``--config``). The preview H_ff is the paper's in both.
+
 It then verifies the discrete feedback against the design spec (:mod:`design.spec`, default: the
 paper's Table I, disk margin 1 at every configuration, MIMO poles above 1 Hz decaying at 2 1/s,
 step rejection in 0.5 s) on the sampled loop of every identified configuration (the grey-box
@@ -20,6 +26,7 @@ exit status tells a script whether to ship it:
 from __future__ import annotations
 
 import csv
+import json
 import time
 from pathlib import Path
 
@@ -32,6 +39,8 @@ from design.weights import DesignConfig
 
 EXIT_TARGETS_MISSED = 3
 """Exit status of ``design`` when the controller misses targets of the spec."""
+
+FEEDBACK_CHOICES = ("structured", "four-block")
 
 COLUMNS = (
     ("phase_margin_deg", "PM (deg)"),
@@ -49,6 +58,9 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, type=Path, help="controller file to write (JSON)")
     p.add_argument("--anticipation", type=int, default=7, help="preview horizon Na in samples (default 7)")
     p.add_argument("--config", type=Path, help="JSON overrides of the default weights")
+    p.add_argument("--feedback", choices=FEEDBACK_CHOICES, default="structured",
+                   help="H_fb: 'structured' (tuned against the spec on every configuration, default) or "
+                        "'four-block' (the paper's synthesis with the --config weights)")
     p.add_argument("--arm", type=Path, default=None,
                    help="rigid model as ArmParameters JSON (default: the one identify recorded in the "
                         "model file, else the built-in arm)")
@@ -66,7 +78,7 @@ def table_rows(design) -> list[dict]:
         m = j.margins.to_dict()
         row = {"joint": i + 1, "source": "ours"}
         row.update({k: m[k] for k, _ in COLUMNS})
-        row["gamma_continuous"] = j.gamma["feedback_continuous"]
+        row["gamma_continuous"] = j.gamma.get("feedback_continuous")
         row["gamma_discrete"] = j.gamma["feedback_discrete"]
         row["stable"] = m["stable"]
         rows.append(row)
@@ -142,11 +154,27 @@ def run(args) -> int:
     model = IdentifiedModel.load(args.model)
     rigid = rigid_model(model, args.arm)
     config = DesignConfig.load(args.config, n=model.n) if args.config else None
+    models = configuration_models(rigid, model.configurations, model.configuration_parameters)
     t0 = time.perf_counter()
-    design = design_controllers(model.G0, model.w_delta, model.resonance_range_hz, config, args.anticipation)
+    tuning = None
+    if args.feedback == "structured":
+        from design.structured_feedback import design_structured_controllers
+
+        design, tuning = design_structured_controllers(
+            model.G0, model.w_delta, model.resonance_range_hz, models, spec, config, args.anticipation)
+    else:
+        design = design_controllers(
+            model.G0, model.w_delta, model.resonance_range_hz, config, args.anticipation)
     elapsed = time.perf_counter() - t0
     args.out.parent.mkdir(parents=True, exist_ok=True)
     save_controllers(args.out, from_design(design))
+    if tuning is not None:
+        print(f"structured H_fb tuned against the spec: {tuning.evaluations} candidates evaluated, "
+              f"search score {tuning.score:.3g} (0: every goal met with the search slack)")
+        for j, shape in enumerate(tuning.shapes):
+            print(f"  joint {j + 1}: " + ", ".join(f"{k} {_fmt(v) if not isinstance(v, list) else v}"
+                                                    for k, v in shape.to_dict().items()))
+        Path(f"{args.out.with_suffix('')}_tuning.json").write_text(json.dumps(tuning.to_dict(), indent=2))
     rows = table_rows(design)
     head = ["joint", "source"] + [c for _, c in COLUMNS] + ["gamma (cont.)", "gamma (disc.)", "stable"]
     keys = ["joint", "source"] + [k for k, _ in COLUMNS] + ["gamma_continuous", "gamma_discrete", "stable"]
@@ -185,7 +213,6 @@ def run(args) -> int:
                     f"ZOH inverse model {zi:.3e}"
                 )
     print(f"wrote {args.out}, {stem}_margins.csv, {stem}_tracking.csv")
-    models = configuration_models(rigid, model.configurations, model.configuration_parameters)
     v = verify_feedback([j.feedback for j in design.joints], models, spec)
     print_verification(v, spec, model.configurations)
     if not v.met and not args.allow_missed_targets:

@@ -22,7 +22,7 @@ def model_file(tmp_path_factory):
 def test_design_command_writes_file_and_tables(model_file, tmp_path, capsys):
     out = tmp_path / "design.json"
     status = main(["design", str(model_file), "--out", str(out), "--anticipation", "5",
-                   "--allow-missed-targets"])
+                   "--feedback", "four-block", "--allow-missed-targets"])
     assert status == 0
     text = capsys.readouterr().out
     assert "Table I" in text and "paper" in text
@@ -55,15 +55,20 @@ def test_design_exit_status_says_whether_the_spec_is_met(model_file, tmp_path, c
     out = tmp_path / "design.json"
     relaxed = _relaxed_spec(tmp_path / "relaxed.json")
     assert main(["design", str(model_file), "--out", str(out), "--spec", str(relaxed)]) == 0
-    assert "every target met" in capsys.readouterr().out
+    text = capsys.readouterr().out
+    assert "every target met" in text and "candidates evaluated" in text
+    tuning = json.loads((tmp_path / "design_tuning.json").read_text())
+    assert tuning["score"] == 0.0 and len(tuning["shapes"]) == 2
     # a disk margin of 1.9 at every configuration is out of reach: the file is written, exit 3
     strict = tmp_path / "strict.json"
     strict.write_text(json.dumps({"disk_margin": 1.9}))
     out.unlink()
-    assert main(["design", str(model_file), "--out", str(out), "--spec", str(strict)]) == EXIT_TARGETS_MISSED
+    four_block = ["--feedback", "four-block"]  # the exit status, not the search, is under test
+    assert main(["design", str(model_file), "--out", str(out), "--spec", str(strict), *four_block]) \
+        == EXIT_TARGETS_MISSED
     text = capsys.readouterr().out
     assert out.exists() and "disk_margin" in text and "configuration 1 (q = +0, +0 rad)" in text
-    assert main(["design", str(model_file), "--out", str(out), "--spec", str(strict),
+    assert main(["design", str(model_file), "--out", str(out), "--spec", str(strict), *four_block,
                  "--allow-missed-targets"]) == 0
 
 
@@ -74,7 +79,10 @@ def test_infeasible_sample_time_gets_a_clear_message_and_the_exit_status(model_f
     cfg = tmp_path / "ts20.json"
     cfg.write_text(json.dumps({"sample_time": 0.02}))
     out = tmp_path / "design.json"
-    status = main(["design", str(model_file), "--out", str(out), "--config", str(cfg)])
+    # the four-block route: on the structured H_fb tuned at Ts = 20 ms the preview H_ff synthesis
+    # finds no stabilizing controller and design exits 2 (docs/design.md, "Structured H_fb")
+    status = main(["design", str(model_file), "--out", str(out), "--config", str(cfg),
+                   "--feedback", "four-block"])
     text = capsys.readouterr().out
     assert status == EXIT_TARGETS_MISSED
     assert "target(s) missed" in text and "exit status 3" in text

@@ -135,7 +135,7 @@ def test_design_command_and_reproduce_use_the_same_w_delta(identified, tmp_path,
 
     monkeypatch.setattr(design_command, "design_controllers", capture)
     with pytest.raises(Stop):
-        main(["design", str(path), "--out", str(tmp_path / "design.json")])
+        main(["design", str(path), "--out", str(tmp_path / "design.json"), "--feedback", "four-block"])
     w_repro, w_frf = design_bounds(IdentifiedModel.load(path))
     s = 2j * np.pi * np.geomspace(0.05, 125.0, 50)
     for a in range(2):

@@ -1,0 +1,536 @@
+"""Fixed-structure H_fb tuned against a written spec over every identified configuration.
+
+This is MATLAB ``systune``'s approach (structured H-infinity: Apkarian and Noll) applied to the
+feedback of Section IV-A. The controller of joint j has a fixed, physically readable structure,
+
+    H_j(s) = k (s + w_I)/s * (s + w_z)/(s + w_p) * w_f^2/(s^2 + 2 zeta_f w_f s + w_f^2)
+             * prod_r (s^2 + 2 d_r,1 w_r s + w_r^2)/(s^2 + 2 d_r,2 w_r s + w_r^2),
+
+PI (exact integrator), lead, second-order roll-off, and one biquad per resonance of the
+identified model (a dip where d_r,1 < d_r,2, a peak otherwise). It is discretized by Tustin.
+``k`` puts the nominal discrete loop's gain at 1 at the crossover target, so the free parameters
+are the crossover and dimensionless ratios (:class:`FeedbackShape`).
+
+Every tuning goal of :class:`~design.spec.DesignSpec` is an H-infinity or pole constraint on the
+sampled loops: the balanced disk margin 1/||S - 1/2||_inf at every configuration, max|S_y| and
+max|T_y|, the margins of every crossing, the decay of every MIMO closed-loop pole above
+``decay_above_hz``, and the step-rejection settling time. :func:`tune_structured` minimizes the
+largest normalized violation (plus a tenth of their sum, so that every goal keeps pulling) with
+Nelder-Mead, first joint by joint on that joint's loops (the nominal SISO loop's poles and step
+response stand in for the MIMO ones), then on all joints together with the MIMO goals, and
+stops at the first candidate that meets every goal with the slack of :data:`SLACK`.
+
+Starting points come from the identified model and the spec only: the crossover at 1.1 times the
+spec's, the lead and roll-off around it, the first biquad at the lowest antiresonance of
+G~_0j and the others at the centres of the identified resonance ranges.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+import scipy.optimize as so
+import scipy.signal as sig
+
+from design.spec import DesignSpec
+
+SLACK = {
+    "phase_margin_deg": 1.0, "crossover_hz": 0.5, "gain_margin_db": 0.3, "delay_margin_samples": 0.1,
+    "max_sensitivity_db": 0.2, "max_complementary_db": 0.05, "disk_margin": 0.03, "min_decay_rate": 0.1,
+    "settling_time_s": 0.03,
+}
+"""Margin by which the tuning over-satisfies each goal on its coarse grid, in the goal's unit:
+the final verification runs on a 10x denser grid and must still pass."""
+
+SCALE = {
+    "phase_margin_deg": 10.0, "crossover_hz": 5.0, "gain_margin_db": 2.0, "delay_margin_samples": 0.3,
+    "max_sensitivity_db": 1.0, "max_complementary_db": 0.5, "disk_margin": 0.1, "min_decay_rate": 1.0,
+    "settling_time_s": 0.2,
+}
+"""Normalization of each violation (the scales of :meth:`design.verification.Verification.violation`)."""
+
+
+@dataclass(frozen=True)
+class FeedbackShape:
+    """Free parameters of one joint's structured H_fb.
+
+    Attributes
+    ----------
+    crossover_hz : float
+        Frequency where the nominal sampled loop has gain 1, Hz.
+    integral_ratio, lead_zero_ratio, lead_pole_ratio, filter_ratio : float
+        w_I, w_z, w_p, w_f divided by the crossover (rad/s over rad/s).
+    filter_damping : float
+        zeta_f of the roll-off.
+    biquads : tuple of (float, float, float)
+        (w_r / 2 pi in Hz, d_r,1, d_r,2) per biquad.
+    """
+
+    crossover_hz: float
+    integral_ratio: float
+    lead_zero_ratio: float
+    lead_pole_ratio: float
+    filter_ratio: float
+    filter_damping: float
+    biquads: tuple = ()
+
+    def __post_init__(self):
+        for name in ("crossover_hz", "integral_ratio", "lead_zero_ratio", "lead_pole_ratio", "filter_ratio",
+                     "filter_damping"):
+            _positive_finite(f"FeedbackShape.{name}", getattr(self, name))
+        for r, b in enumerate(self.biquads):
+            if len(b) != 3:
+                raise ValueError(f"FeedbackShape.biquads[{r}] must be (frequency_hz, d1, d2), got {b!r}")
+            for k, v in enumerate(b):
+                _positive_finite(f"FeedbackShape.biquads[{r}][{k}]", v)
+
+    def vector(self) -> np.ndarray:
+        """The natural logarithms of every parameter (the search variables)."""
+        head = [self.crossover_hz, self.integral_ratio, self.lead_zero_ratio, self.lead_pole_ratio,
+                self.filter_ratio, self.filter_damping]
+        return np.log(np.array(head + [v for b in self.biquads for v in b], dtype=float))
+
+    @classmethod
+    def from_vector(cls, x) -> FeedbackShape:
+        """Inverse of :meth:`vector`."""
+        v = np.exp(np.asarray(x, dtype=float))
+        if (v.size - _HEAD) % 3 or v.size < _HEAD:
+            raise ValueError(f"FeedbackShape vector must have {_HEAD} + 3 r entries, got {v.size}")
+        tail = v[_HEAD:].reshape(-1, 3)
+        bq = tuple(tuple(float(u) for u in row) for row in tail)
+        return cls(*(float(u) for u in v[:_HEAD]), biquads=bq)
+
+    def to_dict(self) -> dict:
+        """JSON-ready parameters."""
+        return {"crossover_hz": self.crossover_hz, "integral_ratio": self.integral_ratio,
+                "lead_zero_ratio": self.lead_zero_ratio, "lead_pole_ratio": self.lead_pole_ratio,
+                "filter_ratio": self.filter_ratio, "filter_damping": self.filter_damping,
+                "biquads": [list(b) for b in self.biquads]}
+
+
+_HEAD = 6
+"""Number of scalar parameters of :class:`FeedbackShape` before the biquads."""
+
+
+def _positive_finite(name: str, value) -> float:
+    v = float(value)
+    if not (np.isfinite(v) and v > 0):
+        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+    return v
+
+
+def _quadratic_roots(w: float, d: float) -> np.ndarray:
+    return np.roots([1.0, 2.0 * d * w, w * w])
+
+
+def continuous_zpk(shape: FeedbackShape) -> tuple[np.ndarray, np.ndarray]:
+    """Zeros and poles (rad/s) of H_j(s) without its gain; the pole at 0 is the integrator."""
+    wc = 2 * np.pi * shape.crossover_hz
+    z = [-shape.integral_ratio * wc, -shape.lead_zero_ratio * wc]
+    p = [0.0, -shape.lead_pole_ratio * wc]
+    p += list(_quadratic_roots(shape.filter_ratio * wc, shape.filter_damping))
+    for f, d1, d2 in shape.biquads:
+        z += list(_quadratic_roots(2 * np.pi * f, d1))
+        p += list(_quadratic_roots(2 * np.pi * f, d2))
+    return np.array(z, dtype=complex), np.array(p, dtype=complex)
+
+
+def _discrete_zpk(shape: FeedbackShape, ts: float):
+    z, p = continuous_zpk(shape)
+    zd, pd, kd = sig.bilinear_zpk(z, p, 1.0, 1.0 / ts)
+    return np.asarray(zd), np.asarray(pd), float(np.real(kd))
+
+
+def _zpk_response(zd, pd, kd, zgrid) -> np.ndarray:
+    return kd * np.prod(zgrid[:, None] - zd[None], axis=1) / np.prod(zgrid[:, None] - pd[None], axis=1)
+
+
+def _point_response(gd: control.StateSpace, i: int, j: int, z: complex) -> complex:
+    A = np.asarray(gd.A)
+    x = np.linalg.solve(z * np.eye(A.shape[0]) - A, np.asarray(gd.B)[:, j])
+    return complex(np.asarray(gd.C)[i] @ x + np.asarray(gd.D)[i, j])
+
+
+def discrete_controller(shape: FeedbackShape, nominal_sampled: control.StateSpace, joint: int,
+                        ts: float) -> control.StateSpace:
+    """Tustin H_j(z) with its gain set so that |G_jj,d H_j| = 1 at the crossover target.
+
+    The realization keeps the exact integrator as state 0 (pole exactly 1, decoupled), as the
+    closed loops and the controller file expect: H = k_I/s + rest(s) before Tustin.
+    """
+    from design.discretize import discretize_controller
+    from design.reduction import IsolatedController
+
+    gain = _loop_gain(shape, nominal_sampled, joint, ts)
+    z, p = continuous_zpk(shape)
+    zc, pc = z, p[1:]  # H(s) = gain_c R(s)/s, R(s) = prod(s - z)/prod(s - pc)
+    from design.lti import balanced_ss, ss_from_zpk
+
+    R = balanced_ss(ss_from_zpk(zc, pc, 1.0))  # sections cascade: a companion form is ill-conditioned
+    kc = gain  # Tustin maps H(s) onto H(z) response for response: the gains are equal
+    # R(s)/s = R(0)/s + (R(s) - R(0))/s, the second term realized as (A, A^-1 B, C, 0)
+    r0 = float(np.real(np.asarray(R.D)[0, 0] - (np.asarray(R.C) @ np.linalg.solve(R.A, R.B))[0, 0]))
+    rest = control.ss(R.A, np.linalg.solve(R.A, R.B), R.C, np.zeros((1, 1)))
+    iso = IsolatedController(kc * r0, 0.0, control.ss(rest.A, rest.B, kc * np.asarray(rest.C), 0.0))
+    return discretize_controller(iso.system(), ts)
+
+
+def _loop_gain(shape: FeedbackShape, nominal_sampled, joint: int, ts: float) -> float:
+    zd, pd, kd = _discrete_zpk(shape, ts)
+    z1 = np.exp(1j * 2 * np.pi * shape.crossover_hz * ts)
+    h = _zpk_response(zd, pd, kd, np.array([z1]))[0]
+    g = _point_response(nominal_sampled, joint, joint, z1)
+    return 1.0 / abs(g * h)
+
+
+def _margins_on_grid(L: np.ndarray, w: np.ndarray, ts: float) -> dict:
+    """Table I and the balanced disk margin of a sampled SISO loop response on a grid (the
+    definitions of :func:`design.margins.loop_margins`, without the refinement)."""
+    mag = np.abs(L)
+    lg = np.log(mag)
+    cross = np.nonzero(np.sign(lg[:-1]) != np.sign(lg[1:]))[0]
+    pm, dm = 180.0, np.inf
+    for k in cross:
+        phi = float(np.angle(L[k]))
+        pm = min(pm, 180.0 - abs(np.degrees(phi)))
+        lag = phi if phi <= 0 else phi - 2 * np.pi
+        dm = min(dm, (np.pi + lag) / (w[k] * ts))
+    im = L.imag
+    gm = np.inf
+    for k in np.nonzero(np.sign(im[:-1]) != np.sign(im[1:]))[0]:
+        if L[k].real < 0 and mag[k] < 1:
+            gm = min(gm, -20 * np.log10(mag[k]))
+    S = 1.0 / (1.0 + L)
+    return {"phase_margin_deg": pm, "crossover_hz": float(w[cross[-1]] / (2 * np.pi)) if cross.size else 0.0,
+            "gain_margin_db": gm, "delay_margin_samples": dm,
+            "max_sensitivity_db": float(20 * np.log10(np.abs(S).max())),
+            "max_complementary_db": float(20 * np.log10(np.abs(L * S).max())),
+            "disk_margin": float(1.0 / np.abs(S - 0.5).max())}
+
+
+def _closed_loop(gd: control.StateSpace, ctrls, ts: float, decay_above_hz: float, settle_steps: int,
+                 band: float):
+    """Spectral radius, slowest decay above ``decay_above_hz`` (1/s) and, if ``settle_steps``,
+    each joint's step-rejection settling time (s) of u = -diag(H) theta + d."""
+    A, B, C = (np.asarray(m, dtype=float) for m in (gd.A, gd.B, gd.C))
+    n, m = A.shape[0], sum(c[0].shape[0] for c in ctrls)
+    nin = len(ctrls)
+    Ac, Bc, Cc, Dc = np.zeros((m, m)), np.zeros((m, nin)), np.zeros((nin, m)), np.zeros((nin, nin))
+    o = 0
+    for j, (a, b, c, d) in enumerate(ctrls):
+        k = a.shape[0]
+        Ac[o:o + k, o:o + k], Bc[o:o + k, j], Cc[j, o:o + k], Dc[j, j] = a, b[:, 0], c[0], d[0, 0]
+        o += k
+    Acl = np.block([[A - B @ Dc @ C, B @ Cc], [-Bc @ C, Ac]])
+    ev = np.linalg.eigvals(Acl)
+    s = np.log(ev.astype(complex)) / ts
+    fast = np.abs(s) / (2 * np.pi) > decay_above_hz
+    rho = float(np.abs(ev).max())
+    decay = float((-s.real[fast]).min()) if fast.any() else np.inf
+    if not settle_steps:
+        return rho, decay, None
+    Bcl = np.vstack([B, np.zeros((m, B.shape[1]))])
+    Ccl = np.hstack([C, np.zeros((C.shape[0], m))])
+    X = np.zeros((n + m, nin))
+    Y = np.empty((settle_steps, nin))
+    for k in range(settle_steps):
+        Y[k] = np.einsum("ij,ji->i", Ccl[:nin], X)
+        X = Acl @ X + Bcl[:, :nin]
+    settle = []
+    for j in range(nin):
+        a = np.abs(Y[:, j])
+        peak = a.max()
+        if not np.isfinite(peak) or peak == 0:
+            settle.append(np.inf)
+            continue
+        out = np.nonzero(a > band * peak)[0]
+        k = int(out[-1]) + 1
+        settle.append(np.inf if k >= settle_steps else k * ts)
+    return rho, decay, settle
+
+
+class _Problem:
+    """Precomputed sampled-loop data of every configuration for the search."""
+
+    def __init__(self, sampled_models, spec: DesignSpec, ts: float, n_freq: int):
+        self.models = [control.ss(g) for g in sampled_models]
+        self.spec, self.ts = spec, ts
+        f = np.logspace(-2, np.log10(0.4999 / ts), n_freq)
+        self.w = 2 * np.pi * f
+        self.zgrid = np.exp(1j * self.w * ts)
+        from design.lti import freqresp
+        self.g = [np.moveaxis(freqresp(g, self.w), 2, 0) for g in self.models]
+        self.n = self.models[0].ninputs
+        self.settle_steps = int(round(max(2.0, 4 * spec.settling_time_s) / ts))
+        self.evaluations = 0
+
+    def controller(self, shape: FeedbackShape, joint: int):
+        zd, pd, kd = _discrete_zpk(shape, self.ts)
+        kd *= _loop_gain(shape, self.models[0], joint, self.ts)
+        return zd, pd, kd
+
+    def joint_violations(self, shape: FeedbackShape, joint: int, with_poles: bool) -> tuple[list, dict]:
+        spec = self.spec
+        zd, pd, kd = self.controller(shape, joint)
+        h = _zpk_response(zd, pd, kd, self.zgrid)
+        v, report = [], {}
+        for i, g in enumerate(self.g):
+            m = _margins_on_grid(g[:, joint, joint] * h, self.w, self.ts)
+            v.append(_shortfall("disk_margin", m["disk_margin"], spec))
+            if i == 0:
+                report.update(m)
+                for name in ("phase_margin_deg", "crossover_hz", "gain_margin_db", "delay_margin_samples",
+                             "max_sensitivity_db", "max_complementary_db"):
+                    v.append(_shortfall(name, m[name], spec))
+            else:
+                report["disk_margin"] = min(report["disk_margin"], m["disk_margin"])
+        if with_poles:
+            gd = self.models[0]
+            gjj = control.ss(gd.A, gd.B[:, [joint]], gd.C[[joint], :], gd.D[[joint]][:, [joint]], gd.dt)
+            rho, decay, settle = _closed_loop(gjj, [sig.zpk2ss(zd, pd, kd)], self.ts, spec.decay_above_hz,
+                                              self.settle_steps, spec.settling_band)
+            v += [_instability(rho), _shortfall("min_decay_rate", decay, spec),
+                  _shortfall("settling_time_s", settle[0], spec)]
+            report.update(min_decay_rate=decay, settling_time_s=settle[0])
+        return v, report
+
+    def mimo_violations(self, shapes) -> tuple[list, dict]:
+        spec = self.spec
+        ctrls = [sig.zpk2ss(*self.controller(s, j)) for j, s in enumerate(shapes)]
+        v, decays, settle = [], [], None
+        for i, gd in enumerate(self.models):
+            rho, decay, st = _closed_loop(gd, ctrls, self.ts, spec.decay_above_hz,
+                                          self.settle_steps if i == 0 else 0, spec.settling_band)
+            v += [_instability(rho), _shortfall("min_decay_rate", decay, spec)]
+            decays.append(decay)
+            if i == 0:
+                settle = st
+                v += [_shortfall("settling_time_s", t, spec) for t in st]
+        return v, {"min_decay_rate": min(decays), "settling_time_s": settle}
+
+
+def _shortfall(name: str, value: float, spec: DesignSpec) -> float:
+    limit = float(getattr(spec, name))
+    if DesignSpec.goal(name)[1] == ">=":
+        short = limit + SLACK[name] - value
+    else:
+        short = value - (limit - SLACK[name])
+    if not np.isfinite(short):
+        return 0.0 if short < 0 else 1e3
+    return max(0.0, short / SCALE[name])
+
+
+def _instability(rho: float) -> float:
+    return 0.0 if rho < 1.0 else 10.0 + 100.0 * (rho - 1.0)
+
+
+def _score(v) -> float:
+    a = np.asarray(v, dtype=float)
+    return float(a.max() + 0.1 * a.sum()) if a.size else 0.0
+
+
+class _Met(Exception):
+    def __init__(self, x):
+        super().__init__("met")
+        self.x = x
+
+
+def _minimize(fun, x0, max_evaluations: int) -> tuple[np.ndarray, float]:
+    """Nelder-Mead on ``fun`` until it reaches 0 (every goal met with slack) or the budget ends."""
+
+    def wrapped(x):
+        c = fun(x)
+        if c <= 0.0:
+            raise _Met(np.array(x))
+        return c
+
+    try:
+        opts = {"maxfev": int(max_evaluations), "xatol": 1e-4, "fatol": 1e-6, "adaptive": True}
+        r = so.minimize(wrapped, x0, method="Nelder-Mead", options=opts)
+        return np.asarray(r.x), float(r.fun)
+    except _Met as met:
+        return met.x, 0.0
+
+
+def initial_shape(model, resonance_ranges, spec: DesignSpec) -> FeedbackShape:
+    """The search's starting point from the identified model and the spec only (module docstring).
+
+    ``model`` is the joint's :class:`~design.siso_model.SisoModel`; ``resonance_ranges`` the
+    (modes, 2) ranges in Hz over the configurations.
+    """
+    zeros = np.asarray(model.zeros, dtype=complex)
+    light = zeros[(np.abs(zeros.imag) > 0) & (-zeros.real < 0.5 * np.abs(zeros))]
+    rr = np.asarray(resonance_ranges, dtype=float)
+    f_anti = float(np.abs(light).min() / (2 * np.pi)) if light.size else float(0.8 * rr[0, 0])
+    biquads = [(f_anti, 0.5, 0.5)]
+    biquads += [(float(np.sqrt(lo * hi)), 0.5, 0.5) for lo, hi in rr[1:]]
+    return FeedbackShape(crossover_hz=1.1 * spec.crossover_hz, integral_ratio=0.1, lead_zero_ratio=0.33,
+                         lead_pole_ratio=3.0, filter_ratio=5.0, filter_damping=0.7, biquads=tuple(biquads))
+
+
+@dataclass(frozen=True)
+class StructuredTuning:
+    """Result of :func:`tune_structured`: the shapes, the discrete controllers, the score left
+    (0 when every goal is met with :data:`SLACK` on the search grid) and the evaluations."""
+
+    shapes: tuple
+    controllers: tuple
+    score: float
+    evaluations: int
+    report: dict
+
+    def to_dict(self) -> dict:
+        return {"shapes": [s.to_dict() for s in self.shapes], "score": self.score,
+                "evaluations": self.evaluations}
+
+
+def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | None = None, ts: float = 0.004,
+                    *, n_freq: int = 800, joint_evaluations: int = 2500, mimo_evaluations: int = 3000,
+                    restarts: int = 2) -> StructuredTuning:
+    """Tune every joint's :class:`FeedbackShape` against ``spec`` (module docstring).
+
+    Parameters
+    ----------
+    models : sequence of control.StateSpace
+        Continuous n x n G_i(s) per identified configuration (u in rad/s^2 to theta in rad), the
+        nominal first.
+    joint_models : sequence of SisoModel
+        G~_0j per joint (starting points).
+    resonance_ranges : array_like, shape (modes, 2)
+        Resonance ranges over the configurations, Hz.
+    spec : DesignSpec, optional
+    ts : float
+        Sample time, s.
+    n_freq : int
+        Search grid (log-spaced from 0.01 Hz to Nyquist).
+    joint_evaluations, mimo_evaluations, restarts : int
+        Budgets: per joint and restart, and for the joint MIMO stage.
+    """
+    from design.discretize import zoh
+
+    spec = DesignSpec() if spec is None else spec
+    sampled = [zoh(control.ss(g), ts) for g in models]
+    prob = _Problem(sampled, spec, ts, n_freq)
+    n = prob.n
+    if len(joint_models) != n:
+        raise ValueError(f"tune_structured: {len(joint_models)} joint models for a {n}-joint plant")
+    shapes = []
+    for j in range(n):
+        x = initial_shape(joint_models[j], resonance_ranges, spec).vector()
+
+        def joint_cost(xv, j=j):
+            prob.evaluations += 1
+            try:
+                return _score(prob.joint_violations(FeedbackShape.from_vector(xv), j, True)[0])
+            except (ValueError, np.linalg.LinAlgError):
+                return 1e3
+
+        best = (np.inf, x)
+        for _ in range(max(1, int(restarts))):
+            x, c = _minimize(joint_cost, best[1], joint_evaluations)
+            if c < best[0]:
+                best = (c, x)
+            if c == 0.0:
+                break
+        shapes.append(best[1])
+    sizes = [len(x) for x in shapes]
+    cuts = np.cumsum([0] + sizes)
+
+    def split(xall):
+        return [FeedbackShape.from_vector(xall[cuts[j]:cuts[j + 1]]) for j in range(n)]
+
+    def full_cost(xall):
+        prob.evaluations += 1
+        try:
+            sh = split(xall)
+            v = []
+            for j, s in enumerate(sh):
+                v += prob.joint_violations(s, j, False)[0]
+            v += prob.mimo_violations(sh)[0]
+            return _score(v)
+        except (ValueError, np.linalg.LinAlgError):
+            return 1e3
+
+    xall = np.concatenate(shapes)
+    score = full_cost(xall)
+    if score > 0:
+        xall, score = _minimize(full_cost, xall, mimo_evaluations)
+    final = split(xall)
+    report = {"joints": [prob.joint_violations(s, j, False)[1] for j, s in enumerate(final)],
+              "mimo": prob.mimo_violations(final)[1]}
+    controllers = tuple(discrete_controller(s, sampled[0], j, ts) for j, s in enumerate(final))
+    return StructuredTuning(shapes=tuple(final), controllers=controllers, score=float(score),
+                            evaluations=prob.evaluations, report=report)
+
+
+SLOW_POLE_RATIO = 100.0
+"""The preview plant (Fig. 6) gets H_fb with its integrator moved to -w_I / SLOW_POLE_RATIO: with
+an exact integrator the preview problem's P12 has an invariant zero at s = 0."""
+
+
+def feedback_design(shape: FeedbackShape, model, w_delta, resonance_hz, cfg, ts: float,
+                    nominal_sampled: control.StateSpace):
+    """One joint's structured H_fb as a :class:`design.feedback.FeedbackDesign`.
+
+    ``synthesis`` is None (no H-infinity synthesis); ``gamma_discrete`` is eq (21)'s norm of the
+    sampled loop with the paper's weights of ``cfg`` (:func:`design.weights.feedback_weights`),
+    for comparison with the synthesized design.
+    """
+    from design.discretize import zoh
+    from design.feedback import FeedbackDesign, discrete_gamma
+    from design.lti import balanced_ss, ss_from_zpk
+    from design.margins import loop_margins
+    from design.reduction import IsolatedController, Reduction
+    from design.weights import feedback_weights
+
+    Hd = discrete_controller(shape, nominal_sampled, model.joint, ts)
+    gain = _loop_gain(shape, nominal_sampled, model.joint, ts)
+    z, p = continuous_zpk(shape)
+    w_slow = shape.integral_ratio * 2 * np.pi * shape.crossover_hz / SLOW_POLE_RATIO
+    full = balanced_ss(ss_from_zpk(z, np.concatenate([[-w_slow], p[1:]]), gain))
+    R = balanced_ss(ss_from_zpk(z, p[1:], gain))
+    r0 = float(np.real(np.asarray(R.D)[0, 0] - (np.asarray(R.C) @ np.linalg.solve(R.A, R.B))[0, 0]))
+    rest = control.ss(R.A, np.linalg.solve(R.A, R.B), R.C, np.zeros((1, 1)))
+    iso = IsolatedController(r0, -w_slow, rest)
+    W = feedback_weights(cfg, w_delta, resonance_hz)
+    Gd = zoh(model.system(0.0), ts)
+    return FeedbackDesign(
+        full=full, isolated=iso, reduction=Reduction(rest, 0.0, 0.0, np.zeros(0)), continuous=iso.system(),
+        discrete=Hd, synthesis=None, gamma_discrete=discrete_gamma(Gd, Hd, W), margins=loop_margins(Gd * Hd),
+        weights=W, input_scale=1.0,
+    )
+
+
+def design_structured_controllers(G0, w_delta, resonance_ranges, models, spec: DesignSpec | None = None,
+                                  config=None, anticipation: int = 7, **budgets):
+    """Structured H_fb of every joint tuned against ``spec`` on ``models`` (:func:`tune_structured`),
+    then the paper's preview H_ff (Fig. 6) on each, as :func:`design.pipeline.design_controllers`.
+
+    Returns ``(ControllerDesign, StructuredTuning)``. ``models`` are the continuous n x n models of
+    the identified configurations (nominal first); ``budgets`` go to :func:`tune_structured`.
+    """
+    from design.blas import single_threaded_blas
+    from design.discretize import zoh
+    from design.pipeline import design_controllers
+    from design.siso_model import siso_approximation
+    from design.weights import default_config
+
+    G0 = control.ss(G0)
+    n = G0.ninputs
+    config = default_config(n) if config is None else config
+    ts = config.sample_time
+    with single_threaded_blas():
+        joint_models = [siso_approximation(G0, j) for j in range(n)]
+        tuning = tune_structured(models, joint_models, resonance_ranges, spec, ts, **budgets)
+    nominal = zoh(control.ss(models[0]), ts)
+
+    def make(j):
+        def fb(model, w_delta_ii, resonance_hz, cfg, ts_):
+            return feedback_design(tuning.shapes[j], model, w_delta_ii, resonance_hz, cfg, ts_, nominal)
+        return fb
+
+    design = design_controllers(G0, w_delta, resonance_ranges, config, anticipation,
+                                feedback=[make(j) for j in range(n)])
+    return design, tuning

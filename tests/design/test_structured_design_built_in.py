@@ -1,0 +1,54 @@
+"""The default (structured) feedback design on the built-in arm's exact-linearization model,
+against the paper's four-block synthesis with the hand-tuned weights, both verified on the sampled
+loops of the seven configurations with the default spec."""
+
+import pytest
+
+from design.pipeline import design_controllers
+from design.spec import DesignSpec
+from design.structured_feedback import design_structured_controllers
+from design.verification import verify_feedback
+from diagrams.design_inputs import model_design_inputs
+from systems.arm_parameters import assist_arm
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def verifications():
+    di = model_design_inputs(assist_arm())
+    spec = DesignSpec()
+    structured, tuning = design_structured_controllers(di.G0, di.w_delta, di.resonance_range_hz, di.models,
+                                                       spec)
+    four_block = design_controllers(di.G0, di.w_delta, di.resonance_range_hz)
+    return {name: verify_feedback([j.feedback for j in d.joints], di.models, spec)
+            for name, d in (("structured", structured), ("four-block", four_block))}, structured, tuning
+
+
+def test_structured_design_improves_on_the_four_block_design(verifications):
+    # measured (docs/design.md): structured 3 misses, violation 0.37 (|T_y| 0.685 dB, settling
+    # 0.564 s, PM 64.8 deg on joint 1); four-block 9 misses (MIMO decay 0.92 1/s, settling 2.20 s)
+    v, _, _ = verifications
+    s, f = v["structured"], v["four-block"]
+    assert all(s.mimo_stable) and min(s.min_decay_rate) >= DesignSpec().min_decay_rate
+    assert min(min(d) for d in s.disk_margin) >= DesignSpec().disk_margin
+    assert s.violation(DesignSpec()) <= 0.5 < f.violation(DesignSpec())
+    assert len(s.misses) < len(f.misses)
+    assert max(s.settling_time_s) < 0.6 < max(f.settling_time_s)
+
+
+def test_structured_preview_tracking_meets_the_targets(verifications):
+    # the preview H_ff of Fig. 6 on the structured H_fb: the design targets of docs/design.md
+    # (1 rad at 0.2 Hz within 1e-4 rad, 0.05 rad at 2 Hz within 5e-5 rad)
+    _, d, _ = verifications
+    for j in d.joints:
+        low, high = j.tracking.preview
+        assert low <= 1e-4 and high <= 5e-5
+        assert all(p < f for p, f in zip(j.tracking.preview, j.tracking.feedback_only, strict=True))
+
+
+@pytest.mark.xfail(strict=True, reason="measured: joint 1 |T_y| 0.685 dB > 0.5, settling 0.564 s > 0.5, "
+                   "PM 64.8 < 65 deg: the search ends at the frontier of the default spec")
+def test_structured_design_meets_every_target_on_the_built_in_arm(verifications):
+    v, _, _ = verifications
+    assert v["structured"].met, [m.describe() for m in v["structured"].misses]

@@ -1,0 +1,128 @@
+"""The fixed-structure H_fb of design/structured_feedback.py: realization, grid margins, search."""
+
+import control
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from design.discretize import zoh
+from design.lti import freqresp
+from design.margins import loop_margins
+from design.siso_model import siso_approximation
+from design.spec import DesignSpec
+from design.structured_feedback import (
+    FeedbackShape,
+    _closed_loop,
+    _margins_on_grid,
+    _Problem,
+    _zpk_response,
+    continuous_zpk,
+    discrete_controller,
+    initial_shape,
+    tune_structured,
+)
+from design.verification import settling_time
+from diagrams.design_inputs import model_design_inputs
+from systems.arm_parameters import assist_arm
+
+TS = 0.004
+
+
+@pytest.fixture(scope="module")
+def inputs():
+    return model_design_inputs(assist_arm())
+
+
+def _shape(di, joint):
+    return initial_shape(siso_approximation(di.G0, joint), di.resonance_range_hz, DesignSpec())
+
+
+def test_shape_vector_round_trip_and_validation():
+    s = FeedbackShape(22.0, 0.1, 0.3, 3.0, 5.0, 0.7, biquads=((5.0, 0.2, 0.6), (25.0, 0.5, 0.4)))
+    back = FeedbackShape.from_vector(s.vector())
+    assert_allclose(back.vector(), s.vector(), atol=1e-14)
+    assert_allclose(np.ravel(back.biquads), np.ravel(s.biquads), rtol=1e-14)
+    with pytest.raises(ValueError, match="integral_ratio"):
+        FeedbackShape(22.0, -0.1, 0.3, 3.0, 5.0, 0.7)
+    with pytest.raises(ValueError, match=r"biquads\[0\]"):
+        FeedbackShape(22.0, 0.1, 0.3, 3.0, 5.0, 0.7, biquads=((5.0, 0.2),))
+    with pytest.raises(ValueError, match="6 \\+ 3 r"):
+        FeedbackShape.from_vector(np.zeros(7))
+
+
+def test_initial_shape_comes_from_the_model(inputs):
+    # the first biquad sits at G~_0j's lowest antiresonance, the second at the centre of the
+    # identified second-resonance range; the crossover at 1.1 x the spec's
+    m = siso_approximation(inputs.G0, 1)
+    s = _shape(inputs, 1)
+    z = np.asarray(m.zeros)
+    anti = np.abs(z[np.abs(z.imag) > 0]).min() / (2 * np.pi)
+    lo, hi = inputs.resonance_range_hz[1]
+    got = [s.crossover_hz, s.biquads[0][0], s.biquads[1][0]]
+    assert_allclose(got, [22.0, anti, np.sqrt(lo * hi)], rtol=1e-12)
+
+
+def test_realization_matches_the_tustin_zpk_and_keeps_the_integrator(inputs):
+    # the state-space H_j (integrator as state 0, pole exactly 1) has the response of Tustin's
+    # image of the continuous zpk, and the nominal loop has gain 1 at the crossover target
+    gd = zoh(inputs.models[0], TS)
+    for j in range(2):
+        s = _shape(inputs, j)
+        H = discrete_controller(s, gd, j, TS)
+        assert H.A[0, 0] == 1.0 and np.all(H.A[0, 1:] == 0) and np.all(H.A[1:, 0] == 0)
+        p = _Problem([gd], DesignSpec(), TS, 200)
+        ref = _zpk_response(*p.controller(s, j), p.zgrid)
+        assert_allclose(freqresp(H, p.w)[0, 0], ref, rtol=1e-8)
+        # continuous zpk at the warped frequency: Tustin maps response onto response
+        z, pc = continuous_zpk(s)
+        sw = 2 / TS * 1j * np.tan(p.w * TS / 2)
+        hc = np.prod(sw[:, None] - z[None], 1) / np.prod(sw[:, None] - pc[None], 1)
+        assert_allclose(np.abs(ref / hc), np.abs(ref[0] / hc[0]), rtol=1e-8)
+        wc = 2 * np.pi * s.crossover_hz
+        L1 = freqresp(gd, [wc])[j, j, 0] * freqresp(H, [wc])[0, 0, 0]
+        assert abs(L1) == pytest.approx(1.0, rel=1e-9)
+
+
+def test_grid_margins_agree_with_the_refined_calculator(inputs):
+    # the search's grid margins against design.margins.loop_margins (refined crossings) on the
+    # nominal loops; tolerances from the grid spacing (800 points over 4 decades: 1.2 %)
+    gd = zoh(inputs.models[0], TS)
+    p = _Problem([gd], DesignSpec(), TS, 800)
+    for j in range(2):
+        s = _shape(inputs, j)
+        H = discrete_controller(s, gd, j, TS)
+        gjj = control.ss(gd.A, gd.B[:, [j]], gd.C[[j], :], gd.D[[j]][:, [j]], TS)
+        ref = loop_margins(gjj * H)
+        got = _margins_on_grid(p.g[0][:, j, j] * _zpk_response(*p.controller(s, j), p.zgrid), p.w, TS)
+        assert got["crossover_hz"] == pytest.approx(ref.crossover_hz, rel=0.012)
+        assert got["phase_margin_deg"] == pytest.approx(ref.phase_margin_deg, abs=1.0)
+        assert got["max_sensitivity_db"] == pytest.approx(ref.max_sensitivity_db, abs=0.1)
+        assert got["disk_margin"] == pytest.approx(ref.disk_margin, rel=0.02)
+
+
+def test_closed_loop_poles_and_settling_match_python_control(inputs):
+    # the search's closed loop (u = -diag(H) theta + d) against control.feedback: same spectral
+    # radius and the same settling time from control's step response
+    gd = zoh(inputs.models[0], TS)
+    import scipy.signal as sig
+
+    p = _Problem([gd], DesignSpec(), TS, 100)
+    shapes = [_shape(inputs, j) for j in range(2)]
+    ctrls = [sig.zpk2ss(*p.controller(s, j)) for j, s in enumerate(shapes)]
+    rho, _, settle = _closed_loop(gd, ctrls, TS, 1.0, 750, 0.05)
+    hs = [control.ss(*c, TS) for c in ctrls]
+    cl = control.feedback(gd, control.append(*hs))
+    assert rho == pytest.approx(np.abs(np.linalg.eigvals(cl.A)).max(), rel=1e-9)
+    y = np.asarray(control.step_response(cl, np.arange(750) * TS).outputs)
+    assert_allclose(settle, [settling_time(y[j, j], TS, 0.05) for j in range(2)], atol=1e-12)
+
+
+def test_search_meets_a_relaxed_spec_at_once_and_reports_its_size(inputs):
+    # a spec the starting point already meets: the search stops at its first evaluations
+    relaxed = DesignSpec(phase_margin_deg=20.0, crossover_hz=5.0, gain_margin_db=2.0,
+                         delay_margin_samples=0.3, max_sensitivity_db=12.0, max_complementary_db=12.0,
+                         disk_margin=0.3, min_decay_rate=0.05, settling_time_s=2.9)
+    models = [siso_approximation(inputs.G0, j) for j in range(2)]
+    r = tune_structured(inputs.models, models, inputs.resonance_range_hz, relaxed, TS)
+    assert r.score == 0.0 and r.evaluations <= 10
+    assert all(c.A[0, 0] == 1.0 for c in r.controllers)
