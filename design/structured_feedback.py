@@ -14,11 +14,15 @@ are the crossover and dimensionless ratios (:class:`FeedbackShape`).
 Every tuning goal of :class:`~design.spec.DesignSpec` is an H-infinity or pole constraint on the
 sampled loops: the balanced disk margin 1/||S - 1/2||_inf at every configuration, max|S_y| and
 max|T_y|, the margins of every crossing, the decay of every MIMO closed-loop pole above
-``decay_above_hz``, and the step-rejection settling time. :func:`tune_structured` minimizes the
-largest normalized violation (plus a tenth of their sum, so that every goal keeps pulling) with
-Nelder-Mead, first joint by joint on that joint's loops (the nominal SISO loop's poles and step
-response stand in for the MIMO ones), then on all joints together with the MIMO goals, and
-stops at the first candidate that meets every goal with the slack of :data:`SLACK`.
+``decay_above_hz``, and the step-rejection settling time. :func:`tune_structured` writes each as a
+signed goal, <= 0 when met with the slack of :data:`SLACK`, continuous in the parameters (the
+margins at crossings as the goal at every frequency minus a penalty growing with |20 log|L||;
+the crossover bound as max |L| above it; the settling as max |y(t)|/peak after the settling
+time), and minimizes the largest one by SLSQP on the epigraph (min t, goals <= t), as systune
+minimizes its largest normalized goal. Where SLSQP stalls at a kink, Nelder-Mead on the hinge
+score (largest violation plus a tenth of their sum) restarts it. The search runs joint by joint
+first (the nominal SISO loop's poles and step response stand in for the MIMO ones), then on all
+joints together with the MIMO goals, and stops at the first candidate that meets every goal.
 
 Starting points come from the identified model and the spec only: the crossover at 1.1 times the
 spec's, the lead and roll-off around it, the first biquad at the lowest antiresonance of
@@ -211,7 +215,7 @@ def _margins_on_grid(L: np.ndarray, w: np.ndarray, ts: float) -> dict:
 
 
 def _closed_loop(gd: control.StateSpace, ctrls, ts: float, decay_above_hz: float, settle_steps: int,
-                 band: float):
+                 band: float, responses: bool = False):
     """Spectral radius, slowest decay above ``decay_above_hz`` (1/s) and, if ``settle_steps``,
     each joint's step-rejection settling time (s) of u = -diag(H) theta + d."""
     A, B, C = (np.asarray(m, dtype=float) for m in (gd.A, gd.B, gd.C))
@@ -238,6 +242,8 @@ def _closed_loop(gd: control.StateSpace, ctrls, ts: float, decay_above_hz: float
     for k in range(settle_steps):
         Y[k] = np.einsum("ij,ji->i", Ccl[:nin], X)
         X = Acl @ X + Bcl[:, :nin]
+    if responses:
+        return rho, decay, Y
     settle = []
     for j in range(nin):
         a = np.abs(Y[:, j])
@@ -257,7 +263,8 @@ class _Problem:
     def __init__(self, sampled_models, spec: DesignSpec, ts: float, n_freq: int):
         self.models = [control.ss(g) for g in sampled_models]
         self.spec, self.ts = spec, ts
-        f = np.logspace(-2, np.log10(0.4999 / ts), n_freq)
+        f = np.logspace(-4, np.log10(0.4999 / ts), n_freq)  # from 1e-4 Hz as loop_margins: the SISO
+        # loop with the other joint open has a |T_y| peak near the slow rigid poles (~1e-3 Hz)
         self.w = 2 * np.pi * f
         self.zgrid = np.exp(1j * self.w * ts)
         from design.lti import freqresp
@@ -311,6 +318,70 @@ class _Problem:
         return v, {"min_decay_rate": min(decays), "settling_time_s": settle}
 
 
+    # ---- signed, continuous goal functions (<= 0 when met with slack) for SLSQP ----
+    def joint_goals(self, shape: FeedbackShape, joint: int, with_poles: bool) -> np.ndarray:
+        spec, w, ts = self.spec, self.w, self.ts
+        zd, pd, kd = self.controller(shape, joint)
+        h = _zpk_response(zd, pd, kd, self.zgrid)
+        g = []
+        for i, gr in enumerate(self.g):
+            L = gr[:, joint, joint] * h
+            S = 1.0 / (1.0 + L)
+            g.append(_signed("disk_margin", 1.0 / np.abs(S - 0.5).max(), spec))
+            if i:
+                continue
+            db = 20 * np.log10(np.abs(L))
+            near = (db / 0.75) ** 2
+            phi = 180.0 - np.abs(np.degrees(np.angle(L)))
+            ang = np.angle(L)
+            lag = np.where(ang <= 0, ang, ang - 2 * np.pi)
+            dm = (np.pi + lag) / (w * ts)
+            above = w >= 2 * np.pi * (spec.crossover_hz + SLACK["crossover_hz"])
+            # the margins of the crossings, where |L| = 1: the goal at every frequency, minus a
+            # penalty that grows with the distance of |L| from 0 dB (continuous in the parameters)
+            g += [
+                np.max(_signed("phase_margin_deg", phi, spec) - near),
+                np.max(_signed("delay_margin_samples", dm, spec) - near),
+                -db[above].max() / 3.0,  # some |L| >= 1 at or above the crossover bound
+                _signed("max_sensitivity_db", 20 * np.log10(np.abs(S).max()), spec),
+                _signed("max_complementary_db", 20 * np.log10(np.abs(L * S).max()), spec),
+            ]
+        if with_poles:
+            gd = self.models[0]
+            gjj = control.ss(gd.A, gd.B[:, [joint]], gd.C[[joint], :], gd.D[[joint]][:, [joint]], gd.dt)
+            g += self._pole_goals(gjj, [sig.zpk2ss(zd, pd, kd)], True)
+        return np.asarray(g, dtype=float)
+
+    def _pole_goals(self, gd, ctrls, settle: bool) -> list:
+        spec = self.spec
+        rho, decay, y = _closed_loop(gd, ctrls, self.ts, spec.decay_above_hz,
+                                     self.settle_steps if settle else 0, spec.settling_band, responses=True)
+        g = [(rho - 0.999) * 100.0, _signed("min_decay_rate", decay, spec)]
+        if settle:
+            k = int(round((spec.settling_time_s - SLACK["settling_time_s"]) / self.ts))
+            for j in range(y.shape[1]):
+                a = np.abs(y[:, j])
+                peak = a.max()
+                g.append((a[k:].max() / peak - spec.settling_band) / spec.settling_band if peak > 0 else 1e3)
+        return g
+
+    def mimo_goals(self, shapes) -> np.ndarray:
+        ctrls = [sig.zpk2ss(*self.controller(s, j)) for j, s in enumerate(shapes)]
+        g = []
+        for i, gd in enumerate(self.models):
+            g += self._pole_goals(gd, ctrls, i == 0)
+        return np.asarray(g, dtype=float)
+
+
+def _signed(name: str, value, spec: DesignSpec):
+    """(bound with slack - value) / scale for a lower bound, the opposite for an upper bound:
+    <= 0 when the goal is met with :data:`SLACK`."""
+    limit = float(getattr(spec, name))
+    if DesignSpec.goal(name)[1] == ">=":
+        return (limit + SLACK[name] - value) / SCALE[name]
+    return (value - limit + SLACK[name]) / SCALE[name]
+
+
 def _shortfall(name: str, value: float, spec: DesignSpec) -> float:
     limit = float(getattr(spec, name))
     if DesignSpec.goal(name)[1] == ">=":
@@ -326,9 +397,13 @@ def _instability(rho: float) -> float:
     return 0.0 if rho < 1.0 else 10.0 + 100.0 * (rho - 1.0)
 
 
+
+
 def _score(v) -> float:
     a = np.asarray(v, dtype=float)
-    return float(a.max() + 0.1 * a.sum()) if a.size else 0.0
+    if not a.size:
+        return 0.0
+    return float(a.max() + 0.1 * a.sum())
 
 
 class _Met(Exception):
@@ -352,6 +427,75 @@ def _minimize(fun, x0, max_evaluations: int) -> tuple[np.ndarray, float]:
         return np.asarray(r.x), float(r.fun)
     except _Met as met:
         return met.x, 0.0
+
+
+def _search(goals, score, x0, nm_evaluations: int, restarts: int) -> np.ndarray:
+    """SLSQP on the signed goals; while not met, Nelder-Mead on the hinge score from the best
+    point and SLSQP again (``restarts`` times). Returns the candidate with the smallest largest
+    goal."""
+    def worst(x):
+        try:
+            v = np.asarray(goals(x), dtype=float)
+        except (ValueError, np.linalg.LinAlgError):
+            return np.inf
+        return float(v.max()) if np.all(np.isfinite(v)) else np.inf
+
+    x, c = _minimax(goals, x0, SLSQP_ITERATIONS)
+    best = min((worst(np.asarray(x0, dtype=float)), 0, np.asarray(x0, dtype=float)), (worst(x), 1, x),
+               key=lambda e: e[0])
+    for k in range(max(0, int(restarts))):
+        if best[0] <= 0.0:
+            break
+        xn, _ = _minimize(score, best[2], nm_evaluations)
+        xs, _ = _minimax(goals, xn, SLSQP_ITERATIONS)
+        best = min(best, (worst(xn), 2 + 2 * k, xn), (worst(xs), 3 + 2 * k, xs), key=lambda e: e[0])
+    return best[2]
+
+
+def _minimax(goals, x0, max_iterations: int) -> tuple[np.ndarray, float]:
+    """min over x of max_i goals(x)_i by SLSQP on the epigraph (x, t): min t, goals(x) <= t.
+
+    Returns the best x seen and its max goal; stops early once max goal <= 0."""
+    best = [np.asarray(x0, dtype=float), np.inf]
+    cache = {}
+
+    def g(x):
+        key = x.tobytes()
+        if key not in cache:
+            try:
+                v = np.asarray(goals(x), dtype=float)
+            except (ValueError, np.linalg.LinAlgError):
+                v = None
+            if v is None or not np.all(np.isfinite(v)):
+                v = np.full(cache_size[0] or 1, 1e3)
+            cache_size[0] = v.size
+            cache.clear()
+            cache[key] = v
+            m = float(v.max())
+            if m < best[1]:
+                best[0], best[1] = np.array(x), m
+            if m <= 0.0:
+                raise _Met(np.array(x))
+        return cache[key]
+
+    cache_size = [0]
+    try:
+        g0 = g(np.asarray(x0, dtype=float))
+    except _Met as met:
+        return met.x, 0.0
+    z0 = np.concatenate([x0, [float(g0.max())]])
+    cons = {"type": "ineq", "fun": lambda z: z[-1] - g(z[:-1])}
+    try:
+        so.minimize(lambda z: z[-1], z0, method="SLSQP", constraints=[cons],
+                    jac=lambda z: np.r_[np.zeros(z.size - 1), 1.0],
+                    options={"maxiter": int(max_iterations), "ftol": 1e-6, "eps": 1e-4})
+    except _Met as met:
+        return met.x, 0.0
+    return best[0], max(0.0, best[1])
+
+
+SLSQP_ITERATIONS = 200
+"""Iteration budget of each SLSQP run (each iteration costs one finite-difference Jacobian)."""
 
 
 def initial_shape(model, resonance_ranges, spec: DesignSpec) -> FeedbackShape:
@@ -387,7 +531,7 @@ class StructuredTuning:
 
 
 def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | None = None, ts: float = 0.004,
-                    *, n_freq: int = 800, joint_evaluations: int = 2500, mimo_evaluations: int = 3000,
+                    *, n_freq: int = 1000, joint_evaluations: int = 2500, mimo_evaluations: int = 3000,
                     restarts: int = 2) -> StructuredTuning:
     """Tune every joint's :class:`FeedbackShape` against ``spec`` (module docstring).
 
@@ -427,14 +571,12 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
             except (ValueError, np.linalg.LinAlgError):
                 return 1e3
 
-        best = (np.inf, x)
-        for _ in range(max(1, int(restarts))):
-            x, c = _minimize(joint_cost, best[1], joint_evaluations)
-            if c < best[0]:
-                best = (c, x)
-            if c == 0.0:
-                break
-        shapes.append(best[1])
+        def goals(xv, j=j):
+            prob.evaluations += 1
+            return prob.joint_goals(FeedbackShape.from_vector(xv), j, True)
+
+        shapes_j = _search(goals, joint_cost, x, joint_evaluations, restarts)
+        shapes.append(shapes_j)
     sizes = [len(x) for x in shapes]
     cuts = np.cumsum([0] + sizes)
 
@@ -453,10 +595,14 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
         except (ValueError, np.linalg.LinAlgError):
             return 1e3
 
-    xall = np.concatenate(shapes)
-    score = full_cost(xall)
-    if score > 0:
-        xall, score = _minimize(full_cost, xall, mimo_evaluations)
+    def all_goals(xv):
+        prob.evaluations += 1
+        sh = split(xv)
+        per_joint = [prob.joint_goals(s_, j, False) for j, s_ in enumerate(sh)]
+        return np.concatenate(per_joint + [prob.mimo_goals(sh)])
+
+    xall = _search(all_goals, full_cost, np.concatenate(shapes), mimo_evaluations, 1)
+    score = max(0.0, float(np.max(all_goals(xall))))
     final = split(xall)
     report = {"joints": [prob.joint_violations(s, j, False)[1] for j, s in enumerate(final)],
               "mimo": prob.mimo_violations(final)[1]}

@@ -26,13 +26,13 @@ def verifications():
 
 
 def test_structured_design_improves_on_the_four_block_design(verifications):
-    # measured (docs/design.md): structured 3 misses, violation 0.37 (|T_y| 0.685 dB, settling
-    # 0.564 s, PM 64.8 deg on joint 1); four-block 9 misses (MIMO decay 0.92 1/s, settling 2.20 s)
+    # measured (docs/design.md): structured every target met (settling 0.468 s, |T_y| 0.45 dB,
+    # slowest MIMO decay 2.1 1/s); four-block 9 misses (MIMO decay 0.92 1/s, settling 2.20 s)
     v, _, _ = verifications
     s, f = v["structured"], v["four-block"]
     assert all(s.mimo_stable) and min(s.min_decay_rate) >= DesignSpec().min_decay_rate
     assert min(min(d) for d in s.disk_margin) >= DesignSpec().disk_margin
-    assert s.violation(DesignSpec()) <= 0.5 < f.violation(DesignSpec())
+    assert s.violation(DesignSpec()) < f.violation(DesignSpec())
     assert len(s.misses) < len(f.misses)
     assert max(s.settling_time_s) < 0.6 < max(f.settling_time_s)
 
@@ -47,8 +47,6 @@ def test_structured_preview_tracking_meets_the_targets(verifications):
         assert all(p < f for p, f in zip(j.tracking.preview, j.tracking.feedback_only, strict=True))
 
 
-@pytest.mark.xfail(strict=True, reason="measured: joint 1 |T_y| 0.685 dB > 0.5, settling 0.564 s > 0.5, "
-                   "PM 64.8 < 65 deg: the search ends at the frontier of the default spec")
 def test_structured_design_meets_every_target_on_the_built_in_arm(verifications):
     v, _, _ = verifications
     assert v["structured"].met, [m.describe() for m in v["structured"].misses]
