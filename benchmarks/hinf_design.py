@@ -1,9 +1,16 @@
-"""Benchmark: wall time of the H-infinity design of both joints (issue 4, target <= 2 s).
+"""Benchmark: wall time of the controller design of both joints.
 
-Feedback (four-block synthesis with verified-gamma bisection, isolation, reduction, Tustin) and
-preview feedforward (model matching, reduction, Tustin) of both joints of the default arm, from
-the Drake model's G_0 and W_Delta (the inputs are computed once, not timed). Prints the wall and
-CPU time of each of 3 runs and their median. Run::
+Two routes on the built-in arm's Drake linearizations (G_0, W_Delta and the seven configuration
+models are computed once, not timed):
+
+- the paper's four-block synthesis with the hand-tuned weights (verified-gamma bisection,
+  isolation, reduction, Tustin) plus the preview feedforward: 3 runs (target <= 2 s);
+- the default of ``elastic-hinf design``: the structured H_fb tuned against the default spec on
+  the seven configurations (:mod:`design.structured_feedback`) plus the same feedforward, then
+  the spec verification: 1 run (target <= 15 s). It prints the candidates evaluated and whether
+  every target is met.
+
+Run::
 
     .venv/bin/python benchmarks/hinf_design.py
 """
@@ -18,6 +25,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from design.pipeline import design_controllers  # noqa: E402
+from design.spec import DesignSpec  # noqa: E402
+from design.structured_feedback import design_structured_controllers  # noqa: E402
+from design.verification import verify_feedback  # noqa: E402
 from diagrams.design_inputs import model_design_inputs  # noqa: E402
 
 
@@ -29,14 +39,24 @@ def main() -> int:
         d = design_controllers(di.G0, di.w_delta, di.resonance_range_hz)
         walls.append(time.perf_counter() - w0)
         cpus.append(time.process_time() - c0)
-        print(f"run {k + 1}: wall {walls[-1]:.2f} s, cpu {cpus[-1]:.2f} s")
+        print(f"four-block run {k + 1}: wall {walls[-1]:.2f} s, cpu {cpus[-1]:.2f} s")
     orders = ", ".join(
         f"joint {i + 1}: H_fb {j.feedback.nstates}, H_ff {j.feedforward.nstates}"
         for i, j in enumerate(d.joints)
     )
     print(
-        f"design of both joints ({orders}): median wall {statistics.median(walls):.2f} s "
+        f"four-block design of both joints ({orders}): median wall {statistics.median(walls):.2f} s "
         f"(target <= 2 s), median cpu {statistics.median(cpus):.2f} s"
+    )
+    spec = DesignSpec()
+    w0, c0 = time.perf_counter(), time.process_time()
+    d, tuning = design_structured_controllers(di.G0, di.w_delta, di.resonance_range_hz, di.models, spec)
+    v = verify_feedback([j.feedback for j in d.joints], di.models, spec)
+    wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+    print(
+        f"tuned (structured) design of both joints with verification: wall {wall:.2f} s (target <= 15 s), "
+        f"cpu {cpu:.2f} s, {tuning.evaluations} candidates evaluated, "
+        f"{'every target met' if v.met else f'{len(v.misses)} target(s) missed'}"
     )
     return 0
 

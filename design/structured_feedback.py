@@ -31,7 +31,7 @@ G~_0j and the others at the centres of the identified resonance ranges.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import control
 import numpy as np
@@ -89,17 +89,29 @@ class FeedbackShape:
                 raise ValueError(f"FeedbackShape.biquads[{r}] must be (frequency_hz, d1, d2), got {b!r}")
             for k, v in enumerate(b):
                 _positive_finite(f"FeedbackShape.biquads[{r}][{k}]", v)
+        flat = np.array(self._flat(), dtype=float)
+        low = flat <= _floors(flat.size)
+        if low.any():
+            raise ValueError(f"FeedbackShape: every damping must exceed DAMPING_FLOOR = {DAMPING_FLOOR} "
+                             f"(biquad zeros: ZERO_DAMPING_FLOOR = {ZERO_DAMPING_FLOOR}), "
+                             f"got {flat[low].tolist()}")
 
     def vector(self) -> np.ndarray:
-        """The natural logarithms of every parameter (the search variables)."""
+        """The search variables: natural logarithms of every frequency and ratio, and of every
+        damping minus :data:`DAMPING_FLOOR`."""
+        v = np.array(self._flat(), dtype=float)
+        return np.log(v - _floors(v.size))
+
+    def _flat(self) -> list:
         head = [self.crossover_hz, self.integral_ratio, self.lead_zero_ratio, self.lead_pole_ratio,
                 self.filter_ratio, self.filter_damping]
-        return np.log(np.array(head + [v for b in self.biquads for v in b], dtype=float))
+        return head + [v for b in self.biquads for v in b]
 
     @classmethod
     def from_vector(cls, x) -> FeedbackShape:
         """Inverse of :meth:`vector`."""
-        v = np.exp(np.asarray(x, dtype=float))
+        x = np.asarray(x, dtype=float)
+        v = np.exp(x) + _floors(x.size)
         if (v.size - _HEAD) % 3 or v.size < _HEAD:
             raise ValueError(f"FeedbackShape vector must have {_HEAD} + 3 r entries, got {v.size}")
         tail = v[_HEAD:].reshape(-1, 3)
@@ -116,6 +128,34 @@ class FeedbackShape:
 
 _HEAD = 6
 """Number of scalar parameters of :class:`FeedbackShape` before the biquads."""
+
+DAMPING_FLOOR = 0.05
+"""Lowest damping of the roll-off and of every biquad's poles. A lighter controller resonance
+makes a peak of |L| narrower than the search grid's spacing (measured: a biquad pole pair at
+1.6 Hz with damping ~0.006 gave |T_y| 5.8 dB that the 1000-point grid did not see)."""
+
+ZERO_DAMPING_FLOOR = 0.005
+"""Lowest damping of every biquad's zeros: a narrow notch makes |L| dip, never peak, and joint 2
+may need one on its second resonance."""
+
+
+NYQUIST_BAND = 0.8
+"""The search grid is dense (:data:`NYQUIST_POINTS` more points) from this fraction of the Nyquist
+frequency up: lead and roll-off poles beyond the Nyquist frequency map next to z = -1 under
+Tustin and make a resonance there narrower than the log grid (measured: disk margin 1.03 on the
+log grid, 0.937 at 121 Hz on a dense one)."""
+
+NYQUIST_POINTS = 400
+
+
+def _floors(size: int) -> np.ndarray:
+    """Lower bound of each entry of the flat parameter list: 0, or the damping floor."""
+    f = np.zeros(size)
+    f[5] = DAMPING_FLOOR
+    for r in range((size - _HEAD) // 3):
+        f[_HEAD + 3 * r + 1] = ZERO_DAMPING_FLOOR
+        f[_HEAD + 3 * r + 2] = DAMPING_FLOOR
+    return f
 
 
 def _positive_finite(name: str, value) -> float:
@@ -263,9 +303,13 @@ class _Problem:
     def __init__(self, sampled_models, spec: DesignSpec, ts: float, n_freq: int):
         self.models = [control.ss(g) for g in sampled_models]
         self.spec, self.ts = spec, ts
-        f = np.logspace(-4, np.log10(0.4999 / ts), n_freq)  # from 1e-4 Hz as loop_margins: the SISO
-        # loop with the other joint open has a |T_y| peak near the slow rigid poles (~1e-3 Hz)
-        self.w = 2 * np.pi * f
+        # from 1e-4 Hz as loop_margins: the SISO loop with the other joint open has a |T_y| peak
+        # near the slow rigid poles (~1e-3 Hz); refined at every lightly damped mode
+        from design.verification import loop_grid
+
+        w_nyq = np.pi / ts
+        near_nyquist = np.linspace(NYQUIST_BAND * w_nyq, 0.9999 * w_nyq, NYQUIST_POINTS)
+        self.w = np.unique(np.concatenate([loop_grid(self.models, ts, n_freq, f_min_hz=1e-4), near_nyquist]))
         self.zgrid = np.exp(1j * self.w * ts)
         from design.lti import freqresp
         self.g = [np.moveaxis(freqresp(g, self.w), 2, 0) for g in self.models]
@@ -429,6 +473,31 @@ def _minimize(fun, x0, max_evaluations: int) -> tuple[np.ndarray, float]:
         return met.x, 0.0
 
 
+START_CROSSOVER_FACTORS = (0.8, 1.0, 1.3)
+START_LEAD_ZERO_RATIOS = (0.1, 0.33)
+START_LEAD_POLE_RATIOS = (3.0, 10.0)
+
+
+def _best_start(goals, shape: FeedbackShape) -> np.ndarray:
+    """The starting point of the least largest goal among ``shape`` with its crossover scaled by
+    :data:`START_CROSSOVER_FACTORS` and its lead ratios from :data:`START_LEAD_ZERO_RATIOS` and
+    :data:`START_LEAD_POLE_RATIOS` (12 evaluations): a second resonance at the crossover makes
+    some of them nearly unstable."""
+    best = (np.inf, shape.vector())
+    for c in START_CROSSOVER_FACTORS:
+        for rz in START_LEAD_ZERO_RATIOS:
+            for rp in START_LEAD_POLE_RATIOS:
+                x = replace(shape, crossover_hz=shape.crossover_hz * c, lead_zero_ratio=rz,
+                            lead_pole_ratio=rp).vector()
+                try:
+                    v = float(np.max(goals(x)))
+                except (ValueError, np.linalg.LinAlgError):
+                    continue
+                if np.isfinite(v) and v < best[0]:
+                    best = (v, x)
+    return best[1]
+
+
 def _search(goals, score, x0, nm_evaluations: int, restarts: int) -> np.ndarray:
     """SLSQP on the signed goals; while not met, Nelder-Mead on the hinge score from the best
     point and SLSQP again (``restarts`` times). Returns the candidate with the smallest largest
@@ -531,8 +600,8 @@ class StructuredTuning:
 
 
 def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | None = None, ts: float = 0.004,
-                    *, n_freq: int = 1000, joint_evaluations: int = 2500, mimo_evaluations: int = 3000,
-                    restarts: int = 2) -> StructuredTuning:
+                    *, n_freq: int = 1000, joint_evaluations: int = 1500, mimo_evaluations: int = 2000,
+                    restarts: int = 1) -> StructuredTuning:
     """Tune every joint's :class:`FeedbackShape` against ``spec`` (module docstring).
 
     Parameters
@@ -575,6 +644,7 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
             prob.evaluations += 1
             return prob.joint_goals(FeedbackShape.from_vector(xv), j, True)
 
+        x = _best_start(goals, initial_shape(joint_models[j], resonance_ranges, spec))
         shapes_j = _search(goals, joint_cost, x, joint_evaluations, restarts)
         shapes.append(shapes_j)
     sizes = [len(x) for x in shapes]

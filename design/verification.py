@@ -134,6 +134,31 @@ def settling_time(y: np.ndarray, ts: float, band: float) -> float:
     return float("inf") if k >= a.size else float(k * ts)
 
 
+def loop_grid(sampled_models, ts: float, n: int = 1500, f_min_hz: float = 1e-3, damping: float = 0.2,
+              points: int = 41, extra_poles=()) -> np.ndarray:
+    """Log grid (rad/s) from ``f_min_hz`` to Nyquist, refined around every lightly damped pole.
+
+    A log grid of ``n`` points has a relative spacing of ~1.5 % at n = 1500 over five decades,
+    wider than the resonance peaks of lightly damped modes (half-width ~ zeta w). Around each pole
+    of the discrete ``sampled_models`` (and ``extra_poles``, s-plane rad/s) with damping below
+    ``damping``, ``points`` more frequencies span w_n (1 +/- max(4 zeta, 0.01)).
+    """
+    w_nyq = np.pi / ts
+    w = [2 * np.pi * np.logspace(np.log10(f_min_hz), np.log10(0.4999 / ts), int(n))]
+    poles = [np.log(np.linalg.eigvals(np.asarray(g.A)).astype(complex)) / ts for g in sampled_models]
+    poles.append(np.asarray(extra_poles, dtype=complex))
+    s = np.concatenate(poles) if poles else np.zeros(0)
+    s = s[(s.imag > 0) & np.isfinite(s)]
+    wn = np.abs(s)
+    zeta = -s.real / np.maximum(wn, 1e-300)
+    for a, z in zip(wn, zeta, strict=True):
+        if z < damping and a < w_nyq:
+            half = max(4 * z, 0.01)
+            w.append(np.linspace(a * (1 - half), min(a * (1 + half), 0.9999 * w_nyq), int(points)))
+    out = np.unique(np.concatenate(w))
+    return out[(out > 0) & (out < w_nyq)]
+
+
 def verify_feedback(feedback, models, spec: DesignSpec | None = None, *, n_grid: int = 20000,
                     horizon_s: float = 3.0) -> Verification:
     """Check discrete per-joint feedback controllers on every configuration's sampled loop.
@@ -164,8 +189,8 @@ def verify_feedback(feedback, models, spec: DesignSpec | None = None, *, n_grid:
         if g.isdtime(strict=True) or g.ninputs != n or g.noutputs != n:
             raise ValueError(f"verify_feedback: model {i} must be continuous {n}x{n}, "
                              f"got {g.noutputs}x{g.ninputs} dt={g.dt}")
-    f = np.logspace(-3, np.log10(0.4999 / ts), 1500)
-    w = 2 * np.pi * f
+    # refined at the plant's lightly damped modes and at the controllers' own poles
+    w = loop_grid([zoh(g, ts) for g in models] + feedback, ts)
     hresp = np.array([freqresp(h, w)[0, 0] for h in feedback])
     hdiag = control.append(*feedback)
     margins, disks, stable, disk, decay = [], [], [], [], []

@@ -70,7 +70,9 @@ MARGIN_FIELDS = ("phase_margin_deg", "crossover_hz", "gain_margin_db", "delay_ma
 
 
 def _margin_row(label: str, margins) -> list:
-    return [label] + [getattr(margins, f) for f in MARGIN_FIELDS]
+    """``margins``: a Margins, or a mapping of the same fields (Verification.worst)."""
+    get = margins.get if isinstance(margins, dict) else lambda f: getattr(margins, f)
+    return [label] + [get(f) for f in MARGIN_FIELDS]
 
 
 def _csv(path, header, rows) -> None:
@@ -186,9 +188,13 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
     d = r.design
     t1_rows = []
     for i, j in enumerate(d.joints):
-        t1_rows.append(_margin_row(f"H_fb joint {i + 1} (ours)", j.margins))
+        t1_rows.append(_margin_row(f"H_fb joint {i + 1} (ours, structured)", j.margins))
+        t1_rows.append(_margin_row(f"H_fb joint {i + 1} (ours, worst over configurations)",
+                                   r.verification.worst(i)))
         t1_rows.append(_margin_row(f"H_fb joint {i + 1} (paper)", PAPER_TABLE_I[i]))
-    t1_rows += [_margin_row(f"H_fb joint {i + 1} (ours, FRF-based W_Delta)", j.margins)
+    t1_rows += [_margin_row(f"H_fb joint {i + 1} (ours, four-block)", j.margins)
+                for i, j in enumerate(r.design_four_block.joints)]
+    t1_rows += [_margin_row(f"H_fb joint {i + 1} (ours, four-block, FRF-based W_Delta)", j.margins)
                 for i, j in enumerate(r.design_frf.joints)]
     t1_rows += [_margin_row(f"PID R joint {i + 1} (ours, on G')", mg) for i, mg in enumerate(r.pid_margins)]
     header = [
@@ -203,14 +209,25 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
     L += [
         "## Section IV-A: H-infinity design (Table I)",
         "",
-        "Discrete controllers on the nominal identified model (ZOH G~_0i with the Tustin H_fb). The "
-        "design's W_Delta bounds the spread of the per-configuration grey-box models; the rows "
-        "'FRF-based W_Delta' are the same weights designed with the Section III-D bound from the "
-        "measured FRFs (shown above), whose noise-inflated high-frequency part degrades the loops "
-        "(docs/design.md). The PID rows are the inversion-based controller's R(z) on the nominal arm "
-        "G' (Section V-A: gains chosen to approach H_fb's robustness and bandwidth).",
+        "Discrete controllers on the nominal identified model (ZOH G~_0i with the Tustin H_fb). "
+        "'structured' is the default of `elastic-hinf design`: a fixed-structure H_fb tuned against "
+        "the default spec on the identified configurations (docs/design.md, 'Structured H_fb'); "
+        "its worst row is the worst value over those configurations. 'four-block' is the paper's "
+        "synthesis with the hand-tuned weights, on the model's W_Delta (the bound of the "
+        "per-configuration grey-box models' spread); the rows 'FRF-based W_Delta' are the same weights "
+        "designed with the Section III-D bound from the measured FRFs (shown above), whose "
+        "noise-inflated high-frequency part degrades the loops. The PID rows are the inversion-based "
+        "controller's R(z) on the nominal arm G' (Section V-A: gains chosen to approach H_fb's "
+        "robustness and bandwidth).",
         "",
     ] + _table(header, t1_rows)
+    v = r.verification
+    L += ["", "Spec verification of the structured H_fb (default spec, seven configurations): "
+          + ("every target met." if v.met else f"{len(v.misses)} target(s) missed:"), ""]
+    L += [f"- {m.describe(r.model.configurations)}" for m in v.misses]
+    L += ["", "MIMO loop: slowest decay above 1 Hz " + ", ".join(f"{x:.3g}" for x in v.min_decay_rate)
+          + " 1/s; step input-disturbance settling " + ", ".join(f"{t:.3g}" for t in v.settling_time_s)
+          + " s.", ""]
     _csv(tabs / "table1_margins.csv", header, t1_rows)
     g_rows = []
     for i, j in enumerate(d.joints):
@@ -487,9 +504,9 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
             + (
                 "every margin target met."
                 if not missed
-                else "missed " + "; ".join(missed) + ". The default weights were tuned on the noise-free "
-                "model; with the second resonance (20-28 Hz) at joint 2's crossover its margins move "
-                "erratically with the weights and the model (docs/design.md)."
+                else "missed " + "; ".join(missed) + ": the structured search ends at the frontier of "
+                "the default spec, whose link-mode decay, |T_y| and settling goals pull against each other "
+                "at a 20 Hz crossover (docs/design.md, 'Structured H_fb')."
             )
         ]
     ld_p = r.load_drop[("preview_hinf", 0.0)].settling_time
@@ -498,8 +515,10 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
     if max(ld_p, ld_p1) > 1.0:
         L += [
             f"- Fig. 9: the load drop settles (5 %) in {ld_p:.2f} s (nominal) and {ld_p1:.2f} s "
-            "(1 kg kept on), not within 1 s: H_fb's integral action, restored by the low-frequency "
-            "weight factor, is slow against a torque step (docs/design.md)."
+            "(1 kg kept on), not within 1 s, although the motor-side step rejection of the nominal "
+            "loop settles in " + ", ".join(f"{t:.2f}" for t in r.verification.settling_time_s) + " s: the "
+            "tip's link mode, the transmission zero of the 2x2 G that a stiff motor loop pins the "
+            "pole to, decays at about 1.25 1/s nominal and 0.57 1/s with 1 kg (docs/design.md)."
         ]
     if max(targets.payload_ratio) > 1.3:
         ratios = " and ".join(f"{x:.1f}x (joint {i + 1})" for i, x in enumerate(targets.payload_ratio))

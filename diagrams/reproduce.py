@@ -4,8 +4,11 @@ Stages (each timed; the report prints the breakdown):
 
 1. identification (Section III): the simulated closed-loop multisine campaign written as data
    files, read back, FRF + variance, grey-box fit per configuration, Delta_G and W_Delta;
-2. design (Section IV-A): H_fb and preview H_ff per joint from the identified G_0 and W_Delta,
-   the controller file; the inversion-based PID R(z) tuned on the nominal model (Section V-A);
+2. design (Section IV-A): H_fb and preview H_ff per joint from the identified G_0 and W_Delta by
+   the route of ``elastic-hinf design`` (structured H_fb tuned against the default spec on the
+   identified configurations, verified), the controller file; the paper's four-block H_fb on the
+   same W_Delta and on the FRF-based one, for Table I; the inversion-based PID R(z) tuned on the
+   nominal model (Section V-A);
 3. experiments (Section IV-B): experiment 1 with and without a 1 kg payload, experiment 2 (load
    drop), the Section V-C output step, both controllers;
 4. Monte Carlo (Section V): Table II over the frequency-domain sets, Figs 11-12 over the
@@ -29,7 +32,11 @@ import numpy as np
 from design.controller_file import from_design, save_controllers
 from design.excitation import ExcitationPlan
 from design.pipeline import design_controllers
+from design.spec import DesignSpec
+from design.structured_feedback import design_structured_controllers
+from design.verification import verify_feedback
 from diagrams.campaign import run_campaign
+from diagrams.design_inputs import configuration_models
 from diagrams.experiments import (
     load_drop_experiment,
     output_step_experiment,
@@ -114,7 +121,9 @@ class RunResults:
     estimate: ArmParameters
     model: object
     design: object
+    design_four_block: object
     design_frf: object
+    verification: object
     pid: object
     pid_margins: list
     tracking: dict
@@ -170,7 +179,15 @@ def run_all(out_dir, settings: ReproduceSettings = ReproduceSettings()) -> RunRe
         # the model's W_Delta, as `elastic-hinf design model.json` uses it; the Section III-D
         # diagnostic bound is designed too, for the report (docs/identification.md)
         w_delta, w_delta_frf = design_bounds(model)
-        design = design_controllers(
+        # the default route of `elastic-hinf design`: the structured H_fb tuned against the default
+        # spec on the identified configurations (rigid model: the one identify held fixed)
+        models = configuration_models(truth, model.configurations, model.configuration_parameters)
+        design, _ = design_structured_controllers(
+            model.G0, w_delta, model.resonance_range_hz, models, DesignSpec(),
+            anticipation=settings.anticipation,
+        )
+        verification = verify_feedback([j.feedback for j in design.joints], models, DesignSpec())
+        design_four_block = design_controllers(
             model.G0, w_delta, model.resonance_range_hz, anticipation=settings.anticipation
         )
         design_frf = design_controllers(
@@ -219,7 +236,9 @@ def run_all(out_dir, settings: ReproduceSettings = ReproduceSettings()) -> RunRe
         estimate,
         model,
         design,
+        design_four_block,
         design_frf,
+        verification,
         pid,
         margins_pid,
         tracking,

@@ -11,6 +11,8 @@ from design.margins import loop_margins
 from design.siso_model import siso_approximation
 from design.spec import DesignSpec
 from design.structured_feedback import (
+    DAMPING_FLOOR,
+    ZERO_DAMPING_FLOOR,
     FeedbackShape,
     _closed_loop,
     _margins_on_grid,
@@ -48,6 +50,12 @@ def test_shape_vector_round_trip_and_validation():
         FeedbackShape(22.0, 0.1, 0.3, 3.0, 5.0, 0.7, biquads=((5.0, 0.2),))
     with pytest.raises(ValueError, match="6 \\+ 3 r"):
         FeedbackShape.from_vector(np.zeros(7))
+    # no controller resonance lighter than DAMPING_FLOOR, whatever the search variables
+    with pytest.raises(ValueError, match="DAMPING_FLOOR"):
+        FeedbackShape(22.0, 0.1, 0.3, 3.0, 5.0, 0.7, biquads=((5.0, 0.2, 0.01),))
+    far = FeedbackShape.from_vector(np.full(12, -40.0))
+    assert min(far.filter_damping, far.biquads[0][2], far.biquads[1][2]) > DAMPING_FLOOR
+    assert min(far.biquads[0][1], far.biquads[1][1]) > ZERO_DAMPING_FLOOR
 
 
 def test_initial_shape_comes_from_the_model(inputs):
@@ -72,7 +80,8 @@ def test_realization_matches_the_tustin_zpk_and_keeps_the_integrator(inputs):
         assert H.A[0, 0] == 1.0 and np.all(H.A[0, 1:] == 0) and np.all(H.A[1:, 0] == 0)
         p = _Problem([gd], DesignSpec(), TS, 200)
         ref = _zpk_response(*p.controller(s, j), p.zgrid)
-        assert_allclose(freqresp(H, p.w)[0, 0], ref, rtol=1e-8)
+        # 1e-7: the grid reaches 0.9999 x Nyquist, where the response is 1e-11 absolute
+        assert_allclose(freqresp(H, p.w)[0, 0], ref, rtol=1e-7)
         # continuous zpk at the warped frequency: Tustin maps response onto response
         z, pc = continuous_zpk(s)
         sw = 2 / TS * 1j * np.tan(p.w * TS / 2)
