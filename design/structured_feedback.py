@@ -92,8 +92,7 @@ class FeedbackShape:
         flat = np.array(self._flat(), dtype=float)
         low = flat <= _floors(flat.size)
         if low.any():
-            raise ValueError(f"FeedbackShape: every damping must exceed DAMPING_FLOOR = {DAMPING_FLOOR} "
-                             f"(biquad zeros: ZERO_DAMPING_FLOOR = {ZERO_DAMPING_FLOOR}), "
+            raise ValueError(f"FeedbackShape: every damping must exceed DAMPING_FLOOR = {DAMPING_FLOOR}, "
                              f"got {flat[low].tolist()}")
 
     def vector(self) -> np.ndarray:
@@ -130,13 +129,11 @@ _HEAD = 6
 """Number of scalar parameters of :class:`FeedbackShape` before the biquads."""
 
 DAMPING_FLOOR = 0.05
-"""Lowest damping of the roll-off and of every biquad's poles. A lighter controller resonance
-makes a peak of |L| narrower than the search grid's spacing (measured: a biquad pole pair at
-1.6 Hz with damping ~0.006 gave |T_y| 5.8 dB that the 1000-point grid did not see)."""
-
-ZERO_DAMPING_FLOOR = 0.005
-"""Lowest damping of every biquad's zeros: a narrow notch makes |L| dip, never peak, and joint 2
-may need one on its second resonance."""
+"""Lowest damping of the roll-off and of every biquad's zeros and poles. A lighter controller
+resonance or notch makes a feature of L narrower than the search grid's spacing (measured: a
+biquad pole pair at 1.6 Hz with damping ~0.006 gave |T_y| 5.8 dB that the 1000-point grid did
+not see; with notch zeros allowed down to 0.005 damping, |T_y| 1.10 dB on a sampled arm whose
+search grid showed <= 0.5 dB)."""
 
 
 NYQUIST_BAND = 0.8
@@ -153,8 +150,7 @@ def _floors(size: int) -> np.ndarray:
     f = np.zeros(size)
     f[5] = DAMPING_FLOOR
     for r in range((size - _HEAD) // 3):
-        f[_HEAD + 3 * r + 1] = ZERO_DAMPING_FLOOR
-        f[_HEAD + 3 * r + 2] = DAMPING_FLOOR
+        f[_HEAD + 3 * r + 1: _HEAD + 3 * r + 3] = DAMPING_FLOOR
     return f
 
 

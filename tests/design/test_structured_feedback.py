@@ -12,7 +12,6 @@ from design.siso_model import siso_approximation
 from design.spec import DesignSpec
 from design.structured_feedback import (
     DAMPING_FLOOR,
-    ZERO_DAMPING_FLOOR,
     FeedbackShape,
     _closed_loop,
     _margins_on_grid,
@@ -54,8 +53,7 @@ def test_shape_vector_round_trip_and_validation():
     with pytest.raises(ValueError, match="DAMPING_FLOOR"):
         FeedbackShape(22.0, 0.1, 0.3, 3.0, 5.0, 0.7, biquads=((5.0, 0.2, 0.01),))
     far = FeedbackShape.from_vector(np.full(12, -40.0))
-    assert min(far.filter_damping, far.biquads[0][2], far.biquads[1][2]) > DAMPING_FLOOR
-    assert min(far.biquads[0][1], far.biquads[1][1]) > ZERO_DAMPING_FLOOR
+    assert min(far.filter_damping, *far.biquads[0][1:], *far.biquads[1][1:]) > DAMPING_FLOOR
 
 
 def test_initial_shape_comes_from_the_model(inputs):

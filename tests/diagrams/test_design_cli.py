@@ -79,14 +79,12 @@ def test_infeasible_sample_time_gets_a_clear_message_and_the_exit_status(model_f
     cfg = tmp_path / "ts20.json"
     cfg.write_text(json.dumps({"sample_time": 0.02}))
     out = tmp_path / "design.json"
-    # the four-block route: on the structured H_fb tuned at Ts = 20 ms the preview H_ff synthesis
-    # finds no stabilizing controller and design exits 2 (docs/design.md, "Structured H_fb")
-    status = main(["design", str(model_file), "--out", str(out), "--config", str(cfg),
-                   "--feedback", "four-block"])
+    status = main(["design", str(model_file), "--out", str(out), "--config", str(cfg)])
     text = capsys.readouterr().out
     assert status == EXIT_TARGETS_MISSED
     assert "target(s) missed" in text and "exit status 3" in text
     assert "crossover_hz" in text or "phase_margin_deg" in text
+    assert out.exists()  # the best controller found is written all the same
 
 
 def test_spec_command_writes_the_default_spec(tmp_path):

@@ -16,6 +16,9 @@ def test_reproduce_quick_writes_every_linked_file(tmp_path):
     assert main(["reproduce", "--out", str(out), "--quick", "--seed", "3", "--quiet"]) == 0
     report = (out / "report.md").read_text()
     assert "Quick run" in report and "--seed 3" in report
+    # the design is the route of `elastic-hinf design`, verified against the spec in the report
+    assert "Spec verification of the structured H_fb (default spec, 3 identified configurations)" in report
+    assert "(ours, structured)" in report and "(ours, four-block)" in report
     links = re.findall(r"\]\(((?:figures|tables)/[^)]+)\)", report)
     assert len(links) >= 15
     for link in links:
