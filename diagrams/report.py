@@ -222,7 +222,8 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
         "",
     ] + _table(header, t1_rows)
     v = r.verification
-    L += ["", "Spec verification of the structured H_fb (default spec, seven configurations): "
+    L += ["", f"Spec verification of the structured H_fb (default spec, {len(v.margins)} identified "
+          "configurations): "
           + ("every target met." if v.met else f"{len(v.misses)} target(s) missed:"), ""]
     L += [f"- {m.describe(r.model.configurations)}" for m in v.misses]
     L += ["", "MIMO loop: slowest decay above 1 Hz " + ", ".join(f"{x:.3g}" for x in v.min_decay_rate)
