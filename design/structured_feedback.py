@@ -494,7 +494,7 @@ def _best_start(goals, shape: FeedbackShape) -> np.ndarray:
     return best[1]
 
 
-def _search(goals, score, x0, nm_evaluations: int, restarts: int) -> np.ndarray:
+def _search(goals, score, x0, nm_evaluations: int, restarts: int, slsqp_iterations: int) -> np.ndarray:
     """SLSQP on the signed goals; while not met, Nelder-Mead on the hinge score from the best
     point and SLSQP again (``restarts`` times). Returns the candidate with the smallest largest
     goal."""
@@ -505,14 +505,14 @@ def _search(goals, score, x0, nm_evaluations: int, restarts: int) -> np.ndarray:
             return np.inf
         return float(v.max()) if np.all(np.isfinite(v)) else np.inf
 
-    x, c = _minimax(goals, x0, SLSQP_ITERATIONS)
+    x, c = _minimax(goals, x0, slsqp_iterations)
     best = min((worst(np.asarray(x0, dtype=float)), 0, np.asarray(x0, dtype=float)), (worst(x), 1, x),
                key=lambda e: e[0])
     for k in range(max(0, int(restarts))):
         if best[0] <= 0.0:
             break
         xn, _ = _minimize(score, best[2], nm_evaluations)
-        xs, _ = _minimax(goals, xn, SLSQP_ITERATIONS)
+        xs, _ = _minimax(goals, xn, slsqp_iterations)
         best = min(best, (worst(xn), 2 + 2 * k, xn), (worst(xs), 3 + 2 * k, xs), key=lambda e: e[0])
     return best[2]
 
@@ -559,8 +559,9 @@ def _minimax(goals, x0, max_iterations: int) -> tuple[np.ndarray, float]:
     return best[0], max(0.0, best[1])
 
 
-SLSQP_ITERATIONS = 200
-"""Iteration budget of each SLSQP run (each iteration costs one finite-difference Jacobian)."""
+SLSQP_ITERATIONS = {"joint": 200, "mimo": 200}
+"""Iteration budget of each SLSQP run of the joint and the MIMO stage (each iteration costs one
+finite-difference Jacobian: 13 evaluations per joint, 25 for two joints together)."""
 
 
 def initial_shape(model, resonance_ranges, spec: DesignSpec) -> FeedbackShape:
@@ -641,7 +642,7 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
             return prob.joint_goals(FeedbackShape.from_vector(xv), j, True)
 
         x = _best_start(goals, initial_shape(joint_models[j], resonance_ranges, spec))
-        shapes_j = _search(goals, joint_cost, x, joint_evaluations, restarts)
+        shapes_j = _search(goals, joint_cost, x, joint_evaluations, restarts, SLSQP_ITERATIONS["joint"])
         shapes.append(shapes_j)
     sizes = [len(x) for x in shapes]
     cuts = np.cumsum([0] + sizes)
@@ -667,7 +668,8 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
         per_joint = [prob.joint_goals(s_, j, False) for j, s_ in enumerate(sh)]
         return np.concatenate(per_joint + [prob.mimo_goals(sh)])
 
-    xall = _search(all_goals, full_cost, np.concatenate(shapes), mimo_evaluations, 1)
+    xall = _search(all_goals, full_cost, np.concatenate(shapes), mimo_evaluations, 1,
+                   SLSQP_ITERATIONS["mimo"])
     score = max(0.0, float(np.max(all_goals(xall))))
     final = split(xall)
     report = {"joints": [prob.joint_violations(s, j, False)[1] for j, s in enumerate(final)],
