@@ -193,28 +193,33 @@ def _point_response(gd: control.StateSpace, i: int, j: int, z: complex) -> compl
     return complex(np.asarray(gd.C)[i] @ x + np.asarray(gd.D)[i, j])
 
 
+def isolated_controller(shape: FeedbackShape, gain: float, slow_pole: float = 0.0):
+    """The continuous H_j(s) = gain R(s)/s as k_I/s + rest(s) (:class:`IsolatedController`), R(s)
+    the zpk of :func:`continuous_zpk` without the integrator. ``slow_pole`` (rad/s, <= 0) is
+    recorded only: the preview plant's H_fb replaces 1/s by 1/(s - slow_pole)."""
+    from design.lti import balanced_ss, ss_from_zpk
+    from design.reduction import IsolatedController
+
+    z, p = continuous_zpk(shape)
+    R = balanced_ss(ss_from_zpk(z, p[1:], gain))  # sections cascade: a companion form is ill-conditioned
+    # R(s)/s = R(0)/s + (R(s) - R(0))/s, the second term realized as (A, A^-1 B, C, 0)
+    a_inv_b = np.linalg.solve(R.A, R.B)
+    r0 = float(np.real(np.asarray(R.D)[0, 0] - (np.asarray(R.C) @ a_inv_b)[0, 0]))
+    return IsolatedController(r0, float(slow_pole), control.ss(R.A, a_inv_b, R.C, np.zeros((1, 1))))
+
+
 def discrete_controller(shape: FeedbackShape, nominal_sampled: control.StateSpace, joint: int,
                         ts: float) -> control.StateSpace:
     """Tustin H_j(z) with its gain set so that |G_jj,d H_j| = 1 at the crossover target.
 
     The realization keeps the exact integrator as state 0 (pole exactly 1, decoupled), as the
-    closed loops and the controller file expect: H = k_I/s + rest(s) before Tustin.
+    closed loops and the controller file expect: H = k_I/s + rest(s) before Tustin. Tustin maps
+    H(s) onto H(z) response for response, so the continuous and discrete gains are equal.
     """
     from design.discretize import discretize_controller
-    from design.reduction import IsolatedController
 
     gain = _loop_gain(shape, nominal_sampled, joint, ts)
-    z, p = continuous_zpk(shape)
-    zc, pc = z, p[1:]  # H(s) = gain_c R(s)/s, R(s) = prod(s - z)/prod(s - pc)
-    from design.lti import balanced_ss, ss_from_zpk
-
-    R = balanced_ss(ss_from_zpk(zc, pc, 1.0))  # sections cascade: a companion form is ill-conditioned
-    kc = gain  # Tustin maps H(s) onto H(z) response for response: the gains are equal
-    # R(s)/s = R(0)/s + (R(s) - R(0))/s, the second term realized as (A, A^-1 B, C, 0)
-    r0 = float(np.real(np.asarray(R.D)[0, 0] - (np.asarray(R.C) @ np.linalg.solve(R.A, R.B))[0, 0]))
-    rest = control.ss(R.A, np.linalg.solve(R.A, R.B), R.C, np.zeros((1, 1)))
-    iso = IsolatedController(kc * r0, 0.0, control.ss(rest.A, rest.B, kc * np.asarray(rest.C), 0.0))
-    return discretize_controller(iso.system(), ts)
+    return discretize_controller(isolated_controller(shape, gain).system(), ts)
 
 
 def _loop_gain(shape: FeedbackShape, nominal_sampled, joint: int, ts: float) -> float:
@@ -696,7 +701,7 @@ def feedback_design(shape: FeedbackShape, model, w_delta, resonance_hz, cfg, ts:
     from design.feedback import FeedbackDesign, discrete_gamma
     from design.lti import balanced_ss, ss_from_zpk
     from design.margins import loop_margins
-    from design.reduction import IsolatedController, Reduction
+    from design.reduction import Reduction
     from design.weights import feedback_weights
 
     Hd = discrete_controller(shape, nominal_sampled, model.joint, ts)
@@ -704,14 +709,12 @@ def feedback_design(shape: FeedbackShape, model, w_delta, resonance_hz, cfg, ts:
     z, p = continuous_zpk(shape)
     w_slow = shape.integral_ratio * 2 * np.pi * shape.crossover_hz / SLOW_POLE_RATIO
     full = balanced_ss(ss_from_zpk(z, np.concatenate([[-w_slow], p[1:]]), gain))
-    R = balanced_ss(ss_from_zpk(z, p[1:], gain))
-    r0 = float(np.real(np.asarray(R.D)[0, 0] - (np.asarray(R.C) @ np.linalg.solve(R.A, R.B))[0, 0]))
-    rest = control.ss(R.A, np.linalg.solve(R.A, R.B), R.C, np.zeros((1, 1)))
-    iso = IsolatedController(r0, -w_slow, rest)
+    iso = isolated_controller(shape, gain, -w_slow)
     W = feedback_weights(cfg, w_delta, resonance_hz)
     Gd = zoh(model.system(0.0), ts)
     return FeedbackDesign(
-        full=full, isolated=iso, reduction=Reduction(rest, 0.0, 0.0, np.zeros(0)), continuous=iso.system(),
+        full=full, isolated=iso, reduction=Reduction(iso.rest, 0.0, 0.0, np.zeros(0)),
+        continuous=iso.system(),
         discrete=Hd, synthesis=None, gamma_discrete=discrete_gamma(Gd, Hd, W), margins=loop_margins(Gd * Hd),
         weights=W, input_scale=1.0,
     )

@@ -20,6 +20,7 @@ from design.structured_feedback import (
     continuous_zpk,
     discrete_controller,
     initial_shape,
+    isolated_controller,
     tune_structured,
 )
 from design.verification import settling_time, verify_feedback
@@ -135,3 +136,15 @@ def test_search_meets_a_relaxed_spec_quickly_and_reports_its_size(inputs):
     assert r.score == 0.0 and r.evaluations <= 500
     assert all(c.A[0, 0] == 1.0 for c in r.controllers)
     assert verify_feedback(r.controllers, inputs.models, relaxed).met
+
+
+def test_isolated_form_is_the_continuous_zpk(inputs):
+    # k_I/s + rest(s) (the form the controller file and the preview plant use) against
+    # gain prod(s - z)/prod(s - p) evaluated directly, and k_I = gain R(0)
+    s = _shape(inputs, 1)
+    iso = isolated_controller(s, 3.7)
+    w = 2 * np.pi * np.logspace(-2, 2, 50)
+    z, p = continuous_zpk(s)
+    ref = 3.7 * np.prod(1j * w[:, None] - z[None], 1) / np.prod(1j * w[:, None] - p[None], 1)
+    assert_allclose(freqresp(iso.system(), w)[0, 0], ref, rtol=1e-9)
+    assert iso.integral_gain == pytest.approx(3.7 * np.real(np.prod(-z) / np.prod(-p[1:])), rel=1e-9)
