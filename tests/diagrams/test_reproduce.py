@@ -17,7 +17,10 @@ def test_reproduce_quick_writes_every_linked_file(tmp_path):
     report = (out / "report.md").read_text()
     assert "Quick run" in report and "--seed 3" in report
     # the design is the route of `elastic-hinf design`, verified against the spec in the report
-    assert "Spec verification of the structured H_fb (default spec, 3 identified configurations)" in report
+    # the built-in arm designed from its own identified model meets the default spec (measured:
+    # also with the full 7-configuration campaign, `reproduce --seed 0`; docs/design.md)
+    assert "Spec verification of the structured H_fb (default spec, 3 identified configurations): " \
+        "every target met." in report
     assert "(ours, structured)" in report and "(ours, four-block)" in report
     links = re.findall(r"\]\(((?:figures|tables)/[^)]+)\)", report)
     assert len(links) >= 15
