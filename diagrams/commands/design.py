@@ -4,6 +4,9 @@ Designs the preview H-infinity controllers (Section IV-A) from an identified mod
 controller file, prints Table I (ours beside the paper's) and the nominal tracking errors, and
 writes them as CSV next to the controller file (``<out stem>_margins.csv``, ``_tracking.csv``).
 
+The controllers run at the model's ``sample_time`` (the rate of the identification data); a
+``--config`` that sets another ``sample_time`` is refused (exit 2).
+
 The feedback is, by default (``--feedback structured``), the fixed-structure H_fb of
 :mod:`design.structured_feedback`, tuned against the spec on every identified configuration
 (its parameters and the number of candidates evaluated are printed and written to
@@ -146,6 +149,28 @@ def rigid_model(model, arm_path=None):
     return assist_arm()
 
 
+def design_config(model, config_path=None) -> DesignConfig:
+    """The weights (``--config`` overrides of the defaults) at the model's sample time.
+
+    The controllers run at the sample time the identification data were taken at
+    (``model.sample_time``, s). A ``--config`` file that sets another ``sample_time`` is refused
+    (``ValueError``): the design would not fit the identified discrete plant.
+    """
+    from dataclasses import replace
+
+    from design.weights import default_config
+
+    if config_path is None:
+        return replace(default_config(model.n), sample_time=model.sample_time)
+    config = DesignConfig.load(config_path, n=model.n)
+    asked = json.loads(Path(config_path).read_text()).get("sample_time")
+    if asked is not None and float(asked) != model.sample_time:
+        raise ValueError(f"--config {config_path}: sample_time {float(asked):g} s differs from the model's "
+                         f"sample time {model.sample_time:g} s (the controllers run at the rate the "
+                         "identification data were taken at)")
+    return replace(config, sample_time=model.sample_time)
+
+
 def run(args) -> int:
     from design.identified_model import IdentifiedModel
     from diagrams.design_inputs import configuration_models
@@ -153,7 +178,7 @@ def run(args) -> int:
     spec = DesignSpec() if args.spec is None else DesignSpec.load(args.spec)
     model = IdentifiedModel.load(args.model)
     rigid = rigid_model(model, args.arm)
-    config = DesignConfig.load(args.config, n=model.n) if args.config else None
+    config = design_config(model, args.config)
     models = configuration_models(rigid, model.configurations, model.configuration_parameters)
     t0 = time.perf_counter()
     tuning = None

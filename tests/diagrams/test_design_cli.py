@@ -73,18 +73,40 @@ def test_design_exit_status_says_whether_the_spec_is_met(model_file, tmp_path, c
 
 
 @pytest.mark.slow
-def test_infeasible_sample_time_gets_a_clear_message_and_the_exit_status(model_file, tmp_path, capsys):
-    # Ts = 20 ms: the Nyquist frequency is 25 Hz, so a 20 Hz crossover with 65 deg of phase margin
-    # and 1.5 samples (30 ms) of delay margin cannot coexist with the ZOH lag (w Ts/2 = 72 deg at 20 Hz)
-    cfg = tmp_path / "ts20.json"
-    cfg.write_text(json.dumps({"sample_time": 0.02}))
+def test_infeasible_sample_time_gets_a_clear_message_and_the_exit_status(tmp_path, capsys):
+    # a model identified at Ts = 20 ms: the Nyquist frequency is 25 Hz, so a 20 Hz crossover with
+    # 65 deg of phase margin and 1.5 samples (30 ms) of delay margin cannot coexist with the ZOH lag
+    # (w Ts/2 = 72 deg at 20 Hz)
+    model = tmp_path / "model_20ms.json"
+    exact_identified_model(ts=0.02).save(model)
     out = tmp_path / "design.json"
-    status = main(["design", str(model_file), "--out", str(out), "--config", str(cfg)])
+    status = main(["design", str(model), "--out", str(out)])
     text = capsys.readouterr().out
     assert status == EXIT_TARGETS_MISSED
     assert "target(s) missed" in text and "exit status 3" in text
     assert "crossover_hz" in text or "phase_margin_deg" in text
     assert out.exists()  # the best controller found is written all the same
+    assert load_controllers(out).sample_time == 0.02
+
+
+def test_issue12_design_runs_at_the_model_sample_time_or_refuses(model_file, tmp_path, capsys):
+    # the controllers run at the rate the identification data were taken at: a --config asking for
+    # another sample time is refused with a message naming both (exit 2), before any design
+    cfg = tmp_path / "ts20.json"
+    cfg.write_text(json.dumps({"sample_time": 0.02}))
+    assert main(["design", str(model_file), "--out", str(tmp_path / "d.json"), "--config", str(cfg)]) == 2
+    err = capsys.readouterr().err
+    assert "sample_time 0.02 s differs from the model's sample time 0.004 s" in err
+    assert not (tmp_path / "d.json").exists()
+    from design.identified_model import IdentifiedModel
+    from diagrams.commands.design import design_config
+
+    model = IdentifiedModel.load(model_file)
+    assert design_config(model).sample_time == model.sample_time == 0.004
+    same = tmp_path / "same.json"
+    same.write_text(json.dumps({"sample_time": 0.004, "all_joints": {"k1": 0.4}}))
+    c = design_config(model, same)
+    assert c.sample_time == 0.004 and all(j.k1 == 0.4 for j in c.joints)
 
 
 def test_spec_command_writes_the_default_spec(tmp_path):
