@@ -26,7 +26,13 @@ joints together with the MIMO goals, and stops at the first candidate that meets
 
 Starting points come from the identified model and the spec only: the crossover at 1.1 times the
 spec's, the lead and roll-off around it, the first biquad at the lowest antiresonance of
-G~_0j and the others at the centres of the identified resonance ranges.
+G~_0j and the others at the centres of the identified resonance ranges; the best of 12 variants
+of crossover and lead ratios starts each joint (:func:`_best_start`).
+
+The search grid (:class:`_Problem`) runs from 1e-4 Hz to Nyquist, refined at every lightly damped
+plant mode and dense near Nyquist, and every controller damping is at least
+:data:`DAMPING_FLOOR`: each of these closed a case where the grid reported a goal met that the
+dense verification (:func:`design.verification.verify_feedback`) then missed (docs/design.md).
 """
 
 from __future__ import annotations
