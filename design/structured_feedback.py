@@ -228,8 +228,10 @@ def discrete_controller(shape: FeedbackShape, nominal_sampled: control.StateSpac
     return discretize_controller(isolated_controller(shape, gain).system(), ts)
 
 
-def _loop_gain(shape: FeedbackShape, nominal_sampled, joint: int, ts: float) -> float:
-    zd, pd, kd = _discrete_zpk(shape, ts)
+def _loop_gain(shape: FeedbackShape, nominal_sampled, joint: int, ts: float, zpk=None) -> float:
+    """1 / |G_jj,d H_j| at the crossover target with H_j's unit-gain Tustin zpk (``zpk`` if the
+    caller has it already)."""
+    zd, pd, kd = _discrete_zpk(shape, ts) if zpk is None else zpk
     z1 = np.exp(1j * 2 * np.pi * shape.crossover_hz * ts)
     h = _zpk_response(zd, pd, kd, np.array([z1]))[0]
     g = _point_response(nominal_sampled, joint, joint, z1)
@@ -326,8 +328,7 @@ class _Problem:
 
     def controller(self, shape: FeedbackShape, joint: int):
         zd, pd, kd = _discrete_zpk(shape, self.ts)
-        kd *= _loop_gain(shape, self.models[0], joint, self.ts)
-        return zd, pd, kd
+        return zd, pd, kd * _loop_gain(shape, self.models[0], joint, self.ts, (zd, pd, kd))
 
     def joint_violations(self, shape: FeedbackShape, joint: int, with_poles: bool) -> tuple[list, dict]:
         spec = self.spec
@@ -703,19 +704,19 @@ def feedback_design(shape: FeedbackShape, model, w_delta, resonance_hz, cfg, ts:
     sampled loop with the paper's weights of ``cfg`` (:func:`design.weights.feedback_weights`),
     for comparison with the synthesized design.
     """
-    from design.discretize import zoh
+    from design.discretize import discretize_controller, zoh
     from design.feedback import FeedbackDesign, discrete_gamma
     from design.lti import balanced_ss, ss_from_zpk
     from design.margins import loop_margins
     from design.reduction import Reduction
     from design.weights import feedback_weights
 
-    Hd = discrete_controller(shape, nominal_sampled, model.joint, ts)
     gain = _loop_gain(shape, nominal_sampled, model.joint, ts)
     z, p = continuous_zpk(shape)
     w_slow = shape.integral_ratio * 2 * np.pi * shape.crossover_hz / SLOW_POLE_RATIO
     full = balanced_ss(ss_from_zpk(z, np.concatenate([[-w_slow], p[1:]]), gain))
     iso = isolated_controller(shape, gain, -w_slow)
+    Hd = discretize_controller(iso.system(), ts)  # as discrete_controller, without a second gain
     W = feedback_weights(cfg, w_delta, resonance_hz)
     Gd = zoh(model.system(0.0), ts)
     return FeedbackDesign(
