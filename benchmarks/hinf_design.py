@@ -8,7 +8,9 @@ models are computed once, not timed):
 - the default of ``elastic-hinf design``: the structured H_fb tuned against the default spec on
   the seven configurations (:mod:`design.structured_feedback`) plus the same feedforward, then
   the spec verification: 1 run (target <= 15 s). It prints the candidates evaluated and whether
-  every target is met.
+  every target is met;
+- the coupled n x n preview H_ff on the same H_fb (:mod:`design.coupled_preview`), and the whole
+  default design (structured H_fb, per-joint and coupled H_ff): target <= 30 s.
 
 Run::
 
@@ -57,6 +59,17 @@ def main() -> int:
         f"tuned (structured) design of both joints with verification: wall {wall:.2f} s (target <= 15 s), "
         f"cpu {cpu:.2f} s, {tuning.evaluations} candidates evaluated, "
         f"{'every target met' if v.met else f'{len(v.misses)} target(s) missed'}"
+    )
+    from design.coupled_preview import design_coupled_feedforward
+
+    w1 = time.perf_counter()
+    c = design_coupled_feedforward(di.G0, d.joints, d.sample_time, d.anticipation_samples)
+    coupled = time.perf_counter() - w1
+    print(
+        f"coupled preview H_ff ({c.full.nstates} -> {c.discrete.nstates} states, gamma "
+        f"{c.synthesis.gamma_verified:.3g}, {c.synthesis.iterations} levels): wall {coupled:.2f} s; "
+        f"whole default design (structured H_fb, both H_ff structures, verification): wall "
+        f"{wall + coupled:.2f} s (target <= 30 s)"
     )
     return 0
 

@@ -1,20 +1,24 @@
-"""The controller file: discrete per-joint H_fb and H_ff as JSON a real-time target can load.
+"""The controller file: the discrete law of Fig. 4 as JSON a real-time target can load.
 
-Format::
+Format (version 2)::
 
-    {"format": "elastic-hinf/controller", "version": 1, "sample_time": 0.004,
+    {"format": "elastic-hinf/controller", "version": 2, "sample_time": 0.004,
      "anticipation_samples": 7,
      "law": "u = H_fb (theta_ref - theta) + H_ff theta_ahead; theta_ref = theta_ahead delayed by
              anticipation_samples",
+     "structure": "decentralized" or "coupled",
      "joints": [{"feedback": {"A": [[...]], "B": [[...]], "C": [[...]], "D": [[...]]},
-                 "feedforward": {"A": ..., "B": ..., "C": ..., "D": ...},
-                 "margins": {...}, "gamma": {...}, "weights": {...}}, ...]}
+                 "feedforward": {"A": ..., "B": ..., "C": ..., "D": ...},   (decentralized only)
+                 "margins": {...}, "gamma": {...}, "weights": {...}}, ...],
+     "feedforward": {"A": ..., "B": ..., "C": ..., "D": ...}}              (coupled only)
 
-Matrices are SISO discrete state space (x[k+1] = A x[k] + B e[k], u[k] = C x[k] + D e[k]), u in
-the compensator's acceleration units (rad/s^2), floats written with ``repr`` precision so loading
-gives back the same systems exactly. :func:`load_controllers` is strict: unknown format or
-version, missing keys, wrong shapes, non-finite entries or an unstable H_ff raise ``ValueError``
-(H_fb may be unstable: only the closed loop must be stable).
+Per joint, matrices are SISO discrete state space (x[k+1] = A x[k] + B e[k], u[k] = C x[k] +
+D e[k]); the coupled H_ff is one n x n system from theta_ahead of every joint (inputs in joint
+order) to u of every joint. u is in the compensator's acceleration units (rad/s^2); floats are
+written with ``repr`` precision so loading gives back the same systems exactly. Version 1 files
+(no ``structure``, per-joint H_ff) still load. :func:`load_controllers` is strict: unknown format
+or version, missing keys, wrong shapes, non-finite entries or an unstable H_ff raise
+``ValueError`` (H_fb may be unstable: only the closed loop must be stable).
 """
 
 from __future__ import annotations
@@ -27,8 +31,11 @@ from pathlib import Path
 import control
 import numpy as np
 
+from design.preview_law import STRUCTURES, PreviewLaw
+
 FORMAT = "elastic-hinf/controller"
-VERSION = 1
+VERSION = 2
+READABLE_VERSIONS = (1, 2)
 LAW = (
     "u = H_fb (theta_ref - theta) + H_ff theta_ahead; theta_ref = theta_ahead delayed by anticipation_samples"
 )
@@ -36,10 +43,11 @@ LAW = (
 
 @dataclass(frozen=True)
 class JointControllers:
-    """One joint's discrete controllers and their figures of merit (JSON-compatible dicts)."""
+    """One joint's discrete controllers and their figures of merit (JSON-compatible dicts);
+    ``feedforward`` is None in a coupled design (the file's n x n H_ff)."""
 
     feedback: control.StateSpace
-    feedforward: control.StateSpace
+    feedforward: control.StateSpace | None
     margins: dict = field(default_factory=dict)
     gamma: dict = field(default_factory=dict)
     weights: dict = field(default_factory=dict)
@@ -47,11 +55,23 @@ class JointControllers:
 
 @dataclass(frozen=True)
 class ControllerFile:
-    """Contents of a controller file."""
+    """Contents of a controller file; ``feedforward`` is the n x n H_ff of a coupled design."""
 
     sample_time: float
     anticipation_samples: int
     joints: tuple
+    feedforward: control.StateSpace | None = None
+
+    @property
+    def structure(self) -> str:
+        return "decentralized" if self.feedforward is None else "coupled"
+
+    @property
+    def law(self) -> PreviewLaw:
+        """The discrete Fig. 4 law the closed loops run."""
+        ff = tuple(j.feedforward for j in self.joints) if self.feedforward is None else self.feedforward
+        fb = tuple(j.feedback for j in self.joints)
+        return PreviewLaw(self.sample_time, self.anticipation_samples, fb, ff)
 
 
 def _ss_to_dict(sys: control.StateSpace) -> dict:
@@ -69,22 +89,25 @@ def _jsonable(d, where: str):
 
 def save_controllers(path, cf: ControllerFile) -> None:
     """Write ``cf`` to ``path`` (JSON, format/version as in the module docstring)."""
+    coupled = cf.feedforward is not None
     doc = {
         "format": FORMAT,
         "version": VERSION,
         "sample_time": float(cf.sample_time),
         "anticipation_samples": int(cf.anticipation_samples),
         "law": LAW,
+        "structure": cf.structure,
         "joints": [
             {
                 "feedback": _ss_to_dict(j.feedback),
-                "feedforward": _ss_to_dict(j.feedforward),
+                **({} if coupled else {"feedforward": _ss_to_dict(j.feedforward)}),
                 "margins": _jsonable(j.margins, f"joint {i} margins"),
                 "gamma": _jsonable(j.gamma, f"joint {i} gamma"),
                 "weights": _jsonable(j.weights, f"joint {i} weights"),
             }
             for i, j in enumerate(cf.joints)
         ],
+        **({"feedforward": _ss_to_dict(cf.feedforward)} if coupled else {}),
     }
     _check_doc(doc, "controllers being saved")
     text = json.dumps(doc, indent=1, allow_nan=False)
@@ -93,17 +116,19 @@ def save_controllers(path, cf: ControllerFile) -> None:
 
 def from_design(design) -> ControllerFile:
     """The file contents of a :class:`design.pipeline.ControllerDesign`."""
+    coupled = design.coupled is not None
     joints = tuple(
         JointControllers(
             feedback=j.feedback,
-            feedforward=j.feedforward,
+            feedforward=None if coupled else j.feedforward,
             margins=j.margins.to_dict(),
             gamma=dict(j.gamma),
             weights=dict(j.weights),
         )
         for j in design.joints
     )
-    return ControllerFile(design.sample_time, design.anticipation_samples, joints)
+    return ControllerFile(design.sample_time, design.anticipation_samples, joints,
+                          design.coupled.discrete if coupled else None)
 
 
 def _matrix(d: dict, key: str, where: str) -> np.ndarray:
@@ -125,17 +150,18 @@ def _matrix(d: dict, key: str, where: str) -> np.ndarray:
     return a
 
 
-def _system(d, where: str, ts: float) -> control.StateSpace:
+def _system(d, where: str, ts: float, size: int = 1) -> control.StateSpace:
     if not isinstance(d, dict):
         raise ValueError(f"{where} must be an object with A, B, C, D")
     unknown = set(d) - {"A", "B", "C", "D"}
     if unknown:
         raise ValueError(f"{where}: unknown keys {sorted(unknown)}")
     A, B, C, D = (_matrix(d, k, where) for k in ("A", "B", "C", "D"))
-    n = A.shape[0]
-    if A.shape != (n, n) or B.shape != (n, 1) or C.shape != (1, n) or D.shape != (1, 1):
+    n, m = A.shape[0], size
+    if A.shape != (n, n) or B.shape != (n, m) or C.shape != (m, n) or D.shape != (m, m):
+        kind = "SISO shapes" if m == 1 else f"{m} x {m} shapes"
         raise ValueError(
-            f"{where}: SISO shapes must be A ({n}, {n}), B ({n}, 1), C (1, {n}), D (1, 1); got "
+            f"{where}: {kind} must be A ({n}, {n}), B ({n}, {m}), C ({m}, {n}), D ({m}, {m}); got "
             f"{A.shape}, {B.shape}, {C.shape}, {D.shape}"
         )
     if n == 0:
@@ -148,9 +174,16 @@ def _check_doc(doc, source: str) -> None:
         raise ValueError(f"{source}: not a JSON object")
     if doc.get("format") != FORMAT:
         raise ValueError(f"{source}: unknown format {doc.get('format')!r}, expected {FORMAT!r}")
-    if doc.get("version") != VERSION:
-        raise ValueError(f"{source}: unsupported version {doc.get('version')!r}, expected {VERSION}")
+    version = doc.get("version")
+    if isinstance(version, bool) or version not in READABLE_VERSIONS:
+        raise ValueError(f"{source}: unsupported version {version!r}, expected one of {READABLE_VERSIONS}")
     required = {"format", "version", "sample_time", "anticipation_samples", "law", "joints"}
+    if version >= 2:
+        required.add("structure")
+        if doc.get("structure") not in STRUCTURES:
+            raise ValueError(f"{source}: structure must be one of {STRUCTURES}, got {doc.get('structure')!r}")
+        if doc["structure"] == "coupled":
+            required.add("feedforward")
     missing = required - set(doc)
     if missing:
         raise ValueError(f"{source}: missing keys {sorted(missing)}")
@@ -176,25 +209,33 @@ def load_controllers(path) -> ControllerFile:
         raise ValueError(f"{path}: not valid JSON ({err})") from err
     _check_doc(doc, str(path))
     ts = float(doc["sample_time"])
+    coupled = doc.get("structure") == "coupled"
     joints = []
     for i, j in enumerate(doc["joints"]):
         where = f"{path}: joints[{i}]"
         if not isinstance(j, dict):
             raise ValueError(f"{where} must be an object")
-        need = {"feedback", "feedforward", "margins", "gamma", "weights"}
+        need = {"feedback", "margins", "gamma", "weights"} | (set() if coupled else {"feedforward"})
         if need - set(j):
             raise ValueError(f"{where}: missing keys {sorted(need - set(j))}")
         if set(j) - need:
             raise ValueError(f"{where}: unknown keys {sorted(set(j) - need)}")
         fb = _system(j["feedback"], f"{where}.feedback", ts)
-        ff = _system(j["feedforward"], f"{where}.feedforward", ts)
-        if ff.nstates and np.abs(np.linalg.eigvals(ff.A)).max() >= 1:
-            raise ValueError(
-                f"{where}.feedforward is unstable (|pole| = {np.abs(np.linalg.eigvals(ff.A)).max():.6g} >= 1)"
-            )
+        ff = None if coupled else _stable(_system(j["feedforward"], f"{where}.feedforward", ts),
+                                          f"{where}.feedforward")
         # H_fb may itself be unstable (an H-infinity controller only needs a stable closed loop)
         for k in ("margins", "gamma", "weights"):
             if not isinstance(j[k], dict):
                 raise ValueError(f"{where}.{k} must be an object")
         joints.append(JointControllers(fb, ff, j["margins"], j["gamma"], j["weights"]))
-    return ControllerFile(ts, int(doc["anticipation_samples"]), tuple(joints))
+    n = len(joints)
+    ff = None
+    if coupled:
+        ff = _stable(_system(doc["feedforward"], f"{path}: feedforward", ts, n), f"{path}: feedforward")
+    return ControllerFile(ts, int(doc["anticipation_samples"]), tuple(joints), ff)
+
+
+def _stable(ff: control.StateSpace, where: str) -> control.StateSpace:
+    if ff.nstates and np.abs(np.linalg.eigvals(ff.A)).max() >= 1:
+        raise ValueError(f"{where} is unstable (|pole| = {np.abs(np.linalg.eigvals(ff.A)).max():.6g} >= 1)")
+    return ff

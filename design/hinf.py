@@ -128,6 +128,7 @@ def synthesize(
     verify_tolerance: float = 0.01,
     names=("W2", "measurement"),
     balance: bool = True,
+    growth: float = 4.0,
 ) -> Synthesis:
     """Suboptimal H-infinity controller with the smallest verified gamma (relative ``tolerance``).
 
@@ -149,6 +150,8 @@ def synthesize(
         Weight / signal names used in error messages for D12 and D21.
     balance : bool
         Re-balance P first (Gramian or diagonal scaling, :func:`design.lti.balanced_ss`).
+    growth : float
+        Factor (> 1) between trial levels until one is feasible (and below a feasible start).
 
     Raises
     ------
@@ -158,6 +161,8 @@ def synthesize(
     if P.isdtime(strict=True):
         raise ValueError("synthesize needs a continuous-time generalized plant")
     check_regularity(P, nmeas, ncon, names)
+    if not growth > 1.0:
+        raise ValueError(f"synthesize: growth must be > 1, got {growth!r}")
     if balance:
         P = balanced_ss(P)
     iters = 0
@@ -171,7 +176,7 @@ def synthesize(
             best = (g, res)
             break
         lo = g
-        g *= 4.0
+        g *= growth
         if g > gamma_max:
             raise ValueError(
                 f"no stabilizing H-infinity controller with gamma <= {gamma_max:g}; "
@@ -179,7 +184,7 @@ def synthesize(
             )
     hi = best[0]
     if lo == 0.0:
-        lo = max(hi / 4.0, 1e-12)
+        lo = max(hi / growth, 1e-12)
         # the start was feasible: look below it
         while True:
             iters += 1
@@ -187,7 +192,7 @@ def synthesize(
             if res is None or res[2] > lo * (1 + verify_tolerance):
                 break
             hi, best = lo, (lo, res)
-            lo /= 4.0
+            lo /= growth
     while hi / lo > 1 + tolerance:
         mid = np.sqrt(hi * lo)
         iters += 1
@@ -262,8 +267,15 @@ def preview_plant(G, H, Dly, W1, W2) -> control.StateSpace:
 
     theta_ref = D theta_ahead, u_tot = H (theta_ref - theta) + u_ff, theta = G u_tot,
     e = theta_ref - theta = S_y (D - G H_ff) theta_ahead once u_ff = H_ff theta_ahead (eq (29)).
+    Every block is n x n (n = 1 for the paper's per-joint design; the coupling-aware design passes
+    the full G and block-diagonal H, D, W1, W2). Inputs are [theta_ahead (n), u_ff (n)], outputs
+    [W1 e (n), W2 u_tot (n), theta_ahead (n)].
     """
     G, H, Dly, W1, W2 = (control.ss(x) for x in (G, H, Dly, W1, W2))
+    m = G.ninputs
+    for name, blk in (("G", G), ("H", H), ("D", Dly), ("W1", W1), ("W2", W2)):
+        if blk.ninputs != m or blk.noutputs != m:
+            raise ValueError(f"preview_plant: {name} must be {m} x {m}, got {blk.noutputs} x {blk.ninputs}")
     if np.any(G.D != 0):
         raise ValueError("preview_plant: G must be strictly proper")
     ng, nh, nd, n1, n2 = G.nstates, H.nstates, Dly.nstates, W1.nstates, W2.nstates
@@ -272,8 +284,9 @@ def preview_plant(G, H, Dly, W1, W2) -> control.StateSpace:
     o1 = od + nd
     o2 = o1 + n1
     n = o2 + n2
+    w_, u_ = slice(0, m), slice(m, 2 * m)
     # e = Ex x + Ew w ; u_tot = Ux x + Uw w + u
-    Ex = np.zeros((1, n))
+    Ex = np.zeros((m, n))
     Ex[:, og:oh] = -G.C
     Ex[:, od:o1] = Dly.C
     Ew = Dly.D.copy()
@@ -281,31 +294,32 @@ def preview_plant(G, H, Dly, W1, W2) -> control.StateSpace:
     Ux[:, oh:od] += H.C
     Uw = H.D @ Ew
     A = np.zeros((n, n))
-    B = np.zeros((n, 2))
+    B = np.zeros((n, 2 * m))
     A[og:oh] += G.B @ Ux
     A[og:oh, og:oh] += G.A
-    B[og:oh, [0]] = G.B @ Uw
-    B[og:oh, [1]] = G.B
+    B[og:oh, w_] = G.B @ Uw
+    B[og:oh, u_] = G.B
     A[oh:od] += H.B @ Ex
     A[oh:od, oh:od] += H.A
-    B[oh:od, [0]] = H.B @ Ew
+    B[oh:od, w_] = H.B @ Ew
     A[od:o1, od:o1] = Dly.A
-    B[od:o1, [0]] = Dly.B
+    B[od:o1, w_] = Dly.B
     A[o1:o2] += W1.B @ Ex
     A[o1:o2, o1:o2] += W1.A
-    B[o1:o2, [0]] = W1.B @ Ew
+    B[o1:o2, w_] = W1.B @ Ew
     A[o2:n] += W2.B @ Ux
     A[o2:n, o2:n] += W2.A
-    B[o2:n, [0]] = W2.B @ Uw
-    B[o2:n, [1]] = W2.B
-    C = np.zeros((3, n))
-    D = np.zeros((3, 2))
-    C[[0]] = W1.D @ Ex
-    C[[0], o1:o2] += W1.C
-    D[0, 0] = (W1.D @ Ew)[0, 0]
-    C[[1]] = W2.D @ Ux
-    C[[1], o2:n] += W2.C
-    D[1, 0] = (W2.D @ Uw)[0, 0]
-    D[1, 1] = W2.D[0, 0]
-    D[2, 0] = 1.0
+    B[o2:n, w_] = W2.B @ Uw
+    B[o2:n, u_] = W2.B
+    C = np.zeros((3 * m, n))
+    D = np.zeros((3 * m, 2 * m))
+    z1, z2, y_ = slice(0, m), slice(m, 2 * m), slice(2 * m, 3 * m)
+    C[z1] = W1.D @ Ex
+    C[z1, o1:o2] += W1.C
+    D[z1, w_] = W1.D @ Ew
+    C[z2] = W2.D @ Ux
+    C[z2, o2:n] += W2.C
+    D[z2, w_] = W2.D @ Uw
+    D[z2, u_] = W2.D
+    D[y_, w_] = np.eye(m)
     return control.ss(A, B, C, D)  # blocks already balanced; re-balancing the whole hurt sb10ad

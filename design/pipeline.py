@@ -19,10 +19,12 @@ import control
 import numpy as np
 
 from design.blas import single_threaded_blas
+from design.coupled_preview import CoupledFeedforwardDesign, design_coupled_feedforward
 from design.discretize import zoh
 from design.feedback import FeedbackDesign, design_feedback
 from design.margins import Margins
 from design.preview import FeedforwardDesign, design_feedforward
+from design.preview_law import STRUCTURES, PreviewLaw
 from design.siso_model import SisoModel, siso_approximation
 from design.tracking import TrackingErrors, tracking_errors
 from design.weights import DesignConfig, JointDesignConfig, default_config
@@ -47,12 +49,29 @@ class JointDesign:
 
 @dataclass(frozen=True)
 class ControllerDesign:
-    """Per-joint preview H-infinity controllers, sample time Ts (s) and anticipation Na."""
+    """Per-joint preview H-infinity controllers, sample time Ts (s) and anticipation Na.
+
+    ``coupled`` holds the n x n preview H_ff of :mod:`design.coupled_preview` when the design's
+    structure is ``"coupled"``; it then replaces the per-joint H_ff in :attr:`law`.
+    """
 
     sample_time: float
     anticipation_samples: int
     joints: tuple
     config: DesignConfig
+    coupled: CoupledFeedforwardDesign | None = None
+
+    @property
+    def structure(self) -> str:
+        """``"decentralized"`` (the paper's per-joint H_ff) or ``"coupled"``."""
+        return "decentralized" if self.coupled is None else "coupled"
+
+    @property
+    def law(self) -> PreviewLaw:
+        """The discrete Fig. 4 law the closed loops run."""
+        ff = tuple(j.feedforward for j in self.joints) if self.coupled is None else self.coupled.discrete
+        fb = tuple(j.feedback for j in self.joints)
+        return PreviewLaw(self.sample_time, self.anticipation_samples, fb, ff)
 
 
 def _resonance_for(resonance_ranges, cfg: JointDesignConfig, joint: int) -> tuple:
@@ -106,7 +125,7 @@ def design_joint(
 
 def design_controllers(
     G0, w_delta, resonance_ranges, config: DesignConfig | None = None, anticipation: int = 7,
-    feedback=None,
+    feedback=None, structure: str = "decentralized",
 ) -> ControllerDesign:
     """Design H_fb and H_ff for every joint of the continuous n x n nominal model ``G0``.
 
@@ -125,6 +144,9 @@ def design_controllers(
     feedback : sequence of callables, optional
         Per joint, a replacement of the four-block feedback synthesis (see :func:`design_joint`),
         e.g. the structured design of :mod:`design.structured_feedback`.
+    structure : {"decentralized", "coupled"}
+        The paper's per-joint H_ff, or one n x n H_ff on the full ``G0``
+        (:mod:`design.coupled_preview`), designed after the per-joint ones.
     """
     G0 = control.ss(G0)
     n = G0.ninputs
@@ -137,6 +159,8 @@ def design_controllers(
         raise ValueError(f"w_delta must be an {n}x{n} nested list")
     if isinstance(anticipation, bool) or not isinstance(anticipation, (int, np.integer)) or anticipation < 0:
         raise ValueError(f"anticipation must be an integer >= 0 samples, got {anticipation!r}")
+    if structure not in STRUCTURES:
+        raise ValueError(f"structure must be one of {STRUCTURES}, got {structure!r}")
     with single_threaded_blas():
         joints = tuple(
             design_joint(
@@ -151,8 +175,11 @@ def design_controllers(
             )
             for i in range(n)
         )
+        coupled = None if structure == "decentralized" else design_coupled_feedforward(
+            G0, joints, config.sample_time, int(anticipation))
     return ControllerDesign(
-        sample_time=config.sample_time, anticipation_samples=int(anticipation), joints=joints, config=config
+        sample_time=config.sample_time, anticipation_samples=int(anticipation), joints=joints, config=config,
+        coupled=coupled,
     )
 
 

@@ -286,6 +286,9 @@ def _closed_loop(gd: control.StateSpace, ctrls, ts: float, decay_above_hz: float
         return rho, decay, None
     Bcl = np.vstack([B, np.zeros((m, B.shape[1]))])
     Ccl = np.hstack([C, np.zeros((C.shape[0], m))])
+    # sample by sample: a blocked recursion (x_{s+i} = A^i x_s + S_i B) agreeing to 3e-15 was
+    # 2-3x faster per candidate but moved the built-in arm's search path from 3977 candidates to
+    # 12028 (the path is rounding-sensitive, docs/design.md)
     X = np.zeros((n + m, nin))
     Y = np.empty((settle_steps, nin))
     for k in range(settle_steps):
@@ -314,7 +317,7 @@ class _Problem:
         self.spec, self.ts = spec, ts
         # from 1e-4 Hz as loop_margins: the SISO loop with the other joint open has a |T_y| peak
         # near the slow rigid poles (~1e-3 Hz); refined at every lightly damped mode
-        from design.verification import loop_grid
+        from design.verification import SETTLING_HORIZON_S, loop_grid
 
         w_nyq = np.pi / ts
         near_nyquist = np.linspace(NYQUIST_BAND * w_nyq, 0.9999 * w_nyq, NYQUIST_POINTS)
@@ -323,7 +326,9 @@ class _Problem:
         from design.lti import freqresp
         self.g = [np.moveaxis(freqresp(g, self.w), 2, 0) for g in self.models]
         self.n = self.models[0].ninputs
-        self.settle_steps = int(round(max(2.0, 4 * spec.settling_time_s) / ts))
+        # as long as the verification's test: a tail beyond a shorter horizon went unseen (a
+        # design settled in the search's 2 s and at 2.34 s in the verification's 3 s)
+        self.settle_steps = int(round(max(SETTLING_HORIZON_S, 4 * spec.settling_time_s) / ts))
         self.evaluations = 0
 
     def controller(self, shape: FeedbackShape, joint: int):
@@ -728,12 +733,15 @@ def feedback_design(shape: FeedbackShape, model, w_delta, resonance_hz, cfg, ts:
 
 
 def design_structured_controllers(G0, w_delta, resonance_ranges, models, spec: DesignSpec | None = None,
-                                  config=None, anticipation: int = 7, **budgets):
+                                  config=None, anticipation: int = 7, structure: str = "decentralized",
+                                  **budgets):
     """Structured H_fb of every joint tuned against ``spec`` on ``models`` (:func:`tune_structured`),
     then the paper's preview H_ff (Fig. 6) on each, as :func:`design.pipeline.design_controllers`.
 
     Returns ``(ControllerDesign, StructuredTuning)``. ``models`` are the continuous n x n models of
-    the identified configurations (nominal first); ``budgets`` go to :func:`tune_structured`.
+    the identified configurations (nominal first); ``structure`` selects the per-joint or the
+    n x n preview H_ff (:func:`design.pipeline.design_controllers`); ``budgets`` go to
+    :func:`tune_structured`.
     """
     from design.blas import single_threaded_blas
     from design.discretize import zoh
@@ -756,5 +764,5 @@ def design_structured_controllers(G0, w_delta, resonance_ranges, models, spec: D
         return fb
 
     design = design_controllers(G0, w_delta, resonance_ranges, config, anticipation,
-                                feedback=[make(j) for j in range(n)])
+                                feedback=[make(j) for j in range(n)], structure=structure)
     return design, tuning

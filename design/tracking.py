@@ -94,3 +94,24 @@ def simulate_error(
     _, e = control.forced_response(E, T=k * ts, U=ahead)
     last = int(round(1 / f_hz / ts))
     return float(np.abs(e[-last:]).max())
+
+
+def coupled_errors(Gd, law, components=EXPERIMENT_1) -> tuple:
+    """Per component (A, f), the steady-state error amplitude of every joint (rad) when every
+    joint's theta_ahead is A sin(2 pi f t) at once, on the n x n sampled plant ``Gd``:
+    |S_y (z^-Na I - G_d H_ff) A 1| (eq (29) sampled) with S_y = (I + G_d H_fb)^-1 and H_fb, H_ff
+    of ``law`` (a :class:`design.preview_law.PreviewLaw`; H_ff diagonal or n x n).
+
+    The per-joint :func:`tracking_errors` use G~_0i alone; these include the coupling of G.
+    """
+    ts, n = law.sample_time, law.n
+    hfb, hff = law.feedback_system(), law.feedforward_system()
+    out = []
+    for a, f in components:
+        w = [2 * np.pi * f]
+        z = np.exp(1j * w[0] * ts)
+        g = freqresp(Gd, w)[:, :, 0]
+        S = np.linalg.inv(np.eye(n) + g @ freqresp(hfb, w)[:, :, 0])
+        e = S @ (z ** (-law.anticipation_samples) * np.eye(n) - g @ freqresp(hff, w)[:, :, 0]) @ np.full(n, a)
+        out.append(tuple(float(v) for v in np.abs(e)))
+    return tuple(out)

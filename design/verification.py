@@ -159,8 +159,13 @@ def loop_grid(sampled_models, ts: float, n: int = 1500, f_min_hz: float = 1e-3, 
     return out[(out > 0) & (out < w_nyq)]
 
 
+SETTLING_HORIZON_S = 3.0
+"""Simulated time of the step-rejection test, s: a settling time is only seen within it (the
+search of :mod:`design.structured_feedback` simulates at least as long)."""
+
+
 def verify_feedback(feedback, models, spec: DesignSpec | None = None, *, n_grid: int = 20000,
-                    horizon_s: float = 3.0) -> Verification:
+                    horizon_s: float = SETTLING_HORIZON_S) -> Verification:
     """Check discrete per-joint feedback controllers on every configuration's sampled loop.
 
     Parameters

@@ -9,9 +9,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from diagrams.experiments import CONTROLLER_LABELS as LABELS  # noqa: E402
 from diagrams.experiments import SETTLING_BAND, TRACKING_PARTS  # noqa: E402
-
-LABELS = {"preview_hinf": "preview H-inf", "inversion_based": "inversion-based (PID)"}
 
 
 def _save(fig, path):

@@ -37,6 +37,13 @@ from diagrams.preview_loop import build_preview_loop
 from systems.arm_parameters import ArmParameters, assist_arm
 from systems.references import LinkMotion, SinusoidSegment, hold
 
+CONTROLLER_LABELS = {
+    "preview_hinf": "preview H-inf",
+    "preview_decentralized": "preview H-inf, per-joint H_ff (paper)",
+    "inversion_based": "inversion-based (PID)",
+}
+"""Names of the controllers in tables and figures (keys as in the results)."""
+
 TRACKING_PARTS = {"low": (1.0, 11.0), "high": (11.5, 14.5)}
 """Time windows (s) of experiment 1's two parts."""
 TRACKING_DURATION = 15.0
@@ -62,14 +69,20 @@ def tracking_motion(q0=(0.0, 0.0)) -> LinkMotion:
 
 
 def controller_kind(controller) -> str:
-    """``"preview_hinf"`` for a design with ``joints``, ``"inversion_based"`` for a PID design."""
-    if hasattr(controller, "joints"):
-        return "preview_hinf"
-    if hasattr(controller, "gains"):
+    """``"inversion_based"`` for a :class:`~diagrams.pid_tuning.PidDesign`, ``"preview_hinf"`` for
+    a preview design, a controller file or a :class:`~design.preview_law.PreviewLaw`."""
+    from design.controller_file import ControllerFile
+    from design.pipeline import ControllerDesign
+    from design.preview_law import PreviewLaw
+    from diagrams.pid_tuning import PidDesign
+
+    if isinstance(controller, PidDesign):
         return "inversion_based"
+    if isinstance(controller, ControllerDesign | ControllerFile | PreviewLaw):
+        return "preview_hinf"
     raise TypeError(
-        f"controller must be a preview design (with 'joints') or a PidDesign (with 'gains'), "
-        f"got {type(controller).__name__}"
+        "controller must be a preview design (ControllerDesign, ControllerFile or PreviewLaw) or a "
+        f"PidDesign, got {type(controller).__name__}"
     )
 
 
@@ -271,3 +284,22 @@ def payload_targets(preview_nominal: TrackingResult, preview_payload: TrackingRe
                    for p, q in zip(preview_payload.metrics["high"], inversion_payload.metrics["high"],
                                    strict=True))
     return PayloadTargets(ratio, versus)
+
+
+COUPLING_TARGETS = (("nominal", 0.0, "low", 2.0), ("nominal", 0.0, "high", 2.0),
+                    ("1 kg payload", 1.0, "low", 1.0), ("1 kg payload", 1.0, "high", 0.7))
+"""(case, payload kg, part, bound) of preview max|e| / inversion-based max|e| per joint with the
+same payload: the coupling-aware design's targets on experiment 1."""
+
+
+def versus_inversion(tracking: dict, controller: str = "preview_hinf") -> list[tuple]:
+    """Rows (case, payload, part, joint, ratio, bound, met) of :data:`COUPLING_TARGETS` from
+    experiment-1 results keyed ``(controller, payload)`` (``tracking[("inversion_based", p)]``
+    the baseline)."""
+    rows = []
+    for case, p, part, bound in COUPLING_TARGETS:
+        ours, base = tracking[(controller, p)].metrics[part], tracking[("inversion_based", p)].metrics[part]
+        for i, (a, b) in enumerate(zip(ours, base, strict=True)):
+            r = a.max_abs_error / b.max_abs_error
+            rows.append((case, p, part, i + 1, r, bound, r <= bound))
+    return rows

@@ -83,25 +83,22 @@ def delay_samples(na: int, n: int, ts: float) -> control.StateSpace:
     return control.ss(A, B, C, np.zeros((n, n)), ts)
 
 
-def _diag(systems, ts):
-    return control.append(*[control.ss(s.A, s.B, s.C, s.D, ts) for s in systems])
-
-
 def preview_error_system(design, G_sd: control.StateSpace) -> control.StateSpace:
-    """E(z) = (I + G H_fb)^-1 (z^-Na I - G H_ff), eq (29): theta_ahead -> e = theta_ref - theta."""
-    ts = design.sample_time
-    n = len(design.joints)
-    H_fb = _diag([j.feedback for j in design.joints], ts)
-    H_ff = _diag([j.feedforward for j in design.joints], ts)
-    S = control.feedback(control.ss([], [], [], np.eye(n), ts), G_sd * H_fb, sign=-1)
-    return S * (delay_samples(design.anticipation_samples, n, ts) - G_sd * H_ff)
+    """E(z) = (I + G H_fb)^-1 (z^-Na I - G H_ff), eq (29): theta_ahead -> e = theta_ref - theta.
+
+    ``design`` is anything with a ``law`` (:class:`design.preview_law.PreviewLaw`); H_ff may be
+    the n x n coupled one."""
+    law = design.law
+    ts, n = law.sample_time, law.n
+    S = control.feedback(control.ss([], [], [], np.eye(n), ts), G_sd * law.feedback_system(), sign=-1)
+    return S * (delay_samples(law.anticipation_samples, n, ts) - G_sd * law.feedforward_system())
 
 
 def predicted_error(design, G_sd: control.StateSpace, theta_ahead_deviation) -> np.ndarray:
     """e[k] predicted by eq (29) for samples of theta_ahead - theta_0 (shape (N, n))."""
     u = np.asarray(theta_ahead_deviation, dtype=float)
     E = preview_error_system(design, G_sd)
-    resp = control.forced_response(E, T=np.arange(u.shape[0]) * design.sample_time, U=u.T)
+    resp = control.forced_response(E, T=np.arange(u.shape[0]) * design.law.sample_time, U=u.T)
     return np.atleast_2d(resp.outputs).T
 
 
@@ -111,10 +108,9 @@ def input_disturbance_residual(design, G_sd: control.StateSpace, horizon: float 
     Integral action in H_fb drives it to ~0; a value near 1 means a constant torque disturbance
     (experiment 2's load drop) leaves a permanent motor error.
     """
-    ts = design.sample_time
-    n = len(design.joints)
-    H_fb = _diag([j.feedback for j in design.joints], ts)
-    SG = control.feedback(G_sd, H_fb, sign=-1)  # u-disturbance -> theta
+    law = design.law
+    ts, n = law.sample_time, law.n
+    SG = control.feedback(G_sd, law.feedback_system(), sign=-1)  # u-disturbance -> theta
     T = np.arange(int(round(horizon / ts)) + 1) * ts
     out = np.zeros(n)
     for i in range(n):

@@ -26,7 +26,6 @@ from diagrams.experiments import (
     run_output_step,
     run_tracking,
 )
-from diagrams.sensitivity_comparison import PortableDesign
 from systems.arm_parameters import ArmParameters
 
 METHODS = ("inversion_based", "preview_hinf")
@@ -139,15 +138,15 @@ class TimeDomainStudy:
     def __init__(self, design, pid, nominal: ArmParameters, decimate: int = 5):
         if int(decimate) < 1:
             raise ValueError(f"decimate must be >= 1, got {decimate}")
-        # arrays, not control.StateSpace: the study is sent to worker processes
-        self.design = PortableDesign.of(design)
+        # the PreviewLaw, which pickles (control.StateSpace does not): the study goes to workers
+        self.design = design.law
         self.pid, self.nominal, self.decimate = pid, nominal, int(decimate)
         self.token = uuid.uuid4().hex
 
     def loops(self) -> dict:
         """The four closed loops, built once per process."""
         if self.token not in _LOOPS:
-            ctl = {"inversion_based": self.pid, "preview_hinf": self.design.restore()}
+            ctl = {"inversion_based": self.pid, "preview_hinf": self.design}
             _LOOPS[self.token] = {
                 m: (build_tracking_loop(ctl[m], self.nominal, self.nominal),
                     build_output_step_loop(ctl[m], self.nominal, self.nominal))

@@ -12,8 +12,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from diagrams.experiments import CONTROLLER_LABELS as LABELS  # noqa: E402
+
 COLOURS = {"preview_hinf": "tab:blue", "inversion_based": "tab:green"}
-LABELS = {"preview_hinf": "preview H-inf", "inversion_based": "inversion-based (PID)"}
 
 
 def _save(fig, path):

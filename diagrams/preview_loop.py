@@ -47,8 +47,8 @@ def build_preview_loop(
     Parameters
     ----------
     design
-        Controller design: ``sample_time``, ``anticipation_samples`` and ``joints[i].feedback`` /
-        ``.feedforward`` (a ``ControllerDesign`` or a loaded controller file).
+        A ``ControllerDesign`` or a loaded controller file: its ``law``
+        (:class:`design.preview_law.PreviewLaw`) is what the loop runs.
     motion : LinkMotion
         Desired link motion q_d; theta_d follows from eq (1) with ``estimate``.
     plant_params : ArmParameters
@@ -66,10 +66,9 @@ def build_preview_loop(
             f"motion ({motion.n}), plant_params ({plant_params.n}) and estimate ({estimate.n}) "
             "must have the same number of joints"
         )
-    na = getattr(design, "anticipation_samples", None)
-    if not isinstance(na, int) or na < 0:
-        raise ValueError(f"design.anticipation_samples must be an integer >= 0, got {na!r}")
-    controller = PreviewHinfController.from_design(design)
+    law = design.law
+    na = law.anticipation_samples
+    controller = PreviewHinfController.from_law(law)
     if controller.n != plant_params.n:
         raise ValueError(f"design has {controller.n} joints, plant_params has {plant_params.n}")
     ts = controller.sample_time

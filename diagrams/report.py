@@ -26,7 +26,8 @@ from diagrams.experiment_plots import (  # noqa: E402
     plot_output_step,
     plot_tracking_errors,
 )
-from diagrams.experiments import build_tracking_loop, payload_targets  # noqa: E402
+from diagrams.experiments import CONTROLLER_LABELS as LABEL  # noqa: E402
+from diagrams.experiments import build_tracking_loop, payload_targets, versus_inversion  # noqa: E402
 from diagrams.graphviz import write_diagram_graphviz  # noqa: E402
 from diagrams.identification_plots import fig2_data, fig2_plot, uncertainty_data, uncertainty_plot  # noqa: E402
 from diagrams.model_report import model_response, plot_model_bode, write_resonance_table  # noqa: E402
@@ -39,7 +40,6 @@ PAPER_GAMMA_DISCRETE = (2.25, 2.79)
 """Section IV-B1: gamma after discretization, joints 1 and 2."""
 PAPER_ORDERS = {"feedback": (12, 8), "feedforward": (30, 12)}
 """Section IV-B1: synthesis order -> reduced order of H_fb and H_ff."""
-LABEL = {"preview_hinf": "preview H-inf", "inversion_based": "inversion-based (PID)"}
 
 
 def _fmt(x, digits=3):
@@ -262,6 +262,11 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
         "",
     ] + _table(header, g_rows)
     _csv(tabs / "design_orders_gamma.csv", header, g_rows)
+    if d.coupled is not None:
+        L += [f"Coupled H_ff (one {len(d.joints)} x {len(d.joints)} system on the full G_0, "
+              f"docs/design.md 'Coupled preview H_ff'): synthesis order {d.coupled.full.nstates}, "
+              f"reduced to {d.coupled.discrete.nstates} (the per-joint orders' sum), gamma "
+              f"{d.coupled.synthesis.gamma_verified:.3g}.", ""]
     tr_rows = []
     for i, j in enumerate(d.joints):
         for k, comp in enumerate(j.tracking.components):
@@ -324,6 +329,19 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
     L += _table(header, ex_rows)
     _csv(tabs / "experiment1_metrics.csv", header, ex_rows)
     L += [f"Targets: {targets.summary()}", ""]
+    vs_rows = [[LABEL[c], *row[:5], f"<= {row[5]:g}", "yes" if row[6] else "NO"]
+               for c in ("preview_hinf", "preview_decentralized") if (c, 0.0) in tr
+               for row in versus_inversion(tr, c)]
+    header = ["controller", "case", "payload (kg)", "part", "joint", "max |e| / inversion-based", "target",
+              "met"]
+    L += [
+        f"Preview against the inversion-based loop with the same payload (design structure "
+        f"`{r.design.structure}`; the paper reports similar low-frequency errors and smaller "
+        "high-frequency ones, Figs 8 and 11):",
+        "",
+    ]
+    L += _table(header, vs_rows)
+    _csv(tabs / "experiment1_versus_inversion.csv", header, vs_rows)
     ld = r.load_drop
     plot_load_drop([ld[k] for k in ld], figs / "fig9_load_drop.png")
     plt.close("all")
@@ -567,7 +585,8 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
     ]
     (out / "settings.json").write_text(
         json.dumps(
-            {"quick": s.quick, "seed": s.seed, "anticipation": s.anticipation, "stages_s": r.timer.stages},
+            {"quick": s.quick, "seed": s.seed, "anticipation": s.anticipation, "structure": s.structure,
+             "stages_s": r.timer.stages},
             indent=2,
         )
     )

@@ -24,7 +24,7 @@ from __future__ import annotations
 import time
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -66,6 +66,9 @@ class ReproduceSettings:
         Progress bars (default: only on a terminal).
     anticipation : int
         Na, samples (the paper's 7).
+    structure : {"coupled", "decentralized"}
+        The preview H_ff of the design (``elastic-hinf design --structure``). With ``"coupled"``
+        experiment 1 also runs the paper's per-joint H_ff on the same H_fb, for comparison.
     """
 
     quick: bool = False
@@ -73,6 +76,7 @@ class ReproduceSettings:
     max_workers: int | None = None
     progress: bool | None = None
     anticipation: int = 7
+    structure: str = "coupled"
 
     @property
     def configurations(self) -> np.ndarray:
@@ -184,7 +188,7 @@ def run_all(out_dir, settings: ReproduceSettings = ReproduceSettings()) -> RunRe
         models = configuration_models(truth, model.configurations, model.configuration_parameters)
         design, _ = design_structured_controllers(
             model.G0, w_delta, model.resonance_range_hz, models, DesignSpec(),
-            anticipation=settings.anticipation,
+            anticipation=settings.anticipation, structure=settings.structure,
         )
         verification = verify_feedback([j.feedback for j in design.joints], models, DesignSpec())
         design_four_block = design_controllers(
@@ -197,9 +201,13 @@ def run_all(out_dir, settings: ReproduceSettings = ReproduceSettings()) -> RunRe
         pid = tune_pid(estimate, design.sample_time)
         margins_pid = pid_margins(pid, estimate)
     with timer.stage("experiments"):
+        # the paper's per-joint H_ff on the same H_fb, beside the coupled one
+        compared = (("preview_hinf", design), ("inversion_based", pid))
+        if design.coupled is not None:
+            compared += (("preview_decentralized", replace(design, coupled=None)),)
         tracking = {
             (c, p): tracking_experiment(ctl, payload=p, plant_params=truth, estimate=estimate)
-            for c, ctl in (("preview_hinf", design), ("inversion_based", pid))
+            for c, ctl in compared
             for p in (0.0, 1.0)
         }
         load_drop = {

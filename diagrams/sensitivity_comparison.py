@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
+from design.preview_law import block_diagonal
 from diagrams.compensated_arm import linearize_compensated_arm
 from diagrams.pid_tuning import torque_to_motor_angle
 from systems.arm_parameters import ArmParameters
@@ -55,56 +56,9 @@ def mimo_response(sys_d: control.StateSpace, omega) -> np.ndarray:
     return np.moveaxis(np.asarray(sys_d(z)).reshape(sys_d.noutputs, sys_d.ninputs, -1), -1, 0)
 
 
-@dataclass(frozen=True)
-class PortableJoint:
-    """One joint's discrete controllers as (A, B, C, D) arrays: picklable, unlike control.StateSpace."""
-
-    feedback: tuple
-    feedforward: tuple
-
-
-@dataclass(frozen=True)
-class PortableDesign:
-    """The closed-loop interface of a ControllerDesign (Ts, Na, per-joint H_fb and H_ff) in arrays.
-
-    python-control 0.10's StateSpace objects do not pickle (they hold a lambda), so campaigns send
-    this to worker processes; :meth:`restore` gives back an object with the ControllerDesign
-    interface (``sample_time``, ``anticipation_samples``, ``joints[i].feedback / .feedforward``).
-    """
-
-    sample_time: float
-    anticipation_samples: int
-    joints: tuple
-
-    @classmethod
-    def of(cls, design) -> PortableDesign:
-        if isinstance(design, PortableDesign):
-            return design
-
-        def arrays(sys):
-            sys = control.ss(sys)
-            return tuple(np.array(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
-
-        return cls(float(design.sample_time), int(design.anticipation_samples),
-                   tuple(PortableJoint(arrays(j.feedback), arrays(j.feedforward)) for j in design.joints))
-
-    def restore(self):
-        from types import SimpleNamespace
-
-        ts = self.sample_time
-        joints = tuple(SimpleNamespace(feedback=control.ss(*j.feedback, ts),
-                                       feedforward=control.ss(*j.feedforward, ts)) for j in self.joints)
-        return SimpleNamespace(sample_time=ts, anticipation_samples=self.anticipation_samples, joints=joints)
-
-
-def block_diagonal(siso: list) -> control.StateSpace:
-    """diag(H_1, ..., H_n) of discrete SISO state-space systems with a common dt."""
-    return control.append(*[control.ss(h) for h in siso])
-
-
 def pid_system(pid, sample_time: float) -> control.StateSpace:
     """diag(R_1(z), ..., R_n(z)) of the inversion-based controller's PID gains."""
-    return block_diagonal([control.ss(*g.discrete(sample_time), sample_time) for g in pid.gains])
+    return block_diagonal([control.ss(*g.discrete(sample_time), sample_time) for g in pid.gains], sample_time)
 
 
 def _stable(open_loop: control.StateSpace) -> bool:
@@ -181,19 +135,19 @@ class SensitivityStudy:
     """
 
     def __init__(self, design, pid, nominal: ArmParameters, q0=(0.0, 0.0), omega=None):
-        self._args = (PortableDesign.of(design), pid, nominal, tuple(np.asarray(q0, dtype=float)),
+        law = design.law  # PreviewLaw pickles (StateSpace does not), for the worker processes
+        self._args = (law, pid, nominal, tuple(np.asarray(q0, dtype=float)),
                       None if omega is None else np.asarray(omega, dtype=float))
-        design = self._args[0].restore()
-        ts = float(design.sample_time)
+        ts = float(law.sample_time)
         if abs(pid.sample_time - ts) > 1e-15:
             raise ValueError(f"PID sample time {pid.sample_time} s differs from the design's {ts} s")
         self.sample_time = ts
         self.nominal = nominal
         self.q0 = np.asarray(q0, dtype=float)
-        self.anticipation = int(design.anticipation_samples)
+        self.anticipation = int(law.anticipation_samples)
         self.omega = comparison_grid(ts) if omega is None else np.asarray(omega, dtype=float)
-        self.H_fb = block_diagonal([j.feedback for j in design.joints])
-        self.H_ff = block_diagonal([j.feedforward for j in design.joints])
+        self.H_fb = law.feedback_system()
+        self.H_ff = law.feedforward_system()
         self.R = pid_system(pid, ts)
         self._hfb = mimo_response(self.H_fb, self.omega)
         self._hff = mimo_response(self.H_ff, self.omega)

@@ -16,12 +16,8 @@ import numpy as np
 import scipy.linalg
 
 
-def siso_matrices(name: str, system):
-    """(A, B, C, D) as float arrays of a SISO discrete system; raises naming ``name``.
-
-    ``system`` is a ``control.StateSpace`` (or anything with A, B, C, D attributes) or a
-    ``(A, B, C, D)`` tuple / dict with those keys.
-    """
+def _parse(name: str, system):
+    """(A, B, C, D) as 2-D float arrays from a state-space system, a tuple or a dict."""
     if isinstance(system, dict):
         try:
             mats = [system[k] for k in "ABCD"]
@@ -36,6 +32,22 @@ def siso_matrices(name: str, system):
             f"{name} must be a state-space system or an (A, B, C, D) tuple, got {type(system).__name__}"
         )
     A, B, C, D = (np.atleast_2d(np.asarray(m, dtype=float)) for m in mats)
+    return A, B, C, D
+
+
+def _check_finite(name: str, mats) -> None:
+    for label, m in zip("ABCD", mats, strict=True):
+        if not np.all(np.isfinite(m)):
+            raise ValueError(f"{name}.{label} has non-finite entries")
+
+
+def siso_matrices(name: str, system):
+    """(A, B, C, D) as float arrays of a SISO discrete system; raises naming ``name``.
+
+    ``system`` is a ``control.StateSpace`` (or anything with A, B, C, D attributes) or a
+    ``(A, B, C, D)`` tuple / dict with those keys.
+    """
+    A, B, C, D = _parse(name, system)
     nx = A.shape[0] if A.size else 0
     if A.size == 0:
         A, B, C = np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0))
@@ -44,9 +56,25 @@ def siso_matrices(name: str, system):
             f"{name} must be SISO with A {nx}x{nx}, B {nx}x1, C 1x{nx}, D 1x1; got A {A.shape}, "
             f"B {B.shape}, C {C.shape}, D {D.shape}"
         )
-    for label, m in zip("ABCD", (A, B, C, D), strict=True):
-        if not np.all(np.isfinite(m)):
-            raise ValueError(f"{name}.{label} has non-finite entries")
+    _check_finite(name, (A, B, C, D))
+    return A, B, C, D
+
+
+def mimo_matrices(name: str, system, n: int):
+    """(A, B, C, D) as float arrays of an n-input, n-output discrete system; raises naming ``name``.
+
+    Accepts the same forms as :func:`siso_matrices`.
+    """
+    A, B, C, D = _parse(name, system)
+    nx = A.shape[0] if A.size else 0
+    if A.size == 0:
+        A, B, C = np.zeros((0, 0)), np.zeros((0, n)), np.zeros((n, 0))
+    if A.shape != (nx, nx) or B.shape != (nx, n) or C.shape != (n, nx) or D.shape != (n, n):
+        raise ValueError(
+            f"{name} must be {n} x {n} with A {nx}x{nx}, B {nx}x{n}, C {n}x{nx}, D {n}x{n}; got A "
+            f"{A.shape}, B {B.shape}, C {C.shape}, D {D.shape}"
+        )
+    _check_finite(name, (A, B, C, D))
     return A, B, C, D
 
 

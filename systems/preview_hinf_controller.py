@@ -36,9 +36,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import scipy.linalg
 from pydrake.systems.framework import LeafSystem
 
-from systems.discrete_lti import check_sample_time, siso_matrices, stack_siso
+from systems.discrete_lti import balance, check_sample_time, mimo_matrices, siso_matrices, stack_siso
 
 
 class PreviewHinfController(LeafSystem):
@@ -49,8 +50,10 @@ class PreviewHinfController(LeafSystem):
     feedback : sequence
         H_fb,i per joint: discrete SISO systems (``control.StateSpace`` with dt = Ts, or
         (A, B, C, D) tuples), input rad, output rad/s^2.
-    feedforward : sequence
-        H_ff,i per joint, same form.
+    feedforward : sequence or system
+        H_ff,i per joint, same form (the paper's decentralized design), or one n x n discrete
+        system H_ff from theta_ahead of every joint to u of every joint (the coupling-aware
+        design).
     sample_time : float
         Ts, s (> 0).
 
@@ -68,26 +71,39 @@ class PreviewHinfController(LeafSystem):
             raise TypeError(f"sample_time must be a number, got {sample_time!r}") from err
         if not math.isfinite(ts) or ts <= 0.0:
             raise ValueError(f"sample_time must be finite and > 0 s, got {sample_time!r}")
-        feedback, feedforward = list(feedback), list(feedforward)
+        feedback = list(feedback)
         n = len(feedback)
-        if n < 1 or len(feedforward) != n:
+        coupled = all(hasattr(feedforward, k) for k in "ABCD") or isinstance(feedforward, dict)
+        if not coupled:
+            feedforward = list(feedforward)
+        if n < 1 or (not coupled and len(feedforward) != n):
             raise ValueError(
                 f"feedback and feedforward need one system per joint; got {n} and {len(feedforward)}"
             )
         blocks = []
-        for kind, systems in (("feedback", feedback), ("feedforward", feedforward)):
+        for kind, systems in (("feedback", feedback), ("feedforward", [] if coupled else feedforward)):
             for i, sys in enumerate(systems):
                 name = f"{kind}[{i}]"
                 check_sample_time(name, sys, ts)
                 blocks.append(siso_matrices(name, sys))
         A, B, C, D = stack_siso(blocks)
+        orders = [b[0].shape[0] for b in blocks]
+        if coupled:  # the n x n H_ff reads theta_ahead (inputs n..2n-1) and writes outputs n..2n-1
+            check_sample_time("feedforward", feedforward, ts)
+            a, b, c, d = mimo_matrices("feedforward", feedforward, n)
+            a, b, c = balance(a, b, c)
+            A = scipy.linalg.block_diag(A, a)
+            B = scipy.linalg.block_diag(B, b)
+            C = scipy.linalg.block_diag(C, c)
+            D = scipy.linalg.block_diag(D, d)
+            orders.append(a.shape[0])
         eye, zero = np.eye(n), np.zeros((n, n))
         # w = [e; theta_ahead] = W [theta_ahead; theta_ref; theta]; u = [I I] y
         W = np.block([[zero, eye, -eye], [eye, zero, zero]])
         S = np.hstack([eye, eye])
         self._n = n
         self._ts = ts
-        self._orders = tuple(b[0].shape[0] for b in blocks)
+        self._orders = tuple(orders)
         self._nx = A.shape[0]
         # constant stacked matrices (not state): x[k+1] = A x + B w, u = C x + D w
         self._A, self._B, self._C, self._D = A, B @ W, S @ C, S @ D @ W
@@ -110,17 +126,13 @@ class PreviewHinfController(LeafSystem):
         output.SetFromVector(self._C @ x + self._D @ self._w(context))
 
     @classmethod
-    def from_design(cls, design) -> PreviewHinfController:
-        """Build from a controller design (a ``ControllerDesign`` or anything with
-        ``sample_time`` and ``joints[i].feedback`` / ``joints[i].feedforward``)."""
-        for attr in ("sample_time", "joints"):
-            if not hasattr(design, attr):
-                raise TypeError(f"design must have a '{attr}' attribute, got {type(design).__name__}")
-        return cls(
-            [j.feedback for j in design.joints],
-            [j.feedforward for j in design.joints],
-            design.sample_time,
-        )
+    def from_law(cls, law) -> PreviewHinfController:
+        """Build from a preview law (``design.preview_law.PreviewLaw``: ``sample_time``,
+        ``feedback`` per joint, ``feedforward`` per joint or n x n)."""
+        for attr in ("sample_time", "feedback", "feedforward"):
+            if not hasattr(law, attr):
+                raise TypeError(f"law must have a '{attr}' attribute, got {type(law).__name__}")
+        return cls(law.feedback, law.feedforward, law.sample_time)
 
     @property
     def n(self) -> int:
@@ -134,12 +146,12 @@ class PreviewHinfController(LeafSystem):
 
     @property
     def orders(self) -> tuple[int, ...]:
-        """State dimensions of H_fb,1..n then H_ff,1..n."""
+        """State dimensions of H_fb,1..n then H_ff,1..n (one entry for an n x n H_ff)."""
         return self._orders
 
     def set_controller_state(self, context, x) -> None:
         """Set the stacked controller state in the root ``context`` (order: H_fb,1..n then
-        H_ff,1..n, each block balanced)."""
+        H_ff,1..n or the n x n H_ff, each block balanced)."""
         x = np.asarray(x, dtype=float).ravel()
         if x.size != self._nx or not np.all(np.isfinite(x)):
             raise ValueError(f"x must be {self._nx} finite values, got {x.size}")

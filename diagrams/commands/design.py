@@ -11,7 +11,13 @@ The feedback is, by default (``--feedback structured``), the fixed-structure H_f
 :mod:`design.structured_feedback`, tuned against the spec on every identified configuration
 (its parameters and the number of candidates evaluated are printed and written to
 ``<out stem>_tuning.json``); ``--feedback four-block`` is the paper's four-block synthesis with
-the weights of :mod:`design.weights` (``--config``). The preview H_ff is the paper's in both.
+the weights of :mod:`design.weights` (``--config``).
+
+The preview H_ff is, by default (``--structure coupled``), one n x n H_ff synthesized on the full
+G_0 with its coupling (:mod:`design.coupled_preview`); ``--structure decentralized`` keeps the
+paper's per-joint H_ff (Fig. 6). The nominal tracking errors are printed per joint on G~_0i (the
+per-joint design's own model) and, for both structures, on the full n x n G_0 with every joint
+moving (:func:`design.tracking.coupled_errors`), where the coupling shows.
 
 It then verifies the discrete feedback against the design spec (:mod:`design.spec`, default: the
 paper's Table I, disk margin 1 at every configuration, MIMO poles above 1 Hz decaying at 2 1/s,
@@ -36,6 +42,7 @@ from pathlib import Path
 from design.controller_file import from_design, save_controllers
 from design.margins import PAPER_TABLE_I
 from design.pipeline import design_controllers
+from design.preview_law import STRUCTURES
 from design.spec import DesignSpec
 from design.verification import verify_feedback
 from design.weights import DesignConfig
@@ -64,6 +71,9 @@ def register(sub) -> None:
     p.add_argument("--feedback", choices=FEEDBACK_CHOICES, default="structured",
                    help="H_fb: 'structured' (tuned against the spec on every configuration, default) or "
                         "'four-block' (the paper's synthesis with the --config weights)")
+    p.add_argument("--structure", choices=STRUCTURES, default="coupled",
+                   help="H_ff: 'coupled' (one n x n H_ff on the full G_0, default) or 'decentralized' "
+                        "(the paper's per-joint H_ff)")
     p.add_argument("--arm", type=Path, default=None,
                    help="rigid model as ArmParameters JSON (default: the one identify recorded in the "
                         "model file, else the built-in arm)")
@@ -104,6 +114,29 @@ def _fmt(v) -> str:
     if isinstance(v, float):
         return f"{v:.3g}" if abs(v) < 1e4 else f"{v:.3e}"
     return str(v)
+
+
+def print_coupled_tracking(design, G0) -> None:
+    """Nominal tracking errors on the full G_0 (every joint moving) for both H_ff structures."""
+    from dataclasses import replace
+
+    import control
+
+    from design.discretize import zoh
+    from design.tracking import EXPERIMENT_1, coupled_errors
+
+    Gd = zoh(control.ss(G0), design.sample_time)
+    laws = [("decentralized", replace(design, coupled=None).law)]
+    if design.coupled is not None:
+        laws.insert(0, ("coupled", design.law))
+        c = design.coupled
+        print(f"coupled H_ff: {c.full.nstates} states reduced to {c.discrete.nstates}, "
+              f"gamma {c.synthesis.gamma_verified:.3g}")
+    print("nominal steady-state tracking error amplitude on the full G_0, every joint moving (rad):")
+    for name, law in laws:
+        for (a, f), e in zip(EXPERIMENT_1, coupled_errors(Gd, law), strict=True):
+            print(f"  {name} H_ff: {a} rad at {f} Hz: " + ", ".join(
+                f"joint {i + 1} {x:.3e}" for i, x in enumerate(e)))
 
 
 def print_verification(v, spec: DesignSpec, configurations) -> None:
@@ -186,10 +219,12 @@ def run(args) -> int:
         from design.structured_feedback import design_structured_controllers
 
         design, tuning = design_structured_controllers(
-            model.G0, model.w_delta, model.resonance_range_hz, models, spec, config, args.anticipation)
+            model.G0, model.w_delta, model.resonance_range_hz, models, spec, config, args.anticipation,
+            structure=args.structure)
     else:
         design = design_controllers(
-            model.G0, model.w_delta, model.resonance_range_hz, config, args.anticipation)
+            model.G0, model.w_delta, model.resonance_range_hz, config, args.anticipation,
+            structure=args.structure)
     elapsed = time.perf_counter() - t0
     args.out.parent.mkdir(parents=True, exist_ok=True)
     save_controllers(args.out, from_design(design))
@@ -234,9 +269,10 @@ def run(args) -> int:
             ):
                 w.writerow([i + 1, a, f, pv, fb, zi, design.anticipation_samples, j.feedforward.nstates])
                 print(
-                    f"  joint {i + 1}: {a} rad at {f} Hz: preview {pv:.3e}, feedback alone {fb:.3e}, "
-                    f"ZOH inverse model {zi:.3e}"
+                    f"  joint {i + 1} (per-joint H_ff on G~_0{i + 1}): {a} rad at {f} Hz: preview {pv:.3e}, "
+                    f"feedback alone {fb:.3e}, ZOH inverse model {zi:.3e}"
                 )
+    print_coupled_tracking(design, model.G0)
     print(f"wrote {args.out}, {stem}_margins.csv, {stem}_tracking.csv")
     v = verify_feedback([j.feedback for j in design.joints], models, spec)
     print_verification(v, spec, model.configurations)

@@ -1,8 +1,11 @@
-"""``elastic-hinf reproduce --out DIR [--quick] [--seed S]``: the whole paper on the built-in arm."""
+"""``elastic-hinf reproduce --out DIR [--quick] [--seed S] [--structure coupled|decentralized]``: the
+whole paper on the built-in arm."""
 
 from __future__ import annotations
 
 from pathlib import Path
+
+from design.preview_law import STRUCTURES
 
 
 def register(sub) -> None:
@@ -12,6 +15,9 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of noise, phases and Monte Carlo sets (>= 0)")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.add_argument("--structure", choices=STRUCTURES, default="coupled",
+                   help="preview H_ff: 'coupled' (n x n on the full G_0, default) or 'decentralized' (the "
+                        "paper's per-joint H_ff)")
     p.set_defaults(func=run)
 
 
@@ -23,7 +29,7 @@ def run(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     settings = ReproduceSettings(quick=args.quick, seed=args.seed, max_workers=args.workers,
-                                 progress=False if args.quiet else None)
+                                 progress=False if args.quiet else None, structure=args.structure)
     path = reproduce(args.out, settings)
     print(f"wrote {path}")
     return 0

@@ -1,11 +1,19 @@
-"""The controller file (issue 4): exact round trip, strict loading."""
+"""The controller file (issue 4; version 2 with the coupled H_ff, issue 10): exact round trip,
+strict loading, version-1 files still load."""
 
 import json
 
+import control
 import numpy as np
 import pytest
 
-from design.controller_file import FORMAT, load_controllers, save_controllers
+from design.controller_file import (
+    FORMAT,
+    ControllerFile,
+    JointControllers,
+    load_controllers,
+    save_controllers,
+)
 from design.controller_file import from_design as file_from_design
 from tests.design.hinf_common import default_design
 
@@ -28,7 +36,55 @@ def test_round_trip_is_exact(saved):
             assert b.dt == d.sample_time
         assert lj.margins["phase_margin_deg"] == j.margins.phase_margin_deg
     doc = json.loads(saved.read_text())
-    assert doc["format"] == FORMAT and doc["version"] == 1 and "theta_ahead delayed" in doc["law"]
+    assert doc["format"] == FORMAT and doc["version"] == 2 and "theta_ahead delayed" in doc["law"]
+    assert doc["structure"] == "decentralized" and cf.law.structure == "decentralized"
+
+
+def test_version_1_file_loads_as_before(saved, tmp_path):
+    doc = json.loads(saved.read_text())
+    doc["version"] = 1
+    del doc["structure"]
+    p = tmp_path / "v1.json"
+    p.write_text(json.dumps(doc))
+    old, new = load_controllers(p), load_controllers(saved)
+    pairs = zip(old.law.feedforward + old.law.feedback, new.law.feedforward + new.law.feedback, strict=True)
+    for a, b in pairs:
+        for k in "ABCD":
+            assert np.array_equal(np.asarray(getattr(a, k)), np.asarray(getattr(b, k)))
+
+
+def _coupled_file(ts=0.004):
+    fb = control.ss([[1.0]], [[0.1]], [[2.0]], [[3.0]], ts)
+    ff = control.ss(np.array([[0.5, 0.1], [0.0, -0.2]]), np.array([[1.0, 0.5], [0.0, 1.0]]),
+                    np.array([[1.0, 0.0], [0.3, 1.0]]), np.array([[0.0, 0.2], [0.1, 0.0]]), ts)
+    joints = tuple(JointControllers(fb, None, {"phase_margin_deg": 70.0}, {}, {}) for _ in range(2))
+    return ControllerFile(ts, 7, joints, ff)
+
+
+def test_coupled_round_trip_is_exact(tmp_path):
+    cf = _coupled_file()
+    p = tmp_path / "coupled.json"
+    save_controllers(p, cf)
+    doc = json.loads(p.read_text())
+    assert doc["structure"] == "coupled" and "feedforward" not in doc["joints"][0]
+    back = load_controllers(p)
+    assert back.law.structure == "coupled" and back.feedforward.dt == 0.004
+    for k in "ABCD":
+        assert np.array_equal(np.asarray(getattr(back.feedforward, k)),
+                              np.asarray(getattr(cf.feedforward, k)))
+    doc["feedforward"]["B"] = [[1.0], [0.0]]
+    p.write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match="2 x 2 shapes"):
+        load_controllers(p)
+    doc["feedforward"] = {"A": [[1.5]], "B": [[1.0, 1.0]], "C": [[1.0], [1.0]],
+                         "D": [[0.0, 0.0], [0.0, 0.0]]}
+    p.write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match="feedforward is unstable"):
+        load_controllers(p)
+    del doc["feedforward"]
+    p.write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match="missing keys"):
+        load_controllers(p)
 
 
 def _mutated(saved, tmp_path, fn):
@@ -43,7 +99,8 @@ def _mutated(saved, tmp_path, fn):
     "fn, match",
     [
         (lambda d: d.update(format="other"), "unknown format"),
-        (lambda d: d.update(version=2), "unsupported version"),
+        (lambda d: d.update(version=3), "unsupported version"),
+        (lambda d: d.update(structure="mimo"), "structure must be one of"),
         (lambda d: d["joints"][0]["feedback"].update(B=[[1.0]]), "SISO shapes"),
         (lambda d: d["joints"][0]["feedforward"]["A"][0].__setitem__(0, "nan"), "non-finite or non-numeric"),
         (lambda d: d["joints"][1].pop("feedforward"), "missing keys"),

@@ -6,7 +6,7 @@ interface as issue 4's ControllerDesign); tests that need the real H-infinity de
 test_experiments.py.
 """
 
-import copy
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -47,10 +47,8 @@ def pid(arm):
 @pytest.mark.parametrize("na", [0, 1, 7])
 def test_theta_ref_is_theta_ahead_delayed_by_exactly_na_samples(arm, na):
     des = fixture_design(na=max(na, 1))
-    des.anticipation_samples = na
-    if na == 0:
-        for j in des.joints:
-            j.feedforward = copy.deepcopy(j.feedforward) * 0.0
+    des = replace(des, anticipation_samples=na,
+                  feedforward=tuple(h * 0.0 for h in des.feedforward) if na == 0 else des.feedforward)
     loop = build_preview_loop(des, SMOOTH, arm)
     log = loop.run(0.6)
     ahead, ref = log["theta_ahead"], log["theta_ref"]
@@ -75,8 +73,7 @@ def test_preview_loop_matches_eq29_linear_prediction(arm, design):
     peak = np.max(np.abs(e), axis=0)
     assert np.all(peak > 5e-5)
     assert np.all(np.max(np.abs(e - e_lin), axis=0) < 1e-3 * peak)
-    wrong = copy.copy(design)
-    wrong.anticipation_samples = design.anticipation_samples + 1
+    wrong = replace(design, anticipation_samples=design.anticipation_samples + 1)
     e_wrong = predicted_error(wrong, G, log["theta_ahead"] - th0)
     assert np.all(np.max(np.abs(e - e_wrong), axis=0) > 0.05 * peak)
 
@@ -147,10 +144,8 @@ def test_graphviz_written(tmp_path, arm, design, pid):
 
 
 def test_bad_builder_arguments(arm, design):
-    bad = copy.copy(design)
-    bad.anticipation_samples = -1
     with pytest.raises(ValueError, match="anticipation_samples"):
-        build_preview_loop(bad, SMOOTH, arm)
+        build_preview_loop(replace(design, anticipation_samples=-1), SMOOTH, arm)
     with pytest.raises(ValueError, match="duration"):
         build_preview_loop(design, SMOOTH, arm).run(-1.0)
     with pytest.raises(TypeError, match="gains"):

@@ -26,8 +26,10 @@ def test_design_command_writes_file_and_tables(model_file, tmp_path, capsys):
     assert status == 0
     text = capsys.readouterr().out
     assert "Table I" in text and "paper" in text
+    # the default H_ff is the coupled one; both structures' errors on the full G_0 are printed
+    assert "coupled H_ff: " in text and "decentralized H_ff: 1.0 rad at 0.2 Hz" in text
     cf = load_controllers(out)
-    assert cf.anticipation_samples == 5 and len(cf.joints) == 2
+    assert cf.anticipation_samples == 5 and len(cf.joints) == 2 and cf.law.structure == "coupled"
     assert cf.joints[0].feedback.A[0, 0] == 1.0
     rows = list(csv.DictReader(open(tmp_path / "design_margins.csv")))
     assert [r["source"] for r in rows] == ["ours", "paper", "ours", "paper"]
@@ -54,7 +56,9 @@ def _relaxed_spec(path):
 def test_design_exit_status_says_whether_the_spec_is_met(model_file, tmp_path, capsys):
     out = tmp_path / "design.json"
     relaxed = _relaxed_spec(tmp_path / "relaxed.json")
-    assert main(["design", str(model_file), "--out", str(out), "--spec", str(relaxed)]) == 0
+    # the feedforward structure does not enter the spec: the paper's per-joint H_ff is faster here
+    per_joint = ["--structure", "decentralized"]
+    assert main(["design", str(model_file), "--out", str(out), "--spec", str(relaxed), *per_joint]) == 0
     text = capsys.readouterr().out
     assert "every target met" in text and "candidates evaluated" in text
     tuning = json.loads((tmp_path / "design_tuning.json").read_text())
@@ -63,7 +67,7 @@ def test_design_exit_status_says_whether_the_spec_is_met(model_file, tmp_path, c
     strict = tmp_path / "strict.json"
     strict.write_text(json.dumps({"disk_margin": 1.9}))
     out.unlink()
-    four_block = ["--feedback", "four-block"]  # the exit status, not the search, is under test
+    four_block = ["--feedback", "four-block", *per_joint]  # the exit status, not the search, is under test
     assert main(["design", str(model_file), "--out", str(out), "--spec", str(strict), *four_block]) \
         == EXIT_TARGETS_MISSED
     text = capsys.readouterr().out
@@ -80,7 +84,7 @@ def test_infeasible_sample_time_gets_a_clear_message_and_the_exit_status(tmp_pat
     model = tmp_path / "model_20ms.json"
     exact_identified_model(ts=0.02).save(model)
     out = tmp_path / "design.json"
-    status = main(["design", str(model), "--out", str(out)])
+    status = main(["design", str(model), "--out", str(out), "--structure", "decentralized"])
     text = capsys.readouterr().out
     assert status == EXIT_TARGETS_MISSED
     assert "target(s) missed" in text and "exit status 3" in text

@@ -162,3 +162,4 @@ def test_payload_targets_reported(hinf_design, pid):
     assert all(np.isfinite(t.payload_ratio)) and all(np.isfinite(t.versus_inversion))
     with pytest.raises(ValueError, match="inversion_payload"):
         payload_targets(p0, p1, p1)
+

@@ -1,5 +1,7 @@
-"""``elastic-hinf reproduce --quick`` end to end: every file the report links to exists."""
+"""``elastic-hinf reproduce --quick`` end to end: every file the report links to exists, and the
+coupled preview H_ff's experiment-1 targets (issue 10) on the nonlinear arm."""
 
+import csv
 import json
 import re
 
@@ -10,10 +12,58 @@ from design.identified_model import IdentifiedModel
 from diagrams.cli import main
 
 
-@pytest.mark.slow
-def test_reproduce_quick_writes_every_linked_file(tmp_path):
-    out = tmp_path / "run"
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduce") / "run"
     assert main(["reproduce", "--out", str(out), "--quick", "--seed", "3", "--quiet"]) == 0
+    return out
+
+
+def _versus_inversion(out) -> dict:
+    """{(controller, payload, part): [ratio joint 1, ratio joint 2]} from the report's table."""
+    rows = list(csv.reader(open(out / "tables" / "experiment1_versus_inversion.csv")))
+    table = {}
+    for r in rows[1:]:
+        table.setdefault((r[0], float(r[2]), r[3]), []).append(float(r[5]))
+    return table
+
+
+COUPLED, PER_JOINT = "preview H-inf", "preview H-inf, per-joint H_ff (paper)"
+
+
+@pytest.mark.slow
+def test_coupled_preview_beats_the_inversion_based_loop_at_high_frequency(quick_run):
+    """Nominal arm, designed from the identified model: the coupled preview loop's max |e| on the
+    2 Hz part is below 0.7x the perfect-model inversion-based loop's (measured 0.38 / 0.17), the
+    0.2 Hz part of joint 1 within 2x (1.42), and the paper's per-joint H_ff is worse on both parts
+    and joints (measured 3.76 / 65.3 low, 3.26 / 6.31 high)."""
+    t = _versus_inversion(quick_run)
+    assert max(t[(COUPLED, 0.0, "high")]) <= 0.7, t
+    assert t[(COUPLED, 0.0, "low")][0] <= 2.0, t
+    for part in ("low", "high"):
+        assert all(c < p for c, p in zip(t[(COUPLED, 0.0, part)], t[(PER_JOINT, 0.0, part)], strict=True)), t
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="issue 10's nominal low-part target on joint 2 (<= 2x the "
+                   "inversion-based loop) is missed: 2.97x measured (3.9x on exact models); the coupled H_ff "
+                   "is designed at q = (0, 0) and the 1 rad motion of joint 1 changes the coupling "
+                   "(docs/design.md)")
+def test_coupled_preview_low_part_within_twice_the_inversion_based_loop(quick_run):
+    assert max(_versus_inversion(quick_run)[(COUPLED, 0.0, "low")]) <= 2.0
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="issue 10's payload target (high part <= 0.7x the inversion-"
+                   "based loop with the same 1 kg) is missed: 1.07 / 1.18 measured; the payload's model "
+                   "error reaches e through S_y of the feedback, which no feedforward changes")
+def test_coupled_preview_with_payload_beats_the_inversion_based_loop(quick_run):
+    assert max(_versus_inversion(quick_run)[(COUPLED, 1.0, "high")]) <= 0.7
+
+
+@pytest.mark.slow
+def test_reproduce_quick_writes_every_linked_file(quick_run):
+    out = quick_run
     report = (out / "report.md").read_text()
     assert "Quick run" in report and "--seed 3" in report
     # the design is the route of `elastic-hinf design`, verified against the spec in the report
@@ -34,7 +84,8 @@ def test_reproduce_quick_writes_every_linked_file(tmp_path):
     design = load_controllers(out / "design.json")
     assert design.anticipation_samples == 7
     settings = json.loads((out / "settings.json").read_text())
-    assert settings["quick"] is True and settings["seed"] == 3
+    assert settings["quick"] is True and settings["seed"] == 3 and settings["structure"] == "coupled"
+    assert design.law.structure == "coupled"
     # every Markdown table row has as many cells as its header
     for block in re.findall(r"((?:^\|.*\|\n)+)", report, flags=re.M):
         rows = [re.split(r"(?<!\\)\|", line)[1:-1] for line in block.strip().splitlines()]

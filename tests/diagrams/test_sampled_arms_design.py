@@ -40,8 +40,9 @@ MIN_ARMS_MEETING_EVERY_TARGET = 2
 def designed(sampled_arm_runs):
     def one(run):
         out = run.workdir / "design.json"
+        # the spec is the feedback's: the per-joint H_ff (faster than the coupled one) is enough here
         cmd = [*cli_command(), "design", str(run.model_path), "--arm", str(run.declared_path),
-               "--out", str(out)]
+               "--out", str(out), "--structure", "decentralized"]
         proc = subprocess.run(cmd, cwd=run.workdir, env=_cli_env(), capture_output=True, text=True)
         (run.workdir / "design.log").write_text(proc.stdout + proc.stderr)
         m = run.model

@@ -4,8 +4,9 @@ import control
 import numpy as np
 import pytest
 
+from design.preview_law import block_diagonal
 from diagrams.pid_tuning import tune_pid
-from diagrams.sensitivity_comparison import SensitivityStudy, block_diagonal, mimo_response
+from diagrams.sensitivity_comparison import SensitivityStudy, mimo_response
 from systems.arm_parameters import assist_arm
 from systems.uncertain_parameters import sample_parameter_set
 from tests.support.fixture_design import fixture_design
@@ -45,7 +46,7 @@ def test_preview_sensitivity_peak_matches_an_independent_hinf_norm(study):
     r = study.evaluate(p)
     G, _ = study.plants(p)
     n = 2
-    Dz = block_diagonal([control.ss(control.tf([1.0], [1.0] + [0.0] * study.anticipation, TS))] * n)
+    Dz = block_diagonal([control.ss(control.tf([1.0], [1.0] + [0.0] * study.anticipation, TS))] * n, TS)
     eye = control.ss(np.zeros((0, 0)), np.zeros((0, n)), np.zeros((n, 0)), np.eye(n), TS)
     S_fb = control.feedback(eye, G * study.H_fb)
     SG = control.feedback(G, study.H_fb)  # (I + G H_fb)^-1 G, with G's rigid poles inside the loop

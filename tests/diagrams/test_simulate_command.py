@@ -1,5 +1,5 @@
 """``elastic-hinf simulate`` on a controller file (the TEST-ONLY fixture design written in the
-issue-4 format)."""
+version-1 format, which still loads)."""
 
 import json
 
@@ -19,8 +19,9 @@ def _write_controller_file(path):
            "anticipation_samples": des.anticipation_samples,
            "law": "u = H_fb (theta_ref - theta) + H_ff theta_ahead; theta_ref = theta_ahead delayed by "
                   "anticipation_samples",
-           "joints": [{"feedback": mats(j.feedback), "feedforward": mats(j.feedforward), "margins": {},
-                       "gamma": {}, "weights": {}} for j in des.joints]}
+           "joints": [{"feedback": mats(fb), "feedforward": mats(ff), "margins": {},
+                       "gamma": {}, "weights": {}}
+                      for fb, ff in zip(des.feedback, des.feedforward, strict=True)]}
     path.write_text(json.dumps(doc))
 
 

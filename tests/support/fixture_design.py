@@ -1,21 +1,20 @@
-"""TEST-ONLY stand-in for an issue-4 controller design (not an H-infinity design).
+"""TEST-ONLY stand-in for a preview H-infinity design (not an H-infinity design).
 
 H_fb,i: a Tustin PID with a lead-type derivative tuned on the ZOH-discretized compensated arm
 G_ii (Sigma at q = (0, 0)) for a 10 Hz crossover; H_ff,i: the centred second difference of the
 anticipated reference, z^-Na (z - 2 + z^-1) / Ts^2, i.e. the plain double-integrator inverse
-(an FIR filter, causal for Na >= 1). It has exactly the interface the closed loops consume:
-``sample_time``, ``anticipation_samples``, ``joints[i].feedback`` / ``.feedforward`` as discrete
-SISO ``control.StateSpace`` with dt = Ts.
+(an FIR filter, causal for Na >= 1). It is a :class:`design.preview_law.PreviewLaw`, the object
+the closed loops consume.
 """
 
 from __future__ import annotations
 
 import math
-from types import SimpleNamespace
 
 import control
 import numpy as np
 
+from design.preview_law import PreviewLaw
 from diagrams.compensated_arm import linearize_compensated_arm
 from diagrams.pid_tuning import discrete_response
 from systems.arm_parameters import assist_arm
@@ -51,15 +50,9 @@ def lead_pid(ts: float, crossover_hz: float, plant_d, b: float = 10.0, ri: float
 
 
 def fixture_design(na: int = 7, ts: float = 0.004, crossover_hz: float = 10.0, params=None):
-    """Fixture design with the interface of issue 4's ControllerDesign (TEST ONLY)."""
+    """Fixture preview law: lead PID feedback, second-difference feedforward (TEST ONLY)."""
     params = assist_arm() if params is None else params
     G = control.c2d(linearize_compensated_arm(params, np.zeros(params.n)), ts, method="zoh")
-    joints = []
-    for i in range(params.n):
-        pid = lead_pid(ts, crossover_hz, G[i, i])
-        A, B, C, D = pid.discrete(ts)
-        joints.append(SimpleNamespace(
-            feedback=control.ss(A, B, C, D, ts),
-            feedforward=second_difference_feedforward(na, ts),
-        ))
-    return SimpleNamespace(sample_time=ts, anticipation_samples=na, joints=joints)
+    n = params.n
+    feedback = tuple(control.ss(*lead_pid(ts, crossover_hz, G[i, i]).discrete(ts), ts) for i in range(n))
+    return PreviewLaw(ts, na, feedback, tuple(second_difference_feedforward(na, ts) for _ in range(params.n)))

@@ -91,4 +91,4 @@ def test_bad_designs_raise():
     with pytest.raises(ValueError, match="sample_time"):
         PreviewHinfController(fb, ff, -1.0)
     with pytest.raises(TypeError, match="sample_time"):
-        PreviewHinfController.from_design(object())
+        PreviewHinfController.from_law(object())

@@ -1,0 +1,109 @@
+"""Coupling-aware preview feedforward: Fig. 6's model-matching problem on the full n x n G_0.
+
+The paper designs H_ff per joint on G~_0i and so ignores the off-diagonal terms of G. Below ~2 Hz
+they come from the viscous friction that eq (4) does not compensate, seen through M^-1; joint 1's
+motion then drives joint 2 (docs/closed_loops.md). Here the generalized plant of Fig. 6 is built
+on the whole G_0 (every block of :func:`design.hinf.preview_plant` n x n):
+
+- G = G_0(s) Pade_{Ts/2}(s) I (the hold's half-sample lag, as in the per-joint design),
+- H = diag(H_fb,i) (the continuous H_fb of each joint with its integrator at -w_I/100),
+- D = D(s) I with D(s) = ((1 - s Ts/2)/(1 + s Ts/2))^Na,
+- W1 = diag(W1_ff,i), W2 = diag(W2_ff,i) (eqs (26)-(27), the per-joint weights unchanged),
+
+and one n x n H_ff: theta_ahead of every joint -> u of every joint is synthesized by the same
+gamma bisection (the off-diagonal terms of H_ff are what cancels the coupling). It is reduced
+(balanced, DC matching) to the sum of the per-joint H_ff orders, so the real-time cost is the
+decentralized design's, and discretized by Tustin (Tustin(D) = z^-Na exactly). The feedback
+stays the decentralized H_fb of Section IV-A.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from design.discretize import delay_allpass, discretize_controller
+from design.hinf import Synthesis, preview_plant, synthesize
+from design.preview import hold_delay
+from design.reduction import Reduction, reduce_balanced
+
+SCALING_FREQUENCY_HZ = 25.0
+"""Each u_ff,i is scaled by 1 / |G_ii(j 2 pi f)| at this frequency (near crossover, |G| ~ 1e-4)
+before the synthesis, as in the per-joint design."""
+
+
+START_FRACTION, GAMMA_GROWTH, GAMMA_TOLERANCE = 0.9, 1.25, 0.05
+"""The gamma bisection of the n x n problem: first level START_FRACTION x the largest per-joint
+gamma, steps of GAMMA_GROWTH until feasible, then bisection to GAMMA_TOLERANCE (relative)."""
+
+
+@dataclass(frozen=True)
+class CoupledFeedforwardDesign:
+    """The n x n preview H_ff: full continuous, its reduction, the discrete one (dt = Ts)."""
+
+    full: control.StateSpace
+    reduction: Reduction
+    discrete: control.StateSpace
+    synthesis: Synthesis
+    anticipation_samples: int
+
+
+def _append(systems) -> control.StateSpace:
+    systems = [control.ss(s) for s in systems]
+    return control.append(*systems) if len(systems) > 1 else systems[0]
+
+
+def design_coupled_feedforward(G0, joints, ts: float, anticipation: int,
+                               order: int | None = None) -> CoupledFeedforwardDesign:
+    """The n x n H_ff of the module docstring.
+
+    Parameters
+    ----------
+    G0 : control.StateSpace
+        Nominal continuous n x n G_0(s), u (rad/s^2) to theta (rad), strictly proper.
+    joints : sequence of design.pipeline.JointDesign
+        The per-joint designs: their continuous H_fb (``feedback_design.full``), feedforward
+        weights and hold delay are reused.
+    ts : float
+        Sample time, s.
+    anticipation : int
+        Na, samples.
+    order : int, optional
+        Reduced order (default: the sum of the per-joint H_ff orders).
+    """
+    G0 = control.ss(G0)
+    n = G0.ninputs
+    if G0.noutputs != n or len(joints) != n:
+        raise ValueError(f"design_coupled_feedforward: G0 is {G0.noutputs}x{n}, {len(joints)} joint designs")
+    order = sum(j.feedforward.nstates for j in joints) if order is None else int(order)
+    if order < 1:
+        raise ValueError(f"coupled feedforward order must be >= 1, got {order}")
+    hold = _append([hold_delay(j.config.feedforward_delay_samples * ts) for j in joints])
+    G = G0 * hold
+    H = _append([j.feedback_design.full for j in joints])
+    Dly = _append([delay_allpass(anticipation, ts)] * n)
+    W1 = _append([j.feedforward_design.weights.w1 for j in joints])
+    W2 = _append([j.feedforward_design.weights.w2 for j in joints])
+    P = preview_plant(G, H, Dly, W1, W2)
+    w = 2j * np.pi * SCALING_FREQUENCY_HZ
+    sigma = np.array([1.0 / abs(complex(control.evalfr(G[i, i], w))) for i in range(n)])
+    B, D = np.array(P.B), np.array(P.D)
+    B[:, n:] *= sigma
+    D[:, n:] *= sigma
+    P = control.ss(P.A, B, P.C, D)
+    # the coupled level is close to the worst per-joint level (6.80 against 6.96 on the built-in
+    # arm): start just below it with small steps; gamma is no target here, 5 % is enough
+    start = START_FRACTION * max(j.feedforward_design.synthesis.gamma for j in joints)
+    syn = synthesize(P, n, n, gamma_start=start, tolerance=GAMMA_TOLERANCE, growth=GAMMA_GROWTH,
+                     names=("W2_ff = k2_ff W_Delta", "theta_ahead"))
+    K = syn.controller
+    Hff = control.ss(K.A, K.B, np.diag(sigma) @ K.C, np.diag(sigma) @ K.D)
+    ev = np.linalg.eigvals(Hff.A) if Hff.nstates else np.array([])
+    if ev.size and ev.real.max() >= 0:
+        raise ValueError(f"coupled H_ff is unstable (pole {ev[ev.real.argmax()]:.4g})")
+    red = reduce_balanced(Hff, order)
+    Hd = discretize_controller(red.system, ts)
+    return CoupledFeedforwardDesign(full=Hff, reduction=red, discrete=Hd, synthesis=syn,
+                                    anticipation_samples=int(anticipation))

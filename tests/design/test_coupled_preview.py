@@ -1,0 +1,114 @@
+"""The coupling-aware preview H_ff (issue 10): the n x n Fig. 6 plant, the synthesized norm
+recomputed independently, and the coupling it removes on the nominal sampled 2x2 G_0.
+
+The per-joint H_ff of the default design (four-block H_fb, default weights) is the reference:
+the coupled H_ff is designed on the same H_fb and weights.
+"""
+
+from dataclasses import replace
+from functools import lru_cache
+
+import control
+import numpy as np
+import pytest
+
+from design.coupled_preview import design_coupled_feedforward
+from design.discretize import delay_allpass, zoh
+from design.hinf import preview_plant
+from design.lti import freqresp
+from design.preview import hold_delay
+from design.tracking import EXPERIMENT_1, TARGET_ERRORS, coupled_errors
+from tests.design.hinf_common import default_design, inputs
+
+TS = 0.004
+
+
+@lru_cache(maxsize=1)
+def coupled():
+    d = default_design()
+    return replace(d, coupled=design_coupled_feedforward(inputs().G0, d.joints, d.sample_time,
+                                                         d.anticipation_samples))
+
+
+def test_two_joint_plant_with_a_diagonal_G_is_two_siso_plants():
+    """With G12 = G21 = 0 the n x n generalized plant splits into the per-joint ones: each
+    w_i -> z_i entry equals the SISO plant's, and the cross entries vanish (to rounding)."""
+    rng = np.random.default_rng(7)
+    siso = []
+    for _ in range(2):
+        g = control.rss(4, 1, 1)
+        g = control.ss(g.A, g.B, g.C, 0 * g.D)
+        h, w1, w2 = (control.rss(k, 1, 1) for k in (3, 2, 1))
+        siso.append((g, h, delay_allpass(3, TS), w1, w2))
+    blocks = [control.append(*[s[k] for s in siso]) for k in range(5)]
+    P = preview_plant(*blocks)
+    w = 2 * np.pi * np.array([0.1, 3.0, 40.0]) * (1 + 0.01 * rng.random())
+    R = freqresp(P, w)
+    for i, parts in enumerate(siso):
+        r = freqresp(preview_plant(*parts), w)  # outputs [z1, z2, y], inputs [w, u]
+        for a in range(3):
+            for b in range(2):
+                np.testing.assert_allclose(R[2 * a + i, 2 * b + i], r[a, b], rtol=1e-9, atol=1e-12)
+        other = 1 - i
+        for a in range(3):
+            for b in range(2):
+                assert np.all(np.abs(R[2 * a + i, 2 * b + other]) <= 1e-9 * (1 + np.abs(r[a, b])))
+
+
+def test_shape_errors_name_the_block():
+    g = control.ss(control.rss(2, 2, 2).A, control.rss(2, 2, 2).B, np.ones((2, 2)), np.zeros((2, 2)))
+    one = control.ss([], [], [], [[1.0]])
+    with pytest.raises(ValueError, match="H must be 2 x 2"):
+        preview_plant(g, one, control.append(one, one), control.append(one, one), control.append(one, one))
+
+
+def test_synthesized_norm_recomputed_from_the_loop_equations():
+    """||[W1 e; W2 u_tot]|| over theta_ahead with the full continuous coupled H_ff, recomputed
+    from e = S (D - G H_ff) theta_ahead, u_tot = H e + H_ff theta_ahead on a grid, is at most the
+    verified gamma (1 % grid allowance) and within 10 % of it (the bound is attained)."""
+    d = coupled()
+    c = d.coupled
+    G = control.ss(inputs().G0) * control.append(*[hold_delay(TS / 2)] * 2)
+    H = control.append(*[j.feedback_design.full for j in d.joints])
+    W1 = control.append(*[j.feedforward_design.weights.w1 for j in d.joints])
+    W2 = control.append(*[j.feedforward_design.weights.w2 for j in d.joints])
+    w = np.logspace(-3, np.log10(2 * np.pi * 2000), 3000)
+    g, h, k = (np.moveaxis(freqresp(s, w), 2, 0) for s in (G, H, c.full))
+    w1, w2 = (np.moveaxis(freqresp(s, w), 2, 0) for s in (W1, W2))
+    dly = np.asarray(freqresp(delay_allpass(d.anticipation_samples, TS), w))[0, 0][:, None, None] * np.eye(2)
+    S = np.linalg.inv(np.eye(2) + g @ h)
+    e = S @ (dly - g @ k)
+    u = h @ e + k
+    z = np.concatenate([w1 @ e, w2 @ u], axis=1)
+    peak = np.linalg.svd(z, compute_uv=False)[:, 0].max()
+    assert peak <= c.synthesis.gamma_verified * 1.01
+    assert peak >= 0.9 * c.synthesis.gamma_verified
+
+
+def test_coupled_feedforward_removes_the_coupling_on_the_nominal_2x2_loop():
+    """Every joint moving at once on the sampled 2x2 G_0 (eq (29) at the experiment-1
+    components): the per-joint H_ff misses the tracking targets on joint 2 (G21 feeds joint 1's
+    motion into joint 2), the coupled one meets them on both joints.
+
+    | design | 1 rad 0.2 Hz joint 1 / 2 | 0.05 rad 2 Hz joint 1 / 2 | source |
+    |---|---|---|---|
+    | per-joint H_ff | 4.0e-4 / 2.1e-3 | 2.1e-4 / 1.6e-3 | measured, four-block H_fb |
+    | coupled H_ff | 2.9e-6 / 1.1e-5 | 1.9e-6 / 2.0e-6 | measured, four-block H_fb |
+    | target | 1e-4 | 5e-5 | design.tracking.TARGET_ERRORS |
+    """
+    d = coupled()
+    Gd = zoh(control.ss(inputs().G0), TS)
+    ours = coupled_errors(Gd, d.law)
+    theirs = coupled_errors(Gd, replace(d, coupled=None).law)
+    for (a, f), target, e_c, e_d in zip(EXPERIMENT_1, TARGET_ERRORS, ours, theirs, strict=True):
+        assert max(e_c) <= target, (a, f, e_c)
+        assert e_d[1] > target, (a, f, e_d)  # the coupling is real: the per-joint design misses
+        assert e_d[1] > 20 * e_c[1]
+
+
+def test_reduction_keeps_the_real_time_cost_and_is_stable():
+    d = coupled()
+    c = d.coupled
+    assert c.discrete.nstates == sum(j.feedforward.nstates for j in d.joints)
+    assert np.abs(np.linalg.eigvals(c.discrete.A)).max() < 1.0
+    assert d.law.structure == "coupled" and d.law.feedforward_order() == c.discrete.nstates
