@@ -229,7 +229,25 @@ def read_csv(path, manifest: Manifest) -> np.ndarray:
     if not path.is_file():
         raise _err(path, "file not found (listed in manifest.json)")
     names = header(manifest.n_joints, manifest.content)
-    text = path.read_text()
+    return read_samples(path, names, manifest.sample_time, manifest.period_samples, "manifest's ")
+
+
+def read_samples(path, names, sample_time: float, period_samples: int | None = None,
+                 whose: str = "") -> np.ndarray:
+    """Read a sampled CSV with the header ``names`` (first column t, s) at ``sample_time`` (s).
+
+    The one validator of the project's sampled CSV files (identification experiments, replay
+    logs): header, one finite number per field, a whole number of periods of ``period_samples``
+    (if given), and t = t_0 + k Ts within :data:`TIME_TOLERANCE` x Ts. Every error names the
+    file, the line and the column. Returns the (N, len(names)) array.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise _err(path, "file not found")
+    try:
+        text = path.read_text()
+    except UnicodeDecodeError:
+        raise _err(path, "not a text file (not UTF-8)") from None
     lines = text.splitlines()
     if not lines:
         raise _err(path, "line 1: empty file, expected the header " + ",".join(names))
@@ -254,17 +272,17 @@ def read_csv(path, manifest: Manifest) -> np.ndarray:
     if bad.size:
         row, col = bad[0]
         raise _err(path, f"line {row + 2}, column '{names[col]}': value {data[row, col]} is not finite")
-    N, n_p = data.shape[0], manifest.period_samples
-    if N % n_p:
+    N = data.shape[0]
+    if period_samples is not None and N % period_samples:
         raise _err(path, f"line {N + 1}: {N} samples is not a whole number of periods of "
-                         f"{n_p} samples ({N / n_p:.3f} periods)")
-    ts = manifest.sample_time
+                         f"{period_samples} samples ({N / period_samples:.3f} periods)")
+    ts = sample_time
     t = data[:, 0]
     dev = np.abs(t - t[0] - ts * np.arange(N))
     late = np.flatnonzero(dev > TIME_TOLERANCE * ts)
     if late.size:
         k = int(late[0])
-        raise _err(path, f"line {k + 2}: t = {float(t[k])!r} s disagrees with the manifest's "
+        raise _err(path, f"line {k + 2}: t = {float(t[k])!r} s disagrees with the {whose}"
                          f"sample_time {ts} s (expected {float(t[0] + k * ts):.9g} s, "
                          f"tolerance {TIME_TOLERANCE * ts:g} s)")
     return data

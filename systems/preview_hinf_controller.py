@@ -134,6 +134,11 @@ class PreviewHinfController(LeafSystem):
                 raise TypeError(f"law must have a '{attr}' attribute, got {type(law).__name__}")
         return cls(law.feedback, law.feedforward, law.sample_time)
 
+    def stacked_matrices(self) -> tuple:
+        """(A, B, C, D) of the whole law: x[k+1] = A x + B w, u = C x + D w with
+        w = [theta_ahead, theta_ref, motor_angle] (3n), the state of :meth:`controller_state`."""
+        return tuple(m.copy() for m in (self._A, self._B, self._C, self._D))
+
     @property
     def n(self) -> int:
         """Number of joints."""

@@ -74,11 +74,15 @@ def test_loop_shapes_respect_the_weights():
         assert np.all(ls["KS"][low] <= ls["KS_bound"][low] * 1.05)
 
 
+SWEEP = (0, 5, 7, 10, 15)
+"""Na of the sweep test (docs/design.md has the whole 0..15 sweep; 5 points keep the test ~10 s)."""
+
+
 @pytest.mark.slow
-def test_anticipation_sweep_0_to_15():
+def test_anticipation_sweep_pays_from_5_samples():
     d = default_design()
     for i, j in enumerate(d.joints):
-        pts = anticipation_sweep(j, d.sample_time, range(16))
+        pts = anticipation_sweep(j, d.sample_time, SWEEP)
         print(f"\njoint {i + 1}: Na, H_ff order (reduced/full), errors reduced, errors full (rad)")
         for p in pts:
             print(
@@ -88,5 +92,5 @@ def test_anticipation_sweep_0_to_15():
             )
         full = [sum(p.errors_full) for p in pts]
         # preview pays: every Na >= 5 beats Na = 0 by 3 at full order; the full order grows with Na
-        assert all(e * 3 <= full[0] for e in full[5:])
-        assert pts[15].full_order > pts[0].full_order
+        assert all(e * 3 <= full[0] for e in full[1:])
+        assert pts[-1].full_order > pts[0].full_order

@@ -1,0 +1,35 @@
+"""``elastic-hinf export DESIGN.json --out DIR [--name PREFIX] [--arm ARM.json]``: C99 code.
+
+Writes ``PREFIX.h`` and ``PREFIX.c`` (default prefix ``elastic_hinf``): the discrete preview
+H-infinity law of the controller file and the rigid compensator of eq (4) with the rigid
+parameters of ``--arm`` (default: the built-in arm), dependency-free C99 for a real-time target
+(:mod:`diagrams.c_export`; the calling sequence is in the README).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def register(sub) -> None:
+    p = sub.add_parser("export", help="write the controller and the compensator as C99 code")
+    p.add_argument("design", type=Path, help="controller file (elastic-hinf design)")
+    p.add_argument("--out", required=True, type=Path, help="output folder")
+    p.add_argument("--name", default="elastic_hinf",
+                   help="prefix of the files and symbols (default elastic_hinf)")
+    p.add_argument("--arm", type=Path, default=None,
+                   help="ArmParameters JSON of the compensator (default: the built-in arm)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from design.controller_file import load_controllers
+    from diagrams.c_export import export_c
+    from systems.arm_parameters import ArmParameters, assist_arm
+
+    law = load_controllers(args.design).law
+    arm = ArmParameters.load(args.arm) if args.arm else assist_arm()
+    h, c = export_c(law, arm, args.out, args.name)
+    print(f"wrote {h} and {c}: {law.n} joints, Na = {law.anticipation_samples}, structure {law.structure}, "
+          f"Ts = {law.sample_time:g} s")
+    return 0

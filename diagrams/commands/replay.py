@@ -1,0 +1,48 @@
+"""``elastic-hinf replay DESIGN.json LOG.csv --out DIR [--u0 U1,U2] [--python]``.
+
+Runs the controller file on a recorded ``t,theta_ahead_*,theta_*`` log (format in
+:mod:`diagrams.replay`) and writes ``DIR/u.csv``, the u it would have sent, so a user can compare
+it with what the robot's controller sent before switching over. The exported C step function runs
+the log when a C compiler is found (``--python``: the numpy path).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+def register(sub) -> None:
+    p = sub.add_parser("replay", help="run a controller file on a recorded log: the u it would send")
+    p.add_argument("design", type=Path, help="controller file (elastic-hinf design)")
+    p.add_argument("log", type=Path, help="CSV log t,theta_ahead_1..n,theta_1..n (rad)")
+    p.add_argument("--out", required=True, type=Path, help="output folder (u.csv)")
+    p.add_argument("--u0", default=None, help="comma-separated holding u at the first sample, rad/s^2 "
+                                              "(default 0)")
+    p.add_argument("--python", action="store_true", help="numpy path even if a C compiler is found")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    import shutil
+
+    from design.controller_file import load_controllers
+    from diagrams.replay import read_log, replay_c, replay_python, write_u
+
+    law = load_controllers(args.design).law
+    t, ahead, theta = read_log(args.log, law.n, law.sample_time)
+    u0 = None
+    if args.u0 is not None:
+        try:
+            u0 = np.array([float(v) for v in args.u0.split(",")])
+        except ValueError:
+            raise ValueError(f"--u0 must be {law.n} comma-separated numbers, got {args.u0!r}") from None
+        if u0.size != law.n or not np.all(np.isfinite(u0)):
+            raise ValueError(f"--u0 must be {law.n} finite numbers, got {args.u0!r}")
+    use_c = not args.python and shutil.which("cc") is not None
+    u = replay_c(law, ahead, theta, u0) if use_c else replay_python(law, ahead, theta, u0)
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = write_u(args.out / "u.csv", t, u)
+    print(f"wrote {path}: {len(t)} samples, {'C' if use_c else 'numpy'} step function")
+    return 0

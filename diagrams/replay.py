@@ -1,0 +1,89 @@
+"""Replay a recorded robot log through a controller file: the u it would have sent.
+
+Log format (a CSV beside the identification data format of :mod:`design.identification_data`,
+read by the same validator): header ``t,theta_ahead_1..theta_ahead_n,theta_1..theta_n``, one row
+per sample at the controller file's sample time, t in s, angles in rad; theta_ahead is the motor
+reference Na samples ahead, theta the measured motor angle, as the controller received them.
+
+The controller starts at rest at theta_ahead[0] (``name_hold`` of the C export with ``u0``, zero
+effort by default) and runs u[k] = H_fb (theta_ahead[k - Na] - theta[k]) + H_ff theta_ahead[k]
+(the delay line filled with theta_ahead[0]). With a C compiler the exported C step function
+(:mod:`diagrams.c_export`) runs the log; without one the same stacked matrices run in numpy.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from design.identification_data import read_samples
+from systems.preview_hinf_controller import PreviewHinfController
+
+
+def log_header(n: int) -> list[str]:
+    """Column names of a replay log for n joints."""
+    return ["t"] + [f"theta_ahead_{i + 1}" for i in range(n)] + [f"theta_{i + 1}" for i in range(n)]
+
+
+def read_log(path, n: int, sample_time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(t, theta_ahead, theta) of a replay log (module docstring), strictly validated."""
+    data = read_samples(path, log_header(n), sample_time, whose="controller file's ")
+    return data[:, 0], data[:, 1:1 + n], data[:, 1 + n:]
+
+
+def replay_python(law, theta_ahead, theta, u0=None) -> np.ndarray:
+    """u per sample from the stacked matrices of :class:`PreviewHinfController` (numpy)."""
+    n, na = law.n, law.anticipation_samples
+    ctrl = PreviewHinfController.from_law(law)
+    A, B, C, D = ctrl.stacked_matrices()
+    th0 = theta_ahead[0]
+    x = ctrl.rest_state(th0, th0, th0, u=np.zeros(n) if u0 is None else u0)
+    ref = np.vstack([np.tile(th0, (na, 1)), theta_ahead])[:theta_ahead.shape[0]]
+    u = np.empty_like(theta_ahead)
+    for k, w in enumerate(np.hstack([theta_ahead, ref, theta])):
+        u[k] = C @ x + D @ w
+        x = A @ x + B @ w
+    return u
+
+
+def replay_c(law, theta_ahead, theta, u0=None, cc: str | None = None) -> np.ndarray:
+    """u per sample from the exported C step function, compiled with ``cc`` (-O2)."""
+    from diagrams.c_export import export_c
+
+    cc = cc or shutil.which("cc")
+    if cc is None:
+        raise RuntimeError("replay_c: no C compiler 'cc' found")
+    n = law.n
+    N = PreviewHinfController.from_law(law).stacked_matrices()[0].shape[0]
+    with tempfile.TemporaryDirectory() as tmp:
+        _, c = export_c(law, None, tmp, "replay")  # the step function only
+        lib = Path(tmp) / "libreplay.so"
+        subprocess.run([cc, "-std=c99", "-O2", "-shared", "-fPIC", str(c), "-o", str(lib), "-lm"], check=True,
+                       capture_output=True)
+        dll = ctypes.CDLL(str(lib))
+
+        def ptr(a):
+            return np.ascontiguousarray(a, dtype=float).ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+        s = ctypes.create_string_buffer(8 * (N + max(law.anticipation_samples * n, 1)) + 16)
+        dll.replay_hold(s, ptr(theta_ahead[0]), ptr(np.zeros(n) if u0 is None else u0))
+        out = np.empty_like(theta_ahead)
+        u = np.zeros(n)
+        for k in range(theta_ahead.shape[0]):
+            dll.replay_step(s, ptr(theta_ahead[k]), ptr(theta[k]), ptr(u))
+            out[k] = u
+    return out
+
+
+def write_u(path, t, u) -> Path:
+    """``t,u_1..u_n`` CSV (u in rad/s^2), floats with repr precision."""
+    n = u.shape[1]
+    lines = [",".join(["t"] + [f"u_{i + 1}" for i in range(n)])]
+    lines += [",".join(repr(float(v)) for v in row) for row in np.column_stack([t, u])]
+    Path(path).write_text("\n".join(lines) + "\n")
+    return Path(path)

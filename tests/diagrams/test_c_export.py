@@ -1,0 +1,211 @@
+"""The C99 export (issue 14): strict compilation, and the compiled step and compensator against
+the Drake loop sample for sample (u and tau logged from simulations of the closed loop).
+
+Reference values: the Drake ``PreviewHinfController`` and ``RigidCompensator`` outputs logged at
+every sample. Tolerance: 1e-12 relative to the sums of absolute products, max_k (|C| |x_k| +
+|D| |w_k|), the floating-point error bound of the dot products (the C code sums the same products
+in another order than numpy's BLAS). Relative to max |u| the differences are larger: the balanced
+realizations sum terms ~1e4 times larger than u (measured 1.7e5 against |u| <= 17 on the default
+design), so u agrees to 3-4e-12 of max |u| there, and a numpy replay of the same matrices differs
+from the Drake log by as much (3.6e-11 absolute).
+"""
+
+import ctypes
+import shutil
+import subprocess
+from dataclasses import replace
+
+import control
+import numpy as np
+import pytest
+import scipy.linalg
+
+from design.preview_law import PreviewLaw
+from diagrams.c_export import export_c
+from diagrams.experiments import tracking_experiment
+from diagrams.preview_loop import build_preview_loop
+from systems.arm_parameters import assist_arm
+from systems.preview_hinf_controller import PreviewHinfController
+from systems.references import LinkMotion, SinusoidSegment
+from tests.support.fixture_design import fixture_design
+
+CC = shutil.which("cc")
+pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler 'cc' on this machine: export not checked")
+FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"]
+TS = 0.004
+SHORT = LinkMotion((0.0, 0.0), (SinusoidSegment((0.05, 0.03), 1.5, 0.1, 0.8, 0.2),))
+
+
+def coupled_law(na: int = 7) -> PreviewLaw:
+    """The fixture's feedback with a 2 x 2 FIR H_ff that couples the joints (test data only)."""
+    base = fixture_design(na=na)
+    f1, f2 = base.feedforward
+    A = scipy.linalg.block_diag(f1.A, f2.A)
+    B = scipy.linalg.block_diag(f1.B, f2.B)
+    C = np.block([[f1.C, 0.1 * f2.C], [0.05 * f1.C, f2.C]])
+    D = np.array([[f1.D[0, 0], 0.1 * f2.D[0, 0]], [0.05 * f1.D[0, 0], f2.D[0, 0]]])
+    return replace(base, feedforward=control.ss(A, B, C, D, TS))
+
+
+def build(tmp_path, law, name="ctl"):
+    h, c = export_c(law, assist_arm(), tmp_path, name)
+    lib = tmp_path / f"lib{name}.so"
+    proc = subprocess.run([CC, *FLAGS, "-O2", "-shared", "-fPIC", str(c), "-o", str(lib), "-lm"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    dll = ctypes.CDLL(str(lib))
+    n, N = law.n, PreviewHinfController.from_law(law).stacked_matrices()[0].shape[0]
+    size = 8 * (N + max(law.anticipation_samples * n, 1)) + 16
+    return dll, size, N
+
+
+def _ptr(a):
+    return np.ascontiguousarray(a, dtype=float).ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+
+def save_law(path, law):
+    """A controller file holding ``law`` (no figures of merit)."""
+    from design.controller_file import ControllerFile, JointControllers, save_controllers
+
+    ff = law.feedforward if law.structure == "coupled" else None
+    per_joint = law.feedforward if ff is None else (None,) * law.n
+    joints = tuple(JointControllers(fb, h) for fb, h in zip(law.feedback, per_joint, strict=True))
+    save_controllers(path, ControllerFile(law.sample_time, law.anticipation_samples, joints, ff))
+    return path
+
+
+def term_scale(law, log) -> float:
+    """max_k (|C| |x_k| + |D| |w_k|) along the logged run (numpy replay of the stacked law)."""
+    ctrl = PreviewHinfController.from_law(law)
+    A, B, C, D = ctrl.stacked_matrices()
+    th0 = log["theta_ahead"][0]
+    x = ctrl.rest_state(th0, th0, th0, u=log["u"][0])
+    scale = 0.0
+    for w in np.hstack([log["theta_ahead"], log["theta_ref"], log["measured_motor_angle"]]):
+        scale = max(scale, float((np.abs(C) @ np.abs(x) + np.abs(D) @ np.abs(w)).max()))
+        x = A @ x + B @ w
+    return scale
+
+
+def replay(dll, size, name, theta_ahead, theta, u0):
+    s = ctypes.create_string_buffer(size)
+    getattr(dll, f"{name}_hold")(s, _ptr(theta_ahead[0]), _ptr(u0))
+    step = getattr(dll, f"{name}_step")
+    out = np.zeros_like(theta_ahead)
+    u = np.zeros(theta_ahead.shape[1])
+    for k in range(theta_ahead.shape[0]):
+        step(s, _ptr(theta_ahead[k]), _ptr(theta[k]), _ptr(u))
+        out[k] = u
+    return out, s
+
+
+@pytest.mark.parametrize("structure", ["decentralized", "coupled"])
+def test_step_reproduces_the_drake_controller_over_experiment_1(tmp_path, structure):
+    law = fixture_design(na=7) if structure == "decentralized" else coupled_law(7)
+    dll, size, _ = build(tmp_path, law)
+    log = tracking_experiment(law).log
+    u_drake = log["u"]
+    u_c, _ = replay(dll, size, "ctl", log["theta_ahead"], log["measured_motor_angle"], u_drake[0])
+    assert np.abs(u_drake).max() > 1.0
+    assert np.max(np.abs(u_c - u_drake)) <= 1e-12 * term_scale(law, log)
+    # the compensator of eq (4) against the Drake RigidCompensator's logged torque: dtheta is the
+    # loop's backward difference (theta[-1] = theta[0], the loop starts at rest)
+    th = log["measured_motor_angle"]
+    prev = np.vstack([th[:1], th[:-1]])
+    dth = th / TS - prev / TS
+    tau = np.zeros(2)
+    comp = dll.ctl_compensate
+    worst = 0.0
+    for k in range(th.shape[0]):
+        comp(_ptr(th[k]), _ptr(dth[k]), _ptr(u_drake[k]), _ptr(tau))
+        worst = max(worst, float(np.max(np.abs(tau - log["torque"][k]))))
+    assert worst <= 1e-12 * np.abs(log["torque"]).max()
+
+
+@pytest.mark.parametrize("na", [0, 1, 7])
+def test_delay_line_and_state_layout(tmp_path, na):
+    """Na = 0, 1, 7: the rest state written by ``hold`` is the LeafSystem's ``rest_state``, and the
+    compiled loop reproduces the Drake loop (its delay line included) on a short motion."""
+    law = fixture_design(na=max(na, 1))
+    if na == 0:
+        law = replace(law, anticipation_samples=0, feedforward=tuple(h * 0.0 for h in law.feedforward))
+    dll, size, N = build(tmp_path, law, f"na{na}")
+    log = build_preview_loop(law, SHORT, assist_arm()).run(1.2)
+    u_drake = log["u"]
+    u_c, s = replay(dll, size, f"na{na}", log["theta_ahead"], log["measured_motor_angle"], u_drake[0])
+    assert np.max(np.abs(u_c - u_drake)) <= 1e-12 * term_scale(law, log)
+    ctrl = PreviewHinfController.from_law(law)
+    th0 = log["theta_ahead"][0]
+    x_rest = ctrl.rest_state(th0, th0, th0, u=u_drake[0])
+    s2 = ctypes.create_string_buffer(size)
+    getattr(dll, f"na{na}_hold")(s2, _ptr(th0), _ptr(u_drake[0]))
+    x_c = np.frombuffer(s2.raw[:8 * N], dtype=float)
+    np.testing.assert_allclose(x_c, x_rest, rtol=0, atol=1e-12 * max(1.0, np.abs(x_rest).max()))
+    delay = np.frombuffer(s2.raw[8 * N:8 * (N + max(na * 2, 1))], dtype=float)
+    if na:
+        np.testing.assert_array_equal(delay.reshape(na, 2), np.tile(th0, (na, 1)))
+
+
+def test_export_refuses_bad_names_and_arms(tmp_path):
+    law = fixture_design(na=7)
+    with pytest.raises(ValueError, match="C identifier"):
+        export_c(law, assist_arm(), tmp_path, "1bad-name")
+    with pytest.raises(ValueError, match="joints"):
+        export_c(replace(law, feedback=law.feedback[:1], feedforward=law.feedforward[:1]), assist_arm(),
+                 tmp_path)
+
+
+def test_export_command_writes_code_that_compiles(tmp_path, capsys):
+    from diagrams.cli import main
+
+    law = coupled_law(7)
+    path = save_law(tmp_path / "design.json", law)
+    assert main(["export", str(path), "--out", str(tmp_path / "ctl"), "--name", "arm"]) == 0
+    assert "structure coupled" in capsys.readouterr().out
+    c = tmp_path / "ctl" / "arm.c"
+    proc = subprocess.run([CC, *FLAGS, "-c", str(c), "-o", str(tmp_path / "arm.o")], capture_output=True,
+                          text=True)
+    assert proc.returncode == 0, proc.stderr
+    header = (tmp_path / "ctl" / "arm.h").read_text()
+    for symbol in ("arm_state", "arm_init", "arm_reset", "arm_hold", "arm_step", "arm_compensate",
+                   "ARM_NA 7"):
+        assert symbol in header
+    assert main(["export", str(path), "--out", str(tmp_path / "bad"), "--name", "9x"]) == 2
+    assert "C identifier" in capsys.readouterr().err
+
+
+def test_replay_of_a_logged_run_gives_the_drake_u(tmp_path, capsys):
+    """``replay`` on a log written from a Drake run (t, theta_ahead, theta): the C path and the
+    numpy path both give the logged u (1e-12 of the term scale, as above), and bad logs get the
+    identification files' errors (file, line, column)."""
+    from diagrams.cli import main
+    from diagrams.replay import log_header, replay_python
+
+    law = coupled_law(7)
+    log = build_preview_loop(law, SHORT, assist_arm()).run(1.2)
+    design = save_law(tmp_path / "design.json", law)
+    rows = np.column_stack([log.times, log["theta_ahead"], log["measured_motor_angle"]])
+    text = ",".join(log_header(2)) + "\n" + "\n".join(",".join(repr(float(v)) for v in r) for r in rows)
+    text += "\n"
+    (tmp_path / "log.csv").write_text(text)
+    u0 = ",".join(repr(float(v)) for v in log["u"][0])
+    bound = 1e-12 * term_scale(law, log)
+    for extra in ([], ["--python"]):
+        out = tmp_path / f"out{len(extra)}"
+        args = ["replay", str(design), str(tmp_path / "log.csv"), "--out", str(out), "--u0", u0, *extra]
+        assert main(args) == 0
+        u = np.loadtxt(out / "u.csv", delimiter=",", skiprows=1)[:, 1:]
+        assert np.max(np.abs(u - log["u"])) <= bound
+    assert "C step function" in capsys.readouterr().out
+    assert np.max(np.abs(replay_python(law, log["theta_ahead"], log["measured_motor_angle"], log["u"][0])
+                         - log["u"])) <= bound
+    bad = text.replace("theta_ahead_2", "theta_ahead_3", 1)
+    (tmp_path / "bad.csv").write_text(bad)
+    assert main(["replay", str(design), str(tmp_path / "bad.csv"), "--out", str(tmp_path / "b")]) == 2
+    assert "bad.csv: line 1: header" in capsys.readouterr().err
+    lines = text.splitlines()
+    lines[5] = lines[5].replace(lines[5].split(",")[0], "9.0", 1)
+    (tmp_path / "late.csv").write_text("\n".join(lines) + "\n")
+    assert main(["replay", str(design), str(tmp_path / "late.csv"), "--out", str(tmp_path / "c")]) == 2
+    err = capsys.readouterr().err
+    assert "line 6: t = 9.0 s disagrees with the controller file's sample_time 0.004 s" in err
