@@ -34,6 +34,7 @@ from dataclasses import asdict, dataclass
 import control
 import numpy as np
 
+from design import paper
 from design.lti import FrequencyEvaluator
 from design.spec import DesignSpec
 
@@ -259,11 +260,8 @@ def loop_margins(L: control.StateSpace, f_min_hz: float = 1e-4, n_grid: int = 20
     )
 
 
-PAPER_TABLE_I = (
-    Margins(71.3, 26.7, 8.37, 1.9, 4.89, 0.0, 1, True),
-    Margins(65.9, 31.7, 9.09, 1.5, 4.96, 0.20, 1, True),
-)
-"""Table I of the paper (discretized H_fb on the nominal model, ASSIST arm); per joint."""
+PAPER_TABLE_I = tuple(Margins(**row, n_gain_crossovers=1, stable=True) for row in paper.TABLE_I)
+"""Table I of the paper (:data:`design.paper.TABLE_I`) as :class:`Margins`, per joint."""
 
 TABLE_I_FIELDS = ("phase_margin_deg", "crossover_hz", "gain_margin_db", "delay_margin_samples",
                   "max_sensitivity_db", "max_complementary_db")

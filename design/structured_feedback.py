@@ -286,14 +286,17 @@ def _closed_loop(gd: control.StateSpace, ctrls, ts: float, decay_above_hz: float
         return rho, decay, None
     Bcl = np.vstack([B, np.zeros((m, B.shape[1]))])
     Ccl = np.hstack([C, np.zeros((C.shape[0], m))])
-    # sample by sample: a blocked recursion (x_{s+i} = A^i x_s + S_i B) agreeing to 3e-15 was
-    # 2-3x faster per candidate but moved the built-in arm's search path from 3977 candidates to
-    # 12028 (the path is rounding-sensitive, docs/design.md)
+    # the states sample by sample, the outputs in one product afterwards: bit for bit the
+    # sample-by-sample einsum (checked on 300 random loops), 2.6x faster. A blocked recursion
+    # (x_{s+i} = A^i x_s + S_i B) agreeing to 3e-15 was faster still but moved the built-in arm's
+    # search path from 3977 candidates to 12028 (the path is rounding-sensitive, docs/design.md)
     X = np.zeros((n + m, nin))
-    Y = np.empty((settle_steps, nin))
+    Bs = Bcl[:, :nin].copy()
+    Xs = np.empty((settle_steps, n + m, nin))
     for k in range(settle_steps):
-        Y[k] = np.einsum("ij,ji->i", Ccl[:nin], X)
-        X = Acl @ X + Bcl[:, :nin]
+        Xs[k] = X
+        X = Acl @ X + Bs
+    Y = np.einsum("ij,kji->ki", Ccl[:nin], Xs)
     if responses:
         return rho, decay, Y
     settle = []

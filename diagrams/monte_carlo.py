@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from design import paper
 from diagrams.experiments import (
     TRACKING_PARTS,
     build_output_step_loop,
@@ -29,11 +30,8 @@ from diagrams.experiments import (
 from systems.arm_parameters import ArmParameters
 
 METHODS = ("inversion_based", "preview_hinf")
-PAPER_TABLE_II = {
-    "inversion_based": {"S_max_db": 12.35, "T_max_db": 20.08},
-    "preview_hinf": {"S_max_db": 7.02, "T_max_db": 8.46},
-}
-"""Table II of the paper: worst |S|max and |T|max (dB) over 100 uncertain sets."""
+PAPER_TABLE_II = paper.TABLE_II
+"""Table II of the paper (:data:`design.paper.TABLE_II`)."""
 
 _LOOPS: dict[str, dict] = {}  # per-process memo of built diagrams, keyed by TimeDomainStudy.token
 

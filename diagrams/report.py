@@ -19,6 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from design import paper  # noqa: E402
 from design.margins import PAPER_TABLE_I, TARGETS, meets_targets  # noqa: E402
 from diagrams.experiment_plots import (  # noqa: E402
     plot_load_drop,
@@ -34,12 +35,7 @@ from diagrams.model_report import model_response, plot_model_bode, write_resonan
 from diagrams.monte_carlo import BAND_HZ, METHODS, PAPER_TABLE_II  # noqa: E402
 from diagrams.monte_carlo_plots import plot_fig11, plot_fig12, plot_sensitivity_envelopes  # noqa: E402
 
-PAPER_ELASTIC = {"stiffness": (699.7, 645.0), "link_friction": (1.79, 0.42), "motor_friction": (41.44, 5.41)}
-"""Section III-C: the identified elastic parameters of the ASSIST arm (our arm's truth)."""
-PAPER_GAMMA_DISCRETE = (2.25, 2.79)
-"""Section IV-B1: gamma after discretization, joints 1 and 2."""
-PAPER_ORDERS = {"feedback": (12, 8), "feedforward": (30, 12)}
-"""Section IV-B1: synthesis order -> reduced order of H_fb and H_ff."""
+PAPER_ELASTIC, PAPER_GAMMA_DISCRETE, PAPER_ORDERS = paper.ELASTIC, paper.GAMMA_DISCRETE, paper.ORDERS
 
 
 def _fmt(x, digits=3):
@@ -408,7 +404,8 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
     adv = t2.advantage_db
     inv_row, pre_row = t2.rows["inversion_based"], t2.rows["preview_hinf"]
     band_adv = {k: inv_row[f"{k}_band_db"]["worst"] - pre_row[f"{k}_band_db"]["worst"] for k in ("S", "T")}
-    paper_adv = {"S": 12.35 - 7.02, "T": 20.08 - 8.46}
+    inv_p, pre_p = PAPER_TABLE_II["inversion_based"], PAPER_TABLE_II["preview_hinf"]
+    paper_adv = {k: inv_p[f"{k}_max_db"] - pre_p[f"{k}_max_db"] for k in ("S", "T")}
     L += [
         "## Section V: Monte Carlo comparison",
         "",
@@ -554,7 +551,8 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
     ]
     if inv_s > PAPER_TABLE_II["inversion_based"]["S_max_db"] + 1.0:
         L += [
-            f"- Table II: our inversion-based worst |S|max ({inv_s:.1f} dB) exceeds the paper's 12.35 dB: "
+            f"- Table II: our inversion-based worst |S|max ({inv_s:.1f} dB) exceeds the paper's "
+            f"{PAPER_TABLE_II['inversion_based']['S_max_db']} dB: "
             "its feedforward inverts the nominal model exactly, so payloads up to 3 kg, which move the "
             "first resonance well below the nominal one, leave a large I - G' G'_0^-1 near the resonances."
         ]

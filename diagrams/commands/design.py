@@ -39,6 +39,7 @@ import json
 import time
 from pathlib import Path
 
+from design import paper
 from design.controller_file import from_design, save_controllers
 from design.margins import PAPER_TABLE_I
 from design.pipeline import design_controllers
@@ -100,7 +101,7 @@ def table_rows(design) -> list[dict]:
             prow = {"joint": i + 1, "source": "paper"}
             prow.update({k: p[k] for k, _ in COLUMNS})
             prow["gamma_continuous"] = None  # not given in the paper
-            prow["gamma_discrete"] = (2.25, 2.79)[i]
+            prow["gamma_discrete"] = paper.GAMMA_DISCRETE[i]
             prow["stable"] = True
             rows.append(prow)
     return rows

@@ -15,6 +15,7 @@ import json
 from dataclasses import asdict
 from pathlib import Path
 
+from design import paper
 from diagrams.experiment_plots import (
     plot_load_drop,
     plot_motor_references,
@@ -34,10 +35,8 @@ from diagrams.graphviz import write_diagram_graphviz
 from diagrams.pid_tuning import pid_margins, tune_pid
 from systems.arm_parameters import ArmParameters, assist_arm
 
-PAPER_TABLE_I = {  # PM deg, w_c Hz, GM dB, M_tau samples, |S_y|max dB, |T_y|max dB
-    "Joint 1": (71.3, 26.7, 8.37, 1.9, 4.89, 0.0),
-    "Joint 2": (65.9, 31.7, 9.09, 1.5, 4.96, 0.20),
-}
+PAPER_TABLE_I = {f"Joint {i + 1}": tuple(row.values()) for i, row in enumerate(paper.TABLE_I)}
+"""Table I of the paper per joint, in its column order (:data:`design.paper.TABLE_I`)."""
 
 
 def register(sub) -> None:

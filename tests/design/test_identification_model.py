@@ -113,12 +113,19 @@ def test_unknown_version_and_bad_shapes_raise(tmp_path):
         _model().w_delta_element(2, 0)
 
 
-def test_identification_design_modules_never_import_pydrake():
+def test_no_design_module_imports_pydrake_or_systems():
+    """Every module of design/ (found by walking the package, not listed by hand) imports without
+    pydrake and without systems/: the maths layer stands alone."""
+    import pkgutil
     import subprocess
     import sys
 
-    code = ("import sys; import design.multisine, design.excitation, design.identification_data, "
-            "design.frf, design.greybox, design.uncertainty, design.identified_model; "
-            "print('pydrake' in sys.modules, 'systems' in sys.modules)")
+    import design
+
+    names = sorted(m.name for m in pkgutil.walk_packages(design.__path__, "design."))
+    assert len(names) >= 25
+    code = (f"import sys, importlib; [importlib.import_module(n) for n in {names!r}]; "
+            "print('pydrake' in sys.modules, "
+            "any(m == 'systems' or m.startswith('systems.') for m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.split() == ["False", "False"]

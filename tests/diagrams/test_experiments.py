@@ -151,14 +151,20 @@ def test_hinf_loop_matches_eq29(arm, hinf_design):
 @pytest.mark.slow
 def test_payload_targets_reported(hinf_design, pid):
     """Issue 5's experiment-1 targets are computed and printed (their pass/fail depends on the
-    issue-4 tuning; the ratios are checked against the metrics they come from)."""
+    design; the ratios are checked against the logged signals themselves)."""
     p0 = tracking_experiment(hinf_design, 0.0)
     p1 = tracking_experiment(hinf_design, 1.0)
     i1 = tracking_experiment(pid, 1.0)
     t = payload_targets(p0, p1, i1)
     print(t.summary())
-    ratio = p1.metrics["all"][0].max_abs_error / p0.metrics["all"][0].max_abs_error
-    assert t.payload_ratio[0] == pytest.approx(ratio)
+    # independent reference: max |theta_ref - theta_measured| straight from the logged signals over
+    # [1, 14.5] s (the two parts), not through JointMetrics
+    def peak(r, j):
+        sel = (r.log.times >= 1.0) & (r.log.times <= 14.5)
+        return np.max(np.abs(r.log["theta_ref"][sel, j] - r.log["measured_motor_angle"][sel, j]))
+
+    for j in range(2):
+        assert t.payload_ratio[j] == pytest.approx(peak(p1, j) / peak(p0, j), rel=1e-12)
     assert all(np.isfinite(t.payload_ratio)) and all(np.isfinite(t.versus_inversion))
     with pytest.raises(ValueError, match="inversion_payload"):
         payload_targets(p0, p1, p1)

@@ -9,11 +9,12 @@ from systems.arm_parameters import ArmParameters, assist_arm, seven_configuratio
 
 
 def test_default_arm_uses_the_papers_identified_elastic_parameters():
+    from design import paper  # the one home of the paper's numbers (Section III-C)
+
     p = assist_arm()
     assert p.n == 2
-    assert p.stiffness == (699.7, 645.0)
-    assert p.link_friction == (1.79, 0.42)
-    assert p.motor_friction == (41.44, 5.41)
+    for field, values in paper.ELASTIC.items():
+        assert getattr(p, field) == values, field
     # +/-1 rad on j1 moves the extended arm's tip 1.35 m vertically (Section IV-B2)
     assert 2 * sum(p.link_lengths) * math.sin(1.0) == pytest.approx(1.35, abs=0.01)
 
