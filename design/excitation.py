@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from design import paper
 from design.multisine import (
     Multisine,
     TwoMassModel,
@@ -56,7 +57,7 @@ class ExcitationPlan:
 
     n_joints: int = 2
     period_samples: int = 4096
-    sample_time: float = 0.004
+    sample_time: float = paper.SAMPLE_TIME
     f_min: float = 0.5
     f_max: float = 50.0
     n_realizations: int = 6

@@ -8,6 +8,12 @@ too; they live in :func:`systems.arm_parameters.assist_arm` (``systems`` never i
 
 from __future__ import annotations
 
+SAMPLE_TIME = 0.004
+"""Section IV-B: the controllers run at 250 Hz, Ts = 4 ms (s); the default of every sample time."""
+
+ANTICIPATION = 7
+"""Section IV-B1: the anticipation horizon Na = 7 samples (28 ms), the default of every Na."""
+
 TABLE_I = (
     {"phase_margin_deg": 71.3, "crossover_hz": 26.7, "gain_margin_db": 8.37, "delay_margin_samples": 1.9,
      "max_sensitivity_db": 4.89, "max_complementary_db": 0.0},

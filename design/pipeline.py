@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
+from design import paper
 from design.blas import single_threaded_blas
 from design.coupled_preview import CoupledFeedforwardDesign, design_coupled_feedforward
 from design.discretize import zoh
@@ -86,8 +87,8 @@ def _resonance_for(resonance_ranges, cfg: JointDesignConfig, joint: int) -> tupl
 
 
 def design_joint(
-    G0, w_delta_ii, resonance_hz, cfg: JointDesignConfig, joint: int, ts: float, anticipation: int = 7,
-    feedback=None,
+    G0, w_delta_ii, resonance_hz, cfg: JointDesignConfig, joint: int, ts: float,
+    anticipation: int = paper.ANTICIPATION, feedback=None,
 ) -> JointDesign:
     """Feedback and feedforward design of one joint (see the module docstring); ``feedback`` (a
     callable ``(model, w_delta_ii, resonance_hz, cfg, ts) -> FeedbackDesign``) replaces the
@@ -124,7 +125,7 @@ def design_joint(
 
 
 def design_controllers(
-    G0, w_delta, resonance_ranges, config: DesignConfig | None = None, anticipation: int = 7,
+    G0, w_delta, resonance_ranges, config: DesignConfig | None = None, anticipation: int = paper.ANTICIPATION,
     feedback=None, structure: str = "decentralized",
 ) -> ControllerDesign:
     """Design H_fb and H_ff for every joint of the continuous n x n nominal model ``G0``.

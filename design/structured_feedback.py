@@ -44,6 +44,7 @@ import numpy as np
 import scipy.optimize as so
 import scipy.signal as sig
 
+from design import paper
 from design.spec import DesignSpec
 
 SLACK = {
@@ -616,9 +617,9 @@ class StructuredTuning:
                 "evaluations": self.evaluations}
 
 
-def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | None = None, ts: float = 0.004,
-                    *, n_freq: int = 1000, joint_evaluations: int = 1500, mimo_evaluations: int = 2000,
-                    restarts: int = 1) -> StructuredTuning:
+def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | None = None,
+                    ts: float = paper.SAMPLE_TIME, *, n_freq: int = 1000, joint_evaluations: int = 1500,
+                    mimo_evaluations: int = 2000, restarts: int = 1) -> StructuredTuning:
     """Tune every joint's :class:`FeedbackShape` against ``spec`` (module docstring).
 
     Parameters
@@ -736,8 +737,8 @@ def feedback_design(shape: FeedbackShape, model, w_delta, resonance_hz, cfg, ts:
 
 
 def design_structured_controllers(G0, w_delta, resonance_ranges, models, spec: DesignSpec | None = None,
-                                  config=None, anticipation: int = 7, structure: str = "decentralized",
-                                  **budgets):
+                                  config=None, anticipation: int = paper.ANTICIPATION,
+                                  structure: str = "decentralized", **budgets):
     """Structured H_fb of every joint tuned against ``spec`` on ``models`` (:func:`tune_structured`),
     then the paper's preview H_ff (Fig. 6) on each, as :func:`design.pipeline.design_controllers`.
 

@@ -27,6 +27,7 @@ from pathlib import Path
 import control
 import numpy as np
 
+from design import paper
 from design.lti import balanced_ss, ss_from_zpk
 
 
@@ -249,7 +250,7 @@ class DesignConfig:
     """Design configuration: one ``JointDesignConfig`` per joint and the sample time Ts (s)."""
 
     joints: tuple = field(default_factory=_default_joints)
-    sample_time: float = 0.004
+    sample_time: float = paper.SAMPLE_TIME
 
     def __post_init__(self):
         object.__setattr__(self, "joints", tuple(self.joints))

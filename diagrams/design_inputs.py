@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
+from design import paper
 from design.lti import freqresp
 from design.uncertainty import spread_bound
 from diagrams.compensated_arm import linearize_compensated_arm
@@ -99,7 +100,7 @@ def model_design_inputs(
     return DesignInputs(G0=G0, w_delta=wd, resonance_range_hz=rr, frequencies_hz=f, delta_g=dg, models=models)
 
 
-def exact_identified_model(arm: ArmParameters | None = None, ts: float = 0.004):
+def exact_identified_model(arm: ArmParameters | None = None, ts: float = paper.SAMPLE_TIME):
     """An ``IdentifiedModel`` built from exact linearizations (no experiment, sigma = 0).
 
     For running ``elastic-hinf design`` and its tests without an identification campaign: the FRFs

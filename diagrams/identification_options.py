@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from design import paper
 from design.excitation import ExcitationPlan
 from systems.arm_parameters import ArmParameters, assist_arm, seven_configurations
 
@@ -18,7 +19,7 @@ def add_plan_arguments(p) -> None:
                    help="the seven configurations of Section III-C-2 (n = 2 only) or q = 0 only")
     p.add_argument("--realizations", type=int, default=6, help="realizations per joint (>= 2)")
     p.add_argument("--period-samples", type=int, default=4096, help="N_p (even)")
-    p.add_argument("--sample-time", type=float, default=0.004, help="Ts, s")
+    p.add_argument("--sample-time", type=float, default=paper.SAMPLE_TIME, help="Ts, s")
     p.add_argument("--f-min", type=float, default=0.5, help="lowest excited frequency, Hz")
     p.add_argument("--f-max", type=float, default=50.0, help="highest excited frequency, Hz")
     p.add_argument("--input-rms", type=float, default=4.0, help="target RMS of u per joint, rad/s^2")

@@ -25,6 +25,7 @@ import control
 import numpy as np
 from pydrake.systems.primitives import Linearize
 
+from design import paper
 from design.margins import Margins, loop_margins
 from systems.arm_parameters import ArmParameters
 from systems.elastic_joint_plant import ElasticJointPlant
@@ -103,7 +104,7 @@ def _gains(kp, wc, b, ri, scale):
 
 def tune_pid(
     estimate: ArmParameters,
-    sample_time: float = 0.004,
+    sample_time: float = paper.SAMPLE_TIME,
     crossover_hz=DEFAULT_CROSSOVER_HZ,
     q0=(0.0, 0.0),
     min_gain_margin_db: float = 6.0,

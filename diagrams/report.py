@@ -538,12 +538,47 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
         ]
     if max(targets.payload_ratio) > 1.3:
         ratios = " and ".join(f"{x:.1f}x (joint {i + 1})" for i, x in enumerate(targets.payload_ratio))
-        L += [
-            f"- Fig. 8: the 1 kg payload raises the preview controller's max |e| by {ratios}, where the "
-            "paper reports a very limited impact. The error is dominated by the coupling between the "
-            "joints, which the per-joint SISO designs do not model (the uncompensated friction of eq (4) "
-            "leaves G coupled below 2 Hz; docs/closed_loops.md)."
-        ]
+        why = ("The error is dominated by the coupling between the joints, which the per-joint SISO designs "
+               "do not model (the uncompensated friction of eq (4) leaves G coupled below 2 Hz; "
+               "docs/closed_loops.md)." if r.design.coupled is None else
+               "The coupled H_ff removes the coupling error of the nominal arm (the ratio is large because "
+               "the nominal error is small); the payload's model error reaches e through S_y of the "
+               "feedback, which no feedforward changes, and it is as large with the per-joint H_ff "
+               "(docs/design.md, 'Coupled preview H_ff').")
+        L += [f"- Fig. 8: the 1 kg payload raises the preview controller's max |e| by {ratios}, where the "
+              f"paper reports a very limited impact. {why}"]
+    missed = [row for row in versus_inversion(tr) if not row[6]] if ("inversion_based", 0.0) in tr else []
+    if missed:
+        L += ["- Experiment 1 against the inversion-based loop (table above): "
+              + "; ".join(f"{case}, {part} part, joint {j}: {x:.2f}x (target <= {b:g}x)"
+                          for case, _, part, j, x, b, _ in missed)
+              + ". The coupled H_ff is designed at q = (0, 0); the 1 rad motion of joint 1 changes the "
+              "coupling it cancels, and a payload is a model error only the feedback sees."]
+    pre = t2.rows["preview_hinf"]
+    pre_s, pre_t = pre["S_max_db"]["worst"], pre["T_max_db"]["worst"]
+    pp = PAPER_TABLE_II["preview_hinf"]
+    pairs = [(res, m) for res, m in zip(r.sensitivity_results, r.frequency_payloads, strict=False)
+             if res is not None]
+    if (pre_s > pp["S_max_db"] or pre_t > pp["T_max_db"]) and pairs:
+        worst = max(pairs, key=lambda e: e[0].s2_peak_db)
+        light = [res for res, m in pairs if m <= 1.0]
+        tail = "" if not light else (
+            f"; over the {len(light)} sets with at most 1 kg the worst is "
+            f"{max(x.s2_peak_db for x in light):.1f} / {max(x.t2_peak_db for x in light):.1f} dB")
+        L += [f"- Table II: the preview loop's worst |S|max / |T|max ({pre_s:.1f} / {pre_t:.1f} dB) exceed "
+              f"the paper's {pp['S_max_db']} / {pp['T_max_db']} dB. The worst set carries {worst[1]:.2f} kg"
+              f"{tail}. The design's W_Delta (spread over the identified configurations of the nominal "
+              "arm) does not cover the Section V-A payloads of up to 3 kg."]
+    step = r.time_summary.get("preview_hinf", {}).get("step_settling_s")
+    if step and step["within_1s"] < step["sets"]:
+        done = [o for o in r.time_outcomes if o is not None]
+        slow = sorted(o.payload for o in done if o.step_settling_s["preview_hinf"] > 1.0)
+        fast = [o.payload for o in done if o.step_settling_s["preview_hinf"] <= 1.0]
+        L += [f"- Fig. 12: {step['within_1s']} of {step['sets']} uncertain sets settle within 1 s after the "
+              f"output step (table above); the slower sets carry payloads of {slow[0]:.2f}-{slow[-1]:.2f} "
+              f"kg, the others at most {max(fast, default=0.0):.2f} kg. The spec the H_fb is tuned and "
+              "verified against covers the identified configurations of the nominal arm, not the Section "
+              "V-A payload spread (0-3 kg); a spec over payload variants is the next step (docs/design.md)."]
     L += [
         "- Identification: the default weights were tuned on noise-free models; designed with the "
         "FRF-based W_Delta of Section III-D they lose joint 2's phase margin (Table I rows above), so "

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from design import paper
 from design.controller_file import from_design, save_controllers
 from design.excitation import ExcitationPlan
 from design.pipeline import design_controllers
@@ -75,7 +76,7 @@ class ReproduceSettings:
     seed: int = 0
     max_workers: int | None = None
     progress: bool | None = None
-    anticipation: int = 7
+    anticipation: int = paper.ANTICIPATION
     structure: str = "coupled"
 
     @property
@@ -140,6 +141,8 @@ class RunResults:
     time_failures: list
     time_summary: dict
     timer: Timer
+    frequency_payloads: list = field(default_factory=list)
+    """Tip payload (kg) of each frequency-domain set, in ``sensitivity_results`` order."""
 
 
 def estimated_arm(rigid: ArmParameters, model) -> ArmParameters:
@@ -259,6 +262,7 @@ def run_all(out_dir, settings: ReproduceSettings = ReproduceSettings()) -> RunRe
         timed.failures,
         summary,
         timer,
+        frequency_payloads=[p.payload for p in sets],
     )
 
 

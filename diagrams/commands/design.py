@@ -67,7 +67,8 @@ def register(sub) -> None:
     p = sub.add_parser("design", help="design the preview H-infinity controllers from an identified model")
     p.add_argument("model", type=Path, help="identified model JSON (elastic-hinf identify)")
     p.add_argument("--out", required=True, type=Path, help="controller file to write (JSON)")
-    p.add_argument("--anticipation", type=int, default=7, help="preview horizon Na in samples (default 7)")
+    p.add_argument("--anticipation", type=int, default=paper.ANTICIPATION,
+                   help=f"preview horizon Na in samples (default {paper.ANTICIPATION})")
     p.add_argument("--config", type=Path, help="JSON overrides of the default weights")
     p.add_argument("--feedback", choices=FEEDBACK_CHOICES, default="structured",
                    help="H_fb: 'structured' (tuned against the spec on every configuration, default) or "
