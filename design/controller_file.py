@@ -31,7 +31,7 @@ from pathlib import Path
 import control
 import numpy as np
 
-from design.preview_law import STRUCTURES, PreviewLaw
+from design.preview_law import STRUCTURES, PreviewLaw, check_anticipation
 
 FORMAT = "elastic-hinf/controller"
 VERSION = 2
@@ -193,9 +193,7 @@ def _check_doc(doc, source: str) -> None:
     ts = doc["sample_time"]
     if isinstance(ts, bool) or not isinstance(ts, (int, float)) or not math.isfinite(ts) or ts <= 0:
         raise ValueError(f"{source}: sample_time must be a finite number > 0 s, got {ts!r}")
-    na = doc["anticipation_samples"]
-    if isinstance(na, bool) or not isinstance(na, int) or na < 0:
-        raise ValueError(f"{source}: anticipation_samples must be an integer >= 0, got {na!r}")
+    check_anticipation(doc["anticipation_samples"], f"{source}: anticipation_samples")
     if not isinstance(doc["joints"], list) or not doc["joints"]:
         raise ValueError(f"{source}: joints must be a non-empty list")
 

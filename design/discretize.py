@@ -14,6 +14,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from design.lti import balanced_ss
+from design.preview_law import check_anticipation
 
 
 def _check_ts(ts: float) -> float:
@@ -56,9 +57,7 @@ def delay_allpass(na: int, ts: float) -> control.StateSpace:
     the static gain 1.
     """
     ts = _check_ts(ts)
-    if isinstance(na, bool) or not isinstance(na, (int, np.integer)) or na < 0:
-        raise ValueError(f"anticipation Na must be an integer >= 0, got {na!r}")
-    na = int(na)
+    na = check_anticipation(na, "anticipation Na")
     if na == 0:
         return control.ss([], [], [], [[1.0]])
     a, b, c, d = -2.0 / ts, 2.0 / np.sqrt(ts), 2.0 / np.sqrt(ts), -1.0

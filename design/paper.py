@@ -14,6 +14,12 @@ SAMPLE_TIME = 0.004
 ANTICIPATION = 7
 """Section IV-B1: the anticipation horizon Na = 7 samples (28 ms), the default of every Na."""
 
+MAX_ANTICIPATION = 64
+"""Largest Na a design accepts (not from the paper): the preview plant carries Na all-pass states
+and the full H_ff grows with Na (27 -> 36 states from Na = 7 to 15, docs/design.md); 64 samples
+is 0.256 s at 4 ms, beyond every trade-off measured. Larger values are refused before any work
+(Na = 100000 once tried to allocate 74.5 GiB)."""
+
 TABLE_I = (
     {"phase_margin_deg": 71.3, "crossover_hz": 26.7, "gain_margin_db": 8.37, "delay_margin_samples": 1.9,
      "max_sensitivity_db": 4.89, "max_complementary_db": 0.0},

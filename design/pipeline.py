@@ -25,7 +25,7 @@ from design.discretize import zoh
 from design.feedback import FeedbackDesign, design_feedback
 from design.margins import Margins
 from design.preview import FeedforwardDesign, design_feedforward
-from design.preview_law import STRUCTURES, PreviewLaw
+from design.preview_law import STRUCTURES, PreviewLaw, check_anticipation
 from design.siso_model import SisoModel, siso_approximation
 from design.tracking import TrackingErrors, tracking_errors
 from design.weights import DesignConfig, JointDesignConfig, default_config
@@ -158,8 +158,7 @@ def design_controllers(
         raise ValueError(f"config has {len(config.joints)} joints, G0 has {n}")
     if len(w_delta) != n or any(len(r) != n for r in w_delta):
         raise ValueError(f"w_delta must be an {n}x{n} nested list")
-    if isinstance(anticipation, bool) or not isinstance(anticipation, (int, np.integer)) or anticipation < 0:
-        raise ValueError(f"anticipation must be an integer >= 0 samples, got {anticipation!r}")
+    check_anticipation(anticipation)
     if structure not in STRUCTURES:
         raise ValueError(f"structure must be one of {STRUCTURES}, got {structure!r}")
     with single_threaded_blas():

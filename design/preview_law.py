@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
+from design import paper
+
 STRUCTURES = ("decentralized", "coupled")
 """Feedforward structures: per-joint SISO H_ff (the paper's), or one n x n H_ff."""
 
@@ -29,9 +31,14 @@ def _sample_time(value, name: str) -> float:
     return float(value)
 
 
-def _anticipation(value, name: str) -> int:
+def check_anticipation(value, name: str = "anticipation") -> int:
+    """Na as an int: an integer in [0, :data:`design.paper.MAX_ANTICIPATION`] samples, else
+    ``ValueError`` naming ``name`` (the one validator of Na)."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
         raise ValueError(f"{name} must be an integer >= 0 samples, got {value!r}")
+    if value > paper.MAX_ANTICIPATION:
+        raise ValueError(f"{name} {value} samples exceeds the largest accepted, {paper.MAX_ANTICIPATION} "
+                         "(design.paper.MAX_ANTICIPATION)")
     return int(value)
 
 
@@ -77,7 +84,7 @@ class PreviewLaw:
 
     def __post_init__(self):
         ts = _sample_time(self.sample_time, "PreviewLaw.sample_time")
-        _anticipation(self.anticipation_samples, "PreviewLaw.anticipation_samples")
+        check_anticipation(self.anticipation_samples, "PreviewLaw.anticipation_samples")
         fb = tuple(self.feedback)
         if not fb:
             raise ValueError("PreviewLaw.feedback needs one H_fb per joint, got none")

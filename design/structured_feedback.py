@@ -750,6 +750,9 @@ def design_structured_controllers(G0, w_delta, resonance_ranges, models, spec: D
     from design.blas import single_threaded_blas
     from design.discretize import zoh
     from design.pipeline import design_controllers
+    from design.preview_law import check_anticipation
+
+    check_anticipation(anticipation)  # before the search
     from design.siso_model import siso_approximation
     from design.weights import default_config
 

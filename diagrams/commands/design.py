@@ -206,12 +206,30 @@ def design_config(model, config_path=None) -> DesignConfig:
     return replace(config, sample_time=model.sample_time)
 
 
+def check_designable(model, source) -> None:
+    """Refuse (``ValueError`` naming ``source``) a model the design cannot use: fewer than two
+    identified configurations (the notch, W_Delta and the verification come from their spread;
+    one configuration gives a zero-width resonance range and W_Delta = 0), or a resonance range
+    at or above the Nyquist frequency 1 / (2 Ts) (no sampled controller acts there)."""
+    k = len(model.configurations)
+    if k < 2:
+        raise ValueError(f"{source}: {k} identified configuration; the design needs at least 2 (the notch, "
+                         "W_Delta and the verification come from the spread over configurations)")
+    nyquist = 0.5 / model.sample_time
+    for i, (lo, hi) in enumerate(model.resonance_range_hz):
+        if not 0.0 < lo <= hi < nyquist:
+            raise ValueError(f"{source}: resonance range {i + 1} ({lo:g}, {hi:g}) Hz must lie in "
+                             f"(0, {nyquist:g}) Hz, below the Nyquist frequency of the sample time "
+                             f"{model.sample_time:g} s")
+
+
 def run(args) -> int:
     from design.identified_model import IdentifiedModel
     from diagrams.design_inputs import configuration_models
 
     spec = DesignSpec() if args.spec is None else DesignSpec.load(args.spec)
     model = IdentifiedModel.load(args.model)
+    check_designable(model, args.model)
     rigid = rigid_model(model, args.arm)
     config = design_config(model, args.config)
     models = configuration_models(rigid, model.configurations, model.configuration_parameters)

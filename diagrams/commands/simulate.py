@@ -23,6 +23,9 @@ from diagrams.experiment_plots import (
     plot_tracking_errors,
 )
 from diagrams.experiments import (
+    LOAD_DROP_DURATION,
+    STEP_DURATION,
+    TRACKING_DURATION,
     build_load_drop_loop,
     build_output_step_loop,
     build_tracking_loop,
@@ -63,6 +66,11 @@ def run(args) -> int:
 
     experiments = _parse_experiments(args.experiments)
     design = load_controllers(args.design)
+    horizon = design.anticipation_samples * design.sample_time
+    shortest = min(STEP_DURATION, TRACKING_DURATION, LOAD_DROP_DURATION)
+    if horizon >= shortest:
+        raise ValueError(f"{args.design}: anticipation_samples {design.anticipation_samples} "
+                         f"({horizon:g} s) is not shorter than the shortest experiment ({shortest:g} s)")
     arm = ArmParameters.load(args.arm) if args.arm else assist_arm()
     pid = tune_pid(arm, sample_time=design.sample_time)
     out = args.out

@@ -2,6 +2,7 @@
 
 import csv
 import json
+import re
 
 import pytest
 
@@ -134,3 +135,24 @@ def test_verification_uses_the_rigid_model_identify_recorded(model_file, tmp_pat
     p = tmp_path / "arm.json"
     assist_arm().save(p)
     assert rigid_model(recorded, p) == ArmParameters.load(p)  # --arm wins
+
+
+@pytest.mark.parametrize("edit, match", [
+    # one identified configuration: the notch, W_Delta and the verification need a spread
+    (lambda d: d.update({k: d[k][:1] for k in ("configurations", "frf_real", "frf_imag", "sigma",
+                                               "configuration_parameters", "configuration_standard_errors")}),
+     "1 identified configuration; the design needs at least 2"),
+    # a resonance range above the Nyquist frequency (125 Hz at 4 ms) was "designed" with PM -150 deg
+    (lambda d: d.update(resonance_range_hz=[[500.0, 800.0], [900.0, 1000.0]]),
+     r"resonance range 1 \(500, 800\) Hz must lie in \(0, 125\) Hz"),
+])
+def test_issue12_design_refuses_models_it_cannot_use(model_file, tmp_path, capsys, edit, match):
+    d = json.loads(model_file.read_text())
+    edit(d)
+    bad = tmp_path / "bad_model.json"
+    bad.write_text(json.dumps(d))
+    out = tmp_path / "d.json"
+    assert main(["design", str(bad), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "bad_model.json" in err and re.search(match, err), err
+    assert not out.exists()

@@ -43,3 +43,30 @@ def test_simulate_rejects_bad_experiment_list(tmp_path, capsys):
     _write_controller_file(design)
     assert main(["simulate", str(design), "--out", str(tmp_path), "--experiments", "4"]) == 2
     assert "--experiments" in capsys.readouterr().err
+
+
+def test_issue12_simulate_refuses_an_anticipation_longer_than_the_experiments(tmp_path, capsys):
+    # Na = 100000 samples (400 s) once gave max |e| ~ 1e-15: the reference never reached the loop.
+    # Now the file is refused on loading (Na above design.paper.MAX_ANTICIPATION), and a horizon
+    # within that limit but longer than an experiment (Na = 30 at Ts = 0.1 s: 3 s) by simulate.
+    design = tmp_path / "design.json"
+    _write_controller_file(design)
+    doc = json.loads(design.read_text())
+    cases = ((100000, doc["sample_time"], "anticipation_samples 100000 samples exceeds the largest"),
+             (30, 0.1, "anticipation_samples 30 (3 s) is not shorter than the shortest experiment (2.5 s)"))
+    for na, ts, message in cases:
+        doc["anticipation_samples"], doc["sample_time"] = na, ts
+        design.write_text(json.dumps(doc))
+        assert main(["simulate", str(design), "--out", str(tmp_path / "out"), "--experiments", "3"]) == 2
+        err = capsys.readouterr().err
+        assert message in err, err
+
+
+def test_issue12_design_refuses_a_huge_anticipation_before_any_work(tmp_path, capsys):
+    from design.paper import MAX_ANTICIPATION
+    from diagrams.design_inputs import exact_identified_model
+
+    model = tmp_path / "model.json"
+    exact_identified_model().save(model)
+    assert main(["design", str(model), "--out", str(tmp_path / "d.json"), "--anticipation", "100000"]) == 2
+    assert f"exceeds the largest accepted, {MAX_ANTICIPATION}" in capsys.readouterr().err
