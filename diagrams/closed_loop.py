@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 
+from diagrams.compensated_arm import holding_input
 from systems.arm_parameters import ArmParameters
 from systems.rigid_body import rigid_terms
 
@@ -262,8 +263,7 @@ class ClosedLoop:
                 for i in range(dctx.num_discrete_state_groups()):
                     size = dctx.get_discrete_state(i).size()
                     dctx.get_mutable_discrete_state(i).SetFromVector(np.resize(theta0, size))
-            M_hat, _, g_hat = rigid_terms(estimate, theta0, np.zeros(self.n))
-            u_hold = np.linalg.solve(M_hat + np.diag(estimate.rotor_inertias), tau_hold - g_hat)
+            u_hold = holding_input(estimate, theta0, tau_hold)
             x = self.controller.rest_state(theta0, theta0, theta0, u=u_hold)
         else:
             ff = self.controller.GetOutputPort("feedforward").Eval(

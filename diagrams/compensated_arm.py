@@ -62,6 +62,16 @@ class Equilibrium:
     tau0: np.ndarray
 
 
+def holding_input(estimate: ArmParameters, theta0, tau) -> np.ndarray:
+    """u (rad/s^2) for which eq (4) outputs the torque ``tau`` (N m) at rest at ``theta0`` (rad):
+    u = (M_hat(theta0) + J)^-1 (tau - tau_G_hat(theta0)), the controller's output when it holds
+    the arm (the one implementation: equilibria, loop start-up, linear predictions)."""
+    theta0 = np.asarray(theta0, dtype=float)
+    M_hat, _, tau_g_hat = rigid_terms(estimate, theta0, np.zeros(estimate.n))
+    M_hat = M_hat + np.diag(estimate.rotor_inertias)
+    return np.linalg.solve(M_hat, tau - tau_g_hat)
+
+
 def equilibrium(plant_params: ArmParameters, q0, estimate: ArmParameters | None = None) -> Equilibrium:
     """theta_0 = q_0 + K^-1 tau_G(q_0) and u_0 = M_hat(theta_0)^-1 (tau_G(q_0) - tau_G_hat(theta_0)).
 
@@ -76,10 +86,7 @@ def equilibrium(plant_params: ArmParameters, q0, estimate: ArmParameters | None 
     zero = np.zeros(n)
     _, _, tau_g = rigid_terms(plant_params, q0, zero)
     theta0 = q0 + tau_g / np.asarray(plant_params.stiffness)
-    M_hat, _, tau_g_hat = rigid_terms(estimate, theta0, zero)
-    M_hat = M_hat + np.diag(estimate.rotor_inertias)
-    u0 = np.linalg.solve(M_hat, tau_g - tau_g_hat)
-    return Equilibrium(q0=q0, theta0=theta0, u0=u0, tau0=tau_g)
+    return Equilibrium(q0=q0, theta0=theta0, u0=holding_input(estimate, theta0, tau_g), tau0=tau_g)
 
 
 def linearize_compensated_arm(

@@ -22,9 +22,9 @@ import control
 import numpy as np
 
 from diagrams.closed_loop import link_equilibrium
+from diagrams.compensated_arm import holding_input
 from diagrams.pid_tuning import torque_to_motor_angle
 from systems.arm_parameters import ArmParameters
-from systems.rigid_body import rigid_terms
 from systems.rigid_compensator import RigidCompensator
 
 
@@ -59,8 +59,7 @@ def sampled_compensated_arm(plant_params: ArmParameters, estimate: ArmParameters
     n = plant_params.n
     q0 = link_equilibrium(plant_params, theta0)
     tau0 = np.asarray(plant_params.stiffness) * (theta0 - q0)
-    M_hat, _, g_hat = rigid_terms(estimate, theta0, np.zeros(n))
-    u0 = np.linalg.solve(M_hat + np.diag(estimate.rotor_inertias), tau0 - g_hat)
+    u0 = holding_input(estimate, theta0, tau0)
     J_u, J_th, J_v = compensator_jacobians(estimate, theta0, u0)
     P = control.c2d(torque_to_motor_angle(plant_params, q0), sample_time, method="zoh")
     ts = sample_time

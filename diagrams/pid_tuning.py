@@ -27,10 +27,10 @@ from pydrake.systems.primitives import Linearize
 
 from design import paper
 from design.margins import Margins, loop_margins
+from diagrams.compensated_arm import equilibrium
 from systems.arm_parameters import ArmParameters
 from systems.elastic_joint_plant import ElasticJointPlant
 from systems.pid import PidGains
-from systems.rigid_body import rigid_terms
 
 DEFAULT_CROSSOVER_HZ = (26.7, 31.7)
 """Target crossovers per joint: Table I's H_fb crossover frequencies."""
@@ -50,10 +50,9 @@ def torque_to_motor_angle(params: ArmParameters, q0=(0.0, 0.0)) -> control.State
     plant = ElasticJointPlant(params)
     ctx = plant.CreateDefaultContext()
     n = params.n
-    q0 = np.asarray(q0, dtype=float)
-    _, _, tau_g = rigid_terms(params, q0, np.zeros(n))
-    plant.set_state(ctx, q0, q0 + tau_g / np.asarray(params.stiffness))
-    plant.GetInputPort("motor_torque").FixValue(ctx, tau_g)
+    eq = equilibrium(params, q0)
+    plant.set_state(ctx, eq.q0, eq.theta0)
+    plant.GetInputPort("motor_torque").FixValue(ctx, eq.tau0)
     plant.GetInputPort("joint_disturbance_torque").FixValue(ctx, np.zeros(n))
     lin = Linearize(
         plant, ctx,
