@@ -69,9 +69,8 @@ class ControllerFile:
     @property
     def law(self) -> PreviewLaw:
         """The discrete Fig. 4 law the closed loops run."""
-        ff = tuple(j.feedforward for j in self.joints) if self.feedforward is None else self.feedforward
-        fb = tuple(j.feedback for j in self.joints)
-        return PreviewLaw(self.sample_time, self.anticipation_samples, fb, ff)
+        return PreviewLaw.from_parts(self.sample_time, self.anticipation_samples, self.joints,
+                                     self.feedforward)
 
 
 def _ss_to_dict(sys: control.StateSpace) -> dict:

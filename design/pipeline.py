@@ -70,9 +70,8 @@ class ControllerDesign:
     @property
     def law(self) -> PreviewLaw:
         """The discrete Fig. 4 law the closed loops run."""
-        ff = tuple(j.feedforward for j in self.joints) if self.coupled is None else self.coupled.discrete
-        fb = tuple(j.feedback for j in self.joints)
-        return PreviewLaw(self.sample_time, self.anticipation_samples, fb, ff)
+        coupled = None if self.coupled is None else self.coupled.discrete
+        return PreviewLaw.from_parts(self.sample_time, self.anticipation_samples, self.joints, coupled)
 
 
 def _resonance_for(resonance_ranges, cfg: JointDesignConfig, joint: int) -> tuple:

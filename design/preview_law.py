@@ -101,6 +101,13 @@ class PreviewLaw:
             object.__setattr__(self, "feedforward", ff)
         object.__setattr__(self, "feedback", fb)
 
+    @classmethod
+    def from_parts(cls, sample_time, anticipation_samples, joints, coupled=None) -> PreviewLaw:
+        """The law of per-joint records with ``.feedback`` and ``.feedforward`` (a design's or a
+        controller file's joints); ``coupled``, the n x n H_ff, replaces the per-joint ones."""
+        ff = tuple(j.feedforward for j in joints) if coupled is None else coupled
+        return cls(sample_time, anticipation_samples, tuple(j.feedback for j in joints), ff)
+
     @property
     def law(self) -> PreviewLaw:
         """The law itself: designs, controller files and laws all answer ``.law``."""

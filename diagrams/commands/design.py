@@ -209,14 +209,17 @@ def design_config(model, config_path=None) -> DesignConfig:
 def check_designable(model, source) -> None:
     """Refuse (``ValueError`` naming ``source``) a model the design cannot use: fewer than two
     identified configurations (the notch, W_Delta and the verification come from their spread;
-    one configuration gives a zero-width resonance range and W_Delta = 0), or a resonance range
-    at or above the Nyquist frequency 1 / (2 Ts) (no sampled controller acts there)."""
+    one configuration gives a zero-width resonance range and W_Delta = 0), or a first resonance
+    range not below the Nyquist frequency 1 / (2 Ts): the notch and the first biquad are built
+    on it, and no sampled controller acts at or above Nyquist. Higher modes may lie beyond
+    Nyquist (at Ts = 20 ms the second mode, 20-28 Hz, straddles 25 Hz; that design runs and
+    reports the targets it misses)."""
     k = len(model.configurations)
     if k < 2:
         raise ValueError(f"{source}: {k} identified configuration; the design needs at least 2 (the notch, "
                          "W_Delta and the verification come from the spread over configurations)")
     nyquist = 0.5 / model.sample_time
-    for i, (lo, hi) in enumerate(model.resonance_range_hz):
+    for i, (lo, hi) in enumerate(model.resonance_range_hz[:1]):
         if not 0.0 < lo <= hi < nyquist:
             raise ValueError(f"{source}: resonance range {i + 1} ({lo:g}, {hi:g}) Hz must lie in "
                              f"(0, {nyquist:g}) Hz, below the Nyquist frequency of the sample time "
