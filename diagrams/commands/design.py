@@ -219,11 +219,10 @@ def check_designable(model, source) -> None:
         raise ValueError(f"{source}: {k} identified configuration; the design needs at least 2 (the notch, "
                          "W_Delta and the verification come from the spread over configurations)")
     nyquist = 0.5 / model.sample_time
-    for i, (lo, hi) in enumerate(model.resonance_range_hz[:1]):
-        if not 0.0 < lo <= hi < nyquist:
-            raise ValueError(f"{source}: resonance range {i + 1} ({lo:g}, {hi:g}) Hz must lie in "
-                             f"(0, {nyquist:g}) Hz, below the Nyquist frequency of the sample time "
-                             f"{model.sample_time:g} s")
+    lo, hi = model.resonance_range_hz[0]
+    if not 0.0 < lo <= hi < nyquist:
+        raise ValueError(f"{source}: resonance range 1 ({lo:g}, {hi:g}) Hz must lie in (0, {nyquist:g}) Hz, "
+                         f"below the Nyquist frequency of the sample time {model.sample_time:g} s")
 
 
 def run(args) -> int:
