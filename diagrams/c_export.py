@@ -295,3 +295,26 @@ void {p}_step({p}_state *s, const double *theta_ahead, const double *theta, doub
     h.write_text(header)
     c.write_text("".join(body))
     return h, c
+
+
+def state_bytes(law) -> int:
+    """An upper bound of ``sizeof(name_state)`` (s, delay as doubles, the ring index, padding)."""
+    nx = PreviewHinfController.from_law(law).stacked_matrices()[0].shape[0]
+    return 8 * (max(nx, 1) + max(law.anticipation_samples * law.n, 1)) + 16
+
+
+def compile_library(c_file, lib_file, cc: str | None = None, flags=("-std=c99", "-O2")):
+    """Compile an exported ``.c`` into a shared library and load it (``ctypes.CDLL``); raises
+    ``RuntimeError`` with the compiler's message on failure."""
+    import ctypes
+    import shutil
+    import subprocess
+
+    cc = cc or shutil.which("cc")
+    if cc is None:
+        raise RuntimeError("no C compiler 'cc' found")
+    proc = subprocess.run([cc, *flags, "-shared", "-fPIC", str(c_file), "-o", str(lib_file), "-lm"],
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{cc} failed on {c_file}:\n{proc.stderr}")
+    return ctypes.CDLL(str(lib_file))

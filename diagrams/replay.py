@@ -14,8 +14,6 @@ effort by default) and runs u[k] = H_fb (theta_ahead[k - Na] - theta[k]) + H_ff 
 from __future__ import annotations
 
 import ctypes
-import shutil
-import subprocess
 import tempfile
 from pathlib import Path
 
@@ -53,24 +51,17 @@ def replay_python(law, theta_ahead, theta, u0=None) -> np.ndarray:
 
 def replay_c(law, theta_ahead, theta, u0=None, cc: str | None = None) -> np.ndarray:
     """u per sample from the exported C step function, compiled with ``cc`` (-O2)."""
-    from diagrams.c_export import export_c
+    from diagrams.c_export import compile_library, export_c, state_bytes
 
-    cc = cc or shutil.which("cc")
-    if cc is None:
-        raise RuntimeError("replay_c: no C compiler 'cc' found")
     n = law.n
-    N = PreviewHinfController.from_law(law).stacked_matrices()[0].shape[0]
     with tempfile.TemporaryDirectory() as tmp:
         _, c = export_c(law, None, tmp, "replay")  # the step function only
-        lib = Path(tmp) / "libreplay.so"
-        subprocess.run([cc, "-std=c99", "-O2", "-shared", "-fPIC", str(c), "-o", str(lib), "-lm"], check=True,
-                       capture_output=True)
-        dll = ctypes.CDLL(str(lib))
+        dll = compile_library(c, Path(tmp) / "libreplay.so", cc)
 
         def ptr(a):
             return np.ascontiguousarray(a, dtype=float).ctypes.data_as(ctypes.POINTER(ctypes.c_double))
 
-        s = ctypes.create_string_buffer(8 * (N + max(law.anticipation_samples * n, 1)) + 16)
+        s = ctypes.create_string_buffer(state_bytes(law))
         dll.replay_hold(s, ptr(theta_ahead[0]), ptr(np.zeros(n) if u0 is None else u0))
         out = np.empty_like(theta_ahead)
         u = np.zeros(n)

@@ -21,7 +21,7 @@ import pytest
 import scipy.linalg
 
 from design.preview_law import PreviewLaw
-from diagrams.c_export import export_c
+from diagrams.c_export import compile_library, export_c, state_bytes
 from diagrams.experiments import tracking_experiment
 from diagrams.preview_loop import build_preview_loop
 from systems.arm_parameters import assist_arm
@@ -48,15 +48,11 @@ def coupled_law(na: int = 7) -> PreviewLaw:
 
 
 def build(tmp_path, law, name="ctl"):
-    h, c = export_c(law, assist_arm(), tmp_path, name)
-    lib = tmp_path / f"lib{name}.so"
-    proc = subprocess.run([CC, *FLAGS, "-O2", "-shared", "-fPIC", str(c), "-o", str(lib), "-lm"],
-                          capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
-    dll = ctypes.CDLL(str(lib))
-    n, N = law.n, PreviewHinfController.from_law(law).stacked_matrices()[0].shape[0]
-    size = 8 * (N + max(law.anticipation_samples * n, 1)) + 16
-    return dll, size, N
+    """Export, compile with the strict flags (a warning fails the test) and load."""
+    _, c = export_c(law, assist_arm(), tmp_path, name)
+    dll = compile_library(c, tmp_path / f"lib{name}.so", CC, (*FLAGS, "-O2"))
+    N = PreviewHinfController.from_law(law).stacked_matrices()[0].shape[0]
+    return dll, state_bytes(law), N
 
 
 def _ptr(a):
