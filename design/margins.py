@@ -161,6 +161,28 @@ def disk_gain_phase_margins(alpha: float) -> tuple[float, float]:
     return gm, float(np.degrees(2 * np.arctan(alpha / 2)))
 
 
+PEAK_DAMPING = 0.2
+"""Closed-loop poles lighter than this damping get :data:`PEAK_POINTS` grid frequencies of their own
+in :func:`loop_margins` (as :func:`design.verification.loop_grid` does for the plant's poles)."""
+
+PEAK_POINTS = 41
+
+
+def _peak_frequencies_hz(poles, ts: float) -> np.ndarray:
+    """Frequencies (Hz) spanning w_n (1 +/- max(4 zeta, 1e-4)) around every discrete pole with
+    damping below :data:`PEAK_DAMPING` and a natural frequency below Nyquist."""
+    z = np.asarray(poles, dtype=complex)
+    z = z[(z.imag > 0) & (np.abs(z) > 0)]
+    s = np.log(z) / ts
+    wn = np.abs(s)
+    zeta = -s.real / wn
+    keep = (zeta < PEAK_DAMPING) & (wn < np.pi / ts)
+    span = np.linspace(-1, 1, PEAK_POINTS)
+    out = [wn[k] * (1 + max(4 * zeta[k], 1e-4) * span) for k in np.nonzero(keep)[0]]
+    f = np.concatenate(out) / (2 * np.pi) if out else np.zeros(0)
+    return f[(f > 0) & (f < 0.5 / ts * 0.99999)]
+
+
 def loop_margins(L: control.StateSpace, f_min_hz: float = 1e-4, n_grid: int = 20000) -> Margins:
     """Margins of the unity-feedback loop with discrete open loop ``L`` (SISO, dt > 0).
 
@@ -185,16 +207,21 @@ def loop_margins(L: control.StateSpace, f_min_hz: float = 1e-4, n_grid: int = 20
         raise ValueError("loop_margins expects a discrete loop (dt > 0)")
     ts = float(L.dt)
     f_nyq = 0.5 / ts
-    f = np.logspace(np.log10(f_min_hz), np.log10(f_nyq * 0.99999), n_grid)
-    ev = FrequencyEvaluator(L)
-    h = ev(2 * np.pi * f)[0, 0]
-    mag = np.abs(h)
     # closed-loop stability
     A, B, C, D = (np.asarray(m, dtype=float) for m in (L.A, L.B, L.C, L.D))
     if abs(1 + D[0, 0]) < 1e-14:
         raise ValueError("loop has 1 + D = 0: algebraic loop")
     Acl = A - B @ C / (1 + D[0, 0])
-    stable = bool(np.abs(np.linalg.eigvals(Acl)).max() < 1) if A.shape[0] else True
+    poles = np.linalg.eigvals(Acl) if A.shape[0] else np.zeros(0)
+    stable = bool(np.abs(poles).max() < 1) if A.shape[0] else True
+    # log grid, refined around every lightly damped closed-loop pole: |S| and |T| peak there
+    # with a half-width ~zeta w_n that the log grid misses for small zeta (measured on a loop
+    # with a closed-loop pole of damping 3e-4: disk margin 8.2e-4 on the log grid, 5.96e-4 true)
+    f = np.logspace(np.log10(f_min_hz), np.log10(f_nyq * 0.99999), n_grid)
+    f = np.unique(np.concatenate([f, _peak_frequencies_hz(poles, ts)]))
+    ev = FrequencyEvaluator(L)
+    h = ev(2 * np.pi * f)[0, 0]
+    mag = np.abs(h)
 
     def refine(fun, a, b):
         fa = fun(a)

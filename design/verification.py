@@ -194,22 +194,36 @@ def verify_feedback(feedback, models, spec: DesignSpec | None = None, *, n_grid:
         if g.isdtime(strict=True) or g.ninputs != n or g.noutputs != n:
             raise ValueError(f"verify_feedback: model {i} must be continuous {n}x{n}, "
                              f"got {g.noutputs}x{g.ninputs} dt={g.dt}")
-    # refined at the plant's lightly damped modes and at the controllers' own poles
-    w = loop_grid([zoh(g, ts) for g in models] + feedback, ts)
-    hresp = np.array([freqresp(h, w)[0, 0] for h in feedback])
+    # refined at the plant's lightly damped modes, at the controllers' own poles and at the
+    # closed-loop poles of every SISO and MIMO loop: a closed-loop pole of damping zeta makes a
+    # peak of |S| of half-width ~zeta w_n, which a log grid misses when zeta is small (measured:
+    # disk margin >= 1 on the plant-refined grid, 0.30 at a 5.1 Hz closed-loop pole)
+    sampled = [zoh(g, ts) for g in models]
     hdiag = control.append(*feedback)
+    closed = []
+    for gd in sampled:
+        closed.append(np.linalg.eigvals(control.feedback(gd * hdiag, np.eye(n)).A))
+        for j in range(n):
+            gjj = control.ss(gd.A, gd.B[:, [j]], gd.C[[j], :], gd.D[[j]][:, [j]], ts)
+            closed.append(np.linalg.eigvals(control.feedback(gjj * feedback[j], 1).A))
+    ev = np.concatenate(closed).astype(complex)
+    ev = ev[np.abs(ev) > 0]
+    w = loop_grid(sampled + feedback, ts, extra_poles=np.log(ev) / ts)
+    hresp = np.array([freqresp(h, w)[0, 0] for h in feedback])
     margins, disks, stable, disk, decay = [], [], [], [], []
     misses: list[Miss] = []
     settle = ()
-    for i, g in enumerate(models):
-        gd = zoh(g, ts)
+    for i, gd in enumerate(sampled):
         row = []
         for j in range(n):
             gjj = control.ss(gd.A, gd.B[:, [j]], gd.C[[j], :], gd.D[[j]][:, [j]], ts)
             row.append(loop_margins(gjj * feedback[j], n_grid=n_grid))
         margins.append(tuple(row))
         gr = np.moveaxis(freqresp(gd, w), 2, 0)
-        disks.append(tuple(balanced_disk_margin(1.0 / (1.0 + gr[:, j, j] * hresp[j])) for j in range(n)))
+        # the smaller of the refined grid's and loop_margins' own dense log grid's (which is 0
+        # where the SISO loop, the other joints open, is unstable: the MIMO loop judges that)
+        disks.append(tuple(min(balanced_disk_margin(1.0 / (1.0 + gr[:, j, j] * hresp[j])),
+                               row[j].disk_margin if row[j].stable else np.inf) for j in range(n)))
         cl = control.feedback(gd * hdiag, np.eye(n))
         ev = np.linalg.eigvals(cl.A)
         st = bool(np.abs(ev).max() < 1.0)
@@ -221,7 +235,7 @@ def verify_feedback(feedback, models, spec: DesignSpec | None = None, *, n_grid:
         if i == 0:
             # theta = G (d - H theta): every input's step at once, outputs[j, j] is joint j's own
             t = np.arange(int(round(horizon_s / ts))) * ts
-            y = np.asarray(control.step_response(control.feedback(gd, hdiag), t).outputs)
+            y = np.asarray(control.step_response(control.feedback(gd, hdiag), t, squeeze=False).outputs)
             settle = tuple(settling_time(y[j, j], ts, spec.settling_band) for j in range(n))
         if not st:
             misses.append(Miss("stability", 0, i, 0.0, 1.0, ">="))

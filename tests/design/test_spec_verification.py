@@ -92,3 +92,36 @@ def test_verification_refuses_mismatched_inputs():
         verify_feedback([H[0], control.ss([], [], [], [[1.0]], 0.01)], [G])
     with pytest.raises(ValueError, match="continuous 2x2"):
         verify_feedback(H, [control.ss([[0.0]], [[1.0]], [[1.0]], [[0.0]])])
+
+
+def test_margins_see_a_lightly_damped_closed_loop_pole_between_grid_points():
+    # G = 1/s^2 (one joint: also the 1 x 1 case of the step test) with H(z) = k (z - a)/z; a is
+    # solved so that the closed loop has a pole pair of damping 3e-4 at 5.81 Hz, whose |S| peak
+    # (half-width ~ zeta w_n = 0.011 rad/s) falls between the points of a log grid (measured: the
+    # plant-refined grid gave a disk margin 4.1x, loop_margins' log grid 1.38x the true one).
+    # Reference: 1 / max|S - 1/2| on 400001 points spanning +/-2 % around the pole, to 1e-6.
+    from scipy.optimize import brentq
+
+    from design.discretize import zoh
+    from design.lti import freqresp
+    from design.margins import balanced_disk_margin, loop_margins
+
+    G = control.ss([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], [[1.0, 0.0]], [[0.0]])
+    Gd = zoh(G, TS)
+
+    def controller(a):
+        return control.ss([[0.0]], [[1.0]], [[-2000.0 * a]], [[2000.0]], TS)
+
+    def pole(a):
+        p = np.linalg.eigvals(control.feedback(Gd * controller(a), 1).A).astype(complex)
+        return np.log(p[p.imag > 0][0]) / TS
+
+    a = brentq(lambda a: -pole(a).real / abs(pole(a)) - 3e-4, 0.0, 0.5)
+    h = controller(a)
+    w0 = abs(pole(a))
+    L = freqresp(Gd * h, np.linspace(0.98 * w0, 1.02 * w0, 400001))[0, 0]
+    ref = balanced_disk_margin(1.0 / (1.0 + L))
+    v = verify_feedback([h], [G])
+    assert v.mimo_stable == (True,)
+    got = [v.disk_margin[0][0], v.mimo_disk_margin[0], loop_margins(Gd * h).disk_margin]
+    assert_allclose(got, ref, rtol=1e-6)
