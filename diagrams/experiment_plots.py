@@ -4,19 +4,9 @@ and, given ``path``, saves it as PNG."""
 
 from __future__ import annotations
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from diagrams.experiments import CONTROLLER_LABELS as LABELS  # noqa: E402
-from diagrams.experiments import SETTLING_BAND, TRACKING_PARTS  # noqa: E402
-
-
-def _save(fig, path):
-    if path is not None:
-        fig.savefig(path, dpi=120)
-    return fig
+from diagrams.experiments import CONTROLLER_LABELS as LABELS
+from diagrams.experiments import SETTLING_BAND, TRACKING_PARTS
+from diagrams.plotting import plt, save_figure
 
 
 def plot_motor_references(result, path=None):
@@ -30,7 +20,7 @@ def plot_motor_references(result, path=None):
     ax.legend()
     ax.set_title("Experiment 1: motor references")
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_tracking_errors(results, path=None):
@@ -50,7 +40,7 @@ def plot_tracking_errors(results, path=None):
     axes[0].legend(fontsize=7)
     axes[0].set_title("Experiment 1: motor tracking error")
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_load_drop(results, path=None):
@@ -67,7 +57,7 @@ def plot_load_drop(results, path=None):
     ax.legend(fontsize=7)
     ax.set_title("Experiment 2: load drop")
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_output_step(results, path=None):
@@ -84,4 +74,4 @@ def plot_output_step(results, path=None):
     axes[1].legend(fontsize=7)
     axes[0].set_title("Section V-C: 0.1 rad output step on joint 2")
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)

@@ -10,14 +10,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from design.identified_model import IdentifiedModel  # noqa: E402
-from diagrams.identification_model import zoh_frequency_response  # noqa: E402
+from design.identified_model import IdentifiedModel
+from diagrams.identification_model import zoh_frequency_response
+from diagrams.plotting import plt
 
 
 def _db(x):

@@ -80,10 +80,7 @@ def write_resonance_table(m: ModelResponse, path) -> list[dict]:
 
 def plot_model_bode(m: ModelResponse, path=None):
     """2 x 2 grid of |G_ij| in dB against Hz, one line per configuration (cf. the paper's Fig. 2)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from diagrams.plotting import plt
 
     n = m.configurations.shape[1]
     fig, axes = plt.subplots(n, n, figsize=(10, 7), sharex=True, squeeze=False)

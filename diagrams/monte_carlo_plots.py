@@ -6,23 +6,13 @@ Colours follow the paper: preview H-infinity blue, inversion-based green.
 
 from __future__ import annotations
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from diagrams.experiments import CONTROLLER_LABELS as LABELS  # noqa: E402
+from diagrams.experiments import CONTROLLER_LABELS as LABELS
+from diagrams.plotting import plt, save_figure
 
 COLOURS = {"preview_hinf": "tab:blue", "inversion_based": "tab:green"}
 
-
-def _save(fig, path):
-    fig.tight_layout()
-    if path is not None:
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-    return fig
 
 
 def plot_sensitivity_envelopes(results, path=None):
@@ -42,7 +32,8 @@ def plot_sensitivity_envelopes(results, path=None):
         ax.set_ylim(-60, 30)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
-    return _save(fig, path)
+    fig.tight_layout()
+    return save_figure(fig, path)
 
 
 def _overlay(outcomes, times, series, ylabel, title, xlabel, path, width):
@@ -63,7 +54,8 @@ def _overlay(outcomes, times, series, ylabel, title, xlabel, path, width):
     axes[0, 0].legend(fontsize=8)
     axes[0, 0].set_title(title.format(len(outcomes)))
     axes[-1, 0].set_xlabel(xlabel)
-    return _save(fig, path)
+    fig.tight_layout()
+    return save_figure(fig, path)
 
 
 def plot_fig11(outcomes, path=None):

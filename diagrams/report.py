@@ -13,27 +13,26 @@ import math
 import platform
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from design import paper  # noqa: E402
-from design.margins import PAPER_TABLE_I, TARGETS, meets_targets  # noqa: E402
-from diagrams.experiment_plots import (  # noqa: E402
+from design import paper
+from design.margins import PAPER_TABLE_I, TARGETS, meets_targets
+from diagrams.experiment_plots import (
     plot_load_drop,
     plot_motor_references,
     plot_output_step,
     plot_tracking_errors,
 )
-from diagrams.experiments import CONTROLLER_LABELS as LABEL  # noqa: E402
-from diagrams.experiments import build_tracking_loop, payload_targets, versus_inversion  # noqa: E402
-from diagrams.graphviz import write_diagram_graphviz  # noqa: E402
-from diagrams.identification_plots import fig2_data, fig2_plot, uncertainty_data, uncertainty_plot  # noqa: E402
-from diagrams.model_report import model_response, plot_model_bode, write_resonance_table  # noqa: E402
-from diagrams.monte_carlo import BAND_HZ, METHODS, PAPER_TABLE_II  # noqa: E402
-from diagrams.monte_carlo_plots import plot_fig11, plot_fig12, plot_sensitivity_envelopes  # noqa: E402
+from diagrams.experiments import CONTROLLER_LABELS as LABEL
+from diagrams.experiments import build_tracking_loop, payload_targets, versus_inversion
+from diagrams.graphviz import write_diagram_graphviz
+from diagrams.identification_plots import fig2_data, fig2_plot, uncertainty_data, uncertainty_plot
+from diagrams.load_drop_tradeoff import plot_tradeoff
+from diagrams.load_drop_tradeoff import summary as tradeoff_summary
+from diagrams.model_report import model_response, plot_model_bode, write_resonance_table
+from diagrams.monte_carlo import BAND_HZ, METHODS, PAPER_TABLE_II
+from diagrams.monte_carlo_plots import plot_fig11, plot_fig12, plot_sensitivity_envelopes
+from diagrams.plotting import plt, save_figure
 
 PAPER_ELASTIC, PAPER_GAMMA_DISCRETE, PAPER_ORDERS = paper.ELASTIC, paper.GAMMA_DISCRETE, paper.ORDERS
 
@@ -78,9 +77,23 @@ def _csv(path, header, rows) -> None:
         w.writerows(rows)
 
 
-def _save(fig, path):
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+
+def _tradeoff_section(points, figs, tabs) -> list[str]:
+    """The load drop against the margins (:mod:`diagrams.load_drop_tradeoff`), or how to run it."""
+    if not points:
+        return ["", "The load drop against the margins (one design per bound on the MIMO poles' decay rate) "
+                "is not part of this run: `elastic-hinf reproduce --tradeoff`, or `elastic-hinf tradeoff "
+                "model.json --out DIR` on any identified model.", ""]
+    rows = [p.row() for p in points]
+    header = list(rows[0])
+    plot_tradeoff(points, figs / "fig9_tradeoff.png")
+    out = ["", "The load drop against the margins: the structured search with the spec's decay bound on "
+           "the MIMO poles raised, every other goal as in the spec, each design verified at every "
+           "configuration and its load drop simulated on the nonlinear arm (docs/design.md, 'Load drop "
+           "against the margins'):", "", "![Fig. 9 trade-off](figures/fig9_tradeoff.png)", ""]
+    out += _table(header, [[r[k] for k in header] for r in rows])
+    _csv(tabs / "fig9_tradeoff.csv", header, [[r[k] for k in header] for r in rows])
+    return out + [""] + [f"- {line}." for line in tradeoff_summary(points)] + [""]
 
 
 def write_report(out_dir, r, wall_time_s: float) -> Path:
@@ -141,8 +154,8 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
     # ---------------- Section III: identification
     model = r.model
     fig2 = fig2_plot(fig2_data(model))
-    _save(fig2, figs / "fig2_frf.png")
-    _save(uncertainty_plot(uncertainty_data(model)), figs / "w_delta.png")
+    save_figure(fig2, figs / "fig2_frf.png")
+    save_figure(uncertainty_plot(uncertainty_data(model)), figs / "w_delta.png")
     L += [
         "## Section III: frequency-domain identification",
         "",
@@ -352,6 +365,7 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
     ]
     L += _table(header, ld_rows)
     _csv(tabs / "experiment2_load_drop.csv", header, ld_rows)
+    L += _tradeoff_section(r.tradeoff, figs, tabs)
     os_ = r.output_step
     plot_output_step([os_[c] for c in METHODS], figs / "output_step_nominal.png")
     plt.close("all")
@@ -534,7 +548,11 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
             "(1 kg kept on), not within 1 s, although the motor-side step rejection of the nominal "
             "loop settles in " + ", ".join(f"{t:.2f}" for t in r.verification.settling_time_s) + " s: the "
             "tip's link mode, the transmission zero of the 2x2 G that a stiff motor loop pins the "
-            "pole to, decays at about 1.25 1/s nominal and 0.57 1/s with 1 kg (docs/design.md)."
+            "pole to, decays at about 1.25 1/s nominal and 0.57 1/s with 1 kg (docs/design.md). The "
+            "search stops at the first design meeting the spec's decay bound of the MIMO poles; a higher "
+            "bound makes the load drop faster at a price in margins: "
+            + ("; ".join(tradeoff_summary(r.tradeoff)) + " (the trade-off table above)." if r.tradeoff else
+               "`elastic-hinf reproduce --tradeoff` measures it.")
         ]
     if max(targets.payload_ratio) > 1.3:
         ratios = " and ".join(f"{x:.1f}x (joint {i + 1})" for i, x in enumerate(targets.payload_ratio))

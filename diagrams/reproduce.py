@@ -44,6 +44,7 @@ from diagrams.experiments import (
     tracking_experiment,
 )
 from diagrams.identification_pipeline import run_identification
+from diagrams.load_drop_tradeoff import load_drop_tradeoff
 from diagrams.monte_carlo import TimeDomainStudy, table_ii, time_domain_summary
 from diagrams.pid_tuning import pid_margins, tune_pid
 from diagrams.sensitivity_comparison import SensitivityStudy
@@ -70,6 +71,9 @@ class ReproduceSettings:
     structure : {"coupled", "decentralized"}
         The preview H_ff of the design (``elastic-hinf design --structure``). With ``"coupled"``
         experiment 1 also runs the paper's per-joint H_ff on the same H_fb, for comparison.
+    tradeoff : bool
+        Also run the load drop against the margins (:mod:`diagrams.load_drop_tradeoff`): one more
+        structured design per decay bound, 10-100 s each.
     """
 
     quick: bool = False
@@ -78,6 +82,7 @@ class ReproduceSettings:
     progress: bool | None = None
     anticipation: int = paper.ANTICIPATION
     structure: str = "coupled"
+    tradeoff: bool = False
 
     @property
     def configurations(self) -> np.ndarray:
@@ -143,6 +148,9 @@ class RunResults:
     timer: Timer
     frequency_payloads: list = field(default_factory=list)
     """Tip payload (kg) of each frequency-domain set, in ``sensitivity_results`` order."""
+    tradeoff: list = field(default_factory=list)
+    """:class:`~diagrams.load_drop_tradeoff.TradeoffPoint` per decay bound (empty unless
+    ``settings.tradeoff``)."""
 
 
 def estimated_arm(rigid: ArmParameters, model) -> ArmParameters:
@@ -222,6 +230,11 @@ def run_all(out_dir, settings: ReproduceSettings = ReproduceSettings()) -> RunRe
             c: output_step_experiment(ctl, plant_params=truth, estimate=estimate)
             for c, ctl in (("preview_hinf", design), ("inversion_based", pid))
         }
+    tradeoff = []
+    if settings.tradeoff:
+        with timer.stage("tradeoff"):
+            tradeoff = load_drop_tradeoff(model.G0, w_delta, model.resonance_range_hz, models, truth,
+                                          estimate)
     with timer.stage("monte_carlo_frequency"):
         study = SensitivityStudy(design, pid, estimate)
         sets = sample_parameter_sets(estimate, settings.frequency_sets, seed=settings.seed)
@@ -263,6 +276,7 @@ def run_all(out_dir, settings: ReproduceSettings = ReproduceSettings()) -> RunRe
         summary,
         timer,
         frequency_payloads=[p.payload for p in sets],
+        tradeoff=tradeoff,
     )
 
 

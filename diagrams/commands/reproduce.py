@@ -1,5 +1,5 @@
-"""``elastic-hinf reproduce --out DIR [--quick] [--seed S] [--structure coupled|decentralized]``: the
-whole paper on the built-in arm."""
+"""``elastic-hinf reproduce --out DIR [--quick] [--seed S] [--structure coupled|decentralized] [--tradeoff]``:
+the whole paper on the built-in arm."""
 
 from __future__ import annotations
 
@@ -18,6 +18,9 @@ def register(sub) -> None:
     p.add_argument("--structure", choices=STRUCTURES, default="coupled",
                    help="preview H_ff: 'coupled' (n x n on the full G_0, default) or 'decentralized' (the "
                         "paper's per-joint H_ff)")
+    p.add_argument("--tradeoff", action="store_true",
+                   help="also design one H_fb per decay bound and show the load drop against the margins "
+                        "(10-100 s per design; 'elastic-hinf tradeoff' runs it on any model)")
     p.set_defaults(func=run)
 
 
@@ -29,7 +32,8 @@ def run(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     settings = ReproduceSettings(quick=args.quick, seed=args.seed, max_workers=args.workers,
-                                 progress=False if args.quiet else None, structure=args.structure)
+                                 progress=False if args.quiet else None, structure=args.structure,
+                                 tradeoff=args.tradeoff)
     path = reproduce(args.out, settings)
     print(f"wrote {path}")
     return 0
