@@ -207,4 +207,5 @@ def plot_tradeoff(points, path) -> None:
     ax.set_ylabel("5 % settling (s)")
     ax.legend(fontsize=8)
     ax.grid(True, alpha=0.3)
+    fig.tight_layout()
     save_figure(fig, path)
