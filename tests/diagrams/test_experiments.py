@@ -126,8 +126,11 @@ def test_hinf_load_drop_is_rejected_with_integral_action(arm, hinf_design, hinf_
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the paper's Fig. 9 claim (damped within 1 s) is not reached: "
-                   "1.52 s nominal, 1.69 s with 1 kg; H_fb's integral action is slow (docs/design.md)")
+@pytest.mark.xfail(strict=True, reason="the paper's Fig. 9 claim (damped within 1 s) is not reached by the "
+                   "paper's four-block design: 1.52 s nominal, 1.69 s with 1 kg; H_fb's integral action is "
+                   "slow. "
+                   "A structured design with a spec decay bound of 4 1/s gets 0.85 s nominal at PM 62 deg, "
+                   "none below 1.46 s with 1 kg (docs/design.md, 'Load drop against the margins')")
 @pytest.mark.parametrize("payload", [0.0, 1.0])
 def test_hinf_load_drop_settles_within_one_second(hinf_load_drops, payload):
     """The paper's Fig. 9 claim, nominal and with a 1 kg payload that stays on."""
