@@ -26,7 +26,7 @@ def main() -> None:
     args = parser.parse_args()
 
     from design.excitation import ExcitationPlan
-    from diagrams.identification import Campaign, MeasurementNoise, run_campaign
+    from diagrams.identification import Campaign, MeasurementNoise, record_campaign
     from diagrams.identification_pipeline import elastic_vector, identify_from_folder
     from systems.arm_parameters import assist_arm, seven_configurations
 
@@ -36,7 +36,7 @@ def main() -> None:
                         discard_periods=1, noise=MeasurementNoise(), seed=args.seed)
     n_exp = len(campaign.tasks())
     t0 = time.perf_counter()
-    run_campaign(campaign, out, max_workers=args.workers)
+    record_campaign(campaign, out, max_workers=args.workers)
     wall = time.perf_counter() - t0
     samples = n_exp * 2 * campaign.plan.period_samples
     print(f"campaign: {len(campaign.configurations)} configurations x "

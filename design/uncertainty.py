@@ -221,18 +221,6 @@ def fit_w_delta(frequencies_hz, delta, max_order: int = 4, undershoot_weight: fl
     return WDeltaFit(tf, order, float(ratio.min()), excess)
 
 
-def resonance_frequencies(sys: control.StateSpace, count: int, min_frequency_hz: float = 0.1) -> np.ndarray:
-    """The ``count`` lowest natural frequencies (Hz) of complex pole pairs of ``sys`` above
-    ``min_frequency_hz`` (the elastic modes of G(s))."""
-    p = np.asarray(sys.poles())
-    p = p[(p.imag > 0) & (np.abs(p) / (2 * np.pi) > min_frequency_hz)]
-    wn = np.sort(np.abs(p)) / (2 * np.pi)
-    if wn.size < count:
-        raise ValueError(f"{sys.nstates}-state model has {wn.size} resonances above {min_frequency_hz} Hz, "
-                         f"expected {count}")
-    return wn[:count]
-
-
 def fit_bound(f_hz, envelope, n_peaks: int | None = None) -> control.TransferFunction:
     """Stable, minimum-phase, biproper W(s) with |W(j 2 pi f)| >= envelope on the grid.
 

@@ -29,14 +29,31 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+EXIT_BAD_INPUT = 2
+"""Exit status of a refused input: a bad option, file, field or value, or a path that cannot be
+read or written (the message names it)."""
+
+EXIT_RUN_FAILED = 4
+"""Exit status of a run that failed on valid input: a simulation diverged, an identification
+experiment failed, or memory ran out (the message names the experiment, time and state).
+``elastic-hinf design`` uses 3 for missed spec targets (:mod:`diagrams.commands.design`)."""
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the console script."""
+    """Entry point of the console script: one line on standard error and a documented exit status
+    (:data:`EXIT_BAD_INPUT`, :data:`EXIT_RUN_FAILED`) instead of a traceback."""
+    from diagrams.closed_loop import SimulationDivergedError
+    from diagrams.identification import CampaignError
+
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (ValueError, TypeError, FileNotFoundError) as err:
+    except (ValueError, TypeError, OSError) as err:
         print(f"elastic-hinf {args.command}: error: {err}", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
+    except (SimulationDivergedError, CampaignError, MemoryError) as err:
+        print(f"elastic-hinf {args.command}: failed: {type(err).__name__}: {err}", file=sys.stderr)
+        return EXIT_RUN_FAILED
 
 
 if __name__ == "__main__":

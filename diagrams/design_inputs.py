@@ -21,6 +21,7 @@ import numpy as np
 
 from design import paper
 from design.lti import freqresp
+from design.modal import elastic_modes_hz
 from design.uncertainty import spread_bound
 from diagrams.compensated_arm import linearize_compensated_arm
 from systems.arm_parameters import ArmParameters, assist_arm, seven_configurations
@@ -36,12 +37,6 @@ class DesignInputs:
     frequencies_hz: np.ndarray
     delta_g: np.ndarray
     models: list
-
-
-def _resonances(sys) -> np.ndarray:
-    ev = np.linalg.eigvals(sys.A)
-    up = ev[(ev.imag > 1e-6) & (-ev.real / np.abs(ev) < 0.5)]
-    return np.sort(np.abs(up)) / (2 * np.pi)
 
 
 def _linearizations(estimate: ArmParameters, configurations, arms=None) -> list:
@@ -91,7 +86,7 @@ def model_design_inputs(
     models = _linearizations(arm, cfgs, arms)
     G0 = models[0]
     f = np.logspace(np.log10(f_min_hz), np.log10(f_max_hz), n_freq)
-    res = np.array([_resonances(m) for m in models])
+    res = np.array([elastic_modes_hz(m, m.ninputs) for m in models])
     f = np.unique(np.concatenate([f, res.ravel()]))
     w = 2 * np.pi * f
     r0 = np.moveaxis(freqresp(G0, w), 2, 0)

@@ -12,16 +12,15 @@ the motor angle after the reduction (default 2^17 = 131072, 4.79e-5 rad) and whi
 of ``noise_std`` (default 1e-5 rad) is added. The integrator is Drake's fixed-step RK5 at Ts
 (RK3 at Ts misplaces the 28 Hz mode by up to 13 % in the FRF; RK5 at Ts stays within 0.3 %).
 
-Experiments are independent and run in parallel processes
-(``concurrent.futures.ProcessPoolExecutor``); each one's noise is seeded from (seed,
-configuration index, joint, realization).
+Experiments are independent and run as one campaign of :func:`diagrams.campaign.run_campaign`
+(parallel processes by default); each one's noise is seeded from (seed, configuration index,
+joint, realization), so the data are the same whatever the number of workers.
 """
 
 from __future__ import annotations
 
 import math
 import os
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -198,8 +197,14 @@ def _run_task(campaign: Campaign, task, out_dir: str):
     return task
 
 
-def run_campaign(campaign: Campaign, out_dir, max_workers: int | None = None, progress=None) -> Manifest:
-    """Simulate every experiment in parallel processes and write the data folder.
+class CampaignError(RuntimeError):
+    """An identification experiment failed: the data folder would be incomplete."""
+
+
+def record_campaign(campaign: Campaign, out_dir, max_workers: int | None = None,
+                    progress: bool | None = None) -> Manifest:
+    """Simulate every experiment (:func:`diagrams.campaign.run_campaign`, one task per
+    configuration, joint and realization) and write the data folder, the manifest last.
 
     Parameters
     ----------
@@ -207,33 +212,43 @@ def run_campaign(campaign: Campaign, out_dir, max_workers: int | None = None, pr
         Data folder to write (manifest.json + one CSV per experiment).
     max_workers : int, optional
         Processes (default: the CPU count). 1 runs in this process.
-    progress : callable, optional
-        Called with each finished (configuration, joint, realization).
+    progress : bool, optional
+        Progress bar (default: only when standard error is a terminal).
 
     Returns
     -------
     Manifest
         The manifest written.
+
+    Raises
+    ------
+    CampaignError
+        Naming the first failed experiment (configuration, joint, realization) and its error; no
+        manifest is written.
     """
+    from concurrent.futures import ThreadPoolExecutor
+    from functools import partial
+
+    from diagrams.campaign import run_campaign
+
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     tasks = campaign.tasks()
     workers = max_workers or os.cpu_count() or 1
-    if workers == 1:
-        for task in tasks:
-            _run_task(campaign, task, str(out))
-            if progress:
-                progress(task)
-    else:
-        import multiprocessing
-
-        ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            futures = [pool.submit(_run_task, campaign, task, str(out)) for task in tasks]
-            for f in futures:
-                task = f.result()
-                if progress:
-                    progress(task)
+    local = ThreadPoolExecutor(1) if workers == 1 else None
+    try:
+        done = run_campaign(partial(_run_task, campaign, out_dir=str(out)), tasks, local, max_workers=workers,
+                            progress=progress, description="identification experiments")
+    finally:
+        if local is not None:
+            local.shutdown()
+    if done.failures:
+        f = done.failures[0]
+        c, j, m = tasks[f.index]
+        q = campaign.configurations[c].tolist()
+        raise CampaignError(f"identification experiment configuration {c} (q0 = {q} rad), joint {j + 1}, "
+                            f"realization {m}: {f.error} ({len(done.failures)} of {len(tasks)} experiments "
+                            "failed)")
     plan = campaign.plan
     infos = tuple(ExperimentInfo(_file_name(c, j, m), tuple(campaign.configurations[c].tolist()), j, m,
                                  campaign.discard_periods) for c, j, m in tasks)

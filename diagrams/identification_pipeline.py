@@ -23,6 +23,7 @@ from design.greybox import fit_configurations
 from design.identification_data import read_data_folder
 from design.identified_model import W_DELTA_SOURCE, IdentifiedModel
 from design.lti import freqresp
+from design.modal import elastic_modes_hz
 from design.uncertainty import (
     FALSE_ALARM,
     SPREAD_FLOOR,
@@ -33,10 +34,9 @@ from design.uncertainty import (
     hold_gain,
     noise_subtracted_deviation,
     raise_bound,
-    resonance_frequencies,
 )
 from diagrams.design_inputs import parametric_design_inputs
-from diagrams.identification import Campaign, MeasurementNoise, run_campaign
+from diagrams.identification import Campaign, MeasurementNoise, record_campaign
 from diagrams.identification_model import CompensatedArmModel
 from systems.arm_parameters import ArmParameters, assist_arm, seven_configurations
 
@@ -109,7 +109,7 @@ def identify_from_folder(folder, rigid: ArmParameters | None = None, *, initial_
     # Section III-D, kept as a diagnostic
     delta = additive_uncertainty(G0_lines, frf)
     w_fits = [[fit_w_delta(freqs, delta[:, a, b], max_order=max_order) for b in range(n)] for a in range(n)]
-    resonances = np.array([resonance_frequencies(model.continuous(f.parameters, f.configuration), n)
+    resonances = np.array([elastic_modes_hz(model.continuous(f.parameters, f.configuration), n)
                            for f in fits])
     config_params = np.stack([np.stack(f.split()) for f in fits])
     # the design's W_Delta: parametric spread, raised where the noise-subtracted FRF deviation needs it
@@ -194,7 +194,8 @@ def run_identification(out_dir, *, plant_params: ArmParameters | None = None,
                        plan: ExcitationPlan | None = None, noise: MeasurementNoise | None = None,
                        n_periods: int = 2, discard_periods: int = 1, seed: int = 0,
                        max_workers: int | None = None, initial_guess=None,
-                       weighting: str = "inverse-sigma", max_order: int = 4) -> IdentifiedModel:
+                       weighting: str = "inverse-sigma", max_order: int = 4,
+                       progress: bool | None = None) -> IdentifiedModel:
     """Simulate the campaign, write the data folder ``out_dir``, read it back and identify.
 
     Parameters
@@ -211,6 +212,8 @@ def run_identification(out_dir, *, plant_params: ArmParameters | None = None,
         Measurement model (default: 2^17 counts/rev, 1e-5 rad white noise).
     seed : int
         Seed of the measurement noise (the phases have the plan's seed).
+    progress : bool, optional
+        Progress bar of the experiments (default: only when standard error is a terminal).
     """
     plant_params = assist_arm() if plant_params is None else plant_params
     rigid = plant_params if rigid is None else rigid
@@ -218,7 +221,7 @@ def run_identification(out_dir, *, plant_params: ArmParameters | None = None,
     plan = ExcitationPlan(n_joints=plant_params.n) if plan is None else plan
     noise = MeasurementNoise() if noise is None else noise
     campaign = Campaign(plant_params, configurations, plan, n_periods, discard_periods, noise, seed)
-    run_campaign(campaign, out_dir, max_workers=max_workers)
+    record_campaign(campaign, out_dir, max_workers=max_workers, progress=progress)
     model = identify_from_folder(out_dir, rigid, initial_guess=initial_guess, weighting=weighting,
                                  max_order=max_order)
     meta = dict(model.metadata, noise_seed=seed, phase_seed=plan.seed,

@@ -187,6 +187,7 @@ def run_all(out_dir, settings: ReproduceSettings = ReproduceSettings()) -> RunRe
             seed=settings.seed,
             n_periods=settings.periods,
             max_workers=settings.max_workers,
+            progress=settings.progress,
         )
         model.save(out / "model.json")
     estimate = estimated_arm(truth, model)

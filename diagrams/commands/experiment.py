@@ -14,7 +14,7 @@ from diagrams.identification import (
     DEFAULT_NOISE_STD,
     Campaign,
     MeasurementNoise,
-    run_campaign,
+    record_campaign,
 )
 from diagrams.identification_options import (
     add_plan_arguments,
@@ -43,7 +43,7 @@ def run(args) -> int:
     campaign = Campaign(arm, configurations_from_args(args, arm.n), plan, args.periods,
                         args.discard_periods, noise, args.seed)
     t0 = time.perf_counter()
-    manifest = run_campaign(campaign, args.out, max_workers=args.workers)
+    manifest = record_campaign(campaign, args.out, max_workers=args.workers)
     print(f"wrote {len(manifest.experiments)} experiments to {args.out} in "
           f"{time.perf_counter() - t0:.1f} s (seed {args.seed})")
     return 0

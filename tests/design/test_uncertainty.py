@@ -15,7 +15,6 @@ from design.uncertainty import (
     noise_subtracted_deviation,
     overbound_ratio,
     raise_bound,
-    resonance_frequencies,
     spread_bound,
 )
 
@@ -69,13 +68,16 @@ def test_bad_delta_raises():
         fit_w_delta(F, np.ones(F.size), max_order=-1)
 
 
-def test_resonance_frequencies():
+def test_elastic_modes_of_a_known_model():
+    # two modes at 5 and 20 Hz, damping 0.1 each, and a rigid integrator (exact)
+    from design.modal import elastic_modes_hz
+
     wn = 2 * np.pi * np.array([5.0, 20.0])
     den = np.polymul([1, 0.2 * wn[0], wn[0] ** 2], [1, 0.2 * wn[1], wn[1] ** 2])
     sys = control.ss(control.tf([1.0], np.polymul(den, [1, 0])))
-    np.testing.assert_allclose(resonance_frequencies(sys, 2), [5.0, 20.0], rtol=1e-9)
+    np.testing.assert_allclose(elastic_modes_hz(sys, 2), [5.0, 20.0], rtol=1e-9)
     with pytest.raises(ValueError, match="resonances"):
-        resonance_frequencies(sys, 3)
+        elastic_modes_hz(sys, 3)
 
 
 def test_coverage_factor_has_the_stated_false_alarm_rate():

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from design.excitation import ExcitationPlan
-from diagrams.identification import Campaign, MeasurementNoise, run_campaign
+from diagrams.identification import Campaign, MeasurementNoise, record_campaign
 from diagrams.identification_pipeline import elastic_vector, identify_from_folder
 from systems.arm_parameters import assist_arm
 
@@ -19,7 +19,7 @@ def test_default_noise_fit_recovers_k_within_2_percent_and_friction_within_15(tm
     The start is far from the truth (K +30 %/-25 %, F_v x2/x0.5, F_vm x0.6/x1.6)."""
     arm = assist_arm()
     plan = ExcitationPlan(seed=SEED)
-    run_campaign(Campaign(arm, [[0.0, 0.0]], plan, noise=MeasurementNoise(), seed=SEED), tmp_path,
+    record_campaign(Campaign(arm, [[0.0, 0.0]], plan, noise=MeasurementNoise(), seed=SEED), tmp_path,
                  max_workers=2)
     truth = elastic_vector(arm)
     start = truth * np.array([1.3, 0.75, 2.0, 0.5, 0.6, 1.6])

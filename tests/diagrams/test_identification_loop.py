@@ -10,7 +10,7 @@ from design.excitation import ExcitationPlan
 from design.frf import frf_from_experiments
 from design.identification_data import read_data_folder
 from diagrams.compensated_arm import equilibrium
-from diagrams.identification import NOISE_FREE, Campaign, MeasurementNoise, run_campaign, run_experiment
+from diagrams.identification import NOISE_FREE, Campaign, MeasurementNoise, record_campaign, run_experiment
 from diagrams.identification_model import CompensatedArmModel
 from diagrams.identification_pipeline import elastic_vector
 from systems.arm_parameters import assist_arm
@@ -26,8 +26,8 @@ def test_noise_free_small_amplitude_frf_matches_zoh_linearization(tmp_path, q0):
     periods are discarded: the slowest closed-loop pole (time constant 0.77 s) leaves 0.5 % of
     the start-up transient after one 4.1 s period, which shows on the small G_12."""
     plan = ExcitationPlan(period_samples=1024, n_realizations=2, input_rms=(1.0, 1.0), seed=3)
-    run_campaign(Campaign(ARM, [q0], plan, n_periods=3, discard_periods=2, noise=NOISE_FREE), tmp_path,
-                 max_workers=1)
+    record_campaign(Campaign(ARM, [q0], plan, n_periods=3, discard_periods=2, noise=NOISE_FREE), tmp_path,
+                    max_workers=1)
     data = read_data_folder(tmp_path)
     est = frf_from_experiments(data.experiments, 1024, TS, 2)
     np.testing.assert_array_equal(est.lines, plan.lines)
@@ -74,14 +74,14 @@ def test_white_noise_level():
 def test_parallel_campaign_equals_serial_and_is_seeded(tmp_path):
     plan = ExcitationPlan(period_samples=256, n_realizations=2, f_min=1.0, seed=1)
     camp = Campaign(ARM, [[0.0, 0.0]], plan, noise=MeasurementNoise(), seed=9)
-    run_campaign(camp, tmp_path / "par", max_workers=2)
-    run_campaign(camp, tmp_path / "ser", max_workers=1)
+    record_campaign(camp, tmp_path / "par", max_workers=2)
+    record_campaign(camp, tmp_path / "ser", max_workers=1)
     names = sorted(p.name for p in (tmp_path / "ser").iterdir())
     assert len(names) == 5
     for name in names:
         assert (tmp_path / "par" / name).read_bytes() == (tmp_path / "ser" / name).read_bytes(), name
     other = Campaign(ARM, [[0.0, 0.0]], plan, noise=MeasurementNoise(), seed=10)
-    run_campaign(other, tmp_path / "other", max_workers=1)
+    record_campaign(other, tmp_path / "other", max_workers=1)
     other_bytes = (tmp_path / "other" / "c0_j0_r0.csv").read_bytes()
     assert other_bytes != (tmp_path / "ser" / "c0_j0_r0.csv").read_bytes()
 
@@ -95,3 +95,31 @@ def test_bad_arguments_raise():
         MeasurementNoise(counts_per_revolution=-1)
     with pytest.raises(ValueError, match="discard_periods < n_periods"):
         Campaign(ARM, [[0.0, 0.0]], ExcitationPlan(), n_periods=1, discard_periods=1)
+
+
+def test_a_failed_experiment_names_itself_and_leaves_no_manifest(tmp_path, monkeypatch, capsys):
+    # one experiment of four diverges: the campaign names it (configuration, joint, realization)
+    # and writes no manifest, and the command prints one line and exits with EXIT_RUN_FAILED
+    import diagrams.identification as ident
+    from diagrams.cli import EXIT_RUN_FAILED, main
+    from diagrams.closed_loop import SimulationDivergedError
+
+    real = ident.run_experiment
+
+    def diverging(params, q0, ref, kp, kd, ts, noise, seed):
+        if list(seed[1:]) == [0, 1, 1]:
+            raise SimulationDivergedError(1.2, np.zeros(8), "state not finite")
+        return real(params, q0, ref, kp, kd, ts, noise, seed=seed)
+
+    monkeypatch.setattr(ident, "run_experiment", diverging)
+    plan = ExcitationPlan(period_samples=256, n_realizations=2, seed=3)
+    with pytest.raises(ident.CampaignError, match=r"configuration 0 .*joint 2, realization 1: "
+                       r"SimulationDivergedError: simulation diverged at t = 1.2 s \(state not finite\).* "
+                       r"\(1 of 4"):
+        record_campaign(Campaign(ARM, [(0.0, 0.0)], plan, n_periods=2, discard_periods=1, noise=NOISE_FREE),
+                        tmp_path / "lib", max_workers=1)
+    assert not (tmp_path / "lib" / "manifest.json").exists()
+    status = main(["experiment", "--out", str(tmp_path / "cli"), "--workers", "1", "--period-samples", "256",
+                   "--realizations", "2", "--configurations", "nominal", "--periods", "2"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == EXIT_RUN_FAILED and len(err) == 1 and "joint 2, realization 1" in err[0]

@@ -43,7 +43,7 @@ import numpy as np
 
 import diagrams
 from design.identified_model import IdentifiedModel
-from design.uncertainty import resonance_frequencies
+from design.modal import elastic_modes_hz
 from diagrams.compensated_arm import linearize_compensated_arm
 from systems.arm_parameters import ArmParameters, assist_arm
 from systems.uncertain_parameters import UncertaintyRanges, sample_parameter_set
@@ -139,7 +139,7 @@ class SampledArmRun:
         """(n_config, n) resonances of the true Sigma (compensator: the declared rigid model) at the
         model's configurations, Hz."""
         return np.array([
-            resonance_frequencies(linearize_compensated_arm(self.true_arm, q, estimate=self.declared),
+            elastic_modes_hz(linearize_compensated_arm(self.true_arm, q, estimate=self.declared),
                                   self.true_arm.n)
             for q in self.model.configurations])
 
