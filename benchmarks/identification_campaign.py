@@ -27,7 +27,8 @@ def main() -> None:
 
     from design.excitation import ExcitationPlan
     from diagrams.identification import Campaign, MeasurementNoise, record_campaign
-    from diagrams.identification_pipeline import elastic_vector, identify_from_folder
+    from diagrams.identification_model import elastic_vector
+    from diagrams.identification_pipeline import identify_from_folder
     from systems.arm_parameters import assist_arm, seven_configurations
 
     arm = assist_arm()

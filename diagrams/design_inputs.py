@@ -24,6 +24,7 @@ from design.lti import freqresp
 from design.modal import elastic_modes_hz
 from design.uncertainty import spread_bound
 from diagrams.compensated_arm import linearize_compensated_arm
+from diagrams.identification_model import elastic_vector, with_flexible
 from systems.arm_parameters import ArmParameters, assist_arm, seven_configurations
 
 
@@ -55,8 +56,7 @@ def _configuration_arms(rigid: ArmParameters, configurations, configuration_para
     if params.ndim != 3 or params.shape[0] != len(configurations) or params.shape[1] != 3:
         raise ValueError(f"configuration_parameters must have shape ({len(configurations)}, 3, n), "
                          f"got {params.shape}")
-    return [rigid.replace(stiffness=tuple(p[0]), link_friction=tuple(p[1]), motor_friction=tuple(p[2]))
-            for p in params]
+    return [with_flexible(rigid, p) for p in params]
 
 
 def configuration_models(rigid: ArmParameters, configurations, configuration_parameters) -> list:
@@ -112,7 +112,7 @@ def exact_identified_model(arm: ArmParameters | None = None, ts: float = paper.S
     w = 2 * np.pi * di.frequencies_hz
     frf = np.stack([np.moveaxis(freqresp(m, w), 2, 0) for m in di.models])
     n = di.G0.ninputs
-    params = np.array([[arm.stiffness, arm.link_friction, arm.motor_friction]] * len(cfgs), dtype=float)
+    params = np.array([elastic_vector(arm).reshape(3, -1)] * len(cfgs))
     wd = [[control.tf(di.w_delta[a][b]) for b in range(n)] for a in range(n)]
     return IdentifiedModel(
         sample_time=ts,

@@ -19,8 +19,15 @@ from diagrams.compensated_arm import linearize_compensated_arm
 from systems.arm_parameters import ArmParameters
 
 
+def elastic_vector(p: ArmParameters) -> np.ndarray:
+    """[K, F_v, F_vm] of an ArmParameters (length 3n; N m/rad, N m s/rad): the parameter vector of
+    the grey-box fit (:class:`design.greybox.GreyBoxFit`), inverse of :func:`with_flexible`."""
+    return np.concatenate([p.stiffness, p.link_friction, p.motor_friction])
+
+
 def with_flexible(rigid: ArmParameters, p_flex) -> ArmParameters:
-    """``rigid`` with K, F_v, F_vm replaced by p_flex = [K, F_v, F_vm] (N m/rad, N m s/rad)."""
+    """``rigid`` with K, F_v, F_vm replaced by p_flex = [K, F_v, F_vm] (N m/rad, N m s/rad), flat
+    (3n,) or stacked (3, n)."""
     n = rigid.n
     p = np.asarray(p_flex, dtype=float).reshape(-1)
     if p.shape != (3 * n,) or not np.all(np.isfinite(p)):

@@ -37,13 +37,8 @@ from design.uncertainty import (
 )
 from diagrams.design_inputs import parametric_design_inputs
 from diagrams.identification import Campaign, MeasurementNoise, record_campaign
-from diagrams.identification_model import CompensatedArmModel
+from diagrams.identification_model import CompensatedArmModel, elastic_vector
 from systems.arm_parameters import ArmParameters, assist_arm, seven_configurations
-
-
-def elastic_vector(p: ArmParameters) -> np.ndarray:
-    """[K, F_v, F_vm] of an ArmParameters (length 3n)."""
-    return np.concatenate([p.stiffness, p.link_friction, p.motor_friction])
 
 
 def identify_from_folder(folder, rigid: ArmParameters | None = None, *, initial_guess=None,

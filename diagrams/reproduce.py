@@ -43,6 +43,7 @@ from diagrams.experiments import (
     output_step_experiment,
     tracking_experiment,
 )
+from diagrams.identification_model import with_flexible
 from diagrams.identification_pipeline import run_identification
 from diagrams.load_drop_tradeoff import load_drop_tradeoff
 from diagrams.monte_carlo import TimeDomainStudy, table_ii, time_domain_summary
@@ -155,11 +156,7 @@ class RunResults:
 
 def estimated_arm(rigid: ArmParameters, model) -> ArmParameters:
     """The controllers' arm: known rigid parameters with the identified K, F_v, F_vm."""
-    return rigid.replace(
-        stiffness=tuple(model.stiffness),
-        link_friction=tuple(model.link_friction),
-        motor_friction=tuple(model.motor_friction),
-    )
+    return with_flexible(rigid, model.nominal_parameters)
 
 
 def design_bounds(model) -> tuple[list, list]:

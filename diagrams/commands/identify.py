@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from design.greybox import WEIGHTINGS
-from diagrams.identification_pipeline import elastic_vector, identify_from_folder
+from diagrams.identification_model import elastic_vector
+from diagrams.identification_pipeline import identify_from_folder
 from systems.arm_parameters import ArmParameters, assist_arm
 
 

@@ -11,8 +11,7 @@ from design.frf import frf_from_experiments
 from design.identification_data import read_data_folder
 from diagrams.compensated_arm import equilibrium
 from diagrams.identification import NOISE_FREE, Campaign, MeasurementNoise, record_campaign, run_experiment
-from diagrams.identification_model import CompensatedArmModel
-from diagrams.identification_pipeline import elastic_vector
+from diagrams.identification_model import CompensatedArmModel, elastic_vector
 from systems.arm_parameters import assist_arm
 
 ARM = assist_arm()

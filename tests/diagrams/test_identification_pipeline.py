@@ -12,8 +12,8 @@ from design.lti import freqresp
 from design.uncertainty import SPREAD_FLOOR, coverage_factor, fit_bound, hold_gain, overbound_ratio
 from diagrams.cli import main
 from diagrams.commands import design as design_command
-from diagrams.identification_model import CompensatedArmModel, zoh_frequency_response
-from diagrams.identification_pipeline import elastic_vector, run_identification
+from diagrams.identification_model import CompensatedArmModel, elastic_vector, zoh_frequency_response
+from diagrams.identification_pipeline import run_identification
 from diagrams.identification_plots import fig2_data, fig2_plot, uncertainty_data, uncertainty_plot
 from diagrams.reproduce import design_bounds
 from systems.arm_parameters import assist_arm
