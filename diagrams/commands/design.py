@@ -47,6 +47,7 @@ from design.preview_law import STRUCTURES
 from design.spec import DesignSpec
 from design.verification import verify_feedback
 from design.weights import DesignConfig
+from diagrams.outputs import add_force_option, check_output_file, staged_file
 
 EXIT_TARGETS_MISSED = 3
 """Exit status of ``design`` when the controller misses targets of the spec."""
@@ -83,6 +84,7 @@ def register(sub) -> None:
                    help="design spec JSON (default: Table I; 'elastic-hinf spec' writes one)")
     p.add_argument("--allow-missed-targets", action="store_true",
                    help=f"exit 0 even if targets are missed (default: exit {EXIT_TARGETS_MISSED})")
+    add_force_option(p)
     p.set_defaults(func=run)
 
 
@@ -229,6 +231,10 @@ def run(args) -> int:
     from design.identified_model import IdentifiedModel
     from diagrams.design_inputs import configuration_models
 
+    stem = args.out.with_suffix("")
+    side = {k: Path(f"{stem}_{k}") for k in ("margins.csv", "tracking.csv", "tuning.json")}
+    for path in (args.out, *side.values()):
+        check_output_file(path, inputs=[args.model, args.arm, args.config, args.spec], force=args.force)
     spec = DesignSpec() if args.spec is None else DesignSpec.load(args.spec)
     model = IdentifiedModel.load(args.model)
     check_designable(model, args.model)
@@ -248,15 +254,14 @@ def run(args) -> int:
             model.G0, model.w_delta, model.resonance_range_hz, config, args.anticipation,
             structure=args.structure)
     elapsed = time.perf_counter() - t0
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    save_controllers(args.out, from_design(design))
     if tuning is not None:
         print(f"structured H_fb tuned against the spec: {tuning.evaluations} candidates evaluated, "
               f"search score {tuning.score:.3g} (0: every goal met with the search slack)")
         for j, shape in enumerate(tuning.shapes):
             print(f"  joint {j + 1}: " + ", ".join(f"{k} {_fmt(v) if not isinstance(v, list) else v}"
                                                     for k, v in shape.to_dict().items()))
-        Path(f"{args.out.with_suffix('')}_tuning.json").write_text(json.dumps(tuning.to_dict(), indent=2))
+        with staged_file(side["tuning.json"]) as tmp:
+            tmp.write_text(json.dumps(tuning.to_dict(), indent=2))
     rows = table_rows(design)
     head = ["joint", "source"] + [c for _, c in COLUMNS] + ["gamma (cont.)", "gamma (disc.)", "stable"]
     keys = ["joint", "source"] + [k for k, _ in COLUMNS] + ["gamma_continuous", "gamma_discrete", "stable"]
@@ -264,12 +269,11 @@ def run(args) -> int:
     print(" | ".join(head))
     for r in rows:
         print(" | ".join(_fmt(r[k]) for k in keys))
-    stem = args.out.with_suffix("")
-    with open(f"{stem}_margins.csv", "w", newline="") as fh:
+    with staged_file(side["margins.csv"]) as tmp, open(tmp, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=keys)
         w.writeheader()
         w.writerows(rows)
-    with open(f"{stem}_tracking.csv", "w", newline="") as fh:
+    with staged_file(side["tracking.csv"]) as tmp, open(tmp, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(
             [
@@ -295,7 +299,9 @@ def run(args) -> int:
                     f"feedback alone {fb:.3e}, ZOH inverse model {zi:.3e}"
                 )
     print_coupled_tracking(design, model.G0)
-    print(f"wrote {args.out}, {stem}_margins.csv, {stem}_tracking.csv")
+    with staged_file(args.out) as tmp:  # the controller file last: its side files are complete
+        save_controllers(tmp, from_design(design))
+    print(f"wrote {args.out}, {side['margins.csv']}, {side['tracking.csv']}")
     v = verify_feedback([j.feedback for j in design.joints], models, spec)
     print_verification(v, spec, model.configurations)
     if not v.met and not args.allow_missed_targets:

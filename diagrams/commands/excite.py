@@ -8,8 +8,6 @@ own controller plays r on the excited joint around the listed configuration and 
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
 from design.identification_data import ExperimentInfo, Manifest, write_csv, write_manifest
@@ -19,16 +17,19 @@ from diagrams.identification_options import (
     configurations_from_args,
     plan_from_args,
 )
+from diagrams.outputs import add_force_option, check_output_folder, staged_folder
 
 
 def register(sub) -> None:
     p = sub.add_parser("excite", help="write multisine reference files (eqs (7)-(10)) and a manifest")
     p.add_argument("--out", required=True, help="output folder")
     add_plan_arguments(p)
+    add_force_option(p)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
+    check_output_folder(args.out, inputs=[args.arm], force=args.force)
     arm = arm_from_args(args)
     n = arm.n
     configs = configurations_from_args(args, n)
@@ -39,17 +40,16 @@ def run(args) -> int:
     N = args.periods * plan.period_samples
     t = np.arange(N) * plan.sample_time
     infos = []
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    for c, q in enumerate(configs):
-        for m in range(plan.n_realizations):
-            for j in range(n):
-                name = f"c{c}_j{j}_r{m}.csv"
-                write_csv(out / name, t, plan.reference_table(m, j, args.periods))
-                infos.append(ExperimentInfo(name, tuple(q.tolist()), j, m, args.discard_periods))
-    write_manifest(out, Manifest(plan.sample_time, plan.period_samples, n, tuple(infos), "references"))
+    with staged_folder(args.out, last=("manifest.json",)) as out:
+        for c, q in enumerate(configs):
+            for m in range(plan.n_realizations):
+                for j in range(n):
+                    name = f"c{c}_j{j}_r{m}.csv"
+                    write_csv(out / name, t, plan.reference_table(m, j, args.periods))
+                    infos.append(ExperimentInfo(name, tuple(q.tolist()), j, m, args.discard_periods))
+        write_manifest(out, Manifest(plan.sample_time, plan.period_samples, n, tuple(infos), "references"))
     cf = plan.crest_factors()
-    print(f"wrote {len(infos)} reference files and manifest.json to {out}")
+    print(f"wrote {len(infos)} reference files and manifest.json to {args.out}")
     print(f"{plan.lines.size} odd lines {plan.frequencies[0]:.3f}-{plan.frequencies[-1]:.3f} Hz; "
           f"crest factors {cf.min():.2f}-{cf.max():.2f}")
     return 0

@@ -22,6 +22,7 @@ from diagrams.identification_options import (
     configurations_from_args,
     plan_from_args,
 )
+from diagrams.outputs import add_force_option, check_output_folder, staged_folder
 
 
 def register(sub) -> None:
@@ -33,17 +34,20 @@ def register(sub) -> None:
     p.add_argument("--noise-std", type=float, default=DEFAULT_NOISE_STD,
                    help="white measurement noise on theta, rad")
     p.add_argument("--workers", type=int, default=None, help="processes (default: CPU count)")
+    add_force_option(p)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
+    check_output_folder(args.out, inputs=[args.arm], force=args.force)
     arm = arm_from_args(args)
     plan = plan_from_args(args, arm.n)
     noise = MeasurementNoise(args.counts_per_rev, args.noise_std)
     campaign = Campaign(arm, configurations_from_args(args, arm.n), plan, args.periods,
                         args.discard_periods, noise, args.seed)
     t0 = time.perf_counter()
-    manifest = record_campaign(campaign, args.out, max_workers=args.workers)
+    with staged_folder(args.out, last=("manifest.json",)) as out:
+        manifest = record_campaign(campaign, out, max_workers=args.workers)
     print(f"wrote {len(manifest.experiments)} experiments to {args.out} in "
           f"{time.perf_counter() - t0:.1f} s (seed {args.seed})")
     return 0

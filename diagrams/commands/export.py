@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from diagrams.outputs import add_force_option, check_output_folder, staged_folder
+
 
 def register(sub) -> None:
     p = sub.add_parser("export", help="write the controller and the compensator as C99 code")
@@ -19,6 +21,7 @@ def register(sub) -> None:
                    help="prefix of the files and symbols (default elastic_hinf)")
     p.add_argument("--arm", type=Path, default=None,
                    help="ArmParameters JSON of the compensator (default: the built-in arm)")
+    add_force_option(p)
     p.set_defaults(func=run)
 
 
@@ -27,9 +30,11 @@ def run(args) -> int:
     from diagrams.c_export import export_c
     from systems.arm_parameters import ArmParameters, assist_arm
 
+    check_output_folder(args.out, inputs=[args.design, args.arm], force=args.force)
     law = load_controllers(args.design).law
     arm = ArmParameters.load(args.arm) if args.arm else assist_arm()
-    h, c = export_c(law, arm, args.out, args.name)
+    with staged_folder(args.out) as out:
+        h, c = (args.out / p.name for p in export_c(law, arm, out, args.name))
     print(f"wrote {h} and {c}: {law.n} joints, Na = {law.anticipation_samples}, structure {law.structure}, "
           f"Ts = {law.sample_time:g} s")
     return 0

@@ -17,6 +17,7 @@ import numpy as np
 from design.greybox import WEIGHTINGS
 from diagrams.identification_model import elastic_vector
 from diagrams.identification_pipeline import identify_from_folder
+from diagrams.outputs import add_force_option, check_output_file, staged_file
 from systems.arm_parameters import ArmParameters, assist_arm
 
 
@@ -31,17 +32,21 @@ def register(sub) -> None:
                    help="largest order of the FRF-based W_Delta (diagnostic) and of the FRF raise factor")
     p.add_argument("--start-scale", type=float, default=1.0,
                    help="starting point of the fit = this x the arm's K, F_v, F_vm")
+    add_force_option(p)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
+    folder = Path(args.folder)
+    inputs = [args.arm] + (list(folder.iterdir()) if folder.is_dir() else [])
+    check_output_file(args.out, inputs=inputs, force=args.force)
     rigid = assist_arm() if args.arm is None else ArmParameters.load(args.arm)
     if not args.start_scale > 0:
         raise ValueError(f"--start-scale must be > 0, got {args.start_scale}")
     model = identify_from_folder(args.folder, rigid, initial_guess=args.start_scale * elastic_vector(rigid),
                                  max_order=args.max_order, weighting=args.weighting)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    model.save(args.out)
+    with staged_file(args.out) as tmp:
+        model.save(tmp)
     with np.printoptions(precision=3, suppress=True):
         print(f"K = {model.stiffness} +/- {model.stiffness_se} N m/rad")
         print(f"F_v = {model.link_friction} +/- {model.link_friction_se} N m s/rad")

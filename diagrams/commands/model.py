@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from diagrams.outputs import add_force_option, check_output_folder, staged_folder
 from systems.arm_parameters import ArmParameters, assist_arm
 
 
@@ -11,13 +12,16 @@ def register(sub) -> None:
     p = sub.add_parser("model", help="linearize the compensated arm at the seven configurations")
     p.add_argument("--out", required=True, type=Path, help="output folder")
     p.add_argument("--arm", type=Path, help="ArmParameters JSON (default: the built-in arm)")
+    add_force_option(p)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     from diagrams.model_report import write_model_report
 
+    check_output_folder(args.out, inputs=[args.arm], force=args.force)
     params = ArmParameters.load(args.arm) if args.arm else assist_arm()
-    report = write_model_report(params, args.out)
-    print(report.read_text())
+    with staged_folder(args.out) as out:
+        text = write_model_report(params, out).read_text()
+    print(text)
     return 0

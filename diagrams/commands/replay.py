@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from diagrams.outputs import add_force_option, check_output_folder, staged_folder
+
 
 def register(sub) -> None:
     p = sub.add_parser("replay", help="run a controller file on a recorded log: the u it would send")
@@ -21,6 +23,7 @@ def register(sub) -> None:
     p.add_argument("--u0", default=None, help="comma-separated holding u at the first sample, rad/s^2 "
                                               "(default 0)")
     p.add_argument("--python", action="store_true", help="numpy path even if a C compiler is found")
+    add_force_option(p)
     p.set_defaults(func=run)
 
 
@@ -30,6 +33,7 @@ def run(args) -> int:
     from design.controller_file import load_controllers
     from diagrams.replay import read_log, replay_c, replay_python, write_u
 
+    check_output_folder(args.out, inputs=[args.design, args.log], force=args.force)
     law = load_controllers(args.design).law
     t, ahead, theta = read_log(args.log, law.n, law.sample_time)
     u0 = None
@@ -42,7 +46,7 @@ def run(args) -> int:
             raise ValueError(f"--u0 must be {law.n} finite numbers, got {args.u0!r}")
     use_c = not args.python and shutil.which("cc") is not None
     u = replay_c(law, ahead, theta, u0) if use_c else replay_python(law, ahead, theta, u0)
-    args.out.mkdir(parents=True, exist_ok=True)
-    path = write_u(args.out / "u.csv", t, u)
-    print(f"wrote {path}: {len(t)} samples, {'C' if use_c else 'numpy'} step function")
+    with staged_folder(args.out) as out:
+        write_u(out / "u.csv", t, u)
+    print(f"wrote {args.out / 'u.csv'}: {len(t)} samples, {'C' if use_c else 'numpy'} step function")
     return 0

@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from design.preview_law import STRUCTURES
+from diagrams.outputs import add_force_option, check_output_folder, staged_folder
 
 
 def register(sub) -> None:
@@ -21,6 +22,7 @@ def register(sub) -> None:
     p.add_argument("--tradeoff", action="store_true",
                    help="also design one H_fb per decay bound and show the load drop against the margins "
                         "(10-100 s per design; 'elastic-hinf tradeoff' runs it on any model)")
+    add_force_option(p)
     p.set_defaults(func=run)
 
 
@@ -31,9 +33,11 @@ def run(args) -> int:
         raise ValueError(f"--seed must be >= 0, got {args.seed}")
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    check_output_folder(args.out, force=args.force)
     settings = ReproduceSettings(quick=args.quick, seed=args.seed, max_workers=args.workers,
                                  progress=False if args.quiet else None, structure=args.structure,
                                  tradeoff=args.tradeoff)
-    path = reproduce(args.out, settings)
-    print(f"wrote {path}")
+    with staged_folder(args.out, last=("report.md",)) as out:
+        path = reproduce(out, settings)
+    print(f"wrote {args.out / path.relative_to(out)}")
     return 0

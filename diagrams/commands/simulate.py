@@ -35,6 +35,7 @@ from diagrams.experiments import (
     run_tracking,
 )
 from diagrams.graphviz import write_diagram_graphviz
+from diagrams.outputs import add_force_option, check_output_folder, staged_folder
 from diagrams.pid_tuning import pid_margins, tune_pid
 from systems.arm_parameters import ArmParameters, assist_arm
 
@@ -48,6 +49,7 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, type=Path, help="output folder")
     p.add_argument("--arm", type=Path, help="ArmParameters JSON (default: the built-in arm)")
     p.add_argument("--experiments", default="1,2,3", help="comma-separated subset of 1,2,3 (default all)")
+    add_force_option(p)
     p.set_defaults(func=run)
 
 
@@ -65,6 +67,7 @@ def run(args) -> int:
     from design.controller_file import load_controllers
 
     experiments = _parse_experiments(args.experiments)
+    check_output_folder(args.out, inputs=[args.design, args.arm], force=args.force)
     design = load_controllers(args.design)
     horizon = design.anticipation_samples * design.sample_time
     shortest = min(STEP_DURATION, TRACKING_DURATION, LOAD_DROP_DURATION)
@@ -73,7 +76,15 @@ def run(args) -> int:
                          f"({horizon:g} s) is not shorter than the shortest experiment ({shortest:g} s)")
     arm = ArmParameters.load(args.arm) if args.arm else assist_arm()
     pid = tune_pid(arm, sample_time=design.sample_time)
+    with staged_folder(args.out, last=("metrics.json",)) as out:
+        _simulate(out, design, arm, pid, experiments)
     out = args.out
+    print(f"wrote {out / 'metrics.json'}, {out / 'figures'}, {out / 'diagrams'}")
+    return 0
+
+
+def _simulate(out: Path, design, arm, pid, experiments) -> None:
+    """Experiments ``experiments`` into the folder ``out``: figures, diagrams, metrics.json."""
     (out / "figures").mkdir(parents=True, exist_ok=True)
     metrics: dict = {"pid_gains": [asdict(g) for g in pid.gains]}
     print("inversion-based PID R(z) margins beside Table I (ours | paper's H_fb):")
@@ -137,5 +148,3 @@ def run(args) -> int:
                                     "peak_other_joint": r.peak_other_joint} for r in steps]
         plot_output_step(steps, out / "figures" / "fig12_output_step.png")
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=float))
-    print(f"wrote {out / 'metrics.json'}, {out / 'figures'}, {out / 'diagrams'}")
-    return 0

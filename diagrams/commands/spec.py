@@ -10,16 +10,19 @@ from __future__ import annotations
 from pathlib import Path
 
 from design.spec import DesignSpec
+from diagrams.outputs import add_force_option, check_output_file, staged_file
 
 
 def register(sub) -> None:
     p = sub.add_parser("spec", help="write the default design spec (JSON) to edit")
     p.add_argument("--out", required=True, type=Path, help="spec file to write")
+    add_force_option(p)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    DesignSpec().save(args.out)
+    check_output_file(args.out, force=args.force)
+    with staged_file(args.out) as tmp:
+        DesignSpec().save(tmp)
     print(f"wrote the default design spec to {args.out}")
     return 0

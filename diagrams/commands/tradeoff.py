@@ -13,6 +13,7 @@ import csv
 from pathlib import Path
 
 from design.spec import DesignSpec
+from diagrams.outputs import add_force_option, check_output_folder, staged_folder
 
 
 def _bounds(text: str) -> tuple[float, ...]:
@@ -36,6 +37,7 @@ def register(sub) -> None:
     p.add_argument("--spec", type=Path, default=None, help="base design spec JSON (default: Table I)")
     p.add_argument("--bounds", type=str, default=",".join(f"{b:g}" for b in DECAY_BOUNDS),
                    help="decay bounds of the MIMO poles, 1/s, comma-separated (default %(default)s)")
+    add_force_option(p)
     p.set_defaults(func=run)
 
 
@@ -47,6 +49,7 @@ def run(args) -> int:
     from diagrams.reproduce import estimated_arm
 
     bounds = _bounds(args.bounds)
+    check_output_folder(args.out, inputs=[args.model, args.arm, args.spec], force=args.force)
     spec = DesignSpec() if args.spec is None else DesignSpec.load(args.spec)
     model = IdentifiedModel.load(args.model)
     check_designable(model, args.model)
@@ -61,13 +64,13 @@ def run(args) -> int:
 
     points = load_drop_tradeoff(model.G0, model.w_delta, model.resonance_range_hz, models, arm, arm,
                                 spec=spec, bounds=bounds, progress=show)
-    args.out.mkdir(parents=True, exist_ok=True)
     rows = [p.row() for p in points]
-    with open(args.out / "tradeoff.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    plot_tradeoff(points, args.out / "tradeoff.png")
+    with staged_folder(args.out) as out:
+        with open(out / "tradeoff.csv", "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+        plot_tradeoff(points, out / "tradeoff.png")
     for line in summary(points):
         print(line)
     print(f"wrote {args.out / 'tradeoff.csv'}, {args.out / 'tradeoff.png'}")

@@ -68,7 +68,8 @@ def test_design_exit_status_says_whether_the_spec_is_met(model_file, tmp_path, c
     strict = tmp_path / "strict.json"
     strict.write_text(json.dumps({"disk_margin": 1.9}))
     out.unlink()
-    four_block = ["--feedback", "four-block", *per_joint]  # the exit status, not the search, is under test
+    # the exit status, not the search, is under test; --force replaces the first run's side files
+    four_block = ["--feedback", "four-block", *per_joint, "--force"]
     assert main(["design", str(model_file), "--out", str(out), "--spec", str(strict), *four_block]) \
         == EXIT_TARGETS_MISSED
     text = capsys.readouterr().out

@@ -219,7 +219,8 @@ def test_cli_excite_experiment_identify(tmp_path, capsys):
     assert "K = " in capsys.readouterr().out
     # a bad arm file is reported, not a traceback
     arm_json.write_text('{"format": "elastic-hinf/arm-parameters", "version": 1}')
-    assert main(["identify", str(tmp_path / "data"), "--out", str(out), "--arm", str(arm_json)]) == 2
+    assert main(["identify", str(tmp_path / "data"), "--out", str(out), "--arm", str(arm_json),
+                 "--force"]) == 2
     assert "missing fields" in capsys.readouterr().err
     # identify refuses a reference-only folder
     assert main(["identify", str(tmp_path / "refs"), "--out", str(out)]) == 2

@@ -1,0 +1,134 @@
+"""Safe outputs of the commands: nothing replaced without ``--force``, never an input, and no file
+that looks complete after a failed run.
+
+- :func:`check_output_file` / :func:`check_output_folder` run before any work: an output that is
+  one of the command's inputs (or a folder that holds one) is refused; an existing output file or
+  a non-empty output folder is refused unless ``force``.
+- :func:`staged_file` writes a file under a temporary name in the same folder and renames it into
+  place when the block ends without an error (``os.replace``: atomic on one file system); on an
+  error the temporary file is deleted and an old file of that name is left as it was.
+- :func:`staged_folder` does the same for a folder: the command writes into a sibling staging
+  folder; on success every file is moved into the output folder (the names of ``last``, e.g. the
+  manifest, at the end), and the files an earlier run of a command recorded in
+  :data:`RECORD_NAME` that this run did not write are deleted (the stale files it owns; files it
+  did not write are never touched). On an error the staging folder is deleted.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+RECORD_NAME = ".elastic-hinf-outputs.json"
+"""File, in an output folder, listing the files (relative paths) the last run wrote there."""
+
+
+def add_force_option(parser) -> None:
+    """``--force`` on a command's parser."""
+    parser.add_argument("--force", action="store_true",
+                        help="replace existing outputs (a folder's stale files of an earlier run are "
+                             "deleted; other files are left alone)")
+
+
+def _resolved(p) -> Path:
+    return Path(p).expanduser().resolve()
+
+
+def _inputs(inputs) -> list[Path]:
+    return [_resolved(i) for i in inputs if i is not None]
+
+
+def check_output_file(path, inputs=(), force: bool = False, option: str = "--out") -> Path:
+    """``path`` as a Path; ``ValueError`` naming ``option`` if it is an input, a folder, or an
+    existing file without ``force``."""
+    path = Path(path)
+    target = _resolved(path)
+    if target in _inputs(inputs):
+        raise ValueError(f"{option} {path} is one of this command's inputs; write to another file")
+    if target.is_dir():
+        raise ValueError(f"{option} {path} is a folder; give a file name")
+    if target.exists() and not force:
+        raise ValueError(f"{option} {path} exists; --force replaces it")
+    return path
+
+
+def check_output_folder(path, inputs=(), force: bool = False, option: str = "--out") -> Path:
+    """``path`` as a Path; ``ValueError`` naming ``option`` if it is a file, if it is or holds an
+    input, or if it is a non-empty folder without ``force``."""
+    path = Path(path)
+    target = _resolved(path)
+    if target.exists() and not target.is_dir():
+        raise ValueError(f"{option} {path} is a file; give a folder")
+    for i in _inputs(inputs):
+        if i == target or target in i.parents:
+            raise ValueError(f"{option} {path} holds the input {i}; write to another folder")
+    if target.is_dir() and any(target.iterdir()) and not force:
+        raise ValueError(f"{option} {path} is not empty; --force replaces the files this command writes")
+    return path
+
+
+@contextmanager
+def staged_file(path):
+    """Yield a temporary path next to ``path``; rename it to ``path`` when the block succeeds."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
+    os.close(fd)
+    tmp = Path(tmp)
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _record(folder: Path) -> list[str]:
+    try:
+        names = json.loads((folder / RECORD_NAME).read_text())
+    except (OSError, ValueError):
+        return []
+    return [n for n in names if isinstance(n, str)] if isinstance(names, list) else []
+
+
+def _inside(folder: Path, rel: str) -> Path | None:
+    p = (folder / rel).resolve()
+    return p if folder.resolve() in p.parents else None
+
+
+@contextmanager
+def staged_folder(path, last=()):
+    """Yield a staging folder for the output folder ``path`` (module docstring).
+
+    ``last`` are file names (relative to the folder) moved in after every other file, e.g. a
+    manifest that says the data are complete.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent))
+    try:
+        yield stage
+        written = sorted(str(p.relative_to(stage)) for p in stage.rglob("*") if p.is_file() or p.is_symlink())
+        written = [w for w in written if w not in last] + [w for w in written if w in last]
+        old = _record(path)
+        path.mkdir(parents=True, exist_ok=True)
+        for rel in written:
+            dest = path / rel
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(stage / rel, dest)
+        emptied = set()
+        for rel in sorted(set(old) - set(written)):
+            p = _inside(path, rel)
+            if p is not None and p.is_file():
+                p.unlink()
+                emptied.update(d for d in p.parents if path.resolve() in d.parents)
+        for d in sorted(emptied, key=lambda p: -len(p.parts)):  # sub-folders the stale files leave empty
+            if d.is_dir() and not any(d.iterdir()):
+                d.rmdir()
+        with staged_file(path / RECORD_NAME) as tmp:
+            tmp.write_text(json.dumps(written, indent=0))
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)

@@ -1,0 +1,113 @@
+"""Outputs of the commands: never an input, never replaced without --force, never half-written.
+
+Every case below failed before the outputs had one home (diagrams.outputs): ``identify --out
+DATA/manifest.json`` and ``design --out MODEL.json`` destroyed their own inputs, ``experiment``
+over an old folder left its stale CSVs for ``identify`` to mix in, and a failed run left files
+that looked complete.
+"""
+
+import json
+
+import pytest
+
+from diagrams.cli import EXIT_BAD_INPUT, main
+from diagrams.outputs import RECORD_NAME, check_output_file, check_output_folder, staged_file, staged_folder
+
+# (command line with {d} for the work folder, message the one-line error must contain); each is
+# refused before any work, so the inputs need not be valid files
+REFUSED = [
+    (["identify", "{d}/data", "--out", "{d}/data/manifest.json"], "is one of this command's inputs"),
+    (["identify", "{d}/data", "--out", "{d}/data/c0_j0_r0.csv"], "is one of this command's inputs"),
+    (["design", "{d}/model.json", "--out", "{d}/model.json"], "is one of this command's inputs"),
+    (["design", "{d}/model.json", "--out", "{d}/design.json", "--spec", "{d}/design_margins.csv"],
+     "is one of this command's inputs"),
+    (["design", "{d}/model.json", "--out", "{d}/old.json"], "old.json exists; --force replaces it"),
+    (["arm", "--out", "{d}/old.json"], "exists; --force replaces it"),
+    (["spec", "--out", "{d}/data"], "is a folder"),
+    (["excite", "--out", "{d}/data"], "is not empty; --force"),
+    (["experiment", "--out", "{d}/old.json"], "is a file; give a folder"),
+    (["simulate", "{d}/data/x.json", "--out", "{d}/data"], "holds the input"),
+    (["export", "{d}/data/x.json", "--out", "{d}/data", "--force"], "holds the input"),
+    (["replay", "{d}/design.json", "{d}/data/log.csv", "--out", "{d}/data", "--force"], "holds the input"),
+    (["reproduce", "--out", "{d}/data"], "is not empty; --force"),
+]
+
+
+@pytest.fixture
+def work(tmp_path):
+    (tmp_path / "data").mkdir()
+    for name in ("manifest.json", "c0_j0_r0.csv", "x.json", "log.csv"):
+        (tmp_path / "data" / name).write_text("{}")
+    for name in ("model.json", "old.json", "design_margins.csv"):
+        (tmp_path / name).write_text("{}")
+    return tmp_path
+
+
+@pytest.mark.parametrize("argv, message", REFUSED, ids=[" ".join(a[:1] + a[-2:]) for a, _ in REFUSED])
+def test_outputs_that_would_clobber_are_refused_before_any_work(work, capsys, argv, message):
+    before = {p: p.read_bytes() for p in work.rglob("*") if p.is_file()}
+    assert main([a.format(d=work) for a in argv]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0], err
+    after = {p: p.read_bytes() for p in work.rglob("*") if p.is_file()}
+    assert after == before  # nothing written, nothing removed
+
+
+def test_force_replaces_only_the_files_the_command_wrote(tmp_path, capsys):
+    out = tmp_path / "refs"
+    small = ["--period-samples", "256", "--configurations", "nominal", "--periods", "2"]
+    assert main(["excite", "--out", str(out), "--realizations", "3", *small]) == 0
+    first = sorted(p.name for p in out.glob("*.csv"))
+    assert len(first) == 6  # 2 joints x 3 realizations
+    (out / "notes.txt").write_text("mine")
+    assert main(["excite", "--out", str(out), "--realizations", "2", *small]) == EXIT_BAD_INPUT
+    assert main(["excite", "--out", str(out), "--realizations", "2", "--force", *small]) == 0
+    second = sorted(p.name for p in out.glob("*.csv"))
+    assert second == [n for n in first if "_r2" not in n]  # the stale realization-2 files are gone
+    assert (out / "notes.txt").read_text() == "mine"  # not the command's: left alone
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert sorted(e["file"] for e in manifest["experiments"]) == second
+    assert sorted(json.loads((out / RECORD_NAME).read_text())) == sorted(second + ["manifest.json"])
+    assert not list(tmp_path.glob(".refs.*"))  # no staging folder left
+    capsys.readouterr()
+
+
+def test_a_failed_run_leaves_the_old_outputs_and_no_partial_files(tmp_path):
+    out = tmp_path / "out"
+    with staged_folder(out) as stage:
+        (stage / "a.csv").write_text("1")
+        (stage / "manifest.json").write_text("{}")
+    with pytest.raises(RuntimeError, match="boom"), staged_folder(out, last=("manifest.json",)) as stage:
+        (stage / "a.csv").write_text("2")
+        (stage / "b.csv").write_text("2")
+        raise RuntimeError("boom")
+    assert sorted(p.name for p in out.iterdir()) == sorted(["a.csv", "manifest.json", RECORD_NAME])
+    assert (out / "a.csv").read_text() == "1"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+    f = tmp_path / "model.json"
+    f.write_text("old")
+    with pytest.raises(RuntimeError), staged_file(f) as tmp:
+        tmp.write_text("half")
+        raise RuntimeError("boom")
+    assert f.read_text() == "old" and sorted(p.name for p in tmp_path.iterdir()) == ["model.json", "out"]
+
+
+def test_the_manifest_is_moved_in_last(tmp_path, monkeypatch):
+    import diagrams.outputs as outputs
+
+    moved = []
+    real = outputs.os.replace
+    monkeypatch.setattr(outputs.os, "replace", lambda a, b: (moved.append(str(b)), real(a, b)))
+    with staged_folder(tmp_path / "d", last=("manifest.json",)) as stage:
+        for name in ("manifest.json", "z.csv", "a.csv"):
+            (stage / name).write_text("x")
+    names = [m.rsplit("/", 1)[-1] for m in moved if RECORD_NAME not in m]
+    assert names == ["a.csv", "z.csv", "manifest.json"]
+
+
+def test_checks_accept_new_paths_and_forced_replacements(tmp_path):
+    assert check_output_file(tmp_path / "new.json") == tmp_path / "new.json"
+    (tmp_path / "old.json").write_text("x")
+    assert check_output_file(tmp_path / "old.json", force=True) == tmp_path / "old.json"
+    assert check_output_folder(tmp_path / "new") == tmp_path / "new"
+    assert check_output_folder(tmp_path, force=True) == tmp_path
