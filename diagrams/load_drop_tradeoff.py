@@ -58,6 +58,8 @@ class TradeoffPoint:
         Candidates the search evaluated.
     design_time_s : float
         Wall time of the design, s.
+    feedback : tuple of control.StateSpace
+        The discrete H_fb per joint the point was measured with.
     """
 
     decay_bound: float
@@ -72,6 +74,7 @@ class TradeoffPoint:
     misses: tuple
     evaluations: int
     design_time_s: float
+    feedback: tuple = ()
 
     @property
     def single_mode_settling_s(self) -> float:
@@ -156,6 +159,7 @@ def load_drop_tradeoff(G0, w_delta, resonance_ranges, models, plant_params, esti
             misses=tuple(sorted({m.name for m in v.misses})),
             evaluations=int(tuning.evaluations),
             design_time_s=float(elapsed),
+            feedback=tuple(j.feedback for j in design.joints),
         )
         points.append(point)
         if progress is not None:

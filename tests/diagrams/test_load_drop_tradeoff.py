@@ -29,16 +29,13 @@ def default_point():
     return di, p
 
 
-def test_default_bound_point_is_the_verified_default_design(default_point):
+def test_default_bound_point_is_its_controllers_verification(default_point):
     di, p = default_point
-    from design.structured_feedback import design_structured_controllers
-
-    design, _ = design_structured_controllers(di.G0, di.w_delta, di.resonance_range_hz, di.models,
-                                              structure="decentralized")
-    v = verify_feedback([j.feedback for j in design.joints], di.models, DesignSpec())
-    # the same search (deterministic) and an independent verification of its controllers
-    assert_allclose(p.phase_margin_deg, [m.phase_margin_deg for m in v.margins[0]], rtol=1e-9)
-    assert_allclose(p.min_decay_rate, min(v.min_decay_rate), rtol=1e-9)
+    # an independent verification of the point's own controllers on the same models
+    v = verify_feedback(p.feedback, di.models, DesignSpec())
+    assert_allclose(p.phase_margin_deg, [m.phase_margin_deg for m in v.margins[0]], rtol=1e-12)
+    assert_allclose(p.min_decay_rate, min(v.min_decay_rate), rtol=1e-12)
+    assert_allclose(p.step_settling_s, v.settling_time_s, rtol=1e-12)
     assert p.misses == tuple(sorted({m.name for m in v.misses}))
     assert p.min_decay_rate >= 2.0 or "min_decay_rate" in p.misses
 
