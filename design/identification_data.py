@@ -288,6 +288,63 @@ def read_samples(path, names, sample_time: float, period_samples: int | None = N
     return data
 
 
+OUTLIER_RATIO = 10.0
+"""A sample whose distance from its column's median exceeds this many times the column's 99th
+percentile distance (the second largest in columns under 200 samples) is an outlier. Measured on
+valid data (the simulated default campaign of seed 0 and a sampled arm, 84 files each): at most
+1.61 for u, 1.38 for theta."""
+
+ODD_ENERGY_FRACTION = 0.9
+"""Least fraction of the excited reference's energy (one period's DFT) at odd lines: an odd
+random-phase multisine has all of it there (measured 1.0 to 1e-15); a manifest whose
+``period_samples`` is a multiple of the true period puts it at even lines."""
+
+PERIODICITY_TOLERANCE = 1e-6
+"""Largest |r(k + N_p) - r(k)| relative to max|r| of the excited reference (exact periodic
+references give 0): a ``period_samples`` that is not the reference's period fails it."""
+
+
+def _check_signals(path, info: ExperimentInfo, data: np.ndarray, manifest: Manifest) -> None:
+    """Cross-check one experiment's samples against its manifest entry (``ValueError`` naming the
+    file, line and column): the excited reference is periodic with ``period_samples`` and odd
+    (:data:`PERIODICITY_TOLERANCE`, :data:`ODD_ENERGY_FRACTION`); no measured channel is constant
+    (a dead sensor or actuator); no sample is an outlier (:data:`OUTLIER_RATIO`)."""
+    n, n_p = manifest.n_joints, manifest.period_samples
+    names = header(n, manifest.content)
+    j = info.excited_joint
+    r = data[:, 1 + j]
+    peak = float(np.abs(r).max())
+    if peak == 0.0:
+        raise _err(path, f"column 'r_{j + 1}': the excited joint's reference is zero everywhere")
+    jump = np.abs(r[n_p:] - r[:-n_p])
+    if jump.size and jump.max() > PERIODICITY_TOLERANCE * peak:
+        k = int(np.argmax(jump))
+        raise _err(path, f"line {k + n_p + 2}, column 'r_{j + 1}': the reference is not periodic with the "
+                         f"manifest's period_samples {n_p} (r differs from one period earlier by "
+                         f"{jump[k]:.3g} rad): period_samples disagrees with the reference")
+    power = np.abs(np.fft.rfft(r[:n_p])) ** 2
+    odd = float(power[1::2].sum() / power.sum())
+    if odd < ODD_ENERGY_FRACTION:
+        raise _err(path, f"column 'r_{j + 1}': {100 * odd:.1f} % of the reference's energy is at odd lines "
+                         f"of period_samples {n_p} (an odd multisine has 100 %): period_samples disagrees "
+                         "with the reference")
+    if manifest.content != "measurements":
+        return
+    for c in range(1 + n, 1 + 3 * n):
+        x = data[:, c]
+        if np.ptp(x) == 0.0:
+            raise _err(path, f"column '{names[c]}': constant value {float(x[0])!r} on every line (a dead "
+                             "channel)")
+        dev = np.abs(x - np.median(x))
+        rank = max(2, math.ceil(0.01 * dev.size))  # the 99th percentile, or the second largest
+        scale = float(np.partition(dev, dev.size - rank)[dev.size - rank])
+        k = int(np.argmax(dev))
+        if dev[k] > OUTLIER_RATIO * scale:
+            ratio = dev[k] / scale if scale else np.inf
+            raise _err(path, f"line {k + 2}, column '{names[c]}': value {float(x[k])!r} is an outlier "
+                             f"({dev[k]:.3g} from the median, {ratio:.3g} x the 99th percentile distance)")
+
+
 def read_data_folder(folder, min_realizations: int = 2) -> IdentificationData:
     """Read and validate a data folder (manifest, every CSV, completeness).
 
@@ -311,6 +368,7 @@ def read_data_folder(folder, min_realizations: int = 2) -> IdentificationData:
     for info in manifest.experiments:
         path = folder / info.file
         data = read_csv(path, manifest)
+        _check_signals(path, info, data, manifest)
         periods = data.shape[0] // n_p
         if manifest.content == "measurements" and info.discard_periods >= periods:
             raise _err(path, f"discard_periods = {info.discard_periods} leaves no period of the "

@@ -51,6 +51,13 @@ def _tfs_from(rows) -> list:
     return [[control.tf(e["num"], e["den"]) for e in row] for row in rows]
 
 
+SE_WARNING_FRACTION = 0.5
+"""``identify`` warns about a parameter whose standard error exceeds this fraction of its estimate.
+Measured standard errors over estimate on the simulated default campaign (seed 0) and a sampled
+arm: K 0.8-2.2 %, F_v 9-35 %, F_vm 4-10 %, while the estimates were within 0.3 % of the truth:
+the standard errors are conservative, so the bound is set well above them."""
+
+
 @dataclass(frozen=True, eq=False)
 class IdentifiedModel:
     """Result of the closed-loop frequency-domain identification (Section III).
@@ -205,6 +212,18 @@ class IdentifiedModel:
     def n(self) -> int:
         """Number of joints."""
         return self.configurations.shape[1]
+
+    def poorly_determined(self, fraction: float = SE_WARNING_FRACTION) -> list[tuple[str, int, float]]:
+        """(name, joint 0-based, standard error / |estimate|) of every nominal parameter whose
+        standard error exceeds ``fraction`` of its estimate: the data hardly determine it."""
+        out = []
+        for name in ("stiffness", "link_friction", "motor_friction"):
+            est, se = np.asarray(getattr(self, name)), np.asarray(getattr(self, f"{name}_se"))
+            for i, (e, s) in enumerate(zip(est, se, strict=True)):
+                ratio = float(s / abs(e)) if e else float("inf")
+                if ratio > fraction:
+                    out.append((name, i, ratio))
+        return out
 
     @property
     def nominal_parameters(self) -> np.ndarray:

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from design.greybox import WEIGHTINGS
+from design.identified_model import SE_WARNING_FRACTION
 from diagrams.identification_model import elastic_vector
 from diagrams.identification_pipeline import identify_from_folder
 from diagrams.outputs import add_force_option, check_output_file, staged_file
@@ -54,6 +55,9 @@ def run(args) -> int:
         print(f"resonances (min, max) over {len(model.configurations)} configurations, Hz: "
               f"{model.resonance_range_hz.tolist()}")
     print_w_delta_summary(model)
+    for name, i, ratio in model.poorly_determined():
+        print(f"warning: {name} of joint {i + 1}: standard error {ratio:.2f} x its estimate (more than "
+              f"{SE_WARNING_FRACTION:g}): the data hardly determine it; check the excitation and the data")
     print(f"wrote {args.out}")
     return 0
 

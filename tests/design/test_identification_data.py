@@ -17,6 +17,13 @@ from design.identification_data import (
 NP, TS = 8, 0.004
 
 
+def _odd_multisine(rng, periods):
+    """An odd random-phase multisine of period NP (lines 1 and 3), ``periods`` periods."""
+    k = np.arange(NP)
+    one = sum(np.cos(2 * np.pi * line * k / NP + rng.uniform(0, 2 * np.pi)) for line in (1, 3))
+    return np.tile(one, periods)
+
+
 def _write_folder(folder, n_real=2, periods=2, seed=0):
     rng = np.random.default_rng(seed)
     infos = []
@@ -26,7 +33,7 @@ def _write_folder(folder, n_real=2, periods=2, seed=0):
             N = periods * NP
             t = np.arange(N) * TS
             r = np.zeros((N, 2))
-            r[:, j] = rng.normal(size=N)
+            r[:, j] = _odd_multisine(rng, periods)
             write_csv(folder / name, t, r, rng.normal(size=(N, 2)) * 1e3, rng.normal(size=(N, 2)) / 7)
             infos.append(ExperimentInfo(name, (0.0, 0.5), j, m, 1))
     write_manifest(folder, Manifest(TS, NP, 2, tuple(infos)))
@@ -48,7 +55,7 @@ def test_round_trip_is_exact(tmp_path):
     e = data.experiments[0]
     np.testing.assert_array_equal(e.t, np.arange(N) * TS)
     r = np.zeros((N, 2))
-    r[:, 0] = rng.normal(size=N)
+    r[:, 0] = _odd_multisine(rng, 2)
     np.testing.assert_array_equal(e.r, r)
     np.testing.assert_array_equal(e.u, rng.normal(size=(N, 2)) * 1e3)
     np.testing.assert_array_equal(e.theta, rng.normal(size=(N, 2)) / 7)
@@ -176,3 +183,52 @@ def test_missing_file_and_invalid_json(tmp_path):
         read_data_folder(tmp_path)
     with pytest.raises(ValueError, match="manifest.json: file not found"):
         read_data_folder(tmp_path / "nowhere")
+
+
+def _column(path, name):
+    head = path.read_text().splitlines()[0].split(",")
+    return head.index(name)
+
+
+def _set(path, name, line, value):
+    """Replace column ``name`` at ``line`` (1-based, header = 1); ``line`` None: every line."""
+    lines = path.read_text().splitlines()
+    c = _column(path, name)
+    for i in range(1, len(lines)) if line is None else [line - 1]:
+        cells = lines[i].split(",")
+        cells[c] = value
+        lines[i] = ",".join(cells)
+    path.write_text("\n".join(lines) + "\n")
+
+
+def _manifest_period(folder, n_p):
+    m = json.loads((folder / "manifest.json").read_text())
+    m["period_samples"] = n_p
+    (folder / "manifest.json").write_text(json.dumps(m))
+
+
+# each input gave a plausible identification before the cross-checks (measured on the default
+# campaign: period_samples 256 for 512 gave K1 = 3351 against 699.7, fit_success true; one u of
+# 1e12 or theta all zero in one file gave F_vm1 = 2.1 and 4.4 against ~41, no warning)
+CROSS_CHECKS = [
+    ("period half the reference's", lambda d: _manifest_period(d, NP // 2),
+     "not periodic with the manifest's period_samples 4"),
+    ("period twice the reference's", lambda d: _manifest_period(d, 2 * NP),
+     "0.0 % of the reference's energy is at odd lines of period_samples 16"),
+    ("an outlier in u", lambda d: _set(d / "c0_j1_r1.csv", "u_2", 9, "1e12"), "c0_j1_r1.csv: line 9, column "
+     "'u_2': value 1000000000000.0 is an outlier"),
+    ("a dead theta channel", lambda d: _set(d / "c0_j0_r1.csv", "theta_2", None, "0"), "c0_j0_r1.csv: column "
+     "'theta_2': constant value 0.0 on every line (a dead channel)"),
+    ("a zero reference", lambda d: _set(d / "c0_j0_r0.csv", "r_1", None, "0"), "column 'r_1': the excited "
+     "joint's reference is zero everywhere"),
+]
+
+
+@pytest.mark.parametrize("edit, match", [c[1:] for c in CROSS_CHECKS], ids=[c[0] for c in CROSS_CHECKS])
+def test_samples_are_cross_checked_against_the_manifest(tmp_path, edit, match):
+    _write_folder(tmp_path, periods=4)
+    read_data_folder(tmp_path)  # valid before the edit
+    edit(tmp_path)
+    with pytest.raises(ValueError) as err:
+        read_data_folder(tmp_path)
+    assert match in str(err.value)

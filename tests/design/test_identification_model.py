@@ -129,3 +129,17 @@ def test_no_design_module_imports_pydrake_or_systems():
             "any(m == 'systems' or m.startswith('systems.') for m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.split() == ["False", "False"]
+
+
+def test_poorly_determined_parameters_are_named():
+    # standard errors / estimates of _model: K 0.05 % / 0.03 %, F_v 5.6 % / 2.4 %, F_vm 1.2 % / 0.9 %
+    import dataclasses
+
+    from design.identified_model import SE_WARNING_FRACTION
+
+    m = _model()
+    assert m.poorly_determined() == []
+    bad = dataclasses.replace(m, link_friction_se=np.array([1.79 * 0.6, 0.01]))
+    (name, joint, ratio), = bad.poorly_determined()
+    assert (name, joint) == ("link_friction", 0) and ratio == pytest.approx(0.6, rel=1e-12)
+    assert SE_WARNING_FRACTION == 0.5 and bad.poorly_determined(fraction=0.7) == []
