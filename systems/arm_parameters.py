@@ -33,6 +33,14 @@ _POSITIVE_FIELDS = ("link_lengths", "masses", "inertias", "rotor_inertias", "sti
 _NONNEGATIVE_FIELDS = ("centers_of_mass", "link_friction", "motor_friction")
 
 
+def _number(name: str, value) -> float:
+    """``value`` as a float; ``ValueError`` naming ``name`` unless it is a real number (a bool or a
+    string is not, even if ``float()`` would take it: ``true`` as a mass is an error in the file)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    return float(value)
+
+
 @dataclass(frozen=True)
 class ArmParameters:
     """Rigid-body and elastic parameters of a planar n-link elastic-joint arm.
@@ -78,10 +86,7 @@ class ArmParameters:
             raw = getattr(self, name)
             if np.ndim(raw) != 1:
                 raise ValueError(f"ArmParameters.{name} must be one-dimensional, got {raw!r}")
-            try:
-                values = tuple(float(v) for v in np.atleast_1d(np.asarray(raw, dtype=float)))
-            except (TypeError, ValueError) as err:
-                raise ValueError(f"ArmParameters.{name} must be a sequence of numbers, got {raw!r}") from err
+            values = tuple(_number(f"ArmParameters.{name}[{i}]", v) for i, v in enumerate(raw))
             if n is None:
                 n = len(values)
                 if n < 1:
@@ -99,12 +104,12 @@ class ArmParameters:
                 if name in _NONNEGATIVE_FIELDS and v < 0.0:
                     raise ValueError(f"ArmParameters.{name}[{i}] must be >= 0, got {v}")
             object.__setattr__(self, name, values)
+        for i, (c, length) in enumerate(zip(self.centers_of_mass, self.link_lengths, strict=True)):
+            if c > length:
+                raise ValueError(f"ArmParameters.centers_of_mass[{i}] = {c} m lies outside its link "
+                                 f"(link_lengths[{i}] = {length} m)")
         for name in ("payload", "gravity"):
-            v = getattr(self, name)
-            try:
-                v = float(v)
-            except (TypeError, ValueError) as err:
-                raise ValueError(f"ArmParameters.{name} must be a number, got {v!r}") from err
+            v = _number(f"ArmParameters.{name}", getattr(self, name))
             if not math.isfinite(v) or v < 0.0:
                 raise ValueError(f"ArmParameters.{name} must be finite and >= 0, got {v}")
             object.__setattr__(self, name, v)

@@ -55,9 +55,8 @@ class UncertaintyRanges:
 def sample_parameter_set(nominal: ArmParameters, seed: int, index: int,
                          ranges: UncertaintyRanges = UncertaintyRanges()) -> ArmParameters:
     """Parameter set number ``index`` of the campaign seeded with ``seed``."""
-    if int(index) < 0 or int(seed) < 0:
-        raise ValueError(f"seed and index must be >= 0, got seed={seed}, index={index}")
-    rng = np.random.default_rng([int(seed), int(index)])
+    seed, index = _count("seed", seed, 0), _count("index", index, 0)
+    rng = np.random.default_rng([seed, index])
     changes = {}
     for fields, half in ((RIGID_FIELDS, ranges.rigid), (FLEXIBLE_FIELDS, ranges.flexible)):
         for f in fields:
@@ -70,6 +69,13 @@ def sample_parameter_set(nominal: ArmParameters, seed: int, index: int,
 def sample_parameter_sets(nominal: ArmParameters, count: int, seed: int,
                           ranges: UncertaintyRanges = UncertaintyRanges()) -> list[ArmParameters]:
     """Sets 0 .. count - 1 of :func:`sample_parameter_set`."""
-    if int(count) < 1:
-        raise ValueError(f"count must be >= 1, got {count}")
-    return [sample_parameter_set(nominal, seed, k, ranges) for k in range(int(count))]
+    count = _count("count", count, 1)
+    return [sample_parameter_set(nominal, seed, k, ranges) for k in range(count)]
+
+
+def _count(name: str, value, minimum: int) -> int:
+    """``value`` as an int >= ``minimum``; ``ValueError`` naming ``name`` for anything else (2.7,
+    1.9 and True are refused, not truncated)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)

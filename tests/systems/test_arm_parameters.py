@@ -31,6 +31,12 @@ def test_default_arm_uses_the_papers_identified_elastic_parameters():
         ("payload", -1.0, r"payload must be finite and >= 0"),
         ("gravity", float("inf"), r"gravity must be finite"),
         ("link_lengths", ((0.4, 0.3), (0.1, 0.2)), r"link_lengths must be one-dimensional"),
+        # coercions float() would accept: refused, not converted (a JSON true or "1" is an error)
+        ("masses", (True, 1.4), r"masses\[0\] must be a number, got True"),
+        ("masses", ("2.2", 1.4), r"masses\[0\] must be a number, got '2.2'"),
+        ("payload", "1", r"payload must be a number, got '1'"),
+        ("payload", True, r"payload must be a number, got True"),
+        ("centers_of_mass", (0.5, 0.14), r"centers_of_mass\[0\] = 0.5 m lies outside its link"),
     ],
 )
 def test_bad_fields_raise_naming_field_and_value(field, value, match):

@@ -40,5 +40,12 @@ def test_bad_arguments_raise():
         UncertaintyRanges(rigid=1.5)
     with pytest.raises(ValueError, match="payload_kg"):
         UncertaintyRanges(payload_kg=(2.0, 1.0))
-    with pytest.raises(ValueError, match="count must be >= 1"):
+    with pytest.raises(ValueError, match="count must be an integer >= 1, got 0"):
         sample_parameter_sets(assist_arm(), 0, seed=1)
+    # refused, not truncated
+    for kwargs, match in [({"count": 2.7, "seed": 1}, "count must be an integer >= 1, got 2.7"),
+                          ({"count": True, "seed": 1}, "count must be an integer >= 1, got True"),
+                          ({"count": 2, "seed": 1.9}, "seed must be an integer >= 0, got 1.9"),
+                          ({"count": 2, "seed": -1}, "seed must be an integer >= 0, got -1")]:
+        with pytest.raises(ValueError, match=match):
+            sample_parameter_sets(assist_arm(), **kwargs)
