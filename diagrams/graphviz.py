@@ -22,6 +22,22 @@ def graphviz_executable() -> str | None:
     return shutil.which("dot") or shutil.which("graphviz-pure") or (str(local) if local.exists() else None)
 
 
+def canonical_dot(text: str) -> str:
+    """``text`` with every run of consecutive edge lines (``a -> b``) sorted: Drake lists a
+    diagram's edges in an order that changes from process to process (measured: 3 of the 17 edges of
+    the inversion-based loop moved), so the files would differ between identical runs."""
+    out, run = [], []
+    for line in text.splitlines():
+        if " -> " in line:
+            run.append(line)
+            continue
+        out += sorted(run)
+        run = []
+        out.append(line)
+    out += sorted(run)
+    return "\n".join(out) + ("\n" if text.endswith("\n") else "")
+
+
 def write_diagram_graphviz(diagram, path, max_depth: int = 1, render: bool = True) -> dict:
     """Write ``diagram``'s Graphviz source to ``path`` (suffix ``.dot``).
 
@@ -44,7 +60,7 @@ def write_diagram_graphviz(diagram, path, max_depth: int = 1, render: bool = Tru
         raise ValueError(f"max_depth must be an integer >= 0, got {max_depth!r}")
     dot_path = Path(path).with_suffix(".dot")
     dot_path.parent.mkdir(parents=True, exist_ok=True)
-    dot_path.write_text(diagram.GetGraphvizString(max_depth=max_depth))
+    dot_path.write_text(canonical_dot(diagram.GetGraphvizString(max_depth=max_depth)))
     png = None
     exe = graphviz_executable()
     if render and exe is not None:

@@ -75,6 +75,9 @@ def run(args) -> int:
         raise ValueError(f"{args.design}: anticipation_samples {design.anticipation_samples} "
                          f"({horizon:g} s) is not shorter than the shortest experiment ({shortest:g} s)")
     arm = ArmParameters.load(args.arm) if args.arm else assist_arm()
+    if arm.n != design.law.n:
+        raise ValueError(f"{args.arm or 'the built-in arm'} has {arm.n} joints, the controller file "
+                         f"{args.design} {design.law.n}")
     pid = tune_pid(arm, sample_time=design.sample_time)
     with staged_folder(args.out, last=("metrics.json",)) as out:
         _simulate(out, design, arm, pid, experiments)

@@ -70,3 +70,19 @@ def test_issue12_design_refuses_a_huge_anticipation_before_any_work(tmp_path, ca
     exact_identified_model().save(model)
     assert main(["design", str(model), "--out", str(tmp_path / "d.json"), "--anticipation", "100000"]) == 2
     assert f"exceeds the largest accepted, {MAX_ANTICIPATION}" in capsys.readouterr().err
+
+
+def test_issue12_simulate_refuses_an_arm_with_another_joint_count(tmp_path, capsys):
+    from systems.arm_parameters import ArmParameters, assist_arm
+
+    design = tmp_path / "design.json"
+    _write_controller_file(design)
+    a = assist_arm()
+    three = ArmParameters(*[v + v[-1:] for v in (a.link_lengths, a.masses, a.centers_of_mass, a.inertias,
+                                                 a.rotor_inertias, a.stiffness, a.link_friction,
+                                                 a.motor_friction)])
+    arm = tmp_path / "arm3.json"
+    three.save(arm)
+    assert main(["simulate", str(design), "--out", str(tmp_path / "out"), "--arm", str(arm)]) == 2
+    assert "arm3.json has 3 joints, the controller file" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()

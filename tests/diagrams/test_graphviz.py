@@ -1,0 +1,29 @@
+"""The diagram pictures' Graphviz sources are the same file for the same diagram in every run."""
+
+import subprocess
+import sys
+
+from diagrams.graphviz import canonical_dot
+from tests.support.sampled_arms import _cli_env
+
+BUILD = """
+from diagrams.experiments import build_tracking_loop
+from diagrams.graphviz import canonical_dot
+from diagrams.pid_tuning import tune_pid
+from systems.arm_parameters import assist_arm
+arm = assist_arm()
+print(canonical_dot(build_tracking_loop(tune_pid(arm), arm).diagram.GetGraphvizString(max_depth=1)))
+"""
+
+
+def test_edge_runs_are_sorted_and_other_lines_kept_in_place():
+    text = "digraph {\nb -> c\na -> b\nsubgraph x {\nz -> y\n}\n}\n"
+    assert canonical_dot(text) == "digraph {\na -> b\nb -> c\nsubgraph x {\nz -> y\n}\n}\n"
+
+
+def test_two_processes_write_the_same_source():
+    # Drake's own GetGraphvizString lists some edges in a different order in each process
+    # (measured: 3 of its 17 edges moved between two runs of this loop)
+    outs = [subprocess.run([sys.executable, "-c", BUILD], env=_cli_env(), capture_output=True, text=True,
+                           check=True).stdout for _ in range(2)]
+    assert outs[0] == outs[1] and outs[0].count(" -> ") == 17
