@@ -365,8 +365,13 @@ def read_data_folder(folder, min_realizations: int = 2) -> IdentificationData:
     manifest = read_manifest(folder)
     n, n_p = manifest.n_joints, manifest.period_samples
     exps = []
+    root = folder.resolve()
     for info in manifest.experiments:
         path = folder / info.file
+        if root not in path.resolve().parents:
+            # a symlink out of the folder: never read (or echo in an error) a file outside it
+            raise _err(path, "points outside the data folder (a symbolic link?); copy the file into "
+                             "the folder")
         data = read_csv(path, manifest)
         _check_signals(path, info, data, manifest)
         periods = data.shape[0] // n_p

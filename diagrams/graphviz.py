@@ -58,7 +58,7 @@ def write_diagram_graphviz(diagram, path, max_depth: int = 1, render: bool = Tru
     """
     if not isinstance(max_depth, int) or max_depth < 0:
         raise ValueError(f"max_depth must be an integer >= 0, got {max_depth!r}")
-    dot_path = Path(path).with_suffix(".dot")
+    dot_path = Path(path).with_suffix(".dot").resolve()  # absolute: a name like "-Tfoo" is no option
     dot_path.parent.mkdir(parents=True, exist_ok=True)
     dot_path.write_text(canonical_dot(diagram.GetGraphvizString(max_depth=max_depth)))
     png = None

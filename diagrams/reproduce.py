@@ -21,6 +21,7 @@ known from CAD and rigid identification, as in the paper) with the identified K,
 
 from __future__ import annotations
 
+import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
@@ -110,9 +111,10 @@ class ReproduceSettings:
 
 @dataclass
 class Timer:
-    """Wall time per stage, s."""
+    """Wall time per stage, s; with ``echo``, one line per finished stage on standard error."""
 
     stages: dict = field(default_factory=dict)
+    echo: bool = False
 
     @contextmanager
     def stage(self, name: str):
@@ -121,6 +123,8 @@ class Timer:
             yield
         finally:
             self.stages[name] = time.perf_counter() - start
+            if self.echo:
+                print(f"reproduce: {name} done in {self.stages[name]:.1f} s", file=sys.stderr, flush=True)
 
 
 @dataclass
@@ -171,7 +175,7 @@ def run_all(out_dir, settings: ReproduceSettings = ReproduceSettings()) -> RunRe
     """Run every stage, writing data, model and controller files into ``out_dir``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    timer = Timer()
+    timer = Timer(echo=sys.stderr.isatty() if settings.progress is None else bool(settings.progress))
     truth = assist_arm()
     with timer.stage("identification"):
         plan = ExcitationPlan(n_joints=truth.n, n_realizations=settings.realizations, seed=settings.seed)

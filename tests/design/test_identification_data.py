@@ -232,3 +232,17 @@ def test_samples_are_cross_checked_against_the_manifest(tmp_path, edit, match):
     with pytest.raises(ValueError) as err:
         read_data_folder(tmp_path)
     assert match in str(err.value)
+
+
+def test_a_symlink_out_of_the_folder_is_not_followed(tmp_path):
+    # a data file linked to a file outside the folder: refused by name, its content never echoed
+    folder = tmp_path / "data"
+    folder.mkdir()
+    _write_folder(folder)
+    secret = tmp_path / "secret.csv"
+    secret.write_text("root:x:0:0:secret\n")
+    (folder / "c0_j1_r1.csv").unlink()
+    (folder / "c0_j1_r1.csv").symlink_to(secret)
+    with pytest.raises(ValueError, match="c0_j1_r1.csv: points outside the data folder") as err:
+        read_data_folder(folder)
+    assert "root:x" not in str(err.value)

@@ -27,3 +27,21 @@ def test_two_processes_write_the_same_source():
     outs = [subprocess.run([sys.executable, "-c", BUILD], env=_cli_env(), capture_output=True, text=True,
                            check=True).stdout for _ in range(2)]
     assert outs[0] == outs[1] and outs[0].count(" -> ") == 17
+
+
+def test_a_path_that_looks_like_an_option_is_a_file(tmp_path, monkeypatch):
+    # "--out=-Tfoo" once reached Graphviz as the option -Tfoo
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
+
+    from diagrams.graphviz import graphviz_executable, write_diagram_graphviz
+
+    b = DiagramBuilder()
+    src = b.AddSystem(ConstantVectorSource([1.0]))
+    sink = b.AddSystem(VectorLogSink(1))
+    b.Connect(src.get_output_port(), sink.get_input_port())
+    monkeypatch.chdir(tmp_path)
+    files = write_diagram_graphviz(b.Build(), "-Tfoo")
+    assert files["dot"] == tmp_path / "-Tfoo.dot" and files["dot"].read_text().count(" -> ") == 1
+    if graphviz_executable() is not None:
+        assert files["png"] == tmp_path / "-Tfoo.png" and files["png"].stat().st_size > 0
