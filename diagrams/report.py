@@ -96,39 +96,10 @@ def _tradeoff_section(points, figs, tabs) -> list[str]:
     return out + [""] + [f"- {line}." for line in tradeoff_summary(points)] + [""]
 
 
-def write_report(out_dir, r, wall_time_s: float) -> Path:
-    """Write ``report.md``, ``figures/`` and ``tables/`` for the results ``r`` of ``run_all``."""
-    out = Path(out_dir)
-    figs = out / "figures"
-    tabs = out / "tables"
-    figs.mkdir(parents=True, exist_ok=True)
-    tabs.mkdir(parents=True, exist_ok=True)
+def _arm_section(r, figs: Path, tabs: Path) -> list[str]:
+    """Section II / III-C: the arm and G(s) at the identification configurations."""
     s = r.settings
     L: list[str] = []
-    L += ["# elastic-hinf: reproduction of Makarov et al. (2016) on the built-in ASSIST-like arm", ""]
-    if s.quick:
-        L += [
-            "> **Quick run** (`--quick`): 3 identification configurations, 3 realizations, "
-            f"{s.frequency_sets} frequency-domain and {s.time_sets} time-domain Monte Carlo sets. "
-            "Numbers are indicative; run without `--quick` for the full study.",
-            "",
-        ]
-    L += [
-        f"Generated {datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds')} by "
-        f"`elastic-hinf reproduce{' --quick' if s.quick else ''} --seed {s.seed}`; Python "
-        f"{platform.python_version()}; total wall time {wall_time_s:.1f} s.",
-        "",
-    ]
-    L += [
-        "Seeds: measurement noise, multisine phases and Monte Carlo sets all use seed "
-        f"**{s.seed}** (set k of a campaign is drawn from `default_rng([{s.seed}, k])`).",
-        "",
-    ]
-    L += ["## Run time per stage", ""]
-    L += _table(["stage", "wall time (s)"], [[k, v] for k, v in r.timer.stages.items()])
-    _csv(tabs / "stage_times.csv", ["stage", "wall_time_s"], list(r.timer.stages.items()))
-
-    # ---------------- Section II / III-C: the arm and G(s)
     m = model_response(r.truth, s.configurations)
     plot_model_bode(m, figs / "model_bode.png")
     rows = write_resonance_table(m, tabs / "resonances.csv")
@@ -150,8 +121,13 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
         f"{m.resonances_hz[:, 1].min():.1f}-{m.resonances_hz[:, 1].max():.1f} Hz (paper: 13-30 Hz).",
         "",
     ]
+    return L
 
-    # ---------------- Section III: identification
+
+def _identification_section(r, figs: Path, tabs: Path) -> list[str]:
+    """Section III: identification (Fig. 2, the grey-box fit, W_Delta)."""
+    s = r.settings
+    L: list[str] = []
     model = r.model
     fig2 = fig2_plot(fig2_data(model))
     save_figure(fig2, figs / "fig2_frf.png")
@@ -192,8 +168,12 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
     header = ["parameter", "paper (identified)", "our truth", "our estimate", "std. error", "error (%)"]
     L += ["Grey-box fit at the nominal configuration (eqs (15)-(16)):", ""] + _table(header, ident_rows)
     _csv(tabs / "identified_parameters.csv", header, ident_rows)
+    return L
 
-    # ---------------- Section IV-A: design, Table I
+
+def _design_section(r, figs: Path, tabs: Path) -> list[str]:
+    """Section IV-A: the design, Table I, the spec verification, tracking."""
+    L: list[str] = []
     d = r.design
     t1_rows = []
     for i, j in enumerate(d.joints):
@@ -297,8 +277,12 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
     ]
     L += ["Nominal linear steady-state error amplitudes (discrete loop):", ""] + _table(header, tr_rows)
     _csv(tabs / "nominal_tracking.csv", header, tr_rows)
+    return L
 
-    # ---------------- Section IV-B: experiments
+
+def _experiments_section(r, figs: Path, tabs: Path) -> list[str]:
+    """Section IV-B: experiments 1-3 on the nonlinear arm (Figs 7-9, the output step)."""
+    L: list[str] = []
     tr = r.tracking
     plot_motor_references(tr[("preview_hinf", 0.0)], figs / "fig7_references.png")
     plot_tracking_errors([tr[("preview_hinf", 0.0)], tr[("preview_hinf", 1.0)]], figs / "fig8_tracking.png")
@@ -380,8 +364,12 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
         "",
     ] + _table(header, st_rows)
     _csv(tabs / "output_step_nominal.csv", header, st_rows)
+    return L
 
-    # ---------------- Section V: Monte Carlo
+
+def _monte_carlo_section(r, figs: Path, tabs: Path) -> list[str]:
+    """Section V: the Monte Carlo comparison (Table II, Figs 11-12)."""
+    L: list[str] = []
     t2 = r.table2
     plot_sensitivity_envelopes(r.sensitivity_results, figs / "table2_envelopes.png")
     rows2 = []
@@ -520,8 +508,15 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
         for f in list(r.frequency_failures) + list(r.time_failures):
             L += [f"- set {f.index}: {f.error} — `{f.item[:300]}`"]
         L += [""]
+    return L
 
-    # ---------------- Differences from the paper
+
+def _differences_section(r, figs: Path, tabs: Path) -> list[str]:
+    """Where we differ from the paper, and why: one bullet per measured difference."""
+    t2, tr = r.table2, r.tracking
+    targets = payload_targets(tr[("preview_hinf", 0.0)], tr[("preview_hinf", 1.0)],
+                              tr[("inversion_based", 1.0)])
+    L: list[str] = []
     L += ["## Where we differ from the paper, and why", ""]
     for i, j in enumerate(r.design.joints):
         missed = [
@@ -610,8 +605,12 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
             "first resonance well below the nominal one, leave a large I - G' G'_0^-1 near the resonances."
         ]
     L += [""]
+    return L
 
-    # ---------------- Diagrams
+
+def _diagrams_section(r, figs: Path, tabs: Path) -> list[str]:
+    """The Drake diagrams (Graphviz) and the artifacts of the run."""
+    L: list[str] = []
     L += [
         "## The Drake diagrams",
         "",
@@ -634,6 +633,43 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
         "- `tables/*.csv`: every table above.",
         "",
     ]
+    return L
+
+
+def write_report(out_dir, r, wall_time_s: float) -> Path:
+    """Write ``report.md``, ``figures/`` and ``tables/`` for the results ``r`` of ``run_all``."""
+    out = Path(out_dir)
+    figs = out / "figures"
+    tabs = out / "tables"
+    figs.mkdir(parents=True, exist_ok=True)
+    tabs.mkdir(parents=True, exist_ok=True)
+    s = r.settings
+    L: list[str] = []
+    L += ["# elastic-hinf: reproduction of Makarov et al. (2016) on the built-in ASSIST-like arm", ""]
+    if s.quick:
+        L += [
+            "> **Quick run** (`--quick`): 3 identification configurations, 3 realizations, "
+            f"{s.frequency_sets} frequency-domain and {s.time_sets} time-domain Monte Carlo sets. "
+            "Numbers are indicative; run without `--quick` for the full study.",
+            "",
+        ]
+    L += [
+        f"Generated {datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds')} by "
+        f"`elastic-hinf reproduce{' --quick' if s.quick else ''} --seed {s.seed}`; Python "
+        f"{platform.python_version()}; total wall time {wall_time_s:.1f} s.",
+        "",
+    ]
+    L += [
+        "Seeds: measurement noise, multisine phases and Monte Carlo sets all use seed "
+        f"**{s.seed}** (set k of a campaign is drawn from `default_rng([{s.seed}, k])`).",
+        "",
+    ]
+    L += ["## Run time per stage", ""]
+    L += _table(["stage", "wall time (s)"], [[k, v] for k, v in r.timer.stages.items()])
+    _csv(tabs / "stage_times.csv", ["stage", "wall_time_s"], list(r.timer.stages.items()))
+    for section in (_arm_section, _identification_section, _design_section, _experiments_section,
+                    _monte_carlo_section, _differences_section, _diagrams_section):
+        L += section(r, figs, tabs)
     (out / "settings.json").write_text(
         json.dumps(
             {"quick": s.quick, "seed": s.seed, "anticipation": s.anticipation, "structure": s.structure,
