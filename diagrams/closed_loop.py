@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
+from pydrake.systems.framework import EventStatus
 
 from diagrams.compensated_arm import holding_input
 from systems.arm_parameters import ArmParameters
@@ -43,6 +44,13 @@ class SimulationDivergedError(RuntimeError):
             f"simulation diverged at t = {self.time:.6g} s ({reason}); plant state "
             f"[q, theta, dq, dtheta] = {np.array2string(self.state, precision=4)}"
         )
+
+
+MAX_STEPS_PER_SAMPLE = 2000
+"""Step budget of an error-controlled simulation, per sample period Ts: a run that needs more stops
+with :class:`SimulationDivergedError` instead of running for hours (Drake's own floor, a step of
+1e-14 s, allows 4e11 steps per sample). Measured on experiment 1 with the inversion-based loop:
+6.7 steps per sample at accuracy 1e-8, 27.9 at 1e-10."""
 
 
 @dataclass(frozen=True)
@@ -224,6 +232,18 @@ class ClosedLoop:
         integ.set_fixed_step_mode(integrator.fixed_step)
         if not integrator.fixed_step:
             integ.set_target_accuracy(integrator.accuracy)
+            # an error-controlled run that makes no progress (steps shrinking while the state runs
+            # away inside a chunk) stops after a step budget, checked after every step
+            budget = int(MAX_STEPS_PER_SAMPLE * duration / self.sample_time) + MAX_STEPS_PER_SAMPLE
+
+            def monitor(_):
+                if integ.get_num_steps_taken() > budget:
+                    return EventStatus.Failed(self.diagram, f"more than {budget} integrator steps "
+                                              f"({MAX_STEPS_PER_SAMPLE} per sample): the error-controlled "
+                                              "run makes no progress")
+                return EventStatus.DidNothing()
+
+            simulator.set_monitor(monitor)
         simulator.Initialize()
         chunk = check_every * self.sample_time
         k = 0

@@ -150,3 +150,19 @@ def test_bad_builder_arguments(arm, design):
         build_preview_loop(design, SMOOTH, arm).run(-1.0)
     with pytest.raises(TypeError, match="gains"):
         build_inversion_loop(object(), SMOOTH, arm)
+
+
+def test_an_error_controlled_run_that_makes_no_progress_stops(monkeypatch):
+    # a budget of 2 steps per sample, below the 27.9 this run takes at accuracy 1e-10 (measured),
+    # stands in for a run whose steps shrink without progress
+    import diagrams.closed_loop as cl
+    from diagrams.closed_loop import SimulationDivergedError
+    from diagrams.experiments import build_tracking_loop
+    from diagrams.pid_tuning import tune_pid
+    from systems.arm_parameters import assist_arm
+
+    arm = assist_arm()
+    loop = build_tracking_loop(tune_pid(arm), arm)
+    monkeypatch.setattr(cl, "MAX_STEPS_PER_SAMPLE", 2)
+    with pytest.raises(SimulationDivergedError, match=r"more than 1002 integrator steps \(2 per sample\)"):
+        loop.run(2.0, integrator=ACCURATE)
