@@ -122,11 +122,19 @@ def linearize_compensated_arm(
     context.SetContinuousState(np.concatenate([eq.q0, eq.theta0, np.zeros(2 * n)]))
     diagram.GetInputPort("u").FixValue(context, eq.u0)
     diagram.GetInputPort("joint_disturbance_torque").FixValue(context, np.zeros(n))
-    lin = Linearize(
-        diagram,
-        context,
-        input_port_index=diagram.GetInputPort("u").get_index(),
-        output_port_index=diagram.GetOutputPort("motor_angle").get_index(),
-        equilibrium_check_tolerance=equilibrium_tolerance,
-    )
+    try:
+        lin = Linearize(
+            diagram,
+            context,
+            input_port_index=diagram.GetInputPort("u").get_index(),
+            output_port_index=diagram.GetOutputPort("motor_angle").get_index(),
+            equilibrium_check_tolerance=equilibrium_tolerance,
+        )
+    except RuntimeError as err:
+        # Drake's message names no parameter; the cause is the arm's values (measured: masses of
+        # 1e300 kg make the computed rest state miss the equilibrium check)
+        p = plant_params
+        raise ValueError(f"cannot linearize the compensated arm at q0 = {np.asarray(q0).tolist()} rad: {err} "
+                         f"(arm: masses {p.masses} kg, stiffness {p.stiffness} N m/rad, payload {p.payload} "
+                         "kg)") from None
     return control.ss(lin.A(), lin.B(), lin.C(), lin.D())

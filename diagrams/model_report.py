@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from design.modal import antiresonances_hz, resonances_hz
+from design.modal import MAX_DAMPING, antiresonances_hz, resonances_hz
 from diagrams.compensated_arm import linearize_compensated_arm
 from systems.arm_parameters import ArmParameters, seven_configurations
 
@@ -52,6 +52,11 @@ def model_response(params: ArmParameters, configurations=None, frequencies_hz=No
         G = linearize_compensated_arm(params, q0)
         resp.append(np.moveaxis(G(2j * np.pi * f), -1, 0))
         r, z = resonances_hz(G)
+        if res and r.size != res[0].size:
+            raise ValueError(f"the arm has {res[0].size} resonances at q0 = {configurations[0].tolist()} rad "
+                             f"but {r.size} at q0 = {np.asarray(q0).tolist()} rad (damping below "
+                             f"{MAX_DAMPING}): an elastic mode is lost; check the stiffness "
+                             f"{params.stiffness} N m/rad and the frictions")
         res.append(r)
         damp.append(z)
         anti.append([antiresonances_hz(G[i, i])[0][: r.size] for i in range(params.n)])

@@ -1,8 +1,10 @@
 """``elastic-hinf model`` writes the Bode plot and the resonance table of G(s)."""
 
 import csv
+import json
 
 import numpy as np
+import pytest
 
 from diagrams.cli import main
 from systems.arm_parameters import assist_arm
@@ -28,3 +30,20 @@ def test_model_command_reads_an_arm_file_and_reports_bad_ones(tmp_path, capsys):
     arm.write_text("{not json")
     assert main(["model", "--out", str(tmp_path / "b"), "--arm", str(arm)]) == 2
     assert "not valid JSON" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("field, value, message", [
+    # a stiffness of 1e-9 once ended in numpy's "inhomogeneous shape", masses of 1e300 kg in a Drake
+    # RuntimeError traceback; both now name the arm's values
+    ("stiffness", [1e-9, 645.0], "an elastic mode is lost; check the stiffness (1e-09, 645.0)"),
+    ("masses", [1e300, 1.4], "cannot linearize the compensated arm at q0 = [0.0, 0.0] rad"),
+])
+def test_issue12_implausible_arms_get_one_line_naming_their_values(tmp_path, capsys, field, value, message):
+    d = assist_arm().to_dict()
+    d[field] = value
+    arm = tmp_path / "arm.json"
+    arm.write_text(json.dumps(d))
+    assert main(["model", "--arm", str(arm), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0], err
+    assert not (tmp_path / "out").exists()
