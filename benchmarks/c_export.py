@@ -21,8 +21,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from design.coupled_preview import design_coupled_feedforward  # noqa: E402
-from design.pipeline import design_controllers  # noqa: E402
+from design.control.coupled_preview import design_coupled_feedforward  # noqa: E402
+from design.control.pipeline import design_controllers  # noqa: E402
 from diagrams.c_export import export_c  # noqa: E402
 from diagrams.design_inputs import model_design_inputs  # noqa: E402
 from systems.arm_parameters import assist_arm  # noqa: E402

@@ -32,7 +32,7 @@ def preview_design(fixture: bool):
         from tests.support.fixture_design import fixture_design
 
         return fixture_design(), "fixture design (test-only)"
-    from design.pipeline import design_controllers
+    from design.control.pipeline import design_controllers
     from diagrams.design_inputs import model_design_inputs
 
     di = model_design_inputs()

@@ -6,10 +6,10 @@ models are computed once, not timed):
 - the paper's four-block synthesis with the hand-tuned weights (verified-gamma bisection,
   isolation, reduction, Tustin) plus the preview feedforward: 3 runs (target <= 2 s);
 - the default of ``elastic-hinf design``: the structured H_fb tuned against the default spec on
-  the seven configurations (:mod:`design.structured_feedback`) plus the same feedforward, then
+  the seven configurations (:mod:`design.control.structured_feedback`) plus the same feedforward, then
   the spec verification: 1 run (target <= 15 s). It prints the candidates evaluated and whether
   every target is met;
-- the coupled n x n preview H_ff on the same H_fb (:mod:`design.coupled_preview`), and the whole
+- the coupled n x n preview H_ff on the same H_fb (:mod:`design.control.coupled_preview`), and the whole
   default design (structured H_fb, per-joint and coupled H_ff): target <= 30 s.
 
 Run::
@@ -26,10 +26,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from design.pipeline import design_controllers  # noqa: E402
-from design.spec import DesignSpec  # noqa: E402
-from design.structured_feedback import design_structured_controllers  # noqa: E402
-from design.verification import verify_feedback  # noqa: E402
+from design.analysis.spec import DesignSpec  # noqa: E402
+from design.analysis.verification import verify_feedback  # noqa: E402
+from design.control.pipeline import design_controllers  # noqa: E402
+from design.control.structured_feedback import design_structured_controllers  # noqa: E402
 from diagrams.design_inputs import model_design_inputs  # noqa: E402
 
 
@@ -60,7 +60,7 @@ def main() -> int:
         f"cpu {cpu:.2f} s, {tuning.evaluations} candidates evaluated, "
         f"{'every target met' if v.met else f'{len(v.misses)} target(s) missed'}"
     )
-    from design.coupled_preview import design_coupled_feedforward
+    from design.control.coupled_preview import design_coupled_feedforward
 
     w1 = time.perf_counter()
     c = design_coupled_feedforward(di.G0, d.joints, d.sample_time, d.anticipation_samples)

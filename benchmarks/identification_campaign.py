@@ -25,7 +25,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=2026)
     args = parser.parse_args()
 
-    from design.excitation import ExcitationPlan
+    from design.identification.excitation import ExcitationPlan
     from diagrams.identification import Campaign, MeasurementNoise, record_campaign
     from diagrams.identification_model import elastic_vector
     from diagrams.identification_pipeline import identify_from_folder

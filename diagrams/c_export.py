@@ -159,7 +159,7 @@ def export_c(law, arm: ArmParameters | None, out_dir, name: str = "elastic_hinf"
 
     Parameters
     ----------
-    law : design.preview_law.PreviewLaw
+    law : design.control.law.PreviewLaw
         The discrete law (``ControllerFile.law``).
     arm : ArmParameters or None
         The estimated arm of the compensator (rigid parameters and rotor inertias); None omits

@@ -2,7 +2,8 @@
 
 G_0 is the linearization of Sigma (eq (5)) at the nominal configuration; Delta_G,ab(w) =
 max_i |G_i,ab - G_0,ab| over the configurations' linearizations (Section III-D with exact
-models); W_Delta,ab its stable, minimum-phase bound (:func:`design.uncertainty.spread_bound`); the
+models); W_Delta,ab its stable, minimum-phase bound
+(:func:`design.identification.uncertainty.spread_bound`); the
 resonance ranges are the spreads of the linearizations' lightly damped pole pairs.
 
 :func:`parametric_design_inputs` is the one implementation of the identified W_Delta's parametric
@@ -20,9 +21,9 @@ import control
 import numpy as np
 
 from design import paper
-from design.lti import freqresp
-from design.modal import elastic_modes_hz
-from design.uncertainty import spread_bound
+from design.analysis.lti import freqresp
+from design.analysis.modal import elastic_modes_hz
+from design.identification.uncertainty import spread_bound
 from diagrams.compensated_arm import linearize_compensated_arm
 from diagrams.identification_model import elastic_vector, with_flexible
 from systems.arm_parameters import ArmParameters, assist_arm, seven_configurations
@@ -104,7 +105,7 @@ def exact_identified_model(arm: ArmParameters | None = None, ts: float = paper.S
     FRFs (sigma = 0) the FRF-based Delta_G, its noise-subtracted form and the parametric spread
     coincide, and so do ``w_delta`` and ``w_delta_frf``.
     """
-    from design.identified_model import IdentifiedModel
+    from design.identification.model import IdentifiedModel
 
     arm = assist_arm() if arm is None else arm
     di = model_design_inputs(arm)
@@ -150,7 +151,7 @@ def parametric_design_inputs(rigid: ArmParameters, configurations, configuration
     rigid model ``rigid`` and that configuration's fitted K, F_v, F_vm (eqs (15)-(16)); row 0 is
     the nominal fit, so G_0 is the identified nominal model. Delta_par = max_i |G_i - G_0| is
     evaluated on a dense grid from 0.05 to 100 Hz (plus the models' resonances) and bounded by
-    :func:`design.uncertainty.spread_bound`. Unlike the FRF-based Delta_G of Section III-D it
+    :func:`design.identification.uncertainty.spread_bound`. Unlike the FRF-based Delta_G of Section III-D it
     carries no FRF noise and extends beyond the excited band (the paper allows Delta_G to
     "include model variations due to uncertain parameters").
 

@@ -70,10 +70,10 @@ def tracking_motion(q0=(0.0, 0.0)) -> LinkMotion:
 
 def controller_kind(controller) -> str:
     """``"inversion_based"`` for a :class:`~diagrams.pid_tuning.PidDesign`, ``"preview_hinf"`` for
-    a preview design, a controller file or a :class:`~design.preview_law.PreviewLaw`."""
-    from design.controller_file import ControllerFile
-    from design.pipeline import ControllerDesign
-    from design.preview_law import PreviewLaw
+    a preview design, a controller file or a :class:`~design.control.law.PreviewLaw`."""
+    from design.control.controller_file import ControllerFile
+    from design.control.law import PreviewLaw
+    from design.control.pipeline import ControllerDesign
     from diagrams.pid_tuning import PidDesign
 
     if isinstance(controller, PidDesign):

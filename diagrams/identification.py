@@ -29,8 +29,8 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from design.excitation import ExcitationPlan
-from design.identification_data import ExperimentInfo, Manifest, write_csv, write_manifest
+from design.identification.data import ExperimentInfo, Manifest, write_csv, write_manifest
+from design.identification.excitation import ExcitationPlan
 from diagrams.compensated_arm import build_compensated_arm, equilibrium
 from diagrams.identification_controller import IdentificationController
 from systems.arm_parameters import ArmParameters

@@ -21,7 +21,7 @@ from systems.arm_parameters import ArmParameters
 
 def elastic_vector(p: ArmParameters) -> np.ndarray:
     """[K, F_v, F_vm] of an ArmParameters (length 3n; N m/rad, N m s/rad): the parameter vector of
-    the grey-box fit (:class:`design.greybox.GreyBoxFit`), inverse of :func:`with_flexible`."""
+    the grey-box fit (:class:`design.identification.greybox.GreyBoxFit`), inverse of :func:`with_flexible`."""
     return np.concatenate([p.stiffness, p.link_friction, p.motor_friction])
 
 
@@ -56,7 +56,8 @@ def zoh_frequency_response(sys: control.StateSpace, frequencies_hz, sample_time:
 
 @dataclass(frozen=True)
 class CompensatedArmModel:
-    """Model callable ``model(p_flex, q0) -> (n_freq, n, n)`` for :func:`design.greybox.fit_flexible`.
+    """Model callable ``model(p_flex, q0) -> (n_freq, n, n)`` for
+    :func:`design.identification.greybox.fit_flexible`.
 
     Parameters
     ----------

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from design import paper
-from design.excitation import ExcitationPlan
+from design.identification.excitation import ExcitationPlan
 from systems.arm_parameters import ArmParameters, assist_arm, seven_configurations
 
 
@@ -50,7 +50,7 @@ def plan_from_args(args, n: int) -> ExcitationPlan:
                   f_min=args.f_min, f_max=args.f_max, n_realizations=args.realizations,
                   input_rms=(args.input_rms,) * n, kp=(args.kp,) * n, kd=(args.kd,) * n, seed=args.seed)
     if n != 2:
-        from design.multisine import TwoMassModel
+        from design.identification.multisine import TwoMassModel
 
         kwargs["g_ident"] = tuple(TwoMassModel(5.0, 6.0) for _ in range(n))
     return ExcitationPlan(**kwargs)

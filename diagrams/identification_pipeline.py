@@ -7,7 +7,8 @@ nominal one (G_0); with :func:`~systems.arm_parameters.seven_configurations` tha
 
 The W_Delta written into the model is the one every design uses: the bound of the spread of the
 grey-box models fitted per configuration (:func:`diagrams.design_inputs.parametric_design_inputs`),
-raised where the noise-subtracted FRF deviation exceeds it (:func:`design.uncertainty.raise_bound`).
+raised where the noise-subtracted FRF deviation exceeds it
+(:func:`design.identification.uncertainty.raise_bound`).
 The Section III-D bound of the raw FRF deviation is kept as a diagnostic (``w_delta_frf``).
 """
 
@@ -17,14 +18,14 @@ from pathlib import Path
 
 import numpy as np
 
-from design.excitation import ExcitationPlan
-from design.frf import frf_from_experiments
-from design.greybox import fit_configurations
-from design.identification_data import read_data_folder
-from design.identified_model import W_DELTA_SOURCE, IdentifiedModel
-from design.lti import freqresp
-from design.modal import elastic_modes_hz
-from design.uncertainty import (
+from design.analysis.lti import freqresp
+from design.analysis.modal import elastic_modes_hz
+from design.identification.data import read_data_folder
+from design.identification.excitation import ExcitationPlan
+from design.identification.frf import frf_from_experiments
+from design.identification.greybox import fit_configurations
+from design.identification.model import W_DELTA_SOURCE, IdentifiedModel
+from design.identification.uncertainty import (
     FALSE_ALARM,
     SPREAD_FLOOR,
     additive_uncertainty,
@@ -44,7 +45,7 @@ from systems.arm_parameters import ArmParameters, assist_arm, seven_configuratio
 def identify_from_folder(folder, rigid: ArmParameters | None = None, *, initial_guess=None,
                          weighting: str = "inverse-sigma", max_order: int = 4,
                          min_realizations: int = 2, noise_coverage: float | None = None) -> IdentifiedModel:
-    """Identify the model from a data folder (see :mod:`design.identification_data`).
+    """Identify the model from a data folder (see :mod:`design.identification.data`).
 
     Parameters
     ----------
@@ -56,7 +57,7 @@ def identify_from_folder(folder, rigid: ArmParameters | None = None, *, initial_
     initial_guess : array_like, shape (3n,), optional
         Starting [K, F_v, F_vm].
     weighting : str
-        W_k of eq (16), see :func:`design.greybox.log_magnitude_weights`.
+        W_k of eq (16), see :func:`design.identification.greybox.log_magnitude_weights`.
     max_order : int
         Largest order of each element of the Section III-D bound ``w_delta_frf`` and of the factor
         that raises the parametric bound where the FRF needs it.
@@ -64,7 +65,7 @@ def identify_from_folder(folder, rigid: ArmParameters | None = None, *, initial_
         Fewest realizations per experiment the reader accepts (N_e of eqs (13)-(14)).
     noise_coverage : float, optional
         c of Delta_FRF = max_i max(0, |G_0 - G_hat_i| - c sigma_i) (default:
-        :func:`design.uncertainty.coverage_factor` of each configuration's N_e, 3.07 for 6).
+        :func:`design.identification.uncertainty.coverage_factor` of each configuration's N_e, 3.07 for 6).
 
     Returns
     -------

@@ -1,6 +1,6 @@
 """Fig. 2 of the paper (MIMO FRF in all configurations, sigma_hat, fitted G_0) and the Delta_G
 envelopes with their bounds (Section III-D; the design's W_Delta and the FRF-based diagnostic),
-from an :class:`~design.identified_model.IdentifiedModel`.
+from an :class:`~design.identification.model.IdentifiedModel`.
 
 Data functions (``*_data``) are separate from plotting functions (``*_plot``), as in
 python-control; the plots use matplotlib's Agg backend and return the Figure.
@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from design.identified_model import IdentifiedModel
+from design.identification.model import IdentifiedModel
 from diagrams.identification_model import zoh_frequency_response
 from diagrams.plotting import plt
 

@@ -85,7 +85,7 @@ def delay_samples(na: int, n: int, ts: float) -> control.StateSpace:
 def preview_error_system(design, G_sd: control.StateSpace) -> control.StateSpace:
     """E(z) = (I + G H_fb)^-1 (z^-Na I - G H_ff), eq (29): theta_ahead -> e = theta_ref - theta.
 
-    ``design`` is anything with a ``law`` (:class:`design.preview_law.PreviewLaw`); H_ff may be
+    ``design`` is anything with a ``law`` (:class:`design.control.law.PreviewLaw`); H_ff may be
     the n x n coupled one."""
     law = design.law
     ts, n = law.sample_time, law.n

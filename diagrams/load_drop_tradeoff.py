@@ -7,9 +7,9 @@ closed-loop mode: a single mode e^{-sigma t} is within 5 % after ln(20) / sigma 
 sigma ~ 3.0 1/s. The spec's bound on the MIMO poles' decay rate (``min_decay_rate``) is therefore
 the design knob of the load drop.
 
-:func:`load_drop_tradeoff` runs the structured search of :mod:`design.structured_feedback` once
+:func:`load_drop_tradeoff` runs the structured search of :mod:`design.control.structured_feedback` once
 per bound of :data:`DECAY_BOUNDS`, every other goal as in the spec, verifies each result at every
-configuration against the spec (:func:`design.verification.verify_feedback`), and simulates the
+configuration against the spec (:func:`design.analysis.verification.verify_feedback`), and simulates the
 load drop on the nonlinear arm, nominal and with a payload kept on. Each point is what the search
 found for that bound, not an optimum: the table shows the load drop beside the phase margin,
 |T_y| and step settling it costs.
@@ -22,7 +22,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from design.spec import DesignSpec
+from design.analysis.spec import DesignSpec
 
 DECAY_BOUNDS = (2.0, 2.5, 3.0, 4.0, 5.0)
 """Bounds on the decay rate of every MIMO pole above 1 Hz (1/s) the study designs for: the
@@ -119,7 +119,7 @@ def load_drop_tradeoff(G0, w_delta, resonance_ranges, models, plant_params, esti
     Parameters
     ----------
     G0, w_delta, resonance_ranges, models
-        As :func:`design.structured_feedback.design_structured_controllers` takes them.
+        As :func:`design.control.structured_feedback.design_structured_controllers` takes them.
     plant_params : ArmParameters
         The nonlinear arm the load drop is simulated on.
     estimate : ArmParameters
@@ -131,8 +131,8 @@ def load_drop_tradeoff(G0, w_delta, resonance_ranges, models, plant_params, esti
     progress : callable, optional
         Called with each finished point.
     """
-    from design.structured_feedback import design_structured_controllers
-    from design.verification import verify_feedback
+    from design.analysis.verification import verify_feedback
+    from design.control.structured_feedback import design_structured_controllers
     from diagrams.experiments import load_drop_experiment
 
     spec = DesignSpec() if spec is None else spec

@@ -123,7 +123,7 @@ class TimeDomainStudy:
 
     Parameters
     ----------
-    design : design.pipeline.ControllerDesign
+    design : design.control.pipeline.ControllerDesign
         Preview H-infinity controllers.
     pid : diagrams.pid_tuning.PidDesign
         Inversion-based controller.

@@ -11,7 +11,7 @@ ZOH-discretize it at Ts, and choose a PID with a lead-type derivative,
 whose derivative zero and filter pole sit a factor sqrt(b) below and above the target crossover
 w_c, with k_p scaled so that |L(e^{j w_c Ts})| = 1 exactly. The lead ratio b and the integral
 ratio r_i are picked on a grid to maximize the phase margin with a gain margin of at least 6 dB.
-:func:`pid_margins` reports Table I's quantities with :func:`design.margins.loop_margins`, the
+:func:`pid_margins` reports Table I's quantities with :func:`design.analysis.margins.loop_margins`, the
 calculator of the H_fb rows (the *last* 0 dB crossing, as the loop can cross 0 dB several times
 around the antiresonance).
 """
@@ -26,7 +26,7 @@ import numpy as np
 from pydrake.systems.primitives import Linearize
 
 from design import paper
-from design.margins import Margins, loop_margins
+from design.analysis.margins import Margins, loop_margins
 from diagrams.compensated_arm import equilibrium
 from systems.arm_parameters import ArmParameters
 from systems.elastic_joint_plant import ElasticJointPlant
@@ -76,7 +76,7 @@ def discrete_response(sys_d, omega, sample_time: float) -> np.ndarray:
 def _grid_margins(L, omega) -> tuple[float, float]:
     """(phase margin in deg at the last 0 dB crossing, smallest gain margin above it in dB) of a
     discrete SISO loop from its response ``L`` on ``omega``: the tuner's fast screen. The reported
-    margins come from :func:`design.margins.loop_margins`, Table I's own calculator."""
+    margins come from :func:`design.analysis.margins.loop_margins`, Table I's own calculator."""
     mag = np.abs(L)
     cross = np.nonzero((mag[:-1] >= 1.0) & (mag[1:] < 1.0))[0]
     if cross.size == 0:
@@ -161,7 +161,7 @@ def tune_pid(
 
 def pid_margins(design: PidDesign, plant_params: ArmParameters, q0=(0.0, 0.0)) -> list[Margins]:
     """Table I's margins of each joint's R_i(z) G'_ii(z) on ``plant_params`` (ZOH G'), computed by
-    :func:`design.margins.loop_margins` exactly as for H_fb."""
+    :func:`design.analysis.margins.loop_margins` exactly as for H_fb."""
     ts = design.sample_time
     G = control.c2d(torque_to_motor_angle(plant_params, q0), ts, method="zoh")
     # minreal: the SISO element keeps the other joint's rigid pole at z = 1, which no input of this

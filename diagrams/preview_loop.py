@@ -48,7 +48,7 @@ def build_preview_loop(
     ----------
     design
         A ``ControllerDesign`` or a loaded controller file: its ``law``
-        (:class:`design.preview_law.PreviewLaw`) is what the loop runs.
+        (:class:`design.control.law.PreviewLaw`) is what the loop runs.
     motion : LinkMotion
         Desired link motion q_d; theta_d follows from eq (1) with ``estimate``.
     plant_params : ArmParameters

@@ -1,6 +1,6 @@
 """Replay a recorded robot log through a controller file: the u it would have sent.
 
-Log format (a CSV beside the identification data format of :mod:`design.identification_data`,
+Log format (a CSV beside the identification data format of :mod:`design.identification.data`,
 read by the same validator): header ``t,theta_ahead_1..theta_ahead_n,theta_1..theta_n``, one row
 per sample at the controller file's sample time, t in s, angles in rad; theta_ahead is the motor
 reference Na samples ahead, theta the measured motor angle, as the controller received them.
@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from design.identification_data import read_samples
+from design.identification.data import read_samples
 from systems.preview_hinf_controller import PreviewHinfController
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from design import paper
-from design.margins import PAPER_TABLE_I, TARGETS, meets_targets
+from design.analysis.margins import PAPER_TABLE_I, TARGETS, meets_targets
 from diagrams.experiment_plots import (
     plot_load_drop,
     plot_motor_references,

@@ -31,12 +31,12 @@ from pathlib import Path
 import numpy as np
 
 from design import paper
-from design.controller_file import from_design, save_controllers
-from design.excitation import ExcitationPlan
-from design.pipeline import design_controllers
-from design.spec import DesignSpec
-from design.structured_feedback import design_structured_controllers
-from design.verification import verify_feedback
+from design.analysis.spec import DesignSpec
+from design.analysis.verification import verify_feedback
+from design.control.controller_file import from_design, save_controllers
+from design.control.pipeline import design_controllers
+from design.control.structured_feedback import design_structured_controllers
+from design.identification.excitation import ExcitationPlan
 from diagrams.campaign import run_campaign
 from diagrams.design_inputs import configuration_models
 from diagrams.experiments import (

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from design.preview_law import block_diagonal
+from design.control.law import block_diagonal
 from diagrams.compensated_arm import linearize_compensated_arm
 from diagrams.pid_tuning import torque_to_motor_angle
 from systems.arm_parameters import ArmParameters
@@ -122,7 +122,7 @@ class SensitivityStudy:
 
     Parameters
     ----------
-    design : design.pipeline.ControllerDesign
+    design : design.control.pipeline.ControllerDesign
         Preview H-infinity controllers (discrete, Ts) and Na.
     pid : diagrams.pid_tuning.PidDesign
         The inversion-based controller's R(z).

@@ -127,7 +127,7 @@ class PreviewHinfController(LeafSystem):
 
     @classmethod
     def from_law(cls, law) -> PreviewHinfController:
-        """Build from a preview law (``design.preview_law.PreviewLaw``: ``sample_time``,
+        """Build from a preview law (``design.control.law.PreviewLaw``: ``sample_time``,
         ``feedback`` per joint, ``feedforward`` per joint or n x n)."""
         for attr in ("sample_time", "feedback", "feedforward"):
             if not hasattr(law, attr):

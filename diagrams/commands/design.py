@@ -8,18 +8,18 @@ The controllers run at the model's ``sample_time`` (the rate of the identificati
 ``--config`` that sets another ``sample_time`` is refused (exit 2).
 
 The feedback is, by default (``--feedback structured``), the fixed-structure H_fb of
-:mod:`design.structured_feedback`, tuned against the spec on every identified configuration
+:mod:`design.control.structured_feedback`, tuned against the spec on every identified configuration
 (its parameters and the number of candidates evaluated are printed and written to
 ``<out stem>_tuning.json``); ``--feedback four-block`` is the paper's four-block synthesis with
-the weights of :mod:`design.weights` (``--config``).
+the weights of :mod:`design.control.weights` (``--config``).
 
 The preview H_ff is, by default (``--structure coupled``), one n x n H_ff synthesized on the full
-G_0 with its coupling (:mod:`design.coupled_preview`); ``--structure decentralized`` keeps the
+G_0 with its coupling (:mod:`design.control.coupled_preview`); ``--structure decentralized`` keeps the
 paper's per-joint H_ff (Fig. 6). The nominal tracking errors are printed per joint on G~_0i (the
 per-joint design's own model) and, for both structures, on the full n x n G_0 with every joint
-moving (:func:`design.tracking.coupled_errors`), where the coupling shows.
+moving (:func:`design.analysis.tracking.coupled_errors`), where the coupling shows.
 
-It then verifies the discrete feedback against the design spec (:mod:`design.spec`, default: the
+It then verifies the discrete feedback against the design spec (:mod:`design.analysis.spec`, default: the
 paper's Table I, disk margin 1 at every configuration, MIMO poles above 1 Hz decaying at 2 1/s,
 step rejection in 0.5 s) on the sampled loop of every identified configuration (the grey-box
 model fitted there, with the rigid model of ``--arm``) and on the decentralized MIMO loop, prints
@@ -40,13 +40,13 @@ import time
 from pathlib import Path
 
 from design import paper
-from design.controller_file import from_design, save_controllers
-from design.margins import PAPER_TABLE_I
-from design.pipeline import design_controllers
-from design.preview_law import STRUCTURES
-from design.spec import DesignSpec
-from design.verification import verify_feedback
-from design.weights import DesignConfig
+from design.analysis.margins import PAPER_TABLE_I
+from design.analysis.spec import DesignSpec
+from design.analysis.verification import verify_feedback
+from design.control.controller_file import from_design, save_controllers
+from design.control.law import STRUCTURES
+from design.control.pipeline import design_controllers
+from design.control.weights import DesignConfig
 from diagrams.outputs import add_force_option, check_output_file, staged_file
 
 EXIT_TARGETS_MISSED = 3
@@ -126,8 +126,8 @@ def print_coupled_tracking(design, G0) -> None:
 
     import control
 
-    from design.discretize import zoh
-    from design.tracking import EXPERIMENT_1, coupled_errors
+    from design.analysis.tracking import EXPERIMENT_1, coupled_errors
+    from design.control.discretize import zoh
 
     Gd = zoh(control.ss(G0), design.sample_time)
     laws = [("decentralized", replace(design, coupled=None).law)]
@@ -195,7 +195,7 @@ def design_config(model, config_path=None) -> DesignConfig:
     """
     from dataclasses import replace
 
-    from design.weights import default_config
+    from design.control.weights import default_config
 
     if config_path is None:
         return replace(default_config(model.n), sample_time=model.sample_time)
@@ -228,7 +228,7 @@ def check_designable(model, source) -> None:
 
 
 def run(args) -> int:
-    from design.identified_model import IdentifiedModel
+    from design.identification.model import IdentifiedModel
     from diagrams.design_inputs import configuration_models
 
     stem = args.out.with_suffix("")
@@ -244,7 +244,7 @@ def run(args) -> int:
     t0 = time.perf_counter()
     tuning = None
     if args.feedback == "structured":
-        from design.structured_feedback import design_structured_controllers
+        from design.control.structured_feedback import design_structured_controllers
 
         design, tuning = design_structured_controllers(
             model.G0, model.w_delta, model.resonance_range_hz, models, spec, config, args.anticipation,

@@ -26,7 +26,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from design.controller_file import load_controllers
+    from design.control.controller_file import load_controllers
     from diagrams.c_export import export_c
     from systems.arm_parameters import ArmParameters, assist_arm
 

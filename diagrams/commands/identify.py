@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from design.greybox import WEIGHTINGS
-from design.identified_model import SE_WARNING_FRACTION
+from design.identification.greybox import WEIGHTINGS
+from design.identification.model import SE_WARNING_FRACTION
 from diagrams.identification_model import elastic_vector
 from diagrams.identification_pipeline import identify_from_folder
 from diagrams.outputs import add_force_option, check_output_file, staged_file

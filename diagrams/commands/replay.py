@@ -30,7 +30,7 @@ def register(sub) -> None:
 def run(args) -> int:
     import shutil
 
-    from design.controller_file import load_controllers
+    from design.control.controller_file import load_controllers
     from diagrams.replay import read_log, replay_c, replay_python, write_u
 
     check_output_folder(args.out, inputs=[args.design, args.log], force=args.force)

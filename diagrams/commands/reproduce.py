@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from design.preview_law import STRUCTURES
+from design.control.law import STRUCTURES
 from diagrams.outputs import add_force_option, check_output_folder, staged_folder
 
 

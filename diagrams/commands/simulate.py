@@ -64,7 +64,7 @@ def _parse_experiments(text: str) -> list[int]:
 
 
 def run(args) -> int:
-    from design.controller_file import load_controllers
+    from design.control.controller_file import load_controllers
 
     experiments = _parse_experiments(args.experiments)
     check_output_folder(args.out, inputs=[args.design, args.arm], force=args.force)

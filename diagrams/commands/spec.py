@@ -1,6 +1,6 @@
 """``elastic-hinf spec --out spec.json``: the default design spec as JSON, to edit for your robot.
 
-The file is what ``elastic-hinf design --spec`` reads (:class:`design.spec.DesignSpec`): the
+The file is what ``elastic-hinf design --spec`` reads (:class:`design.analysis.spec.DesignSpec`): the
 paper's Table I at the nominal configuration, a balanced disk margin at every configuration, a
 decay rate of the MIMO loop's poles and a step-rejection time.
 """
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from design.spec import DesignSpec
+from design.analysis.spec import DesignSpec
 from diagrams.outputs import add_force_option, check_output_file, staged_file
 
 

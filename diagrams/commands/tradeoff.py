@@ -12,7 +12,7 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
-from design.spec import DesignSpec
+from design.analysis.spec import DesignSpec
 from diagrams.outputs import add_force_option, check_output_folder, staged_folder
 
 
@@ -42,7 +42,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from design.identified_model import IdentifiedModel
+    from design.identification.model import IdentifiedModel
     from diagrams.commands.design import check_designable, rigid_model
     from diagrams.design_inputs import configuration_models
     from diagrams.load_drop_tradeoff import load_drop_tradeoff, plot_tradeoff, summary

@@ -13,7 +13,7 @@ def inputs():
 
 @lru_cache(maxsize=1)
 def default_design():
-    from design.pipeline import design_controllers
+    from design.control.pipeline import design_controllers
 
     di = inputs()
     return design_controllers(di.G0, di.w_delta, di.resonance_range_hz)

@@ -7,14 +7,14 @@ import control
 import numpy as np
 import pytest
 
-from design.controller_file import (
+from design.control.controller_file import (
     FORMAT,
     ControllerFile,
     JointControllers,
     load_controllers,
     save_controllers,
 )
-from design.controller_file import from_design as file_from_design
+from design.control.controller_file import from_design as file_from_design
 from tests.design.hinf_common import default_design
 
 

@@ -12,12 +12,12 @@ import control
 import numpy as np
 import pytest
 
-from design.coupled_preview import design_coupled_feedforward
-from design.discretize import delay_allpass, zoh
-from design.hinf import preview_plant
-from design.lti import freqresp
-from design.preview import hold_delay
-from design.tracking import EXPERIMENT_1, TARGET_ERRORS, coupled_errors
+from design.analysis.lti import freqresp
+from design.analysis.tracking import EXPERIMENT_1, TARGET_ERRORS, coupled_errors
+from design.control.coupled_preview import design_coupled_feedforward
+from design.control.discretize import delay_allpass, zoh
+from design.control.preview import hold_delay
+from design.control.synthesis import preview_plant
 from tests.design.hinf_common import default_design, inputs
 
 TS = 0.004
@@ -94,7 +94,7 @@ def test_coupled_feedforward_removes_the_coupling_on_the_nominal_2x2_loop():
     |---|---|---|---|
     | per-joint H_ff | 4.0e-4 / 2.1e-3 | 2.1e-4 / 1.6e-3 | measured, four-block H_fb |
     | coupled H_ff | 2.9e-6 / 1.1e-5 | 1.9e-6 / 2.0e-6 | measured, four-block H_fb |
-    | target | 1e-4 | 5e-5 | design.tracking.TARGET_ERRORS |
+    | target | 1e-4 | 5e-5 | design.analysis.tracking.TARGET_ERRORS |
     """
     d = coupled()
     Gd = zoh(control.ss(inputs().G0), TS)

@@ -4,8 +4,8 @@ import control
 import numpy as np
 import pytest
 
-from design.discretize import delay_allpass, discrete_delay, discretize_controller, tustin, zoh
-from design.reduction import IsolatedController
+from design.control.discretize import delay_allpass, discrete_delay, discretize_controller, tustin, zoh
+from design.control.reduction import IsolatedController
 
 TS = 0.004
 

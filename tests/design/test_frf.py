@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from design.frf import estimate_frf, excited_lines, line_spectra
+from design.identification.frf import estimate_frf, excited_lines, line_spectra
 
 RNG_SEED = 20261212
 

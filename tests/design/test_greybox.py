@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from design.greybox import fit_configurations, fit_flexible, log_magnitude_weights
+from design.identification.greybox import fit_configurations, fit_flexible, log_magnitude_weights
 
 M_LINK, J_MOTOR = 0.65, 4.0
 TRUTH = np.array([699.7, 1.79, 41.44])  # K, F_v, F_vm of a one-joint arm

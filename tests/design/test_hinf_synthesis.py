@@ -5,11 +5,11 @@ import control
 import numpy as np
 import pytest
 
-from design.discretize import zoh
-from design.hinf import _attempt, check_regularity, four_block_plant, lower_lft, synthesize
-from design.lti import freqresp, hinf_norm
-from design.reduction import isolate_integrator, reduce_balanced
-from design.siso_model import siso_approximation
+from design.analysis.lti import freqresp, hinf_norm
+from design.control.discretize import zoh
+from design.control.reduction import isolate_integrator, reduce_balanced
+from design.control.siso_model import siso_approximation
+from design.control.synthesis import _attempt, check_regularity, four_block_plant, lower_lft, synthesize
 from tests.design.hinf_common import default_design, inputs
 
 
@@ -84,8 +84,8 @@ def test_strictly_proper_w2_is_rejected_before_synthesis():
 
 def test_infeasible_weights_name_the_weight():
     di = inputs()
-    from design.feedback import design_feedback
-    from design.weights import JointDesignConfig
+    from design.control.feedback import design_feedback
+    from design.control.weights import JointDesignConfig
 
     m = siso_approximation(di.G0, 0)
     wd, rr = di.w_delta[0][0], di.resonance_range_hz[0]
@@ -98,8 +98,8 @@ def test_infeasible_weights_name_the_weight():
     with pytest.raises(ValueError, match="resonance range"):
         design_feedback(m, wd, (6.5, 5.7), JointDesignConfig(), 0.004)
     # an infeasible level: the four-block optimum of joint 1 is ~2.9 > gamma_max = 1
-    from design.feedback import four_block_plant as fbp
-    from design.weights import feedback_weights
+    from design.control.feedback import four_block_plant as fbp
+    from design.control.weights import feedback_weights
 
     cfg = JointDesignConfig(w_i_hz=20.0, eps_i=1e-5, integrator_shift=0.01, k1=0.3, k2=1.0, k13=0.3)
     W = feedback_weights(cfg, wd, rr)
@@ -176,7 +176,7 @@ def test_decentralized_loop_stable_at_seven_configurations():
 
 
 def test_split_stable_is_exact():
-    from design.reduction import split_stable
+    from design.control.reduction import split_stable
 
     s = control.ss(control.tf([1.0, 2.0, 3.0], [1.0, 1.0, -2.0, 0.5]) * control.tf([1.0], [1.0, 3.0]))
     st, un = split_stable(s)

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from design.identification_data import (
+from design.identification.data import (
     ExperimentInfo,
     Manifest,
     read_data_folder,

@@ -6,7 +6,7 @@ import control
 import numpy as np
 import pytest
 
-from design.identified_model import LEGACY_W_DELTA_SOURCE, W_DELTA_SOURCE, IdentifiedModel
+from design.identification.model import LEGACY_W_DELTA_SOURCE, W_DELTA_SOURCE, IdentifiedModel
 
 
 def _model(seed=0):
@@ -135,7 +135,7 @@ def test_poorly_determined_parameters_are_named():
     # standard errors / estimates of _model: K 0.05 % / 0.03 %, F_v 5.6 % / 2.4 %, F_vm 1.2 % / 0.9 %
     import dataclasses
 
-    from design.identified_model import SE_WARNING_FRACTION
+    from design.identification.model import SE_WARNING_FRACTION
 
     m = _model()
     assert m.poorly_determined() == []

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from design.lti import freqresp
-from design.margins import (
+from design.analysis.lti import freqresp
+from design.analysis.margins import (
     PAPER_TABLE_I,
     TARGETS,
     Margins,

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from design.excitation import ExcitationPlan
-from design.multisine import (
+from design.identification.excitation import ExcitationPlan
+from design.identification.multisine import (
     TwoMassModel,
     crest_factor,
     odd_lines,

@@ -4,10 +4,10 @@ time-domain check of the frequency-domain error amplitudes."""
 import numpy as np
 import pytest
 
-from design.discretize import discretize_controller, zoh
-from design.lti import minimal_balanced
-from design.pipeline import anticipation_sweep
-from design.tracking import TARGET_ERRORS, simulate_error
+from design.analysis.lti import minimal_balanced
+from design.analysis.tracking import TARGET_ERRORS, simulate_error
+from design.control.discretize import discretize_controller, zoh
+from design.control.pipeline import anticipation_sweep
 from tests.design.hinf_common import default_design
 
 
@@ -63,7 +63,7 @@ def test_feedforward_is_stable_and_full_order_discretization_is_consistent():
 
 
 def test_loop_shapes_respect_the_weights():
-    from design.pipeline import loop_shapes
+    from design.control.pipeline import loop_shapes
 
     d = default_design()
     for j in d.joints:

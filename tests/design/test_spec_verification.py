@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from design.spec import DesignSpec
-from design.verification import settling_time, verify_feedback
+from design.analysis.spec import DesignSpec
+from design.analysis.verification import settling_time, verify_feedback
 
 TS = 0.004
 
@@ -102,9 +102,9 @@ def test_margins_see_a_lightly_damped_closed_loop_pole_between_grid_points():
     # Reference: 1 / max|S - 1/2| on 400001 points spanning +/-2 % around the pole, to 1e-6.
     from scipy.optimize import brentq
 
-    from design.discretize import zoh
-    from design.lti import freqresp
-    from design.margins import balanced_disk_margin, loop_margins
+    from design.analysis.lti import freqresp
+    from design.analysis.margins import balanced_disk_margin, loop_margins
+    from design.control.discretize import zoh
 
     G = control.ss([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], [[1.0, 0.0]], [[0.0]])
     Gd = zoh(G, TS)

@@ -4,10 +4,10 @@ loops of the seven configurations with the default spec."""
 
 import pytest
 
-from design.pipeline import design_controllers
-from design.spec import DesignSpec
-from design.structured_feedback import design_structured_controllers
-from design.verification import verify_feedback
+from design.analysis.spec import DesignSpec
+from design.analysis.verification import verify_feedback
+from design.control.pipeline import design_controllers
+from design.control.structured_feedback import design_structured_controllers
 from diagrams.design_inputs import model_design_inputs
 from systems.arm_parameters import assist_arm
 

@@ -1,16 +1,17 @@
-"""The fixed-structure H_fb of design/structured_feedback.py: realization, grid margins, search."""
+"""The fixed-structure H_fb of design/control/structured_feedback.py: realization, grid margins, search."""
 
 import control
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from design.discretize import zoh
-from design.lti import freqresp
-from design.margins import loop_margins
-from design.siso_model import siso_approximation
-from design.spec import DesignSpec
-from design.structured_feedback import (
+from design.analysis.lti import freqresp
+from design.analysis.margins import loop_margins
+from design.analysis.spec import DesignSpec
+from design.analysis.verification import settling_time, verify_feedback
+from design.control.discretize import zoh
+from design.control.siso_model import siso_approximation
+from design.control.structured_feedback import (
     DAMPING_FLOOR,
     FeedbackShape,
     _closed_loop,
@@ -23,7 +24,6 @@ from design.structured_feedback import (
     isolated_controller,
     tune_structured,
 )
-from design.verification import settling_time, verify_feedback
 from diagrams.design_inputs import model_design_inputs
 from systems.arm_parameters import assist_arm
 
@@ -92,7 +92,7 @@ def test_realization_matches_the_tustin_zpk_and_keeps_the_integrator(inputs):
 
 
 def test_grid_margins_agree_with_the_refined_calculator(inputs):
-    # the search's grid margins against design.margins.loop_margins (refined crossings) on the
+    # the search's grid margins against design.analysis.margins.loop_margins (refined crossings) on the
     # nominal loops; tolerances from the grid spacing (800 points over 4 decades: 1.2 %)
     gd = zoh(inputs.models[0], TS)
     p = _Problem([gd], DesignSpec(), TS, 800)

@@ -5,12 +5,12 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from design.discretize import zoh
-from design.lti import hinf_norm
-from design.siso_model import siso_approximation
-from design.spec import DesignSpec
-from design.tuned_feedback import ShapingParameters, screen, shaped_feedback, tune_feedback
-from design.verification import settling_time
+from design.analysis.lti import hinf_norm
+from design.analysis.spec import DesignSpec
+from design.analysis.verification import settling_time
+from design.control.discretize import zoh
+from design.control.siso_model import siso_approximation
+from design.control.tuned_feedback import ShapingParameters, screen, shaped_feedback, tune_feedback
 from diagrams.design_inputs import model_design_inputs
 
 TS = 0.004

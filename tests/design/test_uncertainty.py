@@ -5,7 +5,7 @@ import control
 import numpy as np
 import pytest
 
-from design.uncertainty import (
+from design.identification.uncertainty import (
     additive_uncertainty,
     band_maxima,
     coverage_factor,
@@ -70,7 +70,7 @@ def test_bad_delta_raises():
 
 def test_elastic_modes_of_a_known_model():
     # two modes at 5 and 20 Hz, damping 0.1 each, and a rigid integrator (exact)
-    from design.modal import elastic_modes_hz
+    from design.analysis.modal import elastic_modes_hz
 
     wn = 2 * np.pi * np.array([5.0, 20.0])
     den = np.polymul([1, 0.2 * wn[0], wn[0] ** 2], [1, 0.2 * wn[1], wn[1] ** 2])

@@ -7,8 +7,8 @@ import control
 import numpy as np
 import pytest
 
-from design.lti import freqresp
-from design.weights import (
+from design.analysis.lti import freqresp
+from design.control.weights import (
     DesignConfig,
     JointDesignConfig,
     biproper_bound,

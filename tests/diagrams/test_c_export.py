@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from design.preview_law import PreviewLaw
+from design.control.law import PreviewLaw
 from diagrams.c_export import compile_library, export_c, state_bytes
 from diagrams.experiments import tracking_experiment
 from diagrams.preview_loop import build_preview_loop
@@ -61,7 +61,7 @@ def _ptr(a):
 
 def save_law(path, law):
     """A controller file holding ``law`` (no figures of merit)."""
-    from design.controller_file import ControllerFile, JointControllers, save_controllers
+    from design.control.controller_file import ControllerFile, JointControllers, save_controllers
 
     ff = law.feedforward if law.structure == "coupled" else None
     per_joint = law.feedforward if ff is None else (None,) * law.n

@@ -6,8 +6,8 @@ import re
 
 import pytest
 
-from design.controller_file import load_controllers
-from design.spec import DesignSpec
+from design.analysis.spec import DesignSpec
+from design.control.controller_file import load_controllers
 from diagrams.cli import main
 from diagrams.commands.design import EXIT_TARGETS_MISSED
 from diagrams.design_inputs import exact_identified_model
@@ -104,7 +104,7 @@ def test_issue12_design_runs_at_the_model_sample_time_or_refuses(model_file, tmp
     err = capsys.readouterr().err
     assert "sample_time 0.02 s differs from the model's sample time 0.004 s" in err
     assert not (tmp_path / "d.json").exists()
-    from design.identified_model import IdentifiedModel
+    from design.identification.model import IdentifiedModel
     from diagrams.commands.design import design_config
 
     model = IdentifiedModel.load(model_file)
@@ -124,7 +124,7 @@ def test_spec_command_writes_the_default_spec(tmp_path):
 def test_verification_uses_the_rigid_model_identify_recorded(model_file, tmp_path):
     import dataclasses
 
-    from design.identified_model import IdentifiedModel
+    from design.identification.model import IdentifiedModel
     from diagrams.commands.design import rigid_model
     from systems.arm_parameters import ArmParameters, assist_arm
 

@@ -47,7 +47,7 @@ def pid(arm):
 
 @pytest.fixture(scope="module")
 def hinf_design():
-    from design.pipeline import design_controllers
+    from design.control.pipeline import design_controllers
     from diagrams.design_inputs import model_design_inputs
 
     di = model_design_inputs()

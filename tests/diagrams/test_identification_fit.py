@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from design.excitation import ExcitationPlan
+from design.identification.excitation import ExcitationPlan
 from diagrams.identification import Campaign, MeasurementNoise, record_campaign
 from diagrams.identification_model import elastic_vector
 from diagrams.identification_pipeline import identify_from_folder

@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from design.excitation import ExcitationPlan
-from design.frf import frf_from_experiments
-from design.identification_data import read_data_folder
+from design.identification.data import read_data_folder
+from design.identification.excitation import ExcitationPlan
+from design.identification.frf import frf_from_experiments
 from diagrams.compensated_arm import equilibrium
 from diagrams.identification import NOISE_FREE, Campaign, MeasurementNoise, record_campaign, run_experiment
 from diagrams.identification_model import CompensatedArmModel, elastic_vector

@@ -5,11 +5,17 @@ import math
 import numpy as np
 import pytest
 
-from design.excitation import ExcitationPlan
-from design.identification_data import read_data_folder
-from design.identified_model import W_DELTA_SOURCE, IdentifiedModel
-from design.lti import freqresp
-from design.uncertainty import SPREAD_FLOOR, coverage_factor, fit_bound, hold_gain, overbound_ratio
+from design.analysis.lti import freqresp
+from design.identification.data import read_data_folder
+from design.identification.excitation import ExcitationPlan
+from design.identification.model import W_DELTA_SOURCE, IdentifiedModel
+from design.identification.uncertainty import (
+    SPREAD_FLOOR,
+    coverage_factor,
+    fit_bound,
+    hold_gain,
+    overbound_ratio,
+)
 from diagrams.cli import main
 from diagrams.commands import design as design_command
 from diagrams.identification_model import CompensatedArmModel, elastic_vector, zoh_frequency_response

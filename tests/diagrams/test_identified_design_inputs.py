@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from design.lti import freqresp
+from design.analysis.lti import freqresp
 from diagrams.design_inputs import identified_design_inputs, model_design_inputs
 from systems.arm_parameters import assist_arm, seven_configurations
 

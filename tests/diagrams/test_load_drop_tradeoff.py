@@ -11,8 +11,8 @@ margins"); the tolerance band below is 0.8-1.3.
 import pytest
 from numpy.testing import assert_allclose
 
-from design.spec import DesignSpec
-from design.verification import verify_feedback
+from design.analysis.spec import DesignSpec
+from design.analysis.verification import verify_feedback
 from diagrams.cli import main
 from diagrams.design_inputs import model_design_inputs
 from diagrams.load_drop_tradeoff import TradeoffPoint, load_drop_tradeoff, summary

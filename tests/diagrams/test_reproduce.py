@@ -7,8 +7,8 @@ import re
 
 import pytest
 
-from design.controller_file import load_controllers
-from design.identified_model import IdentifiedModel
+from design.control.controller_file import load_controllers
+from design.identification.model import IdentifiedModel
 from diagrams.cli import main
 
 

@@ -22,9 +22,9 @@ from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
-from design.controller_file import load_controllers
-from design.spec import DesignSpec
-from design.verification import verify_feedback
+from design.analysis.spec import DesignSpec
+from design.analysis.verification import verify_feedback
+from design.control.controller_file import load_controllers
 from diagrams.commands.design import EXIT_TARGETS_MISSED
 from diagrams.design_inputs import configuration_models
 from tests.support.sampled_arms import _cli_env, cli_command

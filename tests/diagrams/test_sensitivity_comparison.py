@@ -4,7 +4,7 @@ import control
 import numpy as np
 import pytest
 
-from design.preview_law import block_diagonal
+from design.control.law import block_diagonal
 from diagrams.pid_tuning import tune_pid
 from diagrams.sensitivity_comparison import SensitivityStudy, mimo_response
 from systems.arm_parameters import assist_arm
@@ -89,7 +89,7 @@ def test_an_unstable_loop_reports_infinite_peaks():
 def test_default_design_has_no_peak_near_nyquist():
     """With W2_ff's high-frequency effort term, the nominal preview loop's sigma_max(S2) and
     sigma_max(T2) stay below 6 dB up to Nyquist (without it: 20 dB at 100-125 Hz)."""
-    from design.pipeline import design_controllers
+    from design.control.pipeline import design_controllers
     from diagrams.design_inputs import model_design_inputs
 
     nominal = assist_arm()

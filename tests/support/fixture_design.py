@@ -3,7 +3,7 @@
 H_fb,i: a Tustin PID with a lead-type derivative tuned on the ZOH-discretized compensated arm
 G_ii (Sigma at q = (0, 0)) for a 10 Hz crossover; H_ff,i: the centred second difference of the
 anticipated reference, z^-Na (z - 2 + z^-1) / Ts^2, i.e. the plain double-integrator inverse
-(an FIR filter, causal for Na >= 1). It is a :class:`design.preview_law.PreviewLaw`, the object
+(an FIR filter, causal for Na >= 1). It is a :class:`design.control.law.PreviewLaw`, the object
 the closed loops consume.
 """
 
@@ -14,7 +14,7 @@ import math
 import control
 import numpy as np
 
-from design.preview_law import PreviewLaw
+from design.control.law import PreviewLaw
 from diagrams.compensated_arm import linearize_compensated_arm
 from diagrams.pid_tuning import discrete_response
 from systems.arm_parameters import assist_arm

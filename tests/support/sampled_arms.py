@@ -42,8 +42,8 @@ from pathlib import Path
 import numpy as np
 
 import diagrams
-from design.identified_model import IdentifiedModel
-from design.modal import elastic_modes_hz
+from design.analysis.modal import elastic_modes_hz
+from design.identification.model import IdentifiedModel
 from diagrams.compensated_arm import linearize_compensated_arm
 from systems.arm_parameters import ArmParameters, assist_arm
 from systems.uncertain_parameters import UncertaintyRanges, sample_parameter_set

@@ -28,7 +28,7 @@ import control
 import numpy as np
 
 from design import paper
-from design.lti import balanced_ss, ss_from_zpk
+from design.analysis.lti import balanced_ss, ss_from_zpk
 
 
 def _positive(name: str, value, upper: float | None = None, strict_upper: bool = True) -> float:

@@ -16,11 +16,11 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from design.discretize import delay_allpass, discretize_controller
-from design.hinf import Synthesis, preview_plant, synthesize
-from design.reduction import Reduction, reduce_balanced
-from design.siso_model import SisoModel
-from design.weights import FeedforwardWeights, JointDesignConfig, feedforward_weights
+from design.control.discretize import delay_allpass, discretize_controller
+from design.control.reduction import Reduction, reduce_balanced
+from design.control.siso_model import SisoModel
+from design.control.synthesis import Synthesis, preview_plant, synthesize
+from design.control.weights import FeedforwardWeights, JointDesignConfig, feedforward_weights
 
 
 def hold_delay(tau: float) -> control.StateSpace:

@@ -31,7 +31,7 @@ from pathlib import Path
 import control
 import numpy as np
 
-from design.preview_law import STRUCTURES, PreviewLaw, check_anticipation
+from design.control.law import STRUCTURES, PreviewLaw, check_anticipation
 
 FORMAT = "elastic-hinf/controller"
 VERSION = 2
@@ -114,7 +114,7 @@ def save_controllers(path, cf: ControllerFile) -> None:
 
 
 def from_design(design) -> ControllerFile:
-    """The file contents of a :class:`design.pipeline.ControllerDesign`."""
+    """The file contents of a :class:`design.control.pipeline.ControllerDesign`."""
     coupled = design.coupled is not None
     joints = tuple(
         JointControllers(

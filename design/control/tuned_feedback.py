@@ -20,7 +20,7 @@ With k1 = 1 and k2 = 0 this is the normalized-coprime-factor loop-shaping proble
 S, S G W_pre, W_pre^-1 H S, T_u), whose optimum gamma is typically 1.5-3 and whose loop follows
 the shaped loop G W_pre away from crossover. The free parameters (crossover target, lead and PI
 ratios, notch depth, k1, k2) are chosen by :func:`tune_feedback` against a
-:class:`~design.spec.DesignSpec`, every candidate verified on the sampled loop of every
+:class:`~design.analysis.spec.DesignSpec`, every candidate verified on the sampled loop of every
 configuration.
 """
 
@@ -32,16 +32,22 @@ from dataclasses import asdict, dataclass, replace
 import control
 import numpy as np
 
-from design.discretize import discretize_controller, zoh
-from design.feedback import FeedbackDesign, discrete_gamma
-from design.hinf import four_block_plant, synthesize
-from design.lti import balanced_ss, freqresp, is_stable, minimal_balanced, ss_from_zpk
-from design.margins import balanced_disk_margin, loop_margins
-from design.preview import hold_delay
-from design.reduction import IsolatedController, Reduction, isolate_integrator, reduce_balanced, split_stable
-from design.siso_model import SisoModel
-from design.spec import DesignSpec
-from design.weights import FeedbackWeights, _inverse, _positive, biproper_bound, notch_weight
+from design.analysis.lti import balanced_ss, freqresp, is_stable, minimal_balanced, ss_from_zpk
+from design.analysis.margins import balanced_disk_margin, loop_margins
+from design.analysis.spec import DesignSpec
+from design.control.discretize import discretize_controller, zoh
+from design.control.feedback import FeedbackDesign, discrete_gamma
+from design.control.preview import hold_delay
+from design.control.reduction import (
+    IsolatedController,
+    Reduction,
+    isolate_integrator,
+    reduce_balanced,
+    split_stable,
+)
+from design.control.siso_model import SisoModel
+from design.control.synthesis import four_block_plant, synthesize
+from design.control.weights import FeedbackWeights, _inverse, _positive, biproper_bound, notch_weight
 
 PI_TO_SLOW_POLE = 100.0
 """w_PI / w_c13: the copied slow pole sits two decades below the PI corner."""
@@ -147,7 +153,7 @@ def shaped_feedback(model: SisoModel, w_delta, resonance_hz, p: ShapingParameter
 def screen(feedback_discrete, joint: int, sampled_models, spec: DesignSpec, f_hz) -> float:
     """Spec violation of one joint's SISO loops (nominal Table I, disk margin at every
     configuration); 0 when met. ``sampled_models`` are the ZOH n x n models; relative scales as in
-    :meth:`design.verification.Verification.violation`."""
+    :meth:`design.analysis.verification.Verification.violation`."""
     w = 2 * np.pi * np.asarray(f_hz)
     h = freqresp(feedback_discrete, w)[0, 0]
     worst = 0.0

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from design.lti import freqresp, ss_from_zpk
+from design.analysis.lti import freqresp, ss_from_zpk
 
 
 @dataclass(frozen=True)

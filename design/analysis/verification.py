@@ -1,11 +1,11 @@
-"""Verification of discrete feedback controllers against a :class:`~design.spec.DesignSpec`.
+"""Verification of discrete feedback controllers against a :class:`~design.analysis.spec.DesignSpec`.
 
 Every check is made on the *sampled* loop: the zero-order-hold discretization of each
 identified configuration's continuous model G_i(s) (n x n, u in rad/s^2 to theta in rad) with
 the discrete controllers H_fb,j(z), unity negative feedback e = theta_ref - theta, u = +H_fb e.
 
 - per joint and configuration: the Table I margins of the SISO loop G_i,jj,d H_fb,j
-  (:func:`design.margins.loop_margins`, every crossing) and its balanced disk margin from the
+  (:func:`design.analysis.margins.loop_margins`, every crossing) and its balanced disk margin from the
   frequency response of 1/(1 + L). That SISO loop leaves the other joints open: away from the
   nominal configuration their slow rigid poles (gravity evaluated at theta in eq (4)) can be
   slightly unstable, so the SISO closed loop's eigenvalue test (``Margins.stable``) is not the
@@ -27,10 +27,10 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from design.discretize import zoh
-from design.lti import freqresp
-from design.margins import TABLE_I_FIELDS, balanced_disk_margin, loop_margins
-from design.spec import DesignSpec
+from design.analysis.lti import freqresp
+from design.analysis.margins import TABLE_I_FIELDS, balanced_disk_margin, loop_margins
+from design.analysis.spec import DesignSpec
+from design.control.discretize import zoh
 
 
 @dataclass(frozen=True)
@@ -161,7 +161,7 @@ def loop_grid(sampled_models, ts: float, n: int = 1500, f_min_hz: float = 1e-3, 
 
 SETTLING_HORIZON_S = 3.0
 """Simulated time of the step-rejection test, s: a settling time is only seen within it (the
-search of :mod:`design.structured_feedback` simulates at least as long)."""
+search of :mod:`design.control.structured_feedback` simulates at least as long)."""
 
 
 def verify_feedback(feedback, models, spec: DesignSpec | None = None, *, n_grid: int = 20000,

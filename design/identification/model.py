@@ -2,7 +2,7 @@
 
 This is the artifact the H-infinity design (Section IV) consumes: every design takes
 ``w_delta`` as it is. It bounds the spread of the per-configuration grey-box models and the
-noise-subtracted FRF deviation (see :mod:`design.uncertainty`; ``metadata["w_delta_source"]``
+noise-subtracted FRF deviation (see :mod:`design.identification.uncertainty`; ``metadata["w_delta_source"]``
 names the route). The FRF-based Delta_G of Section III-D and its own bound are kept as
 diagnostics (``delta_g_frf``, ``w_delta_frf``).
 
@@ -84,7 +84,7 @@ class IdentifiedModel:
         (Section III-D, G_0 ZOH-discretized like the data), rad per rad/s^2.
     w_delta_frf : list of list of control.TransferFunction
         Diagnostic: n x n stable, minimum-phase bounds of ``delta_g_frf`` at every excited line
-        (:func:`design.uncertainty.fit_w_delta`). FRF noise inflates it above ~30 Hz; no design
+        (:func:`design.identification.uncertainty.fit_w_delta`). FRF noise inflates it above ~30 Hz; no design
         uses it.
     G0 : control.StateSpace
         Nominal continuous model G_0(s), n x n, linearized at configuration 0 with the fitted

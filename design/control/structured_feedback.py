@@ -11,7 +11,7 @@ identified model (a dip where d_r,1 < d_r,2, a peak otherwise). It is discretize
 ``k`` puts the nominal discrete loop's gain at 1 at the crossover target, so the free parameters
 are the crossover and dimensionless ratios (:class:`FeedbackShape`).
 
-Every tuning goal of :class:`~design.spec.DesignSpec` is an H-infinity or pole constraint on the
+Every tuning goal of :class:`~design.analysis.spec.DesignSpec` is an H-infinity or pole constraint on the
 sampled loops: the balanced disk margin 1/||S - 1/2||_inf at every configuration, max|S_y| and
 max|T_y|, the margins of every crossing, the decay of every MIMO closed-loop pole above
 ``decay_above_hz``, and the step-rejection settling time. :func:`tune_structured` writes each as a
@@ -32,7 +32,7 @@ of crossover and lead ratios starts each joint (:func:`_best_start`).
 The search grid (:class:`_Problem`) runs from 1e-4 Hz to Nyquist, refined at every lightly damped
 plant mode and dense near Nyquist, and every controller damping is at least
 :data:`DAMPING_FLOOR`: each of these closed a case where the grid reported a goal met that the
-dense verification (:func:`design.verification.verify_feedback`) then missed (docs/design.md).
+dense verification (:func:`design.analysis.verification.verify_feedback`) then missed (docs/design.md).
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ import scipy.optimize as so
 import scipy.signal as sig
 
 from design import paper
-from design.spec import DesignSpec
+from design.analysis.spec import DesignSpec
 
 SLACK = {
     "phase_margin_deg": 1.0, "crossover_hz": 0.5, "gain_margin_db": 0.3, "delay_margin_samples": 0.1,
@@ -60,7 +60,8 @@ SCALE = {
     "max_sensitivity_db": 1.0, "max_complementary_db": 0.5, "disk_margin": 0.1, "min_decay_rate": 1.0,
     "settling_time_s": 0.2,
 }
-"""Normalization of each violation (the scales of :meth:`design.verification.Verification.violation`)."""
+"""Normalization of each violation (the scales of
+:meth:`design.analysis.verification.Verification.violation`)."""
 
 
 @dataclass(frozen=True)
@@ -204,8 +205,8 @@ def isolated_controller(shape: FeedbackShape, gain: float, slow_pole: float = 0.
     """The continuous H_j(s) = gain R(s)/s as k_I/s + rest(s) (:class:`IsolatedController`), R(s)
     the zpk of :func:`continuous_zpk` without the integrator. ``slow_pole`` (rad/s, <= 0) is
     recorded only: the preview plant's H_fb replaces 1/s by 1/(s - slow_pole)."""
-    from design.lti import balanced_ss, ss_from_zpk
-    from design.reduction import IsolatedController
+    from design.analysis.lti import balanced_ss, ss_from_zpk
+    from design.control.reduction import IsolatedController
 
     z, p = continuous_zpk(shape)
     R = balanced_ss(ss_from_zpk(z, p[1:], gain))  # sections cascade: a companion form is ill-conditioned
@@ -223,7 +224,7 @@ def discrete_controller(shape: FeedbackShape, nominal_sampled: control.StateSpac
     closed loops and the controller file expect: H = k_I/s + rest(s) before Tustin. Tustin maps
     H(s) onto H(z) response for response, so the continuous and discrete gains are equal.
     """
-    from design.discretize import discretize_controller
+    from design.control.discretize import discretize_controller
 
     gain = _loop_gain(shape, nominal_sampled, joint, ts)
     return discretize_controller(isolated_controller(shape, gain).system(), ts)
@@ -241,7 +242,7 @@ def _loop_gain(shape: FeedbackShape, nominal_sampled, joint: int, ts: float, zpk
 
 def _margins_on_grid(L: np.ndarray, w: np.ndarray, ts: float) -> dict:
     """Table I and the balanced disk margin of a sampled SISO loop response on a grid (the
-    definitions of :func:`design.margins.loop_margins`, without the refinement)."""
+    definitions of :func:`design.analysis.margins.loop_margins`, without the refinement)."""
     mag = np.abs(L)
     lg = np.log(mag)
     cross = np.nonzero(np.sign(lg[:-1]) != np.sign(lg[1:]))[0]
@@ -321,13 +322,13 @@ class _Problem:
         self.spec, self.ts = spec, ts
         # from 1e-4 Hz as loop_margins: the SISO loop with the other joint open has a |T_y| peak
         # near the slow rigid poles (~1e-3 Hz); refined at every lightly damped mode
-        from design.verification import SETTLING_HORIZON_S, loop_grid
+        from design.analysis.verification import SETTLING_HORIZON_S, loop_grid
 
         w_nyq = np.pi / ts
         near_nyquist = np.linspace(NYQUIST_BAND * w_nyq, 0.9999 * w_nyq, NYQUIST_POINTS)
         self.w = np.unique(np.concatenate([loop_grid(self.models, ts, n_freq, f_min_hz=1e-4), near_nyquist]))
         self.zgrid = np.exp(1j * self.w * ts)
-        from design.lti import freqresp
+        from design.analysis.lti import freqresp
         self.g = [np.moveaxis(freqresp(g, self.w), 2, 0) for g in self.models]
         self.n = self.models[0].ninputs
         # as long as the verification's test: a tail beyond a shorter horizon went unseen (a
@@ -588,7 +589,7 @@ finite-difference Jacobian: 13 evaluations per joint, 25 for two joints together
 def initial_shape(model, resonance_ranges, spec: DesignSpec) -> FeedbackShape:
     """The search's starting point from the identified model and the spec only (module docstring).
 
-    ``model`` is the joint's :class:`~design.siso_model.SisoModel`; ``resonance_ranges`` the
+    ``model`` is the joint's :class:`~design.control.siso_model.SisoModel`; ``resonance_ranges`` the
     (modes, 2) ranges in Hz over the configurations.
     """
     zeros = np.asarray(model.zeros, dtype=complex)
@@ -639,7 +640,7 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
     joint_evaluations, mimo_evaluations, restarts : int
         Budgets: per joint and restart, and for the joint MIMO stage.
     """
-    from design.discretize import zoh
+    from design.control.discretize import zoh
 
     spec = DesignSpec() if spec is None else spec
     sampled = [zoh(control.ss(g), ts) for g in models]
@@ -707,18 +708,18 @@ an exact integrator the preview problem's P12 has an invariant zero at s = 0."""
 
 def feedback_design(shape: FeedbackShape, model, w_delta, resonance_hz, cfg, ts: float,
                     nominal_sampled: control.StateSpace):
-    """One joint's structured H_fb as a :class:`design.feedback.FeedbackDesign`.
+    """One joint's structured H_fb as a :class:`design.control.feedback.FeedbackDesign`.
 
     ``synthesis`` is None (no H-infinity synthesis); ``gamma_discrete`` is eq (21)'s norm of the
-    sampled loop with the paper's weights of ``cfg`` (:func:`design.weights.feedback_weights`),
+    sampled loop with the paper's weights of ``cfg`` (:func:`design.control.weights.feedback_weights`),
     for comparison with the synthesized design.
     """
-    from design.discretize import discretize_controller, zoh
-    from design.feedback import FeedbackDesign, discrete_gamma
-    from design.lti import balanced_ss, ss_from_zpk
-    from design.margins import loop_margins
-    from design.reduction import Reduction
-    from design.weights import feedback_weights
+    from design.analysis.lti import balanced_ss, ss_from_zpk
+    from design.analysis.margins import loop_margins
+    from design.control.discretize import discretize_controller, zoh
+    from design.control.feedback import FeedbackDesign, discrete_gamma
+    from design.control.reduction import Reduction
+    from design.control.weights import feedback_weights
 
     gain = _loop_gain(shape, nominal_sampled, model.joint, ts)
     z, p = continuous_zpk(shape)
@@ -740,21 +741,21 @@ def design_structured_controllers(G0, w_delta, resonance_ranges, models, spec: D
                                   config=None, anticipation: int = paper.ANTICIPATION,
                                   structure: str = "decentralized", **budgets):
     """Structured H_fb of every joint tuned against ``spec`` on ``models`` (:func:`tune_structured`),
-    then the paper's preview H_ff (Fig. 6) on each, as :func:`design.pipeline.design_controllers`.
+    then the paper's preview H_ff (Fig. 6) on each, as :func:`design.control.pipeline.design_controllers`.
 
     Returns ``(ControllerDesign, StructuredTuning)``. ``models`` are the continuous n x n models of
     the identified configurations (nominal first); ``structure`` selects the per-joint or the
-    n x n preview H_ff (:func:`design.pipeline.design_controllers`); ``budgets`` go to
+    n x n preview H_ff (:func:`design.control.pipeline.design_controllers`); ``budgets`` go to
     :func:`tune_structured`.
     """
     from design.blas import single_threaded_blas
-    from design.discretize import zoh
-    from design.pipeline import design_controllers
-    from design.preview_law import check_anticipation
+    from design.control.discretize import zoh
+    from design.control.law import check_anticipation
+    from design.control.pipeline import design_controllers
 
     check_anticipation(anticipation)  # before the search
-    from design.siso_model import siso_approximation
-    from design.weights import default_config
+    from design.control.siso_model import siso_approximation
+    from design.control.weights import default_config
 
     G0 = control.ss(G0)
     n = G0.ninputs

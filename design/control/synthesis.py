@@ -6,7 +6,7 @@ can be far below the true closed-loop norm (controller poles near 1e10 rad/s), a
 bisection can stop at an infeasible gamma. :func:`synthesize` therefore bisects itself: for each
 trial gamma it asks ``sb10ad`` for the central suboptimal controller (``job=4``), closes the loop,
 checks the closed-loop eigenvalues and evaluates the H-infinity norm independently
-(:func:`design.lti.hinf_norm`, a dense sweep with refinement). A gamma counts as achieved only if
+(:func:`design.analysis.lti.hinf_norm`, a dense sweep with refinement). A gamma counts as achieved only if
 the closed loop is stable and its verified norm is <= gamma (1 + ``verify_tolerance``).
 """
 
@@ -18,7 +18,7 @@ import control
 import numpy as np
 from slycot import sb10ad
 
-from design.lti import balanced_ss, hinf_norm
+from design.analysis.lti import balanced_ss, hinf_norm
 
 
 @dataclass(frozen=True)
@@ -149,7 +149,7 @@ def synthesize(
     names : (str, str)
         Weight / signal names used in error messages for D12 and D21.
     balance : bool
-        Re-balance P first (Gramian or diagonal scaling, :func:`design.lti.balanced_ss`).
+        Re-balance P first (Gramian or diagonal scaling, :func:`design.analysis.lti.balanced_ss`).
     growth : float
         Factor (> 1) between trial levels until one is feasible (and below a feasible start).
 

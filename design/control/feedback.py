@@ -5,8 +5,8 @@ Steps (Section IV-A-1, with the prototype's traps handled):
 1. G~_0i with its integrator shifted to s + eps (``hinfsyn``/``sb10ad`` need no poles on the
    imaginary axis), scaled at the input by sigma = 1/|G~_0i(j 2 pi 25 Hz)| so that D12 = sigma W2(inf)
    is not ~1e-7 (an unscaled problem makes the X-Riccati solution numerically singular);
-2. the generalized plant of Fig. 5 (:func:`design.hinf.four_block_plant`) and a verified-gamma
-   synthesis (:func:`design.hinf.synthesize`);
+2. the generalized plant of Fig. 5 (:func:`design.control.synthesis.four_block_plant`) and a verified-gamma
+   synthesis (:func:`design.control.synthesis.synthesize`);
 3. isolation of the slow pole as an exact integrator, DC-matching balanced reduction of the rest
    (default total order 8), Tustin at Ts and a balanced discrete realization.
 """
@@ -18,13 +18,19 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from design.discretize import discretize_controller, zoh
-from design.hinf import Synthesis, four_block_plant, synthesize
-from design.lti import FrequencyEvaluator, balanced_ss, freqresp, is_stable, minimal_balanced
-from design.margins import Margins, loop_margins
-from design.reduction import IsolatedController, Reduction, isolate_integrator, reduce_balanced, split_stable
-from design.siso_model import SisoModel
-from design.weights import FeedbackWeights, JointDesignConfig, feedback_weights
+from design.analysis.lti import FrequencyEvaluator, balanced_ss, freqresp, is_stable, minimal_balanced
+from design.analysis.margins import Margins, loop_margins
+from design.control.discretize import discretize_controller, zoh
+from design.control.reduction import (
+    IsolatedController,
+    Reduction,
+    isolate_integrator,
+    reduce_balanced,
+    split_stable,
+)
+from design.control.siso_model import SisoModel
+from design.control.synthesis import Synthesis, four_block_plant, synthesize
+from design.control.weights import FeedbackWeights, JointDesignConfig, feedback_weights
 
 SCALING_FREQUENCY_HZ = 25.0
 """Frequency at which the input scaling sigma normalizes |sigma G~_0i| to 1 (near crossover)."""

@@ -19,16 +19,16 @@ import control
 import numpy as np
 
 from design import paper
+from design.analysis.margins import Margins
+from design.analysis.tracking import TrackingErrors, tracking_errors
 from design.blas import single_threaded_blas
-from design.coupled_preview import CoupledFeedforwardDesign, design_coupled_feedforward
-from design.discretize import zoh
-from design.feedback import FeedbackDesign, design_feedback
-from design.margins import Margins
-from design.preview import FeedforwardDesign, design_feedforward
-from design.preview_law import STRUCTURES, PreviewLaw, check_anticipation
-from design.siso_model import SisoModel, siso_approximation
-from design.tracking import TrackingErrors, tracking_errors
-from design.weights import DesignConfig, JointDesignConfig, default_config
+from design.control.coupled_preview import CoupledFeedforwardDesign, design_coupled_feedforward
+from design.control.discretize import zoh
+from design.control.feedback import FeedbackDesign, design_feedback
+from design.control.law import STRUCTURES, PreviewLaw, check_anticipation
+from design.control.preview import FeedforwardDesign, design_feedforward
+from design.control.siso_model import SisoModel, siso_approximation
+from design.control.weights import DesignConfig, JointDesignConfig, default_config
 
 
 @dataclass(frozen=True)
@@ -52,7 +52,7 @@ class JointDesign:
 class ControllerDesign:
     """Per-joint preview H-infinity controllers, sample time Ts (s) and anticipation Na.
 
-    ``coupled`` holds the n x n preview H_ff of :mod:`design.coupled_preview` when the design's
+    ``coupled`` holds the n x n preview H_ff of :mod:`design.control.coupled_preview` when the design's
     structure is ``"coupled"``; it then replaces the per-joint H_ff in :attr:`law`.
     """
 
@@ -91,7 +91,7 @@ def design_joint(
 ) -> JointDesign:
     """Feedback and feedforward design of one joint (see the module docstring); ``feedback`` (a
     callable ``(model, w_delta_ii, resonance_hz, cfg, ts) -> FeedbackDesign``) replaces the
-    four-block synthesis of :func:`design.feedback.design_feedback`."""
+    four-block synthesis of :func:`design.control.feedback.design_feedback`."""
     model = siso_approximation(G0, joint)
     fb = (design_feedback if feedback is None else feedback)(model, w_delta_ii, resonance_hz, cfg, ts)
     ff = design_feedforward(model, fb.full, w_delta_ii, fb.weights.notch, cfg, ts, anticipation)
@@ -138,15 +138,15 @@ def design_controllers(
     resonance_ranges : array_like, shape (modes, 2)
         (min, max) of each resonance over the configurations, Hz (``IdentifiedModel.resonance_range_hz``).
     config : DesignConfig, optional
-        Weights per joint (default :func:`design.weights.default_config`).
+        Weights per joint (default :func:`design.control.weights.default_config`).
     anticipation : int
         Preview horizon Na, samples.
     feedback : sequence of callables, optional
         Per joint, a replacement of the four-block feedback synthesis (see :func:`design_joint`),
-        e.g. the structured design of :mod:`design.structured_feedback`.
+        e.g. the structured design of :mod:`design.control.structured_feedback`.
     structure : {"decentralized", "coupled"}
         The paper's per-joint H_ff, or one n x n H_ff on the full ``G0``
-        (:mod:`design.coupled_preview`), designed after the per-joint ones.
+        (:mod:`design.control.coupled_preview`), designed after the per-joint ones.
     """
     G0 = control.ss(G0)
     n = G0.ninputs
@@ -213,10 +213,10 @@ def anticipation_sweep(
     Returns
     -------
     list of AnticipationPoint
-        Nominal linear tracking errors of the experiment-1 components (design.tracking.EXPERIMENT_1).
+        Nominal linear tracking errors of the experiment-1 components (design.analysis.tracking.EXPERIMENT_1).
     """
-    from design.discretize import discretize_controller
-    from design.lti import minimal_balanced
+    from design.analysis.lti import minimal_balanced
+    from design.control.discretize import discretize_controller
 
     model = joint.model
     fb = joint.feedback_design
@@ -250,7 +250,7 @@ def loop_shapes(joint: JointDesign, f_hz=None) -> dict:
     of the discrete nominal loop, and the design bounds ``gamma/|W1_fb|`` (for S_y) and
     ``gamma/|W2_fb|`` (for H S_y), plus ``G`` (|G~_0i|) and ``W_delta``.
     """
-    from design.lti import freqresp
+    from design.analysis.lti import freqresp
 
     f = np.logspace(-2, np.log10(0.499 / joint.feedback.dt), 600) if f_hz is None else np.asarray(f_hz)
     w = 2 * np.pi * f

@@ -4,7 +4,7 @@ Each joint is excited separately, with ``n_realizations`` random-phase realizati
 n-joint arm needs n_e = n_realizations x n experiments per configuration. For realization m
 all joints share the phases (seeded from ``seed`` and m); the amplitudes of joint j follow
 Phi_r,j = Phi_u / |S_G,j F_ident,j|^2 (eq (10) for a position reference, see
-:mod:`design.multisine`) with a flat target input spectrum Phi_u of RMS ``input_rms[j]``.
+:mod:`design.identification.multisine`) with a flat target input spectrum Phi_u of RMS ``input_rms[j]``.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from design import paper
-from design.multisine import (
+from design.identification.multisine import (
     Multisine,
     TwoMassModel,
     crest_factor,

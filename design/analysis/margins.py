@@ -35,8 +35,8 @@ import control
 import numpy as np
 
 from design import paper
-from design.lti import FrequencyEvaluator
-from design.spec import DesignSpec
+from design.analysis.lti import FrequencyEvaluator
+from design.analysis.spec import DesignSpec
 
 _NAN = float("nan")
 
@@ -163,7 +163,7 @@ def disk_gain_phase_margins(alpha: float) -> tuple[float, float]:
 
 PEAK_DAMPING = 0.2
 """Closed-loop poles lighter than this damping get :data:`PEAK_POINTS` grid frequencies of their own
-in :func:`loop_margins` (as :func:`design.verification.loop_grid` does for the plant's poles)."""
+in :func:`loop_margins` (as :func:`design.analysis.verification.loop_grid` does for the plant's poles)."""
 
 PEAK_POINTS = 41
 
@@ -296,7 +296,7 @@ TABLE_I_FIELDS = ("phase_margin_deg", "crossover_hz", "gain_margin_db", "delay_m
 
 TARGETS = {k: (DesignSpec.goal(k)[1], float(getattr(DesignSpec(), k))) for k in TABLE_I_FIELDS}
 """The Table I targets per joint: {field: (comparison, bound)}, read from the default
-:class:`design.spec.DesignSpec` (their one home)."""
+:class:`design.analysis.spec.DesignSpec` (their one home)."""
 
 
 def meets_targets(m: Margins) -> dict:

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from design.lti import freqresp
+from design.analysis.lti import freqresp
 
 EXPERIMENT_1 = ((1.0, 0.2), (0.05, 2.0))
 """Experiment-1 reference components (amplitude rad, frequency Hz) used for the nominal tracking targets:
@@ -84,7 +84,7 @@ def simulate_error(
     k = np.arange(n + anticipation)
     ahead = amplitude * np.sin(2 * np.pi * f_hz * (k * ts))
     # loop: u = Hfb (ref - y) + Hff ahead ; y = Gd u ; ref = ahead delayed
-    from design.discretize import discrete_delay
+    from design.control.discretize import discrete_delay
 
     Dz = discrete_delay(anticipation, ts)
     sys_ff = h_ff if h_ff is not None else control.ss([], [], [], [[0.0]], ts)
@@ -100,7 +100,7 @@ def coupled_errors(Gd, law, components=EXPERIMENT_1) -> tuple:
     """Per component (A, f), the steady-state error amplitude of every joint (rad) when every
     joint's theta_ahead is A sin(2 pi f t) at once, on the n x n sampled plant ``Gd``:
     |S_y (z^-Na I - G_d H_ff) A 1| (eq (29) sampled) with S_y = (I + G_d H_fb)^-1 and H_fb, H_ff
-    of ``law`` (a :class:`design.preview_law.PreviewLaw`; H_ff diagonal or n x n).
+    of ``law`` (a :class:`design.control.law.PreviewLaw`; H_ff diagonal or n x n).
 
     The per-joint :func:`tracking_errors` use G~_0i alone; these include the coupling of G.
     """

@@ -37,7 +37,7 @@ import control
 import numpy as np
 from scipy.optimize import least_squares
 
-from design.lti import ss_from_zpk
+from design.analysis.lti import ss_from_zpk
 
 SPREAD_FLOOR = 1e-3  # the parametric spread is floored at this x |G_0| before fit_bound
 FALSE_ALARM = 5e-3  # P(noise alone leaves Delta_FRF > 0) per configuration and line

@@ -3,7 +3,7 @@
 The paper designs H_ff per joint on G~_0i and so ignores the off-diagonal terms of G. Below ~2 Hz
 they come from the viscous friction that eq (4) does not compensate, seen through M^-1; joint 1's
 motion then drives joint 2 (docs/closed_loops.md). Here the generalized plant of Fig. 6 is built
-on the whole G_0 (every block of :func:`design.hinf.preview_plant` n x n):
+on the whole G_0 (every block of :func:`design.control.synthesis.preview_plant` n x n):
 
 - G = G_0(s) Pade_{Ts/2}(s) I (the hold's half-sample lag, as in the per-joint design),
 - H = diag(H_fb,i) (the continuous H_fb of each joint with its integrator at -w_I/100),
@@ -24,10 +24,10 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from design.discretize import delay_allpass, discretize_controller
-from design.hinf import Synthesis, preview_plant, synthesize
-from design.preview import hold_delay
-from design.reduction import Reduction, reduce_balanced
+from design.control.discretize import delay_allpass, discretize_controller
+from design.control.preview import hold_delay
+from design.control.reduction import Reduction, reduce_balanced
+from design.control.synthesis import Synthesis, preview_plant, synthesize
 
 SCALING_FREQUENCY_HZ = 25.0
 """Each u_ff,i is scaled by 1 / |G_ii(j 2 pi f)| at this frequency (near crossover, |G| ~ 1e-4)
@@ -63,7 +63,7 @@ def design_coupled_feedforward(G0, joints, ts: float, anticipation: int,
     ----------
     G0 : control.StateSpace
         Nominal continuous n x n G_0(s), u (rad/s^2) to theta (rad), strictly proper.
-    joints : sequence of design.pipeline.JointDesign
+    joints : sequence of design.control.pipeline.JointDesign
         The per-joint designs: their continuous H_fb (``feedback_design.full``), feedforward
         weights and hold delay are reused.
     ts : float

@@ -13,8 +13,8 @@ import control
 import numpy as np
 import scipy.linalg as sla
 
-from design.lti import balanced_ss
-from design.preview_law import check_anticipation
+from design.analysis.lti import balanced_ss
+from design.control.law import check_anticipation
 
 
 def _check_ts(ts: float) -> float:
@@ -91,7 +91,7 @@ def discrete_delay(na: int, ts: float) -> control.StateSpace:
 
 def discretize_controller(sys, ts: float) -> control.StateSpace:
     """Tustin then a balanced realization; an exact integrator (a zero row and column of A, as
-    produced by :meth:`design.reduction.IsolatedController.system`) is kept as its own state with
+    produced by :meth:`design.control.reduction.IsolatedController.system`) is kept as its own state with
     pole exactly 1."""
     s = control.ss(sys)
     A = np.asarray(s.A, dtype=float)

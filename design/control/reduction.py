@@ -21,7 +21,7 @@ import control
 import numpy as np
 import scipy.linalg as sla
 
-from design.lti import balanced_ss, hinf_norm
+from design.analysis.lti import balanced_ss, hinf_norm
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,1 @@
+"""Section III: excitation, FRF, grey-box fit, the identified model and W_Delta."""
