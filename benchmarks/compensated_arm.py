@@ -19,7 +19,7 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 
 from diagrams.compensated_arm import equilibrium
-from diagrams.identification import build_identification_loop
+from diagrams.identification.experiments import build_identification_loop
 from systems.arm_parameters import assist_arm
 
 TS = 0.004

@@ -26,9 +26,9 @@ def main() -> None:
     args = parser.parse_args()
 
     from design.identification.excitation import ExcitationPlan
-    from diagrams.identification import Campaign, MeasurementNoise, record_campaign
-    from diagrams.identification_model import elastic_vector
-    from diagrams.identification_pipeline import identify_from_folder
+    from diagrams.identification.experiments import Campaign, MeasurementNoise, record_campaign
+    from diagrams.identification.model import elastic_vector
+    from diagrams.identification.pipeline import identify_from_folder
     from systems.arm_parameters import assist_arm, seven_configurations
 
     arm = assist_arm()

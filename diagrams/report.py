@@ -26,7 +26,7 @@ from diagrams.experiment_plots import (
 from diagrams.experiments import CONTROLLER_LABELS as LABEL
 from diagrams.experiments import build_tracking_loop, payload_targets, versus_inversion
 from diagrams.graphviz import write_diagram_graphviz
-from diagrams.identification_plots import fig2_data, fig2_plot, uncertainty_data, uncertainty_plot
+from diagrams.identification.plots import fig2_data, fig2_plot, uncertainty_data, uncertainty_plot
 from diagrams.load_drop_tradeoff import plot_tradeoff
 from diagrams.load_drop_tradeoff import summary as tradeoff_summary
 from diagrams.model_report import model_response, plot_model_bode, write_resonance_table

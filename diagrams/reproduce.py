@@ -44,8 +44,8 @@ from diagrams.experiments import (
     output_step_experiment,
     tracking_experiment,
 )
-from diagrams.identification_model import with_flexible
-from diagrams.identification_pipeline import run_identification
+from diagrams.identification.model import with_flexible
+from diagrams.identification.pipeline import run_identification
 from diagrams.load_drop_tradeoff import load_drop_tradeoff
 from diagrams.monte_carlo import TimeDomainStudy, table_ii, time_domain_summary
 from diagrams.pid_tuning import pid_margins, tune_pid

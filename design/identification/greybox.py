@@ -5,7 +5,7 @@
 with p_flex = [K (n), F_v (n), F_vm (n)] (the rigid parameters stay fixed inside the model) and
 the paper's weight W_k = 1 / sigma_hat(omega_k) (eq (14)). The model is any callable
 ``model(p_flex, q0) -> complex (n_freq, n, n)`` (in this package the ZOH-discretized
-linearization of the compensated arm, :mod:`diagrams.identification_model`); the optimizer is
+linearization of the compensated arm, :mod:`diagrams.identification.model`); the optimizer is
 ``scipy.optimize.least_squares`` on log(p_flex), which keeps the parameters positive and scales
 them alike. Standard errors come from the Jacobian at the optimum,
 cov(log p) = s^2 (J^T J)^-1 with s^2 = 2 cost / (m - 3n), mapped to p by the delta method.

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from design.identification.data import ExperimentInfo, Manifest, write_csv, write_manifest
-from diagrams.identification_options import (
+from diagrams.identification.options import (
     add_plan_arguments,
     arm_from_args,
     configurations_from_args,

@@ -9,14 +9,14 @@ from __future__ import annotations
 
 import time
 
-from diagrams.identification import (
+from diagrams.identification.experiments import (
     DEFAULT_COUNTS_PER_REVOLUTION,
     DEFAULT_NOISE_STD,
     Campaign,
     MeasurementNoise,
     record_campaign,
 )
-from diagrams.identification_options import (
+from diagrams.identification.options import (
     add_plan_arguments,
     arm_from_args,
     configurations_from_args,

@@ -16,8 +16,8 @@ import numpy as np
 
 from design.identification.greybox import WEIGHTINGS
 from design.identification.model import SE_WARNING_FRACTION
-from diagrams.identification_model import elastic_vector
-from diagrams.identification_pipeline import identify_from_folder
+from diagrams.identification.model import elastic_vector
+from diagrams.identification.pipeline import identify_from_folder
 from diagrams.outputs import add_force_option, check_output_file, staged_file
 from systems.arm_parameters import ArmParameters, assist_arm
 

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from design.identification.excitation import ExcitationPlan
-from diagrams.identification import Campaign, MeasurementNoise, record_campaign
-from diagrams.identification_model import elastic_vector
-from diagrams.identification_pipeline import identify_from_folder
+from diagrams.identification.experiments import Campaign, MeasurementNoise, record_campaign
+from diagrams.identification.model import elastic_vector
+from diagrams.identification.pipeline import identify_from_folder
 from systems.arm_parameters import assist_arm
 
 # Tuning (input RMS, PD gains, noise level, weighting) used seeds 5 and 2026; this test uses 31.

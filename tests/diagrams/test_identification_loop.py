@@ -10,8 +10,14 @@ from design.identification.data import read_data_folder
 from design.identification.excitation import ExcitationPlan
 from design.identification.frf import frf_from_experiments
 from diagrams.compensated_arm import equilibrium
-from diagrams.identification import NOISE_FREE, Campaign, MeasurementNoise, record_campaign, run_experiment
-from diagrams.identification_model import CompensatedArmModel, elastic_vector
+from diagrams.identification.experiments import (
+    NOISE_FREE,
+    Campaign,
+    MeasurementNoise,
+    record_campaign,
+    run_experiment,
+)
+from diagrams.identification.model import CompensatedArmModel, elastic_vector
 from systems.arm_parameters import assist_arm
 
 ARM = assist_arm()
@@ -99,7 +105,7 @@ def test_bad_arguments_raise():
 def test_a_failed_experiment_names_itself_and_leaves_no_manifest(tmp_path, monkeypatch, capsys):
     # one experiment of four diverges: the campaign names it (configuration, joint, realization)
     # and writes no manifest, and the command prints one line and exits with EXIT_RUN_FAILED
-    import diagrams.identification as ident
+    import diagrams.identification.experiments as ident
     from diagrams.cli import EXIT_RUN_FAILED, main
     from diagrams.closed_loop import SimulationDivergedError
 

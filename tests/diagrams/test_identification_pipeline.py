@@ -18,9 +18,9 @@ from design.identification.uncertainty import (
 )
 from diagrams.cli import main
 from diagrams.commands import design as design_command
-from diagrams.identification_model import CompensatedArmModel, elastic_vector, zoh_frequency_response
-from diagrams.identification_pipeline import run_identification
-from diagrams.identification_plots import fig2_data, fig2_plot, uncertainty_data, uncertainty_plot
+from diagrams.identification.model import CompensatedArmModel, elastic_vector, zoh_frequency_response
+from diagrams.identification.pipeline import run_identification
+from diagrams.identification.plots import fig2_data, fig2_plot, uncertainty_data, uncertainty_plot
 from diagrams.reproduce import design_bounds
 from systems.arm_parameters import assist_arm
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from design.identification.model import IdentifiedModel
-from diagrams.identification_model import zoh_frequency_response
+from diagrams.identification.model import zoh_frequency_response
 from diagrams.plotting import plt
 
 

@@ -1,7 +1,7 @@
 """Closed-loop identification experiments on the simulated arm (Section III-A, III-C-2).
 
 The loop is a Drake diagram: the compensated arm Sigma (plant + rigid compensator, continuous)
-and the discrete PD F_ident (:class:`~diagrams.identification_controller.IdentificationController`)
+and the discrete PD F_ident (:class:`~systems.identification_controller.IdentificationController`)
 at Ts with zero-order hold on u, holding the configuration theta_0 with the reference
 theta_0 + r(t) on the excited joint and the feedforward u_0 of the equilibrium. The arm starts at
 rest at the equilibrium; the first ``discard_periods`` periods (transient) are simulated and
@@ -32,8 +32,8 @@ from pydrake.systems.primitives import LogVectorOutput
 from design.identification.data import ExperimentInfo, Manifest, write_csv, write_manifest
 from design.identification.excitation import ExcitationPlan
 from diagrams.compensated_arm import build_compensated_arm, equilibrium
-from diagrams.identification_controller import IdentificationController
 from systems.arm_parameters import ArmParameters
+from systems.identification_controller import IdentificationController
 
 DEFAULT_COUNTS_PER_REVOLUTION = 2**17
 DEFAULT_NOISE_STD = 1e-5

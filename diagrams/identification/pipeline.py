@@ -37,8 +37,8 @@ from design.identification.uncertainty import (
     raise_bound,
 )
 from diagrams.design_inputs import parametric_design_inputs
-from diagrams.identification import Campaign, MeasurementNoise, record_campaign
-from diagrams.identification_model import CompensatedArmModel, elastic_vector
+from diagrams.identification.experiments import Campaign, MeasurementNoise, record_campaign
+from diagrams.identification.model import CompensatedArmModel, elastic_vector
 from systems.arm_parameters import ArmParameters, assist_arm, seven_configurations
 
 
