@@ -21,8 +21,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from diagrams.closed_loop import IntegratorConfig  # noqa: E402
 from diagrams.experiments import TRACKING_DURATION, build_tracking_loop  # noqa: E402
+from diagrams.loops.closed_loop import IntegratorConfig  # noqa: E402
 from diagrams.pid_tuning import tune_pid  # noqa: E402
 from systems.arm_parameters import assist_arm  # noqa: E402
 

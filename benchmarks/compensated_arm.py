@@ -18,8 +18,8 @@ import time
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 
-from diagrams.compensated_arm import equilibrium
 from diagrams.identification.experiments import build_identification_loop
+from diagrams.loops.compensated_arm import equilibrium
 from systems.arm_parameters import assist_arm
 
 TS = 0.004

@@ -10,7 +10,7 @@ real-time target (Ts = the controller file's sample time)::
     apply tau, hold it until t = (k + 1) Ts
 
 ``name_step`` is exactly the Drake ``PreviewHinfController`` with the delay line of
-``diagrams.preview_loop`` in front: theta_ref[k] = theta_ahead[k - Na] (a ring buffer of Na
+``diagrams.loops.preview`` in front: theta_ref[k] = theta_ahead[k - Na] (a ring buffer of Na
 samples, none for Na = 0), w = [theta_ahead, theta_ref, theta], u = C x + D w, then
 x <- A x + B w, with the LeafSystem's own stacked (A, B, C, D) (each block balanced), stored as
 one dense array per diagonal block of A (one block per H_fb,i, one per H_ff,i or one for the
@@ -18,7 +18,7 @@ n x n H_ff; constant sizes, which the compiler vectorizes) and sparse rows for B
 Start-up: ``name_init`` zeroes everything; ``name_reset(s, theta0)`` fills the delay line with
 theta0 and puts the controller at rest with zero effort; ``name_hold(s, theta0, u0)`` does the
 same with the integrators holding u0, which is how the Drake loops start (the controller "has
-been holding the arm", :meth:`diagrams.closed_loop.ClosedLoop.run`). The rest state is the linear
+been holding the arm", :meth:`diagrams.loops.closed_loop.ClosedLoop.run`). The rest state is the linear
 map x = R [theta0; u0], R the least-squares solution of x = A x + B w, C x + D w = u0 with
 w = [theta0, theta0, theta0], computed here once.
 

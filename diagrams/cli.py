@@ -42,8 +42,8 @@ experiment failed, or memory ran out (the message names the experiment, time and
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script: one line on standard error and a documented exit status
     (:data:`EXIT_BAD_INPUT`, :data:`EXIT_RUN_FAILED`) instead of a traceback."""
-    from diagrams.closed_loop import SimulationDivergedError
     from diagrams.identification.experiments import CampaignError
+    from diagrams.loops.closed_loop import SimulationDivergedError
 
     args = build_parser().parse_args(argv)
     try:

@@ -24,8 +24,8 @@ from design import paper
 from design.analysis.lti import freqresp
 from design.analysis.modal import elastic_modes_hz
 from design.identification.uncertainty import spread_bound
-from diagrams.compensated_arm import linearize_compensated_arm
 from diagrams.identification.model import elastic_vector, with_flexible
+from diagrams.loops.compensated_arm import linearize_compensated_arm
 from systems.arm_parameters import ArmParameters, assist_arm, seven_configurations
 
 

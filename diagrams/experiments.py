@@ -31,9 +31,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from diagrams.closed_loop import ClosedLoop, IntegratorConfig, SimulationLog
-from diagrams.inversion_loop import build_inversion_loop
-from diagrams.preview_loop import build_preview_loop
+from diagrams.loops.closed_loop import ClosedLoop, IntegratorConfig, SimulationLog
+from diagrams.loops.inversion import build_inversion_loop
+from diagrams.loops.preview import build_preview_loop
 from systems.arm_parameters import ArmParameters, assist_arm
 from systems.references import LinkMotion, SinusoidSegment, hold
 

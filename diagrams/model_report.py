@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from design.analysis.modal import MAX_DAMPING, antiresonances_hz, resonances_hz
-from diagrams.compensated_arm import linearize_compensated_arm
+from diagrams.loops.compensated_arm import linearize_compensated_arm
 from systems.arm_parameters import ArmParameters, seven_configurations
 
 

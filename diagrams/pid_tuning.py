@@ -27,7 +27,7 @@ from pydrake.systems.primitives import Linearize
 
 from design import paper
 from design.analysis.margins import Margins, loop_margins
-from diagrams.compensated_arm import equilibrium
+from diagrams.loops.compensated_arm import equilibrium
 from systems.arm_parameters import ArmParameters
 from systems.elastic_joint_plant import ElasticJointPlant
 from systems.pid import PidGains

@@ -30,8 +30,8 @@ from diagrams.identification.plots import fig2_data, fig2_plot, uncertainty_data
 from diagrams.load_drop_tradeoff import plot_tradeoff
 from diagrams.load_drop_tradeoff import summary as tradeoff_summary
 from diagrams.model_report import model_response, plot_model_bode, write_resonance_table
-from diagrams.monte_carlo import BAND_HZ, METHODS, PAPER_TABLE_II
-from diagrams.monte_carlo_plots import plot_fig11, plot_fig12, plot_sensitivity_envelopes
+from diagrams.monte_carlo.plots import plot_fig11, plot_fig12, plot_sensitivity_envelopes
+from diagrams.monte_carlo.studies import BAND_HZ, METHODS, PAPER_TABLE_II
 from diagrams.plotting import plt, save_figure
 
 PAPER_ELASTIC, PAPER_GAMMA_DISCRETE, PAPER_ORDERS = paper.ELASTIC, paper.GAMMA_DISCRETE, paper.ORDERS

@@ -47,9 +47,9 @@ from diagrams.experiments import (
 from diagrams.identification.model import with_flexible
 from diagrams.identification.pipeline import run_identification
 from diagrams.load_drop_tradeoff import load_drop_tradeoff
-from diagrams.monte_carlo import TimeDomainStudy, table_ii, time_domain_summary
+from diagrams.monte_carlo.sensitivity import SensitivityStudy
+from diagrams.monte_carlo.studies import TimeDomainStudy, table_ii, time_domain_summary
 from diagrams.pid_tuning import pid_margins, tune_pid
-from diagrams.sensitivity_comparison import SensitivityStudy
 from systems.arm_parameters import ArmParameters, assist_arm, seven_configurations
 from systems.uncertain_parameters import sample_parameter_sets
 

@@ -6,7 +6,7 @@ Per joint i, with the controller file's discrete SISO systems (period Ts):
 
 where theta_ahead is the motor reference Na samples ahead and theta_ref the same signal delayed by
 Na samples (a Drake ``DiscreteTimeDelay(Ts, Na - 1, n)`` in the diagram, see
-:mod:`diagrams.preview_loop`), so that the tracking error obeys
+:mod:`diagrams.loops.preview`), so that the tracking error obeys
 eq (29), e = S_y (D - G H_ff) theta_ahead with D = z^-Na. Sign convention:
 e = theta_ref - theta, u = +H_fb e.
 

@@ -6,7 +6,7 @@ with H_fb = diag(H_fb,1, ..., H_fb,n) (decentralized feedback, as in the paper) 
 diagonal (the paper's per-joint preview feedforward, structure ``"decentralized"``) or one n x n
 system reading theta_ahead of every joint (the coupling-aware design, structure ``"coupled"``).
 All systems are discrete with dt = Ts (s); u is in the compensator's units (rad/s^2), theta in rad.
-The closed loops (:mod:`diagrams.preview_loop`), the linear predictions and the controller file
+The closed loops (:mod:`diagrams.loops.preview`), the linear predictions and the controller file
 read this object, and nothing else.
 """
 

@@ -31,7 +31,7 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from design.identification.data import ExperimentInfo, Manifest, write_csv, write_manifest
 from design.identification.excitation import ExcitationPlan
-from diagrams.compensated_arm import build_compensated_arm, equilibrium
+from diagrams.loops.compensated_arm import build_compensated_arm, equilibrium
 from systems.arm_parameters import ArmParameters
 from systems.identification_controller import IdentificationController
 

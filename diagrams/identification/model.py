@@ -15,7 +15,7 @@ import control
 import numpy as np
 import scipy.linalg
 
-from diagrams.compensated_arm import linearize_compensated_arm
+from diagrams.loops.compensated_arm import linearize_compensated_arm
 from systems.arm_parameters import ArmParameters
 
 

@@ -23,7 +23,7 @@ import scipy.linalg
 from design.control.law import PreviewLaw
 from diagrams.c_export import compile_library, export_c, state_bytes
 from diagrams.experiments import tracking_experiment
-from diagrams.preview_loop import build_preview_loop
+from diagrams.loops.preview import build_preview_loop
 from systems.arm_parameters import assist_arm
 from systems.preview_hinf_controller import PreviewHinfController
 from systems.references import LinkMotion, SinusoidSegment

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from diagrams.campaign import run_campaign
+from diagrams.monte_carlo.sensitivity import SensitivityStudy
 from diagrams.pid_tuning import tune_pid
-from diagrams.sensitivity_comparison import SensitivityStudy
 from systems.arm_parameters import assist_arm
 from systems.uncertain_parameters import sample_parameter_sets
 from tests.support.campaign_tasks import first_resonance_or_fail, noisy_sum

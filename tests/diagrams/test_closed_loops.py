@@ -11,12 +11,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from diagrams.closed_loop import IntegratorConfig, SimulationDivergedError
 from diagrams.graphviz import write_diagram_graphviz
-from diagrams.inversion_loop import build_inversion_loop
-from diagrams.linear_prediction import predicted_error, sampled_compensated_arm
+from diagrams.loops.closed_loop import IntegratorConfig, SimulationDivergedError
+from diagrams.loops.inversion import build_inversion_loop
+from diagrams.loops.linear_prediction import predicted_error, sampled_compensated_arm
+from diagrams.loops.preview import build_preview_loop
 from diagrams.pid_tuning import PidDesign, tune_pid
-from diagrams.preview_loop import build_preview_loop
 from systems.arm_parameters import assist_arm
 from systems.pid import PidGains
 from systems.references import LinkMotion, SinusoidSegment, hold
@@ -155,9 +155,9 @@ def test_bad_builder_arguments(arm, design):
 def test_an_error_controlled_run_that_makes_no_progress_stops(monkeypatch):
     # a budget of 2 steps per sample, below the 27.9 this run takes at accuracy 1e-10 (measured),
     # stands in for a run whose steps shrink without progress
-    import diagrams.closed_loop as cl
-    from diagrams.closed_loop import SimulationDivergedError
+    import diagrams.loops.closed_loop as cl
     from diagrams.experiments import build_tracking_loop
+    from diagrams.loops.closed_loop import SimulationDivergedError
     from diagrams.pid_tuning import tune_pid
     from systems.arm_parameters import assist_arm
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from design.analysis.modal import antiresonances_hz, resonances_hz
-from diagrams.compensated_arm import build_compensated_arm, equilibrium, linearize_compensated_arm
+from diagrams.loops.compensated_arm import build_compensated_arm, equilibrium, linearize_compensated_arm
 from systems.arm_parameters import assist_arm, seven_configurations
 from systems.rigid_body import rigid_terms
 

@@ -7,8 +7,6 @@ ones use the issue-4 H-infinity design computed from the Drake model (~20 s, onc
 import numpy as np
 import pytest
 
-from diagrams.closed_loop import IntegratorConfig
-from diagrams.compensated_arm import equilibrium
 from diagrams.experiment_plots import (
     plot_load_drop,
     plot_motor_references,
@@ -27,9 +25,15 @@ from diagrams.experiments import (
     settling_time,
     tracking_experiment,
 )
-from diagrams.linear_prediction import input_disturbance_residual, predicted_error, sampled_compensated_arm
+from diagrams.loops.closed_loop import IntegratorConfig
+from diagrams.loops.compensated_arm import equilibrium
+from diagrams.loops.linear_prediction import (
+    input_disturbance_residual,
+    predicted_error,
+    sampled_compensated_arm,
+)
+from diagrams.loops.preview import build_preview_loop
 from diagrams.pid_tuning import tune_pid
-from diagrams.preview_loop import build_preview_loop
 from systems.arm_parameters import assist_arm
 from systems.references import LinkMotion, SinusoidSegment
 from tests.support.fixture_design import fixture_design

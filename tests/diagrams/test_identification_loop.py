@@ -9,7 +9,6 @@ import pytest
 from design.identification.data import read_data_folder
 from design.identification.excitation import ExcitationPlan
 from design.identification.frf import frf_from_experiments
-from diagrams.compensated_arm import equilibrium
 from diagrams.identification.experiments import (
     NOISE_FREE,
     Campaign,
@@ -18,6 +17,7 @@ from diagrams.identification.experiments import (
     run_experiment,
 )
 from diagrams.identification.model import CompensatedArmModel, elastic_vector
+from diagrams.loops.compensated_arm import equilibrium
 from systems.arm_parameters import assist_arm
 
 ARM = assist_arm()
@@ -107,7 +107,7 @@ def test_a_failed_experiment_names_itself_and_leaves_no_manifest(tmp_path, monke
     # and writes no manifest, and the command prints one line and exits with EXIT_RUN_FAILED
     import diagrams.identification.experiments as ident
     from diagrams.cli import EXIT_RUN_FAILED, main
-    from diagrams.closed_loop import SimulationDivergedError
+    from diagrams.loops.closed_loop import SimulationDivergedError
 
     real = ident.run_experiment
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from diagrams.campaign import run_campaign
-from diagrams.monte_carlo import TimeDomainStudy, table_ii, time_domain_summary
+from diagrams.monte_carlo.studies import TimeDomainStudy, table_ii, time_domain_summary
 from diagrams.pid_tuning import tune_pid
 from systems.arm_parameters import assist_arm
 from systems.uncertain_parameters import sample_parameter_sets

@@ -4,8 +4,8 @@ import control
 import numpy as np
 import pytest
 
+from diagrams.monte_carlo.sensitivity import pid_system
 from diagrams.pid_tuning import DEFAULT_CROSSOVER_HZ, pid_margins, torque_to_motor_angle, tune_pid
-from diagrams.sensitivity_comparison import pid_system
 from systems.arm_parameters import assist_arm
 
 

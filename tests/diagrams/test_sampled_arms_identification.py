@@ -44,7 +44,7 @@ most.
 import numpy as np
 import pytest
 
-from diagrams.compensated_arm import linearize_compensated_arm
+from diagrams.loops.compensated_arm import linearize_compensated_arm
 from systems.arm_parameters import assist_arm, seven_configurations
 from systems.uncertain_parameters import FLEXIBLE_FIELDS, RIGID_FIELDS
 from tests.support.sampled_arms import N_ARMS, RANGES, SEED, declared_arm, draw_arm

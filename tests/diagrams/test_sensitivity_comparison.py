@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from design.control.law import block_diagonal
+from diagrams.monte_carlo.sensitivity import SensitivityStudy, mimo_response
 from diagrams.pid_tuning import tune_pid
-from diagrams.sensitivity_comparison import SensitivityStudy, mimo_response
 from systems.arm_parameters import assist_arm
 from systems.uncertain_parameters import sample_parameter_set
 from tests.support.fixture_design import fixture_design

@@ -8,7 +8,7 @@ from systems.arm_parameters import ArmParameters
 def first_resonance_or_fail(params: ArmParameters) -> float:
     """First resonance (Hz) of Sigma at (0, 0); raises for stiffness below 100 N m/rad."""
     from design.analysis.modal import resonances_hz
-    from diagrams.compensated_arm import linearize_compensated_arm
+    from diagrams.loops.compensated_arm import linearize_compensated_arm
 
     if min(params.stiffness) < 100.0:
         raise RuntimeError(f"refusing a soft arm, K = {params.stiffness}")

@@ -15,7 +15,7 @@ import control
 import numpy as np
 
 from design.control.law import PreviewLaw
-from diagrams.compensated_arm import linearize_compensated_arm
+from diagrams.loops.compensated_arm import linearize_compensated_arm
 from diagrams.pid_tuning import discrete_response
 from systems.arm_parameters import assist_arm
 from systems.pid import PidGains

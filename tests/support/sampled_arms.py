@@ -44,7 +44,7 @@ import numpy as np
 import diagrams
 from design.analysis.modal import elastic_modes_hz
 from design.identification.model import IdentifiedModel
-from diagrams.compensated_arm import linearize_compensated_arm
+from diagrams.loops.compensated_arm import linearize_compensated_arm
 from systems.arm_parameters import ArmParameters, assist_arm
 from systems.uncertain_parameters import UncertaintyRanges, sample_parameter_set
 

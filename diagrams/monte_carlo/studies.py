@@ -4,7 +4,7 @@ Both studies map a picklable callable over parameter sets from
 :func:`systems.uncertain_parameters.sample_parameter_sets` with :func:`diagrams.campaign.run_campaign`,
 so they run on a process pool, on threads or on a Dask cluster with identical results.
 
-* :class:`~diagrams.sensitivity_comparison.SensitivityStudy` (eqs (28)-(31)) evaluates one set in
+* :class:`~diagrams.monte_carlo.sensitivity.SensitivityStudy` (eqs (28)-(31)) evaluates one set in
   ~15 ms; :func:`table_ii` summarizes 100 of them as the paper's Table II.
 * :class:`TimeDomainStudy` runs experiment 1 (tracking) and the Section V-C output step on the
   nonlinear arm for both controllers. Each worker process builds the four closed-loop diagrams
@@ -64,7 +64,7 @@ def _band_peak_db(r, attr: str, stable: bool, band_hz: float) -> float:
 
 
 def table_ii(results, failed: int = 0, band_hz: float = BAND_HZ) -> TableII:
-    """Summarize :class:`~diagrams.sensitivity_comparison.SensitivityResult` objects (Table II).
+    """Summarize :class:`~diagrams.monte_carlo.sensitivity.SensitivityResult` objects (Table II).
 
     Besides the peaks over the whole grid (to Nyquist), ``S_band_db`` and ``T_band_db`` are the
     peaks below ``band_hz`` (default: the 50 Hz identification band), where the references and

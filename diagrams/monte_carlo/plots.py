@@ -1,6 +1,6 @@
 """Figures of the Section V Monte Carlo comparison: sigma_max envelopes (Table II), Figs 11 and 12.
 
-Data come from :mod:`diagrams.monte_carlo`; these functions only draw (matplotlib, Agg backend).
+Data come from :mod:`diagrams.monte_carlo.studies`; these functions only draw (matplotlib, Agg backend).
 Colours follow the paper: preview H-infinity blue, inversion-based green.
 """
 

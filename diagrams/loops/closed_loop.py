@@ -29,7 +29,7 @@ import numpy as np
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import EventStatus
 
-from diagrams.compensated_arm import holding_input
+from diagrams.loops.compensated_arm import holding_input
 from systems.arm_parameters import ArmParameters
 from systems.rigid_body import rigid_terms
 
@@ -109,8 +109,8 @@ class SimulationLog:
 
 @dataclass(frozen=True)
 class ClosedLoop:
-    """A closed-loop diagram with handles on its parts (built by :mod:`diagrams.preview_loop` or
-    :mod:`diagrams.inversion_loop`; do not construct directly).
+    """A closed-loop diagram with handles on its parts (built by :mod:`diagrams.loops.preview` or
+    :mod:`diagrams.loops.inversion`; do not construct directly).
 
     Attributes
     ----------

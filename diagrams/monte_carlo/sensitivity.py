@@ -25,7 +25,7 @@ import control
 import numpy as np
 
 from design.control.law import block_diagonal
-from diagrams.compensated_arm import linearize_compensated_arm
+from diagrams.loops.compensated_arm import linearize_compensated_arm
 from diagrams.pid_tuning import torque_to_motor_angle
 from systems.arm_parameters import ArmParameters
 

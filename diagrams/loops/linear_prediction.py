@@ -21,8 +21,8 @@ from __future__ import annotations
 import control
 import numpy as np
 
-from diagrams.closed_loop import link_equilibrium
-from diagrams.compensated_arm import holding_input
+from diagrams.loops.closed_loop import link_equilibrium
+from diagrams.loops.compensated_arm import holding_input
 from diagrams.pid_tuning import torque_to_motor_angle
 from systems.arm_parameters import ArmParameters
 from systems.rigid_compensator import RigidCompensator

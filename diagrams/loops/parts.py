@@ -59,7 +59,7 @@ def add_logger(builder, name: str, port, sample_time: float):
 def add_plant_loggers(builder, parts: dict, torque_port, sample_time: float):
     """Loggers on the true and measured motor angles, link angles and the torque computed at each
     sample (``torque_port``, before the hold). The tip position is derived from the link angles
-    after the run (:class:`~diagrams.closed_loop.SimulationLog`)."""
+    after the run (:class:`~diagrams.loops.closed_loop.SimulationLog`)."""
     loggers = {
         "motor_angle": add_logger(builder, "motor_angle", parts["motor_angle"], sample_time),
         "measured_motor_angle": add_logger(builder, "measured_motor_angle", parts["measured"], sample_time),

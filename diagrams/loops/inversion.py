@@ -13,8 +13,8 @@ from __future__ import annotations
 
 from pydrake.systems.framework import DiagramBuilder
 
-from diagrams.closed_loop import ClosedLoop
-from diagrams.loop_parts import add_logger, add_plant_loggers, add_plant_side
+from diagrams.loops.closed_loop import ClosedLoop
+from diagrams.loops.parts import add_logger, add_plant_loggers, add_plant_side
 from systems.arm_parameters import ArmParameters
 from systems.inversion_based_controller import InversionBasedController
 from systems.reference_sources import LinkReferenceSource
@@ -38,7 +38,7 @@ def build_inversion_loop(
         ``gains`` (one :class:`~systems.pid.PidGains` per joint) and ``sample_time`` (s), e.g. a
         :class:`diagrams.pid_tuning.PidDesign`.
     motion, plant_params, estimate, tip_load, output_step
-        As :func:`diagrams.preview_loop.build_preview_loop`.
+        As :func:`diagrams.loops.preview.build_preview_loop`.
     """
     estimate = plant_params if estimate is None else estimate
     if motion.n != plant_params.n or estimate.n != plant_params.n:

@@ -23,8 +23,8 @@ from __future__ import annotations
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import DiscreteTimeDelay
 
-from diagrams.closed_loop import ClosedLoop
-from diagrams.loop_parts import add_logger, add_plant_loggers, add_plant_side
+from diagrams.loops.closed_loop import ClosedLoop
+from diagrams.loops.parts import add_logger, add_plant_loggers, add_plant_side
 from systems.arm_parameters import ArmParameters
 from systems.preview_hinf_controller import PreviewHinfController
 from systems.reference_sources import MotorReferenceSource
