@@ -207,9 +207,10 @@ def _manifest_period(folder, n_p):
     (folder / "manifest.json").write_text(json.dumps(m))
 
 
-# each input gave a plausible identification before the cross-checks (measured on the default
-# campaign: period_samples 256 for 512 gave K1 = 3351 against 699.7, fit_success true; one u of
-# 1e12 or theta all zero in one file gave F_vm1 = 2.1 and 4.4 against ~41, no warning)
+# each input gave a plausible identification before the cross-checks (as reported when they were
+# asked for, on the default campaign: period_samples 256 for 512 gave K1 = 3351 against 699.7,
+# fit_success true; one u of 1e12 or theta all zero in one file gave F_vm1 = 2.1 and 4.4 against
+# ~41, no warning)
 CROSS_CHECKS = [
     ("period half the reference's", lambda d: _manifest_period(d, NP // 2),
      "not periodic with the manifest's period_samples 4"),
