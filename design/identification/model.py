@@ -48,7 +48,8 @@ def _real_array(name, value, shape=None, ndim=None) -> np.ndarray:
 
 
 def _tfs_from(rows) -> list:
-    return [[control.tf(e["num"], e["den"]) for e in row] for row in rows]
+    # dt = 0: a static gain (order 0) is continuous too; without it python-control leaves dt unset
+    return [[control.tf(e["num"], e["den"], 0) for e in row] for row in rows]
 
 
 SE_WARNING_FRACTION = 0.5

@@ -77,7 +77,7 @@ def _tf_from_params(x, order: int) -> control.TransferFunction:
         az, ap = np.exp(x[i:i + 2])
         num = np.polymul(num, [1.0, az])
         den = np.polymul(den, [1.0, ap])
-    return control.tf(math.exp(x[0]) * num, den)
+    return control.tf(math.exp(x[0]) * num, den, 0)  # dt = 0: order 0, a static gain, is continuous too
 
 
 def _log_mag(x, order: int, w: np.ndarray) -> np.ndarray:

@@ -154,3 +154,16 @@ def test_band_maxima():
     bands, m = band_maxima(f, np.array([1.0, 3.0, 2.0, 7.0, 5.0]))
     assert bands == [(1.0, 5.0), (12.0, 12.0), (40.0, 45.0)]
     np.testing.assert_array_equal(m, [3.0, 2.0, 7.0])
+
+
+def test_issue12_an_order_0_bound_is_a_continuous_static_gain():
+    # identify --max-order 0 (allowed by its help) once ended in "w_delta_frf entries must be
+    # continuous SISO TransferFunctions": python-control leaves dt unset for a static gain
+    from design.identification.model import _tfs_from
+
+    f = np.linspace(0.5, 50.0, 40)
+    fit = fit_w_delta(f, 1e-3 * (1 + 0.1 * np.sin(f)), max_order=0)
+    assert fit.order == 0 and fit.tf.isctime(strict=True)
+    assert np.all(np.abs(fit.tf(2j * np.pi * f)) >= 1e-3 * (1 + 0.1 * np.sin(f)))
+    (static,), = _tfs_from([[{"num": [2.0], "den": [1.0]}]])
+    assert static.isctime(strict=True) and complex(static(1j)) == 2.0
