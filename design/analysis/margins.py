@@ -161,26 +161,21 @@ def disk_gain_phase_margins(alpha: float) -> tuple[float, float]:
     return gm, float(np.degrees(2 * np.arctan(alpha / 2)))
 
 
-PEAK_DAMPING = 0.2
-"""Closed-loop poles lighter than this damping get :data:`PEAK_POINTS` grid frequencies of their own
-in :func:`loop_margins` (as :func:`design.analysis.verification.loop_grid` does for the plant's poles)."""
-
-PEAK_POINTS = 41
-
-
-def _peak_frequencies_hz(poles, ts: float) -> np.ndarray:
-    """Frequencies (Hz) spanning w_n (1 +/- max(4 zeta, 1e-4)) around every discrete pole with
-    damping below :data:`PEAK_DAMPING` and a natural frequency below Nyquist."""
-    z = np.asarray(poles, dtype=complex)
-    z = z[(z.imag > 0) & (np.abs(z) > 0)]
-    s = np.log(z) / ts
+def pole_frequencies(poles_s, w_max: float, cap: float = np.inf, damping: float = 0.2, points: int = 41,
+                     min_half: float = 0.01) -> np.ndarray:
+    """Frequencies (rad/s) around lightly damped poles: ``points`` of them spanning
+    w_n (1 +/- max(4 zeta, min_half)), the top clipped at ``cap``, for every s-plane pole in
+    ``poles_s`` with Im > 0, damping zeta below ``damping`` and w_n below ``w_max``. A pole of
+    damping zeta makes a resonance peak of half-width ~zeta w_n, narrower than a log grid for
+    small zeta: the one refinement of :func:`loop_margins` (closed-loop poles) and of
+    :func:`design.analysis.verification.loop_grid` (plant, controller and closed-loop poles)."""
+    s = np.asarray(poles_s, dtype=complex).ravel()
+    s = s[(s.imag > 0) & np.isfinite(s)]
     wn = np.abs(s)
-    zeta = -s.real / wn
-    keep = (zeta < PEAK_DAMPING) & (wn < np.pi / ts)
-    span = np.linspace(-1, 1, PEAK_POINTS)
-    out = [wn[k] * (1 + max(4 * zeta[k], 1e-4) * span) for k in np.nonzero(keep)[0]]
-    f = np.concatenate(out) / (2 * np.pi) if out else np.zeros(0)
-    return f[(f > 0) & (f < 0.5 / ts * 0.99999)]
+    zeta = -s.real / np.maximum(wn, 1e-300)
+    out = [np.linspace(a * (1 - max(4 * z, min_half)), min(a * (1 + max(4 * z, min_half)), cap), int(points))
+           for a, z in zip(wn, zeta, strict=True) if z < damping and a < w_max]
+    return np.concatenate(out) if out else np.zeros(0)
 
 
 def loop_margins(L: control.StateSpace, f_min_hz: float = 1e-4, n_grid: int = 20000) -> Margins:
@@ -218,7 +213,9 @@ def loop_margins(L: control.StateSpace, f_min_hz: float = 1e-4, n_grid: int = 20
     # with a half-width ~zeta w_n that the log grid misses for small zeta (measured on a loop
     # with a closed-loop pole of damping 3e-4: disk margin 8.2e-4 on the log grid, 5.96e-4 true)
     f = np.logspace(np.log10(f_min_hz), np.log10(f_nyq * 0.99999), n_grid)
-    f = np.unique(np.concatenate([f, _peak_frequencies_hz(poles, ts)]))
+    z = poles[np.abs(poles) > 0].astype(complex)
+    f_peaks = pole_frequencies(np.log(z) / ts, np.pi / ts, min_half=1e-4) / (2 * np.pi)
+    f = np.unique(np.concatenate([f, f_peaks[(f_peaks > 0) & (f_peaks < f_nyq * 0.99999)]]))
     ev = FrequencyEvaluator(L)
     h = ev(2 * np.pi * f)[0, 0]
     mag = np.abs(h)

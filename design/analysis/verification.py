@@ -28,7 +28,7 @@ import control
 import numpy as np
 
 from design.analysis.lti import freqresp
-from design.analysis.margins import TABLE_I_FIELDS, balanced_disk_margin, loop_margins
+from design.analysis.margins import TABLE_I_FIELDS, balanced_disk_margin, loop_margins, pole_frequencies
 from design.analysis.spec import DesignSpec
 from design.control.discretize import zoh
 
@@ -148,13 +148,7 @@ def loop_grid(sampled_models, ts: float, n: int = 1500, f_min_hz: float = 1e-3, 
     poles = [np.log(np.linalg.eigvals(np.asarray(g.A)).astype(complex)) / ts for g in sampled_models]
     poles.append(np.asarray(extra_poles, dtype=complex))
     s = np.concatenate(poles) if poles else np.zeros(0)
-    s = s[(s.imag > 0) & np.isfinite(s)]
-    wn = np.abs(s)
-    zeta = -s.real / np.maximum(wn, 1e-300)
-    for a, z in zip(wn, zeta, strict=True):
-        if z < damping and a < w_nyq:
-            half = max(4 * z, 0.01)
-            w.append(np.linspace(a * (1 - half), min(a * (1 + half), 0.9999 * w_nyq), int(points)))
+    w.append(pole_frequencies(s, w_nyq, 0.9999 * w_nyq, damping, points))
     out = np.unique(np.concatenate(w))
     return out[(out > 0) & (out < w_nyq)]
 
