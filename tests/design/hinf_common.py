@@ -17,3 +17,16 @@ def default_design():
 
     di = inputs()
     return design_controllers(di.G0, di.w_delta, di.resonance_range_hz)
+
+
+@lru_cache(maxsize=1)
+def coupled_design():
+    """The default design with the coupled n x n H_ff (design.control.coupled_preview) in place of
+    the per-joint ones, on the same H_fb and weights."""
+    from dataclasses import replace
+
+    from design.control.coupled_preview import design_coupled_feedforward
+
+    d = default_design()
+    return replace(d, coupled=design_coupled_feedforward(inputs().G0, d.joints, d.sample_time,
+                                                         d.anticipation_samples))

@@ -6,7 +6,6 @@ the coupled H_ff is designed on the same H_fb and weights.
 """
 
 from dataclasses import replace
-from functools import lru_cache
 
 import control
 import numpy as np
@@ -14,20 +13,15 @@ import pytest
 
 from design.analysis.lti import freqresp
 from design.analysis.tracking import EXPERIMENT_1, TARGET_ERRORS, coupled_errors
-from design.control.coupled_preview import design_coupled_feedforward
 from design.control.discretize import delay_allpass, zoh
 from design.control.preview import hold_delay
 from design.control.synthesis import preview_plant
-from tests.design.hinf_common import default_design, inputs
+from tests.design.hinf_common import coupled_design, inputs
 
 TS = 0.004
 
 
-@lru_cache(maxsize=1)
-def coupled():
-    d = default_design()
-    return replace(d, coupled=design_coupled_feedforward(inputs().G0, d.joints, d.sample_time,
-                                                         d.anticipation_samples))
+coupled = coupled_design
 
 
 def test_two_joint_plant_with_a_diagonal_G_is_two_siso_plants():

@@ -46,9 +46,9 @@ def test_coupled_preview_beats_the_inversion_based_loop_at_high_frequency(quick_
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="issue 10's nominal low-part target on joint 2 (<= 2x the "
-                   "inversion-based loop) is missed: 2.97x measured (3.9x on exact models); the coupled H_ff "
-                   "is designed at q = (0, 0) and the 1 rad motion of joint 1 changes the coupling "
-                   "(docs/design.md)")
+                   "inversion-based loop) is missed: 2.97x measured (3.9x on exact models). The excess is "
+                   "second order in the motion's amplitude (tests/diagrams/test_tracking_nonlinearity.py); "
+                   "an H_ff scheduled on q did not reduce it (docs/design.md)")
 def test_coupled_preview_low_part_within_twice_the_inversion_based_loop(quick_run):
     assert max(_versus_inversion(quick_run)[(COUPLED, 0.0, "low")]) <= 2.0
 
