@@ -565,8 +565,10 @@ def _differences_section(r, figs: Path, tabs: Path) -> list[str]:
         L += ["- Experiment 1 against the inversion-based loop (table above): "
               + "; ".join(f"{case}, {part} part, joint {j}: {x:.2f}x (target <= {b:g}x)"
                           for case, _, part, j, x, b, _ in missed)
-              + ". The coupled H_ff is designed at q = (0, 0); the 1 rad motion of joint 1 changes the "
-              "coupling it cancels, and a payload is a model error only the feedback sees."]
+              + ". A payload is a model error only the feedback sees: the inversion-based PID rejects "
+              "torque disturbances better at 0.2-2 Hz, at the price of its Table II peaks; a nominal "
+              "miss on the low part is a linear error of the design (the second-order one is removed "
+              "by the remainder feedforward; docs/design.md, 'Nonlinear remainder feedforward')."]
     pre = t2.rows["preview_hinf"]
     pre_s, pre_t = pre["S_max_db"]["worst"], pre["T_max_db"]["worst"]
     pp = PAPER_TABLE_II["preview_hinf"]

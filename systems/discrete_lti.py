@@ -78,6 +78,20 @@ def mimo_matrices(name: str, system, n: int):
     return A, B, C, D
 
 
+def check_period(name: str, value) -> float:
+    """``value`` as a sample period in s: a finite number > 0 (``TypeError``/``ValueError`` naming
+    ``name`` otherwise)."""
+    if isinstance(value, bool):
+        raise TypeError(f"{name} must be a number, got {value!r}")
+    try:
+        ts = float(value)
+    except (TypeError, ValueError) as err:
+        raise TypeError(f"{name} must be a number, got {value!r}") from err
+    if not math.isfinite(ts) or ts <= 0.0:
+        raise ValueError(f"{name} must be finite and > 0 s, got {value!r}")
+    return ts
+
+
 def check_sample_time(name: str, system, sample_time: float) -> None:
     """Raise if ``system`` (when it carries a ``dt``) is not discrete with period ``sample_time``."""
     dt = getattr(system, "dt", None)

@@ -33,13 +33,18 @@ Python callbacks (the update and one evaluation of ``u``), about 2 x 10 us (docs
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import scipy.linalg
 from pydrake.systems.framework import LeafSystem
 
-from systems.discrete_lti import balance, check_sample_time, mimo_matrices, siso_matrices, stack_siso
+from systems.discrete_lti import (
+    balance,
+    check_period,
+    check_sample_time,
+    mimo_matrices,
+    siso_matrices,
+    stack_siso,
+)
 
 
 class PreviewHinfController(LeafSystem):
@@ -65,12 +70,7 @@ class PreviewHinfController(LeafSystem):
 
     def __init__(self, feedback, feedforward, sample_time: float):
         super().__init__()
-        try:
-            ts = float(sample_time)
-        except (TypeError, ValueError) as err:
-            raise TypeError(f"sample_time must be a number, got {sample_time!r}") from err
-        if not math.isfinite(ts) or ts <= 0.0:
-            raise ValueError(f"sample_time must be finite and > 0 s, got {sample_time!r}")
+        ts = check_period("sample_time", sample_time)
         feedback = list(feedback)
         n = len(feedback)
         coupled = all(hasattr(feedforward, k) for k in "ABCD") or isinstance(feedforward, dict)

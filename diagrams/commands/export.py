@@ -37,4 +37,7 @@ def run(args) -> int:
         h, c = (args.out / p.name for p in export_c(law, arm, out, args.name))
     print(f"wrote {h} and {c}: {law.n} joints, Na = {law.anticipation_samples}, structure {law.structure}, "
           f"Ts = {law.sample_time:g} s")
+    if law.structure == "coupled":
+        print("note: the nonlinear remainder feedforward that `simulate` and `reproduce` add to the coupled "
+              "loop is not exported; the exported loop is Fig. 4 (docs/export.md)")
     return 0

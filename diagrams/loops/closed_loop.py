@@ -142,7 +142,7 @@ class ClosedLoop:
 
     # ----- the Context -----
     def _set_estimate(self, context, estimate: ArmParameters) -> None:
-        for sys in (self.reference, self.parts.get("compensator")):
+        for sys in (self.reference, self.parts.get("compensator"), self.parts.get("residual_feedforward")):
             if sys is not None and hasattr(sys, "set_estimate"):
                 sys.set_estimate(sys.GetMyMutableContextFromRoot(context), estimate)
         if self.kind == "inversion_based":

@@ -16,12 +16,16 @@
   the backward-difference velocity estimate; ``torque_hold``: ZOH at Ts after it, so the torque
   is computed at the sample instants and held (docs/closed_loops.md).
 * ``plant``: the *true* parameters.
+* ``residual_feedforward`` (coupled H_ff, by default): the nonlinear remainder of the inverse,
+  u* - u_lin from the motion and the estimated arm (:mod:`systems.residual_feedforward`), added
+  to the controller's u by ``u_total`` before the compensator. The logged ``u`` is the H-inf
+  controller's output alone.
 """
 
 from __future__ import annotations
 
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import DiscreteTimeDelay
+from pydrake.systems.primitives import Adder, DiscreteTimeDelay
 
 from diagrams.loops.closed_loop import ClosedLoop
 from diagrams.loops.parts import add_logger, add_plant_loggers, add_plant_side
@@ -29,6 +33,7 @@ from systems.arm_parameters import ArmParameters
 from systems.preview_hinf_controller import PreviewHinfController
 from systems.reference_sources import MotorReferenceSource
 from systems.references import LinkMotion
+from systems.residual_feedforward import NonlinearResidualFeedforward
 from systems.rigid_compensator import RigidCompensator
 from systems.velocity_estimate import BackwardDifferenceVelocity
 
@@ -41,6 +46,7 @@ def build_preview_loop(
     *,
     tip_load: bool = False,
     output_step: bool = False,
+    residual_feedforward: bool | None = None,
 ) -> ClosedLoop:
     """Build Fig. 4.
 
@@ -59,6 +65,10 @@ def build_preview_loop(
         Include the ``tip_load`` source (experiment 2).
     output_step : bool
         Include the ``output_step`` source added to the measured motor angles (Section V-C).
+    residual_feedforward : bool, optional
+        Add the nonlinear remainder of the inverse (:mod:`systems.residual_feedforward`) to u.
+        Default: on for the coupled n x n H_ff (the project's design), off for the paper's
+        per-joint H_ff, so that ``--structure decentralized`` stays Fig. 4 as published.
     """
     estimate = plant_params if estimate is None else estimate
     if motion.n != plant_params.n or estimate.n != plant_params.n:
@@ -92,7 +102,18 @@ def build_preview_loop(
     builder.Connect(ref_port, ctrl.GetInputPort("theta_ref"))
     builder.Connect(encoder, ctrl.GetInputPort("motor_angle"))
     builder.Connect(encoder, vel.GetInputPort("motor_angle"))
-    builder.Connect(ctrl.GetOutputPort("u"), comp.GetInputPort("u"))
+    if residual_feedforward is None:
+        residual_feedforward = law.structure == "coupled"
+    if residual_feedforward:
+        res = builder.AddNamedSystem("residual_feedforward",
+                                     NonlinearResidualFeedforward(motion, estimate, ts))
+        total = builder.AddNamedSystem("u_total", Adder(2, n))
+        builder.Connect(ctrl.GetOutputPort("u"), total.get_input_port(0))
+        builder.Connect(res.GetOutputPort("u_residual"), total.get_input_port(1))
+        builder.Connect(total.get_output_port(), comp.GetInputPort("u"))
+        parts["residual_feedforward"] = res
+    else:
+        builder.Connect(ctrl.GetOutputPort("u"), comp.GetInputPort("u"))
     builder.Connect(encoder, comp.GetInputPort("motor_angle"))
     builder.Connect(vel.GetOutputPort("motor_velocity"), comp.GetInputPort("motor_velocity"))
     builder.Connect(comp.GetOutputPort("motor_torque"), parts["torque_hold"].get_input_port())

@@ -22,7 +22,7 @@ import scipy.linalg
 
 from design.control.law import PreviewLaw
 from diagrams.c_export import compile_library, export_c, state_bytes
-from diagrams.experiments import tracking_experiment
+from diagrams.experiments import run_tracking, tracking_motion
 from diagrams.loops.preview import build_preview_loop
 from systems.arm_parameters import assist_arm
 from systems.preview_hinf_controller import PreviewHinfController
@@ -99,7 +99,10 @@ def replay(dll, size, name, theta_ahead, theta, u0):
 def test_step_reproduces_the_drake_controller_over_experiment_1(tmp_path, structure):
     law = fixture_design(na=7) if structure == "decentralized" else coupled_law(7)
     dll, size, _ = build(tmp_path, law)
-    log = tracking_experiment(law).log
+    # the exported code is Fig. 4 (H_fb, H_ff, eq (4)); the remainder feedforward of the coupled
+    # Drake loop is not exported (docs/export.md), so the reference loop runs without it
+    arm = assist_arm()
+    log = run_tracking(build_preview_loop(law, tracking_motion(), arm, residual_feedforward=False), arm).log
     u_drake = log["u"]
     u_c, _ = replay(dll, size, "ctl", log["theta_ahead"], log["measured_motor_angle"], u_drake[0])
     assert np.abs(u_drake).max() > 1.0

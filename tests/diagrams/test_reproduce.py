@@ -34,9 +34,10 @@ COUPLED, PER_JOINT = "preview H-inf", "preview H-inf, per-joint H_ff (paper)"
 @pytest.mark.slow
 def test_coupled_preview_beats_the_inversion_based_loop_at_high_frequency(quick_run):
     """Nominal arm, designed from the identified model: the coupled preview loop's max |e| on the
-    2 Hz part is below 0.7x the perfect-model inversion-based loop's (measured 0.38 / 0.17), the
-    0.2 Hz part of joint 1 within 2x (1.42), and the paper's per-joint H_ff is worse on both parts
-    and joints (measured 3.76 / 65.3 low, 3.26 / 6.31 high)."""
+    2 Hz part is below 0.7x the perfect-model inversion-based loop's (measured 0.38 / 0.13), the
+    0.2 Hz part of joint 1 within 2x (0.48), and the paper's per-joint H_ff (Fig. 4 as published,
+    without the remainder feedforward) is worse on both parts and joints (measured 3.76 / 65.3
+    low, 3.26 / 6.31 high)."""
     t = _versus_inversion(quick_run)
     assert max(t[(COUPLED, 0.0, "high")]) <= 0.7, t
     assert t[(COUPLED, 0.0, "low")][0] <= 2.0, t
@@ -45,18 +46,19 @@ def test_coupled_preview_beats_the_inversion_based_loop_at_high_frequency(quick_
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 10's nominal low-part target on joint 2 (<= 2x the "
-                   "inversion-based loop) is missed: 2.97x measured (3.9x on exact models). The excess is "
-                   "second order in the motion's amplitude (tests/diagrams/test_tracking_nonlinearity.py); "
-                   "an H_ff scheduled on q did not reduce it (docs/design.md)")
 def test_coupled_preview_low_part_within_twice_the_inversion_based_loop(quick_run):
+    """Issue 10's nominal low-part target, per joint: <= 2x the perfect-model inversion-based loop.
+    Measured 0.48 / 0.70 with the nonlinear remainder feedforward of the coupled loop (1.42 /
+    2.97 without it: the excess was second order in the amplitude,
+    tests/diagrams/test_tracking_nonlinearity.py)."""
     assert max(_versus_inversion(quick_run)[(COUPLED, 0.0, "low")]) <= 2.0
 
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="issue 10's payload target (high part <= 0.7x the inversion-"
                    "based loop with the same 1 kg) is missed: 1.07 / 1.18 measured; the payload's model "
-                   "error reaches e through S_y of the feedback, which no feedforward changes")
+                   "error reaches e through S_y of the feedback, which no feedforward changes; the PID "
+                   "rejects torque disturbances 1.9x / 1.6x better at 2 Hz (docs/design.md)")
 def test_coupled_preview_with_payload_beats_the_inversion_based_loop(quick_run):
     assert max(_versus_inversion(quick_run)[(COUPLED, 1.0, "high")]) <= 0.7
 

@@ -11,7 +11,8 @@ inversion-based loop applies the exact nonlinear inverse, so its error scales li
 preview 6.1e-5 / 4.8e-6 / 1.9e-6 rad and PID 2.1e-5 / 5.8e-6 / 1.9e-6 rad on joint 2 at
 s = 1 / 0.3 / 0.1; docs/design.md, "What the coupled H_ff does not fix").
 
-Here with the four-block H_fb and the coupled H_ff on the Drake model (tests/design/hinf_common).
+Here with the four-block H_fb and the coupled H_ff on the Drake model (tests/design/hinf_common),
+without and with the remainder feedforward that removes the excess (systems/residual_feedforward.py).
 """
 
 from functools import lru_cache
@@ -20,6 +21,7 @@ import numpy as np
 import pytest
 
 from diagrams.experiments import build_loop, joint_metrics
+from diagrams.loops.preview import build_preview_loop
 from diagrams.pid_tuning import tune_pid
 from systems.arm_parameters import assist_arm
 from systems.references import LinkMotion, SinusoidSegment
@@ -39,9 +41,11 @@ def errors():
     for s in SCALES:
         motion = LinkMotion((0.0, 0.0), (SinusoidSegment((1.0 * s, 0.5 * s), 0.2, start=1.0, duration=6.0,
                                                           ramp=1.5),))
-        for name, ctrl in (("preview", coupled), ("pid", pid)):
-            log = build_loop(ctrl, motion, arm).run(7.5, arm)
-            out[(name, s)] = np.array([m.max_abs_error for m in joint_metrics(log, WINDOW)])
+        loops = {"preview": build_preview_loop(coupled, motion, arm, residual_feedforward=False),
+                 "preview_remainder": build_preview_loop(coupled, motion, arm, residual_feedforward=True),
+                 "pid": build_loop(pid, motion, arm)}
+        for name, loop in loops.items():
+            out[(name, s)] = np.array([m.max_abs_error for m in joint_metrics(loop.run(7.5, arm), WINDOW)])
     return out
 
 
@@ -66,3 +70,14 @@ def test_coupled_preview_excess_is_second_order_in_the_amplitude():
     assert _exponent(e, "preview")[1] >= 1.6, e
     assert np.all(e[("preview", 0.2)] <= 1.3 * e[("pid", 0.2)]), e
     assert e[("preview", 1.0)][1] > 2.0 * e[("pid", 1.0)][1], e
+
+
+@pytest.mark.slow
+def test_remainder_feedforward_removes_the_second_order_excess():
+    """With the nonlinear remainder of the inverse added to u (systems/residual_feedforward.py,
+    the default of the coupled loop) joint 2's error at s = 1 drops by at least 5x (measured
+    1.5e-4 -> 1.3e-5 rad, 11.6x), and both joints are within 2x of the inversion-based loop,
+    issue 10's nominal target (measured 0.37x / 0.64x)."""
+    e = errors()
+    assert e[("preview_remainder", 1.0)][1] * 5.0 <= e[("preview", 1.0)][1], e
+    assert np.all(e[("preview_remainder", 1.0)] <= 2.0 * e[("pid", 1.0)]), e
