@@ -1,9 +1,10 @@
 """Benchmark: the identification campaign (7 configurations x 12 experiments of 2 periods).
 
-Simulates every experiment of the default campaign on the built-in arm in parallel processes,
-writes the data folder, and prints the wall time with the process count; then identifies the
-model from the files and prints the fit and its time. Target (issue 3): <= 60 s on 2 cores for
-the campaign. Run::
+Simulates every experiment of the default campaign on the built-in arm (one batched simulation per
+worker process, ``--workers 1``: one batch of all 84 in this process), writes the data folder, and
+prints the wall time with the process count and the machine's load average; then identifies the
+model from the files and prints the fit and its time. Target: <= 8 s on 2 cores for the
+campaign (52-58 s with one simulation per experiment). Run::
 
     .venv/bin/python benchmarks/identification_campaign.py [--workers N] [--out DIR]
 """
@@ -26,7 +27,12 @@ def main() -> None:
     args = parser.parse_args()
 
     from design.identification.excitation import ExcitationPlan
-    from diagrams.identification.experiments import Campaign, MeasurementNoise, record_campaign
+    from diagrams.identification.experiments import (
+        Campaign,
+        MeasurementNoise,
+        campaign_batches,
+        record_campaign,
+    )
     from diagrams.identification.model import elastic_vector
     from diagrams.identification.pipeline import identify_from_folder
     from systems.arm_parameters import assist_arm, seven_configurations
@@ -36,14 +42,17 @@ def main() -> None:
     campaign = Campaign(arm, seven_configurations(), ExcitationPlan(seed=args.seed), n_periods=2,
                         discard_periods=1, noise=MeasurementNoise(), seed=args.seed)
     n_exp = len(campaign.tasks())
+    load = os.getloadavg()[0]
     t0 = time.perf_counter()
     record_campaign(campaign, out, max_workers=args.workers)
     wall = time.perf_counter() - t0
     samples = n_exp * 2 * campaign.plan.period_samples
     print(f"campaign: {len(campaign.configurations)} configurations x "
           f"{n_exp // len(campaign.configurations)} experiments x 2 periods = {samples} samples")
-    print(f"wall time {wall:.1f} s with {args.workers} processes on {os.cpu_count()} CPUs "
-          f"({wall / samples * 1e6 * args.workers:.0f} us per sample per process)")
+    print(f"wall time {wall:.1f} s with {args.workers} processes on {os.cpu_count()} CPUs, batches of "
+          f"{[len(b) for b in campaign_batches(n_exp, args.workers)]} experiments "
+          f"({wall / samples * 1e6 * args.workers:.1f} us per "
+          f"experiment-sample per process; load average before {load:.2f}, after {os.getloadavg()[0]:.2f})")
 
     truth = elastic_vector(arm)
     t0 = time.perf_counter()

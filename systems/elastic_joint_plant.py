@@ -8,17 +8,30 @@ State x = [q, theta, dq, dtheta] (rad, rad/s), n = number of joints:
 tau_dist is an optional torque on the links (joint side), zero when unconnected. The physical
 parameters (an :class:`~systems.arm_parameters.ArmParameters`) are a numeric parameter of the
 Context, so a Monte Carlo sweep changes a Context instead of rebuilding the system.
+
+With ``arms`` = N > 1 the system is a batch of N independent arms (:mod:`systems.arm_batch`):
+x = [q, theta, dq, dtheta] with each block stacked over the arms, ports of N n (tip_position 2 N)
+and the parameters of every arm in the Context. One derivative callback then evaluates eqs
+(1)-(2) for all arms with numpy (n = 2, float), in the scalar path's order of operations.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd, ExtractValue
-from pydrake.systems.framework import BasicVector_, ContinuousStateIndex, LeafSystem_
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector_, ContinuousStateIndex, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from systems.arm_batch import arm_count, arm_selection, per_arm
 from systems.arm_parameters import ArmParameters
-from systems.rigid_body import rigid_terms, rigid_terms_2link, tip_position
+from systems.rigid_body import (
+    rigid_coefficients_2link,
+    rigid_terms,
+    rigid_terms_2link,
+    rigid_terms_2link_batch,
+    tip_position,
+)
 
 
 def _as_float_parameters(vector, n: int) -> ArmParameters:
@@ -38,42 +51,57 @@ def ElasticJointPlant_(T):
         Parameters
         ----------
         params : ArmParameters
-            Default physical parameters, stored in the Context (numeric parameter 0); change them
-            with :meth:`set_arm_parameters`.
+            Default physical parameters of every arm, stored in the Context (numeric parameter 0,
+            the arms' :meth:`ArmParameters.to_vector` one after the other); change them with
+            :meth:`set_arm_parameters`.
+        arms : int
+            Number of independent arms N in the batch (default 1, the ordinary plant).
 
         Ports
         -----
         Inputs ``motor_torque`` (tau, N m, after the reduction) and ``joint_disturbance_torque``
         (N m on the links, optional). Outputs ``motor_angle`` (theta, rad: the only measurement of
         a real robot), ``motor_velocity`` (rad/s), ``link_angle`` (q, rad), ``state`` (2n + 2n)
-        and ``tip_position`` (x, y in m).
+        and ``tip_position`` (x, y in m). Each is stacked over the arms (N n, 4 N n, 2 N).
         """
 
-        def _construct(self, params: ArmParameters, converter=None):
+        def _construct(self, params: ArmParameters, arms: int = 1, converter=None):
             LeafSystem_[T].__init__(self, converter)
             if not isinstance(params, ArmParameters):
                 raise TypeError(f"params must be ArmParameters, got {type(params).__name__}")
+            arms = arm_count("arms", arms)
             n = params.n
             self._n = n
+            self._arms = arms
             self._default_params = params
-            self._fast = T is float and n == 2
-            self.DeclareNumericParameter(BasicVector_[T](params.to_vector()))
-            self.DeclareContinuousState(2 * n, 2 * n, 0)  # positions [q, theta], velocities [dq, dtheta]
-            self._tau = self.DeclareVectorInputPort("motor_torque", n)
-            self._dist = self.DeclareVectorInputPort("joint_disturbance_torque", n)
+            self._fast = T is float and n == 2 and arms == 1
+            self._batch = T is float and n == 2 and arms > 1
+            self.DeclareNumericParameter(BasicVector_[T](np.tile(params.to_vector(), arms)))
+            if self._batch:
+                # the parameter-only sums of eq (1) and the rows of J, K, F_v, F_vm per arm: a cache
+                # entry of the Context, recomputed when a parameter changes
+                self._coefficients = self.DeclareCacheEntry(
+                    "batch coefficients", ValueProducer(allocate=lambda: AbstractValue.Make(()),
+                                                        calc=self._calc_coefficients),
+                    {self.all_parameters_ticket()})
+            # positions [q, theta], velocities [dq, dtheta], each block stacked over the arms
+            self.DeclareContinuousState(2 * n * arms, 2 * n * arms, 0)
+            m = n * arms
+            self._tau = self.DeclareVectorInputPort("motor_torque", m)
+            self._dist = self.DeclareVectorInputPort("joint_disturbance_torque", m)
             xc = {self.xc_ticket()}
-            self.DeclareVectorOutputPort("motor_angle", n, self._calc_motor_angle, xc)
-            self.DeclareVectorOutputPort("motor_velocity", n, self._calc_motor_velocity, xc)
-            self.DeclareVectorOutputPort("link_angle", n, self._calc_link_angle, xc)
+            self.DeclareVectorOutputPort("motor_angle", m, self._calc_motor_angle, xc)
+            self.DeclareVectorOutputPort("motor_velocity", m, self._calc_motor_velocity, xc)
+            self.DeclareVectorOutputPort("link_angle", m, self._calc_link_angle, xc)
             # the full state is copied in C++ (no Python callback): diagrams that need theta and
             # dtheta at every derivative evaluation split it with a Demultiplexer
             self.DeclareStateOutputPort("state", ContinuousStateIndex(0))
             self.DeclareVectorOutputPort(
-                "tip_position", 2, self._calc_tip, {self.xc_ticket(), self.all_parameters_ticket()}
+                "tip_position", 2 * arms, self._calc_tip, {self.xc_ticket(), self.all_parameters_ticket()}
             )
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other._default_params, converter=converter)
+            Impl._construct(self, other._default_params, arms=other._arms, converter=converter)
 
         # ----- parameters -----
         @property
@@ -81,29 +109,50 @@ def ElasticJointPlant_(T):
             """Number of joints."""
             return self._n
 
+        @property
+        def arms(self) -> int:
+            """Number of arms N in the batch."""
+            return self._arms
+
         def default_arm_parameters(self) -> ArmParameters:
-            """Parameters a new Context starts with."""
+            """Parameters a new Context starts with (every arm)."""
             return self._default_params
 
-        def get_arm_parameters(self, context) -> ArmParameters:
-            """The parameters held in ``context``."""
-            return _as_float_parameters(context.get_numeric_parameter(0).get_value(), self._n)
+        def get_arm_parameters(self, context, arm: int = 0) -> ArmParameters:
+            """The parameters of arm ``arm`` held in ``context``."""
+            (a,) = arm_selection("arm", arm, self._arms)
+            size = ArmParameters.vector_size(self._n)
+            return _as_float_parameters(context.get_numeric_parameter(0).get_value()[a * size:(a + 1) * size],
+                                        self._n)
 
-        def set_arm_parameters(self, context, params: ArmParameters) -> None:
-            """Store ``params`` in ``context`` (same n as at construction)."""
+        def set_arm_parameters(self, context, params: ArmParameters, arm: int | None = None) -> None:
+            """Store ``params`` in ``context`` for arm ``arm`` (None: every arm; same n as at
+            construction)."""
             if not isinstance(params, ArmParameters):
                 raise TypeError(f"params must be ArmParameters, got {type(params).__name__}")
             if params.n != self._n:
                 raise ValueError(f"params has n={params.n} joints, this plant has {self._n}")
-            context.get_mutable_numeric_parameter(0).SetFromVector(params.to_vector())
+            selected = arm_selection("arm", arm, self._arms)
+            if len(selected) == self._arms:
+                values = np.tile(params.to_vector(), self._arms)
+                context.get_mutable_numeric_parameter(0).SetFromVector(values)
+                return
+            size = ArmParameters.vector_size(self._n)
+            values = np.array(context.get_numeric_parameter(0).get_value())
+            values[selected.start * size:selected.stop * size] = params.to_vector()
+            context.get_mutable_numeric_parameter(0).SetFromVector(values)
 
         def set_state(self, context, q, theta, dq=None, dtheta=None) -> None:
-            """Set [q, theta, dq, dtheta] in ``context`` (velocities default to zero)."""
-            n = self._n
+            """Set [q, theta, dq, dtheta] in ``context`` (velocities default to zero).
+
+            Each argument is (n,) rad or rad/s, shared by every arm, or (arms, n), one row per arm.
+            """
+            n, arms = self._n, self._arms
             dq = np.zeros(n) if dq is None else dq
             dtheta = np.zeros(n) if dtheta is None else dtheta
-            x = np.concatenate([np.asarray(v, dtype=float).reshape(n) for v in (q, theta, dq, dtheta)])
-            context.SetContinuousState(x)
+            blocks = [per_arm(name, v, arms, (n,)).ravel()
+                      for name, v in (("q", q), ("theta", theta), ("dq", dq), ("dtheta", dtheta))]
+            context.SetContinuousState(np.concatenate(blocks))
 
         # ----- dynamics -----
         def DoCalcTimeDerivatives(self, context, derivatives):
@@ -131,44 +180,90 @@ def ElasticJointPlant_(T):
                     (tau.GetAtIndex(1) - v[15] * dt2 + e2) / v[9],
                 ]))
                 return
-            tau = self._tau.Eval(context)
-            dist = self._dist.Eval(context) if self._dist.HasValue(context) else None
-            x = context.get_continuous_state_vector().CopyToVector()
-            p = _as_float_parameters(context.get_numeric_parameter(0).get_value(), n)
-            q, theta, dq, dtheta = x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:]
-            M, h, tau_g = rigid_terms(p, q, dq)
-            K = np.asarray(p.stiffness)
-            spring = K * (q - theta)
-            rhs = -h - tau_g - np.asarray(p.link_friction) * dq - spring
-            if dist is not None:
-                rhs = rhs + dist
-            ddq = _solve(M, rhs)
-            ddtheta = (tau - np.asarray(p.motor_friction) * dtheta + spring) / np.asarray(p.rotor_inertias)
-            derivatives.get_mutable_vector().SetFromVector(np.concatenate([dq, dtheta, ddq, ddtheta]))
+            if self._batch:
+                self._batch_derivatives(context, derivatives)
+                return
+            arms = self._arms
+            tau = self._tau.Eval(context).reshape(arms, n)
+            dist = self._dist.Eval(context).reshape(arms, n) if self._dist.HasValue(context) else None
+            x = context.get_continuous_state_vector().CopyToVector().reshape(4, arms, n)
+            values = context.get_numeric_parameter(0).get_value().reshape(arms, -1)
+            out = np.empty_like(x)
+            for a in range(arms):
+                p = _as_float_parameters(values[a], n)
+                q, theta, dq, dtheta = x[0, a], x[1, a], x[2, a], x[3, a]
+                M, h, tau_g = rigid_terms(p, q, dq)
+                K = np.asarray(p.stiffness)
+                spring = K * (q - theta)
+                rhs = -h - tau_g - np.asarray(p.link_friction) * dq - spring
+                if dist is not None:
+                    rhs = rhs + dist[a]
+                out[0, a], out[1, a] = dq, dtheta
+                out[2, a] = _solve(M, rhs)
+                out[3, a] = ((tau[a] - np.asarray(p.motor_friction) * dtheta + spring)
+                             / np.asarray(p.rotor_inertias))
+            derivatives.get_mutable_vector().SetFromVector(out.reshape(-1))
+
+        def _calc_coefficients(self, context, value):
+            values = context.get_numeric_parameter(0).get_value().reshape(self._arms, -1)
+            n = self._n
+            # (the sums of rigid_coefficients_2link, J, K, F_v, F_vm), the last four (arms, n)
+            value.set_value((rigid_coefficients_2link(values.T),)
+                            + tuple(np.array(values[:, k * n:(k + 1) * n]) for k in (4, 5, 6, 7)))
+
+        def _batch_derivatives(self, context, derivatives):
+            # the fast path's expressions on arrays of one entry per arm (n = 2, float); where
+            # both joints share an expression it runs on (arms, 2) arrays, element-wise the same
+            arms = self._arms
+            x = context.get_continuous_state_vector().CopyToVector().reshape(4, arms, 2)
+            c, J, K, Fv, Fvm = self._coefficients.Eval(context)
+            tau = self._tau.Eval(context).reshape(arms, 2)
+            q, theta, dq, dtheta = x
+            dq1, dq2 = dq[:, 0], dq[:, 1]
+            m11, m12, m22, h1, h2, g1, g2 = rigid_terms_2link_batch(c, q[:, 0], q[:, 1], dq1, dq2)
+            e = K * (q - theta)
+            r1 = -h1 - g1 - Fv[:, 0] * dq1 - e[:, 0]
+            r2 = -h2 - g2 - Fv[:, 1] * dq2 - e[:, 1]
+            if self._dist.HasValue(context):
+                dist = self._dist.Eval(context).reshape(arms, 2)
+                r1 = r1 + dist[:, 0]
+                r2 = r2 + dist[:, 1]
+            det = m11 * m22 - m12 * m12
+            out = np.empty_like(x)
+            out[0] = dq
+            out[1] = dtheta
+            out[2, :, 0] = (m22 * r1 - m12 * r2) / det
+            out[2, :, 1] = (m11 * r2 - m12 * r1) / det
+            out[3] = (tau - Fvm * dtheta + e) / J
+            derivatives.SetFromVector(out.reshape(-1))
 
         # ----- outputs -----
         # Output callbacks copy element-wise: for n = 2 this is ~4x faster than a numpy slice.
         def _calc_motor_angle(self, context, output):
-            x = context.get_continuous_state_vector()
-            n = self._n
-            for i in range(n):
-                output.SetAtIndex(i, x.GetAtIndex(n + i))
+            self._copy_block(context, output, 1)
 
         def _calc_motor_velocity(self, context, output):
-            x = context.get_continuous_state_vector()
-            n = self._n
-            for i in range(n):
-                output.SetAtIndex(i, x.GetAtIndex(3 * n + i))
+            self._copy_block(context, output, 3)
 
         def _calc_link_angle(self, context, output):
+            self._copy_block(context, output, 0)
+
+        def _copy_block(self, context, output, block):
             x = context.get_continuous_state_vector()
-            for i in range(self._n):
-                output.SetAtIndex(i, x.GetAtIndex(i))
+            m = self._n * self._arms
+            if self._arms > 1:
+                output.SetFromVector(x.CopyToVector()[block * m:(block + 1) * m])
+                return
+            for i in range(m):
+                output.SetAtIndex(i, x.GetAtIndex(block * m + i))
 
         def _calc_tip(self, context, output):
+            n, arms = self._n, self._arms
             x = context.get_continuous_state_vector().CopyToVector()
-            p = _as_float_parameters(context.get_numeric_parameter(0).get_value(), self._n)
-            output.SetFromVector(np.array(tip_position(p, x[:self._n])))
+            values = context.get_numeric_parameter(0).get_value().reshape(arms, -1)
+            tips = [tip_position(_as_float_parameters(values[a], n), x[a * n:(a + 1) * n])
+                    for a in range(arms)]
+            output.SetFromVector(np.array(tips).reshape(-1))
 
     return Impl
 

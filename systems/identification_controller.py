@@ -13,6 +13,11 @@ are numeric parameters of the Context (one table each, ``n_samples`` x n), so a 
 changes a Context, not the diagram. The discrete state is [k, r_k, theta_meas,k, u_k, e_k] and
 the ``record`` output exposes [k, r_k, theta_meas,k, u_k] for logging (k lets the logger's
 samples be matched to sample indices exactly).
+
+With ``arms`` = N > 1 it is a batch of N independent controllers (:mod:`systems.arm_batch`):
+ports, settings and state stacked over the arms ([k, r_k, theta_meas,k, u_k, e_k] with each
+block N n long), the tables sample-major (row k holds the N arms' n values), and one numpy update
+for all arms per sample, in the single controller's order of operations.
 """
 
 from __future__ import annotations
@@ -21,6 +26,8 @@ import math
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
+
+from systems.arm_batch import arm_count, arm_selection
 
 
 class IdentificationController(LeafSystem):
@@ -34,19 +41,22 @@ class IdentificationController(LeafSystem):
         Ts, s (> 0).
     n_samples : int
         Length of the reference and noise tables (samples, >= 1). Sample k uses row k.
+    arms : int
+        Number of independent controllers N (default 1).
 
     Ports
     -----
-    Input ``motor_angle`` (rad). Outputs ``u`` (rad/s^2, held) and ``record`` (1 + 3n).
+    Input ``motor_angle`` (rad). Outputs ``u`` (rad/s^2, held) and ``record`` (1 + 3n); N n and
+    1 + 3 N n for a batch.
 
     Notes
     -----
     Numeric parameters: 0 = settings [theta_0 (n), u_0 (n), K_p (n, 1/s^2), K_d (n, 1/s),
-    quantum (rad, 0 = no quantization)], 1 = reference table (n_samples x n, rad, row-major),
-    2 = noise table (n_samples x n, rad). Set them with :meth:`configure`.
+    quantum (rad, 0 = no quantization)] per arm, 1 = reference table (n_samples x N n, rad,
+    row-major), 2 = noise table (n_samples x N n, rad). Set them with :meth:`configure`.
     """
 
-    def __init__(self, n: int, sample_time: float, n_samples: int):
+    def __init__(self, n: int, sample_time: float, n_samples: int, arms: int = 1):
         super().__init__()
         if not isinstance(n, int) or n < 1:
             raise ValueError(f"n must be an int >= 1, got {n!r}")
@@ -54,27 +64,37 @@ class IdentificationController(LeafSystem):
             raise ValueError(f"sample_time must be > 0 s, got {sample_time!r}")
         if not isinstance(n_samples, int) or n_samples < 1:
             raise ValueError(f"n_samples must be an int >= 1, got {n_samples!r}")
+        arms = arm_count("arms", arms)
         self._n = n
+        self._arms = arms
         self._ts = float(sample_time)
         self._n_samples = n_samples
-        self.DeclareNumericParameter(BasicVector(np.zeros(4 * n + 1)))
-        self.DeclareNumericParameter(BasicVector(np.zeros(n_samples * n)))
-        self.DeclareNumericParameter(BasicVector(np.zeros(n_samples * n)))
-        x0 = np.zeros(1 + 4 * n)
+        m = n * arms
+        self.DeclareNumericParameter(BasicVector(np.zeros((4 * n + 1) * arms)))
+        self.DeclareNumericParameter(BasicVector(np.zeros(n_samples * m)))
+        self.DeclareNumericParameter(BasicVector(np.zeros(n_samples * m)))
+        x0 = np.zeros(1 + 4 * m)
         x0[0] = -1.0
         self._xd = self.DeclareDiscreteState(x0)
-        self._theta = self.DeclareVectorInputPort("motor_angle", n)
-        self.DeclarePeriodicDiscreteUpdateEvent(self._ts, 0.0, self._update)
+        self._theta = self.DeclareVectorInputPort("motor_angle", m)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._ts, 0.0,
+                                                self._update if arms == 1 else self._batch_update)
         xd = {self.discrete_state_ticket(self._xd)}
-        self.DeclareVectorOutputPort("u", n, self._calc_u, xd)
-        self.DeclareVectorOutputPort("record", 1 + 3 * n, self._calc_record, xd)
+        self.DeclareVectorOutputPort("u", m, self._calc_u, xd)
+        self.DeclareVectorOutputPort("record", 1 + 3 * m, self._calc_record, xd)
 
     @property
     def n_samples(self) -> int:
         """Length of the reference and noise tables."""
         return self._n_samples
 
-    def configure(self, context, *, theta0, u0, kp, kd, quantum, reference, noise) -> None:
+    @property
+    def arms(self) -> int:
+        """Number of controllers N in the batch."""
+        return self._arms
+
+    def configure(self, context, *, theta0, u0, kp, kd, quantum, reference, noise,
+                  arm: int | None = None) -> None:
         """Store one experiment's settings in ``context`` and reset the discrete state.
 
         Parameters
@@ -87,6 +107,9 @@ class IdentificationController(LeafSystem):
             Encoder resolution, rad (>= 0; 0 disables quantization).
         reference, noise : array_like, shape (n_samples, n)
             Reference offsets r_k and additive measurement noise, rad.
+        arm : int, optional
+            The arm of the batch to configure (its state restarts at rest, the others are
+            untouched); None configures every arm with the same experiment.
         """
         n, N = self._n, self._n_samples
         vecs = {}
@@ -106,13 +129,22 @@ class IdentificationController(LeafSystem):
             if a.shape != (N, n) or not np.all(np.isfinite(a)):
                 raise ValueError(f"{name} must be finite with shape {(N, n)}, got {a.shape}")
             tables[name] = a
+        selected = arm_selection("arm", arm, self._arms)
         settings = np.concatenate([vecs["theta0"], vecs["u0"], vecs["kp"], vecs["kd"], [quantum]])
-        context.get_mutable_numeric_parameter(0).SetFromVector(settings)
-        context.get_mutable_numeric_parameter(1).SetFromVector(tables["reference"].ravel())
-        context.get_mutable_numeric_parameter(2).SetFromVector(tables["noise"].ravel())
-        x0 = np.zeros(1 + 4 * n)
+        # write the selected arms' slices in place (a batch's tables are n_samples x N n)
+        for index, values in ((0, settings[np.newaxis, :]), (1, tables["reference"][np.newaxis]),
+                              (2, tables["noise"][np.newaxis])):
+            target = context.get_mutable_numeric_parameter(index).get_mutable_value()
+            if index == 0:
+                target.reshape(self._arms, -1)[selected.start:selected.stop] = values
+            else:
+                target.reshape(N, self._arms, n)[:, selected.start:selected.stop] = values.transpose(1, 0, 2)
+        m = n * self._arms
+        x0 = np.array(context.get_discrete_state(self._xd).value())
         x0[0] = -1.0
-        x0[1 + 2 * n:1 + 3 * n] = vecs["u0"]
+        for a in selected:
+            x0[1 + 2 * m + a * n:1 + 2 * m + (a + 1) * n] = vecs["u0"]
+            x0[1 + 3 * m + a * n:1 + 3 * m + (a + 1) * n] = 0.0
         context.SetDiscreteState(self._xd, x0)
 
     def _update(self, context, discrete_state):
@@ -144,9 +176,34 @@ class IdentificationController(LeafSystem):
             new[1 + 3 * n + i] = e
         discrete_state.get_mutable_vector(self._xd).SetFromVector(new)
 
+    def _batch_update(self, context, discrete_state):
+        # _update's expressions on arrays of N n entries (one per arm and joint)
+        n, arms = self._n, self._arms
+        m = n * arms
+        x = context.get_discrete_state(self._xd).value()
+        k = int(round(x[0])) + 1
+        if k >= self._n_samples:
+            raise RuntimeError(
+                f"IdentificationController: sample {k} beyond the {self._n_samples}-sample tables"
+            )
+        s = context.get_numeric_parameter(0).get_value().reshape(arms, 4 * n + 1)
+        ref = context.get_numeric_parameter(1).get_value()[k * m:(k + 1) * m]
+        noise = context.get_numeric_parameter(2).get_value()[k * m:(k + 1) * m]
+        theta = self._theta.Eval(context).reshape(arms, n)
+        quantum = s[:, 4 * n:]
+        coded = quantum > 0
+        th = np.where(coded, quantum * np.floor(theta / np.where(coded, quantum, 1.0) + 0.5), theta)
+        th = th.reshape(-1)
+        th = th + noise
+        e = s[:, :n].reshape(-1) + ref - th
+        kd_scale = 0.0 if k == 0 else 1.0 / self._ts  # no previous error at the first sample: no kick
+        de = (e - x[1 + 3 * m:]) * kd_scale
+        u = s[:, n:2 * n].reshape(-1) + s[:, 2 * n:3 * n].reshape(-1) * e + s[:, 3 * n:4 * n].reshape(-1) * de
+        discrete_state.get_mutable_vector(self._xd).SetFromVector(np.concatenate([[float(k)], ref, th, u, e]))
+
     def _calc_u(self, context, output):
-        n = self._n
-        output.SetFromVector(context.get_discrete_state(self._xd).value()[1 + 2 * n:1 + 3 * n])
+        m = self._n * self._arms
+        output.SetFromVector(context.get_discrete_state(self._xd).value()[1 + 2 * m:1 + 3 * m])
 
     def _calc_record(self, context, output):
-        output.SetFromVector(context.get_discrete_state(self._xd).value()[:1 + 3 * self._n])
+        output.SetFromVector(context.get_discrete_state(self._xd).value()[:1 + 3 * self._n * self._arms])

@@ -7,7 +7,10 @@ Two implementations of the same formulas:
   point mass on the last link) and builds M_L from the planar Jacobians, C dq from the
   Christoffel symbols (analytic dM/dq) and tau_G from the potential energy.
 * :func:`rigid_terms_2link` is the float fast path for n = 2 in scalar ``math`` code (numpy on
-  2-vectors costs about 10x per call).
+  2-vectors costs about 10x per call). :func:`rigid_coefficients_2link` and
+  :func:`rigid_terms_2link_batch` are the same expressions, in the same order of operations, on
+  arrays with one entry per arm (a batch of arms, :mod:`systems.arm_batch`), split into the
+  parameter-only coefficients (evaluated when the parameters change) and the state terms.
 
 Joint 1 is measured from the horizontal, joint i > 1 relative to link i - 1; absolute link angle
 phi_k = q_1 + ... + q_k. Gravity acts along -y. SI units.
@@ -109,6 +112,43 @@ def rigid_terms_2link(v, q1, q2, dq1, dq2):
     c12 = math.cos(q1 + q2)
     g2 = (m2 * c2 + mp * l2) * g * c12
     g1 = (m1 * c1 + (m2 + mp) * l1) * g * math.cos(q1) + g2
+    return m11, m12, m22, h1, h2, g1, g2
+
+
+def rigid_coefficients_2link(v) -> np.ndarray:
+    """Parameter-only sums of :func:`rigid_terms_2link` for a batch of 2-link arms.
+
+    ``v`` is (18, N): row i is entry i of :meth:`ArmParameters.to_vector` for the N arms. Returns
+    (6, N) rows [a1 + a2, 2 b, a2, b, gravity coefficient of joint 1, of joint 2] (kg m^2, N m),
+    each computed exactly as :func:`rigid_terms_2link` computes it.
+    """
+    l1, l2, m1, m2, c1, c2, i1, i2 = v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7]
+    mp = v[16]
+    g = v[17]
+    a2 = m2 * c2 * c2 + mp * l2 * l2 + i2
+    b = m2 * l1 * c2 + mp * l1 * l2
+    a1 = m1 * c1 * c1 + i1 + (m2 + mp) * l1 * l1
+    return np.stack([a1 + a2, 2.0 * b, a2, b, (m1 * c1 + (m2 + mp) * l1) * g, (m2 * c2 + mp * l2) * g])
+
+
+def rigid_terms_2link_batch(c, q1, q2, dq1, dq2):
+    """:func:`rigid_terms_2link` for a batch of arms, element-wise (arrays of one entry per arm).
+
+    ``c`` holds the rows of :func:`rigid_coefficients_2link` (at least its six); the angles (rad)
+    and velocities (rad/s) are arrays of N. Returns ``(m11, m12, m22, h1, h2, g1, g2)`` as arrays,
+    bit for bit those of the scalar function per arm where numpy's cos and sin equal ``math``'s
+    (checked by tests/systems/test_batched_arms.py).
+    """
+    cq2 = np.cos(q2)
+    sq2 = np.sin(q2)
+    m11 = c[0] + c[1] * cq2
+    m12 = c[2] + c[3] * cq2
+    m22 = c[2]
+    hs = c[3] * sq2
+    h1 = -hs * (2.0 * dq1 * dq2 + dq2 * dq2)
+    h2 = hs * dq1 * dq1
+    g2 = c[5] * np.cos(q1 + q2)
+    g1 = c[4] * np.cos(q1) + g2
     return m11, m12, m22, h1, h2, g1, g2
 
 

@@ -6,18 +6,28 @@ with the rigid-body terms of an *estimated* arm evaluated at the motor angles an
 only measurements). With a perfect rigid model and an infinitely stiff arm, u -> theta is a set of
 n decoupled double integrators; with elastic joints the result is the system Sigma of Section
 II-C. Friction is not compensated (eq (4) has none).
+
+With ``arms`` = N > 1 it is a batch of N independent compensators (:mod:`systems.arm_batch`):
+ports of N n, one estimate per arm in the Context, one numpy evaluation for all arms (n = 2).
 """
 
 from __future__ import annotations
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
-from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from systems.arm_batch import arm_count, arm_selection
 from systems.arm_parameters import ArmParameters
 from systems.elastic_joint_plant import _as_float_parameters
-from systems.rigid_body import rigid_terms, rigid_terms_2link
+from systems.rigid_body import (
+    rigid_coefficients_2link,
+    rigid_terms,
+    rigid_terms_2link,
+    rigid_terms_2link_batch,
+)
 
 
 @TemplateSystem.define("RigidCompensator_", T_list=(float, AutoDiffXd))
@@ -30,46 +40,74 @@ def RigidCompensator_(T):
         Parameters
         ----------
         estimate : ArmParameters
-            The estimated arm (numeric parameter 0 of the Context). Only its rigid-body fields and
-            rotor inertias J are used.
+            The estimated arm of every arm of the batch (numeric parameter 0 of the Context, one
+            :meth:`ArmParameters.to_vector` per arm). Only its rigid-body fields and rotor
+            inertias J are used.
+        arms : int
+            Number of independent arms N (default 1).
 
         Ports
         -----
         Inputs ``u`` (rad/s^2), ``motor_angle`` (rad), ``motor_velocity`` (rad/s); output
-        ``motor_torque`` (N m), with direct feedthrough from all three.
+        ``motor_torque`` (N m), with direct feedthrough from all three; N n each.
         """
 
-        def _construct(self, estimate: ArmParameters, converter=None):
+        def _construct(self, estimate: ArmParameters, arms: int = 1, converter=None):
             LeafSystem_[T].__init__(self, converter)
             if not isinstance(estimate, ArmParameters):
                 raise TypeError(f"estimate must be ArmParameters, got {type(estimate).__name__}")
+            arms = arm_count("arms", arms)
             n = estimate.n
             self._n = n
+            self._arms = arms
             self._estimate = estimate
-            self._fast = T is float and n == 2
-            self.DeclareNumericParameter(BasicVector_[T](estimate.to_vector()))
-            self._u = self.DeclareVectorInputPort("u", n)
-            self._theta = self.DeclareVectorInputPort("motor_angle", n)
-            self._dtheta = self.DeclareVectorInputPort("motor_velocity", n)
-            self.DeclareVectorOutputPort("motor_torque", n, self._calc_torque)
+            self._fast = T is float and n == 2 and arms == 1
+            self._batch = T is float and n == 2 and arms > 1
+            self.DeclareNumericParameter(BasicVector_[T](np.tile(estimate.to_vector(), arms)))
+            if self._batch:
+                # the parameter-only sums of eq (4) and J per arm, recomputed when a parameter changes
+                self._coefficients = self.DeclareCacheEntry(
+                    "batch coefficients",
+                    ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros((8, arms))),
+                                  calc=self._calc_coefficients),
+                    {self.all_parameters_ticket()})
+            m = n * arms
+            self._u = self.DeclareVectorInputPort("u", m)
+            self._theta = self.DeclareVectorInputPort("motor_angle", m)
+            self._dtheta = self.DeclareVectorInputPort("motor_velocity", m)
+            self.DeclareVectorOutputPort("motor_torque", m, self._calc_torque)
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other._estimate, converter=converter)
+            Impl._construct(self, other._estimate, arms=other._arms, converter=converter)
 
         @property
         def n(self) -> int:
             """Number of joints."""
             return self._n
 
-        def get_estimate(self, context) -> ArmParameters:
-            """The estimated parameters held in ``context``."""
-            return _as_float_parameters(context.get_numeric_parameter(0).get_value(), self._n)
+        @property
+        def arms(self) -> int:
+            """Number of arms N in the batch."""
+            return self._arms
 
-        def set_estimate(self, context, estimate: ArmParameters) -> None:
-            """Store a different estimated arm in ``context``."""
+        def get_estimate(self, context, arm: int = 0) -> ArmParameters:
+            """The estimated parameters of arm ``arm`` held in ``context``."""
+            (a,) = arm_selection("arm", arm, self._arms)
+            size = ArmParameters.vector_size(self._n)
+            return _as_float_parameters(context.get_numeric_parameter(0).get_value()[a * size:(a + 1) * size],
+                                        self._n)
+
+        def set_estimate(self, context, estimate: ArmParameters, arm: int | None = None) -> None:
+            """Store a different estimated arm in ``context`` for arm ``arm`` (None: every arm)."""
             if not isinstance(estimate, ArmParameters) or estimate.n != self._n:
                 raise ValueError(f"estimate must be ArmParameters with n={self._n}, got {estimate!r}")
-            context.get_mutable_numeric_parameter(0).SetFromVector(estimate.to_vector())
+            selected = arm_selection("arm", arm, self._arms)
+            size = ArmParameters.vector_size(self._n)
+            values = np.tile(estimate.to_vector(), self._arms)
+            if len(selected) < self._arms:
+                values = np.array(context.get_numeric_parameter(0).get_value())
+                values[selected.start * size:selected.stop * size] = estimate.to_vector()
+            context.get_mutable_numeric_parameter(0).SetFromVector(values)
 
         def _calc_torque(self, context, output):
             if self._fast:
@@ -83,13 +121,33 @@ def RigidCompensator_(T):
                 output.SetAtIndex(0, (m11 + v[8]) * u1 + m12 * u2 + h1 + g1)
                 output.SetAtIndex(1, m12 * u1 + (m22 + v[9]) * u2 + h2 + g2)
                 return
-            u = self._u.Eval(context)
-            th = self._theta.Eval(context)
-            dth = self._dtheta.Eval(context)
-            p = _as_float_parameters(context.get_numeric_parameter(0).get_value(), self._n)
-            M, h, tau_g = rigid_terms(p, th, dth)
-            M = M + np.diag(p.rotor_inertias)
-            output.SetFromVector(M @ u + h + tau_g)
+            n, arms = self._n, self._arms
+            u = self._u.Eval(context).reshape(arms, n)
+            th = self._theta.Eval(context).reshape(arms, n)
+            dth = self._dtheta.Eval(context).reshape(arms, n)
+            if self._batch:
+                # the fast path's expressions on arrays of one entry per arm
+                c = self._coefficients.Eval(context)  # rows 6, 7: J1, J2
+                m11, m12, m22, h1, h2, g1, g2 = rigid_terms_2link_batch(
+                    c, th[:, 0], th[:, 1], dth[:, 0], dth[:, 1])
+                u1, u2 = u[:, 0], u[:, 1]
+                tau = np.empty((arms, 2))
+                tau[:, 0] = (m11 + c[6]) * u1 + m12 * u2 + h1 + g1
+                tau[:, 1] = m12 * u1 + (m22 + c[7]) * u2 + h2 + g2
+                output.SetFromVector(tau.reshape(-1))
+                return
+            values = context.get_numeric_parameter(0).get_value().reshape(arms, -1)
+            tau = []
+            for a in range(arms):
+                p = _as_float_parameters(values[a], n)
+                M, h, tau_g = rigid_terms(p, th[a], dth[a])
+                M = M + np.diag(p.rotor_inertias)
+                tau.append(M @ u[a] + h + tau_g)
+            output.SetFromVector(np.concatenate(tau))
+
+        def _calc_coefficients(self, context, value):
+            v = context.get_numeric_parameter(0).get_value().reshape(self._arms, -1).T
+            value.set_value(np.vstack([rigid_coefficients_2link(v), v[8:10]]))
 
     return Impl
 

@@ -12,9 +12,13 @@ the motor angle after the reduction (default 2^17 = 131072, 4.79e-5 rad) and whi
 of ``noise_std`` (default 1e-5 rad) is added. The integrator is Drake's fixed-step RK5 at Ts
 (RK3 at Ts misplaces the 28 Hz mode by up to 13 % in the FRF; RK5 at Ts stays within 0.3 %).
 
-Experiments are independent and run as one campaign of :func:`diagrams.campaign.run_campaign`
-(parallel processes by default); each one's noise is seeded from (seed, configuration index,
-joint, realization), so the data are the same whatever the number of workers.
+Experiments are independent. :func:`run_experiments` simulates a batch of them in one diagram
+(the batched LeafSystems of :mod:`systems.arm_batch`, one Python callback per evaluation for all
+arms); with the fixed-step integrator every arm's samples are those of its experiment simulated
+alone. The campaign splits its experiments into one batch per worker of
+:func:`diagrams.campaign.run_campaign` (parallel processes by default); each experiment's noise
+is seeded from (seed, configuration index, joint, realization), so the data are the same
+whatever the number of workers.
 """
 
 from __future__ import annotations
@@ -65,17 +69,19 @@ NOISE_FREE = MeasurementNoise(0, 0.0)
 
 
 def build_identification_loop(plant_params: ArmParameters, sample_time: float, n_samples: int,
-                              estimate: ArmParameters | None = None):
+                              estimate: ArmParameters | None = None, arms: int = 1):
     """Diagram: subsystems ``arm`` (Sigma) and ``controller`` (F_ident), a logger of ``record``.
+
+    ``arms`` = N > 1 builds a batch of N independent loops (ports stacked over the arms).
 
     Returns
     -------
     (diagram, controller, arm, logger)
     """
     builder = DiagramBuilder()
-    arm = builder.AddNamedSystem("arm", build_compensated_arm(plant_params, estimate))
+    arm = builder.AddNamedSystem("arm", build_compensated_arm(plant_params, estimate, arms=arms))
     ctl = builder.AddNamedSystem("controller",
-                                 IdentificationController(plant_params.n, sample_time, n_samples))
+                                 IdentificationController(plant_params.n, sample_time, n_samples, arms=arms))
     builder.Connect(arm.GetOutputPort("motor_angle"), ctl.GetInputPort("motor_angle"))
     builder.Connect(ctl.GetOutputPort("u"), arm.GetInputPort("u"))
     logger = LogVectorOutput(ctl.GetOutputPort("record"), builder, sample_time)
@@ -101,39 +107,94 @@ def run_experiment(plant_params: ArmParameters, configuration, reference, kp, kd
         Encoder quantization and white noise.
     seed : int or sequence of int
         Seed of the white noise.
+
+    Raises
+    ------
+    RuntimeError
+        When the arm's state is not finite at the end.
+    """
+    (outcome,) = run_experiments(plant_params, [configuration], [reference], kp, kd, sample_time, noise,
+                                 [seed], estimate)
+    if isinstance(outcome, Exception):
+        raise outcome
+    return outcome
+
+
+def run_experiments(plant_params: ArmParameters, configurations, references, kp, kd, sample_time: float,
+                    noise: MeasurementNoise = NOISE_FREE, seeds=None, estimate: ArmParameters | None = None):
+    """Simulate a batch of experiments on the same arm in one diagram (one arm of the batch each).
+
+    Parameters
+    ----------
+    configurations : sequence of array_like, shape (n,)
+        Link configuration q_0 of each experiment, rad.
+    references : sequence of array_like, shape (N, n)
+        Reference offsets r_k of each experiment, rad, all of the same length N.
+    kp, kd : array_like, shape (n,)
+        PD gains shared by the experiments, 1/s^2 and 1/s.
+    noise : MeasurementNoise
+        Encoder quantization and white noise.
+    seeds : sequence of (int or sequence of int), optional
+        Seed of each experiment's white noise (default 0 for each).
+
+    Returns
+    -------
+    list
+        Per experiment, (t, r, u, theta_meas) as :func:`run_experiment` returns it, or a
+        ``RuntimeError`` (not raised) when that arm's state is not finite at the end: the other
+        arms of the batch are independent of it and kept.
     """
     n = plant_params.n
-    reference = np.asarray(reference, dtype=float)
-    if reference.ndim != 2 or reference.shape[1] != n:
-        raise ValueError(f"reference must have shape (N, {n}), got {reference.shape}")
-    N = reference.shape[0]
-    eq = equilibrium(plant_params, configuration, estimate)
-    diagram, ctl, arm, logger = build_identification_loop(plant_params, sample_time, N + 1, estimate)
+    refs = [np.asarray(r, dtype=float) for r in references]
+    for r in refs:
+        if r.ndim != 2 or r.shape[1] != n:
+            raise ValueError(f"reference must have shape (N, {n}), got {r.shape}")
+    if not refs or len({r.shape[0] for r in refs}) != 1:
+        raise ValueError(f"references must be one or more tables of the same length, got "
+                         f"{[r.shape[0] for r in refs]} samples")
+    arms = len(refs)
+    seeds = [0] * arms if seeds is None else list(seeds)
+    if len(configurations) != arms or len(seeds) != arms:
+        raise ValueError(f"need one configuration and one seed per reference ({arms}), got "
+                         f"{len(configurations)} and {len(seeds)}")
+    N = refs[0].shape[0]
+    eqs = [equilibrium(plant_params, q, estimate) for q in configurations]
+    diagram, ctl, arm, logger = build_identification_loop(plant_params, sample_time, N + 1, estimate, arms)
     sim = Simulator(diagram)
     ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta5", max_step_size=sample_time,
                                          use_error_control=False), sim)
     ctx = sim.get_mutable_context()
-    white = np.random.default_rng(seed).normal(0.0, noise.noise_std, size=(N + 1, n))
-    ctl.configure(diagram.GetMutableSubsystemContext(ctl, ctx), theta0=eq.theta0, u0=eq.u0, kp=kp, kd=kd,
-                  quantum=noise.quantum, reference=np.vstack([reference, reference[-1:]]), noise=white)
+    ctl_ctx = diagram.GetMutableSubsystemContext(ctl, ctx)
+    for a, (eq, ref, seed) in enumerate(zip(eqs, refs, seeds, strict=True)):
+        white = np.random.default_rng(seed).normal(0.0, noise.noise_std, size=(N + 1, n))
+        ctl.configure(ctl_ctx, theta0=eq.theta0, u0=eq.u0, kp=kp, kd=kd, quantum=noise.quantum,
+                      reference=np.vstack([ref, ref[-1:]]), noise=white, arm=a if arms > 1 else None)
     arm_ctx = diagram.GetMutableSubsystemContext(arm, ctx)
-    arm_ctx.SetContinuousState(np.concatenate([eq.q0, eq.theta0, np.zeros(2 * n)]))
-    arm.GetInputPort("joint_disturbance_torque").FixValue(arm_ctx, np.zeros(n))
+    x0 = np.stack([np.concatenate([eq.q0, eq.theta0, np.zeros(2 * n)]) for eq in eqs])  # (arms, 4n)
+    arm_ctx.SetContinuousState(x0.reshape(arms, 4, n).transpose(1, 0, 2).reshape(-1))
+    arm.GetInputPort("joint_disturbance_torque").FixValue(arm_ctx, np.zeros(n * arms))
     sim.Initialize()
     sim.AdvanceTo(N * sample_time)
-    x = np.asarray(arm_ctx.get_continuous_state_vector().CopyToVector())
-    if not np.all(np.isfinite(x)):
-        raise RuntimeError(f"identification experiment diverged by t = {N * sample_time} s, state {x}")
+    x = np.asarray(arm_ctx.get_continuous_state_vector().CopyToVector()).reshape(4, arms, n)
     rec = logger.FindLog(ctx).data()
     k = np.rint(rec[0]).astype(int)
     keep = k >= 0
     k, rec = k[keep], rec[:, keep]
     if not np.array_equal(k, np.arange(N)):
         raise RuntimeError(f"logger returned samples {k[:3]}..{k[-3:]}, expected 0..{N - 1}")
-    r = rec[1:1 + n].T
-    theta = rec[1 + n:1 + 2 * n].T
-    u = rec[1 + 2 * n:1 + 3 * n].T
-    return np.arange(N) * sample_time, r, u, theta
+    m = n * arms
+    t = np.arange(N) * sample_time
+    outcomes = []
+    for a in range(arms):
+        xa = x[:, a].reshape(-1)
+        if not np.all(np.isfinite(xa)):
+            outcomes.append(RuntimeError(f"identification experiment diverged by t = {N * sample_time} s, "
+                                         f"state {xa}"))
+            continue
+        cols = slice(a * n, (a + 1) * n)
+        r, theta, u = (rec[1 + b * m:1 + (b + 1) * m][cols].T for b in range(3))
+        outcomes.append((t, r, u, theta))
+    return outcomes
 
 
 @dataclass(frozen=True)
@@ -187,14 +248,30 @@ def _file_name(c, j, m):
     return f"c{c}_j{j}_r{m}.csv"
 
 
-def _run_task(campaign: Campaign, task, out_dir: str):
-    c, j, m = task
+def _run_batch(campaign: Campaign, tasks, out_dir: str):
+    """Simulate the experiments ``tasks`` as one batch and write their files; returns, per task,
+    None or the error text of a failed experiment (its file is not written)."""
     plan = campaign.plan
-    ref = plan.reference_table(m, j, campaign.n_periods)
-    t, r, u, theta = run_experiment(campaign.plant_params, campaign.configurations[c], ref, plan.kp, plan.kd,
-                                    plan.sample_time, campaign.noise, seed=[campaign.seed, c, j, m])
-    write_csv(Path(out_dir) / _file_name(c, j, m), t, r, u, theta)
-    return task
+    refs = [plan.reference_table(m, j, campaign.n_periods) for c, j, m in tasks]
+    outcomes = run_experiments(campaign.plant_params, [campaign.configurations[c] for c, _, _ in tasks], refs,
+                               plan.kp, plan.kd, plan.sample_time, campaign.noise,
+                               seeds=[[campaign.seed, c, j, m] for c, j, m in tasks])
+    errors = []
+    for (c, j, m), outcome in zip(tasks, outcomes, strict=True):
+        if isinstance(outcome, Exception):
+            errors.append(f"{type(outcome).__name__}: {outcome}")
+            continue
+        write_csv(Path(out_dir) / _file_name(c, j, m), *outcome)
+        errors.append(None)
+    return errors
+
+
+def campaign_batches(n_tasks: int, workers: int) -> list[range]:
+    """Contiguous batches of task indices, one per worker (fewer when there are fewer tasks),
+    sizes differing by at most one."""
+    count = max(1, min(workers, n_tasks))
+    edges = np.linspace(0, n_tasks, count + 1).round().astype(int)
+    return [range(a, b) for a, b in zip(edges[:-1], edges[1:], strict=True) if b > a]
 
 
 class CampaignError(RuntimeError):
@@ -203,8 +280,9 @@ class CampaignError(RuntimeError):
 
 def record_campaign(campaign: Campaign, out_dir, max_workers: int | None = None,
                     progress: bool | None = None) -> Manifest:
-    """Simulate every experiment (:func:`diagrams.campaign.run_campaign`, one task per
-    configuration, joint and realization) and write the data folder, the manifest last.
+    """Simulate every experiment (configuration, joint, realization) and write the data folder,
+    the manifest last. The experiments run as one batch per worker of
+    :func:`diagrams.campaign.run_campaign` (:func:`run_experiments`).
 
     Parameters
     ----------
@@ -235,20 +313,30 @@ def record_campaign(campaign: Campaign, out_dir, max_workers: int | None = None,
     out.mkdir(parents=True, exist_ok=True)
     tasks = campaign.tasks()
     workers = max_workers or os.cpu_count() or 1
+    batches = campaign_batches(len(tasks), workers)
     local = ThreadPoolExecutor(1) if workers == 1 else None
     try:
-        done = run_campaign(partial(_run_task, campaign, out_dir=str(out)), tasks, local, max_workers=workers,
-                            progress=progress, description="identification experiments")
+        done = run_campaign(partial(_run_batch, campaign, out_dir=str(out)),
+                            [[tasks[i] for i in b] for b in batches], local,
+                            max_workers=min(workers, len(batches)), progress=progress,
+                            description="identification experiment batches")
     finally:
         if local is not None:
             local.shutdown()
-    if done.failures:
-        f = done.failures[0]
-        c, j, m = tasks[f.index]
+    errors: list[str | None] = [None] * len(tasks)
+    for b, batch in enumerate(batches):
+        for i, error in zip(batch, done.results[b] or [None] * len(batch), strict=True):
+            errors[i] = error
+    for f in done.failures:  # a batch that raised: every experiment of it failed
+        for i in batches[f.index]:
+            errors[i] = f.error
+    failed = [i for i, e in enumerate(errors) if e is not None]
+    if failed:
+        c, j, m = tasks[failed[0]]
         q = campaign.configurations[c].tolist()
         raise CampaignError(f"identification experiment configuration {c} (q0 = {q} rad), joint {j + 1}, "
-                            f"realization {m}: {f.error} ({len(done.failures)} of {len(tasks)} experiments "
-                            "failed)")
+                            f"realization {m}: {errors[failed[0]]} ({len(failed)} of {len(tasks)} "
+                            "experiments failed)")
     plan = campaign.plan
     infos = tuple(ExperimentInfo(_file_name(c, j, m), tuple(campaign.configurations[c].tolist()), j, m,
                                  campaign.discard_periods) for c, j, m in tasks)

@@ -8,8 +8,8 @@ there, it is the LTI model Theta(s) = G(s) U(s) of eq (5).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Demultiplexer, Linearize
@@ -19,24 +19,31 @@ from systems.elastic_joint_plant import ElasticJointPlant
 from systems.rigid_body import rigid_terms
 from systems.rigid_compensator import RigidCompensator
 
+if TYPE_CHECKING:  # python-control takes ~1 s to import; the identification workers never need it
+    import control
 
-def build_compensated_arm(plant_params: ArmParameters, estimate: ArmParameters | None = None):
+
+def build_compensated_arm(plant_params: ArmParameters, estimate: ArmParameters | None = None,
+                          arms: int = 1):
     """Diagram of Sigma: subsystems ``plant`` and ``compensator``.
 
     Exported inputs ``u`` and ``joint_disturbance_torque``; outputs ``motor_angle``,
-    ``motor_velocity``, ``link_angle``, ``state``, ``tip_position``, ``motor_torque``.
+    ``motor_velocity``, ``link_angle``, ``state``, ``tip_position``, ``motor_torque``. With
+    ``arms`` = N > 1, a batch of N independent copies (every port stacked over the arms,
+    :mod:`systems.arm_batch`); each arm's parameters are set in the plant's and compensator's
+    Contexts.
     """
     estimate = plant_params if estimate is None else estimate
     if estimate.n != plant_params.n:
         raise ValueError(f"estimate has n={estimate.n} joints, plant_params has {plant_params.n}")
     builder = DiagramBuilder()
-    plant = builder.AddNamedSystem("plant", ElasticJointPlant(plant_params))
-    comp = builder.AddNamedSystem("compensator", RigidCompensator(estimate))
+    plant = builder.AddNamedSystem("plant", ElasticJointPlant(plant_params, arms=arms))
+    comp = builder.AddNamedSystem("compensator", RigidCompensator(estimate, arms=arms))
     builder.Connect(comp.GetOutputPort("motor_torque"), plant.GetInputPort("motor_torque"))
     # theta and dtheta reach the compensator through a C++ Demultiplexer of the plant state: two
     # Python callbacks fewer per derivative evaluation than the plant's motor_* ports (docs/model.md)
-    n = plant_params.n
-    split = builder.AddNamedSystem("state_split", Demultiplexer([n, n, n, n]))
+    m = plant_params.n * arms
+    split = builder.AddNamedSystem("state_split", Demultiplexer([m, m, m, m]))
     builder.Connect(plant.GetOutputPort("state"), split.get_input_port(0))
     builder.Connect(split.get_output_port(1), comp.GetInputPort("motor_angle"))
     builder.Connect(split.get_output_port(3), comp.GetInputPort("motor_velocity"))
@@ -137,4 +144,6 @@ def linearize_compensated_arm(
         raise ValueError(f"cannot linearize the compensated arm at q0 = {np.asarray(q0).tolist()} rad: {err} "
                          f"(arm: masses {p.masses} kg, stiffness {p.stiffness} N m/rad, payload {p.payload} "
                          "kg)") from None
+    import control
+
     return control.ss(lin.A(), lin.B(), lin.C(), lin.D())

@@ -13,12 +13,14 @@ from diagrams.identification.experiments import (
     NOISE_FREE,
     Campaign,
     MeasurementNoise,
+    campaign_batches,
     record_campaign,
     run_experiment,
+    run_experiments,
 )
 from diagrams.identification.model import CompensatedArmModel, elastic_vector
 from diagrams.loops.compensated_arm import equilibrium
-from systems.arm_parameters import assist_arm
+from systems.arm_parameters import assist_arm, seven_configurations
 
 ARM = assist_arm()
 TS = 0.004
@@ -91,11 +93,41 @@ def test_parallel_campaign_equals_serial_and_is_seeded(tmp_path):
     assert other_bytes != (tmp_path / "ser" / "c0_j0_r0.csv").read_bytes()
 
 
+def test_a_batch_of_experiments_equals_the_single_runs():
+    """Three experiments (other configurations, joints, realizations, with quantization and noise)
+    simulated as one batch give each single run's samples. Reference: run_experiment, one arm per
+    diagram (the path of the campaign before batching). Tolerance 1e-12 relative; with fixed-step
+    RK5 at Ts the batch shares no step-size decision, and the samples are in fact equal bit for
+    bit (asserted too: a difference would show that the batched expressions changed order)."""
+    plan = ExcitationPlan(period_samples=256, n_realizations=3, seed=4)
+    cfg = seven_configurations()
+    tasks = [(0, 0, 0), (4, 1, 2), (6, 0, 1)]
+    refs = [plan.reference_table(m, j, 2) for _, j, m in tasks]
+    noise = MeasurementNoise()
+    batch = run_experiments(ARM, [cfg[c] for c, _, _ in tasks], refs, plan.kp, plan.kd, TS, noise,
+                            seeds=[[5, c, j, m] for c, j, m in tasks])
+    for (c, j, m), ref, got in zip(tasks, refs, batch, strict=True):
+        single = run_experiment(ARM, cfg[c], ref, plan.kp, plan.kd, TS, noise, seed=[5, c, j, m])
+        for a, b in zip(got, single, strict=True):
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=0)
+            np.testing.assert_array_equal(a, b)
+        assert np.ptp(single[3][:, j]) > 1e-3  # the excited joint moved
+
+
+def test_campaign_batches_split_evenly():
+    assert campaign_batches(84, 2) == [range(0, 42), range(42, 84)]
+    assert campaign_batches(5, 3) == [range(0, 2), range(2, 3), range(3, 5)]
+    assert campaign_batches(2, 8) == [range(0, 1), range(1, 2)]
+
+
 def test_bad_arguments_raise():
     with pytest.raises(ValueError, match="reference must have shape"):
         run_experiment(ARM, [0.0, 0.0], np.zeros(10), [1.0, 1.0], [1.0, 1.0], TS)
     with pytest.raises(ValueError, match="kp must be > 0"):
         run_experiment(ARM, [0.0, 0.0], np.zeros((10, 2)), [0.0, 1.0], [1.0, 1.0], TS)
+    with pytest.raises(ValueError, match="references must be one or more tables of the same length"):
+        run_experiments(ARM, [[0.0, 0.0]] * 2, [np.zeros((10, 2)), np.zeros((11, 2))], [1.0, 1.0], [1.0, 1.0],
+                        TS)
     with pytest.raises(ValueError, match="counts_per_revolution"):
         MeasurementNoise(counts_per_revolution=-1)
     with pytest.raises(ValueError, match="discard_periods < n_periods"):
@@ -109,14 +141,15 @@ def test_a_failed_experiment_names_itself_and_leaves_no_manifest(tmp_path, monke
     from diagrams.cli import EXIT_RUN_FAILED, main
     from diagrams.loops.closed_loop import SimulationDivergedError
 
-    real = ident.run_experiment
+    real = ident.run_experiments
 
-    def diverging(params, q0, ref, kp, kd, ts, noise, seed):
-        if list(seed[1:]) == [0, 1, 1]:
-            raise SimulationDivergedError(1.2, np.zeros(8), "state not finite")
-        return real(params, q0, ref, kp, kd, ts, noise, seed=seed)
+    def diverging(params, q0s, refs, kp, kd, ts, noise, seeds):
+        # the arm of (configuration 0, joint 2, realization 1) diverges, its batch goes on
+        out = real(params, q0s, refs, kp, kd, ts, noise, seeds=seeds)
+        failed = SimulationDivergedError(1.2, np.zeros(8), "state not finite")
+        return [failed if list(s[1:]) == [0, 1, 1] else o for s, o in zip(seeds, out, strict=True)]
 
-    monkeypatch.setattr(ident, "run_experiment", diverging)
+    monkeypatch.setattr(ident, "run_experiments", diverging)
     plan = ExcitationPlan(period_samples=256, n_realizations=2, seed=3)
     with pytest.raises(ident.CampaignError, match=r"configuration 0 .*joint 2, realization 1: "
                        r"SimulationDivergedError: simulation diverged at t = 1.2 s \(state not finite\).* "
@@ -128,3 +161,12 @@ def test_a_failed_experiment_names_itself_and_leaves_no_manifest(tmp_path, monke
                    "--realizations", "2", "--configurations", "nominal", "--periods", "2"])
     err = capsys.readouterr().err.strip().splitlines()
     assert status == EXIT_RUN_FAILED and len(err) == 1 and "joint 2, realization 1" in err[0]
+
+    def raising(*args, **kwargs):  # a batch that fails as a whole fails each of its experiments
+        raise RuntimeError("IdentificationController: sample 9 beyond the 9-sample tables")
+
+    monkeypatch.setattr(ident, "run_experiments", raising)
+    with pytest.raises(ident.CampaignError, match=r"configuration 0 .*joint 1, realization 0: RuntimeError: "
+                       r"IdentificationController: sample 9 .*\(4 of 4 experiments failed\)"):
+        record_campaign(Campaign(ARM, [(0.0, 0.0)], plan, n_periods=2, discard_periods=1, noise=NOISE_FREE),
+                        tmp_path / "whole", max_workers=1)
