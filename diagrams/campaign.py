@@ -6,6 +6,11 @@ whose simulation diverges is reported and the others finish. Results come back i
 they are identical whatever the executor or the number of workers, provided ``func`` itself is
 deterministic (every random draw seeded by its item).
 
+:func:`run_batched_campaign` maps a function of a *batch* of items (one simulation of many arms,
+:mod:`systems.arm_batch`) the same way: a batch is the executor's unit of work, and the function
+returns one outcome per item, an exception instance for an item that failed, so a diverging set
+becomes its own :class:`Failure` while the rest of its batch is kept.
+
 Executors: by default a process pool over all cores ("spawn" start method: pydrake is not
 fork-safe once threads exist); for clusters, ``dask_executor(address)`` returns the executor of a
 ``dask.distributed`` client (optional extra ``[dask]``).
@@ -115,5 +120,66 @@ def run_campaign(func: Callable, items: Sequence, executor: Executor | None = No
     finally:
         if own:
             executor.shutdown()
+    failures.sort(key=lambda f: f.index)
+    return CampaignResult(results, failures)
+
+
+def batches(n_items: int, batch_size: int) -> list[range]:
+    """Contiguous index ranges of at most ``batch_size`` items (>= 1), sizes differing by at most
+    one (``ceil(n_items / batch_size)`` batches)."""
+    if not isinstance(batch_size, int) or batch_size < 1:
+        raise ValueError(f"batch_size must be an integer >= 1, got {batch_size!r}")
+    count = max(1, -(-n_items // batch_size))
+    edges = [round(k * n_items / count) for k in range(count + 1)]
+    return [range(a, b) for a, b in zip(edges[:-1], edges[1:], strict=True) if b > a]
+
+
+def run_batched_campaign(func: Callable, items: Sequence, executor: Executor | None = None, *,
+                         batch_size: int | None = None, max_workers: int | None = None,
+                         progress: bool | None = None, description: str = "campaign") -> CampaignResult:
+    """Evaluate ``func(batch)`` on contiguous batches of ``items``; outcomes per item in item order.
+
+    Parameters
+    ----------
+    func : callable
+        Picklable function of a list of items returning one outcome per item: a result, or an
+        exception instance (not raised) for an item that failed.
+    items : sequence
+        Picklable items.
+    executor : concurrent.futures.Executor, optional
+        As :func:`run_campaign`; it receives one task per batch.
+    batch_size : int, optional
+        Items per batch (default: one batch per worker, ``ceil(len(items) / workers)``).
+
+    Returns
+    -------
+    CampaignResult
+        Indexed by item: a failed item's :class:`Failure` carries its own error; every item of a
+        batch whose call raised carries that batch's error.
+    """
+    items = list(items)
+    workers = max_workers or os.cpu_count() or 1
+    size = batch_size if batch_size is not None else max(1, -(-len(items) // workers))
+    groups = batches(len(items), size)
+    done = run_campaign(func, [[items[i] for i in g] for g in groups], executor, max_workers=max_workers,
+                        progress=progress, description=description)
+    results: list = [None] * len(items)
+    failures: list[Failure] = []
+    failed_batches = {f.index: f for f in done.failures}
+    for b, group in enumerate(groups):
+        if b in failed_batches:
+            f = failed_batches[b]
+            failures += [Failure(i, repr(items[i]), f.error, f.traceback) for i in group]
+            continue
+        outcomes = list(done.results[b])
+        if len(outcomes) != len(group):
+            raise RuntimeError(f"{func!r} returned {len(outcomes)} outcomes for a batch of {len(group)} "
+                               "items")
+        for i, value in zip(group, outcomes, strict=True):
+            if isinstance(value, Exception):
+                failures.append(Failure(i, repr(items[i]), f"{type(value).__name__}: {value}",
+                                        "".join(traceback.format_exception(value))))
+            else:
+                results[i] = value
     failures.sort(key=lambda f: f.index)
     return CampaignResult(results, failures)

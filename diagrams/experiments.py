@@ -87,11 +87,12 @@ def controller_kind(controller) -> str:
 
 
 def build_loop(controller, motion: LinkMotion, plant_params=None, estimate=None, *, tip_load=False,
-               output_step=False):
-    """Fig. 4 or Fig. 10 for ``controller`` (see :func:`controller_kind`)."""
+               output_step=False, arms: int = 1):
+    """Fig. 4 or Fig. 10 for ``controller`` (see :func:`controller_kind`), for ``arms`` arms."""
     plant_params = assist_arm() if plant_params is None else plant_params
     builder = build_preview_loop if controller_kind(controller) == "preview_hinf" else build_inversion_loop
-    return builder(controller, motion, plant_params, estimate, tip_load=tip_load, output_step=output_step)
+    return builder(controller, motion, plant_params, estimate, tip_load=tip_load, output_step=output_step,
+                   arms=arms)
 
 
 @dataclass(frozen=True)
@@ -127,17 +128,22 @@ class TrackingResult:
     metrics: dict
 
 
-def build_tracking_loop(controller, plant_params=None, estimate=None) -> ClosedLoop:
-    return build_loop(controller, tracking_motion(), plant_params, estimate)
+def build_tracking_loop(controller, plant_params=None, estimate=None, arms: int = 1) -> ClosedLoop:
+    return build_loop(controller, tracking_motion(), plant_params, estimate, arms=arms)
 
 
 def run_tracking(loop: ClosedLoop, plant_params: ArmParameters | None = None, *,
                  integrator: IntegratorConfig | None = None) -> TrackingResult:
     """Experiment 1 on ``loop`` (from :func:`build_tracking_loop`) with the true arm ``plant_params``."""
-    log = loop.run(TRACKING_DURATION, plant_params, integrator=integrator)
+    return tracking_result(loop.kind, loop.run(TRACKING_DURATION, plant_params, integrator=integrator))
+
+
+def tracking_result(kind: str, log: SimulationLog) -> TrackingResult:
+    """The experiment-1 metrics of a simulated log (of :meth:`ClosedLoop.run` or one arm of
+    :meth:`ClosedLoop.run_batch`)."""
     windows = dict(TRACKING_PARTS, all=(TRACKING_PARTS["low"][0], TRACKING_PARTS["high"][1]))
     metrics = {name: joint_metrics(log, w) for name, w in windows.items()}
-    return TrackingResult(loop.kind, log.plant_params.payload, log, metrics)
+    return TrackingResult(kind, log.plant_params.payload, log, metrics)
 
 
 def tracking_experiment(controller, payload: float = 0.0, plant_params=None, estimate=None,
@@ -219,25 +225,36 @@ class OutputStepResult:
     peak_other_joint: float
 
 
-def build_output_step_loop(controller, plant_params=None, estimate=None) -> ClosedLoop:
-    return build_loop(controller, hold((0.0, 0.0)), plant_params, estimate, output_step=True)
+def build_output_step_loop(controller, plant_params=None, estimate=None, arms: int = 1) -> ClosedLoop:
+    return build_loop(controller, hold((0.0, 0.0)), plant_params, estimate, output_step=True, arms=arms)
+
+
+def output_step(n: int) -> tuple[float, np.ndarray]:
+    """(time s, amplitude rad) of the Section V-C output step for an n-joint arm."""
+    amp = np.zeros(n)
+    amp[STEP_JOINT] = STEP_AMPLITUDE
+    return STEP_TIME, amp
 
 
 def run_output_step(loop: ClosedLoop, plant_params: ArmParameters | None = None, *,
                     integrator: IntegratorConfig | None = None) -> OutputStepResult:
     """Section V-C disturbance on ``loop`` (from :func:`build_output_step_loop`)."""
-    amp = np.zeros(loop.n)
-    amp[STEP_JOINT] = STEP_AMPLITUDE
-    log = loop.run(STEP_DURATION, plant_params, output_step=(STEP_TIME, amp), integrator=integrator)
+    log = loop.run(STEP_DURATION, plant_params, output_step=output_step(loop.n), integrator=integrator)
+    return output_step_result(loop.kind, log)
+
+
+def output_step_result(kind: str, log: SimulationLog) -> OutputStepResult:
+    """The Section V-C metrics of a simulated log (one arm of a batch or a single run)."""
+    n = log.signals["motor_angle"].shape[1]
     t = log.times
     dev = -log.motor_error()  # measured angle minus reference
     sel = t >= STEP_TIME
     y = dev[sel, STEP_JOINT] / STEP_AMPLITUDE
     ts = settling_time(t, dev[:, STEP_JOINT], 0.0, SETTLING_BAND * STEP_AMPLITUDE, STEP_TIME)
     overshoot = float(max(0.0, -np.min(y)) * 100.0)
-    others = [i for i in range(loop.n) if i != STEP_JOINT]
+    others = [i for i in range(n) if i != STEP_JOINT]
     peak = float(np.max(np.abs(dev[sel][:, others]))) if others else 0.0
-    return OutputStepResult(loop.kind, log, t[sel] - STEP_TIME, dev[sel], ts, overshoot, peak)
+    return OutputStepResult(kind, log, t[sel] - STEP_TIME, dev[sel], ts, overshoot, peak)
 
 
 def output_step_experiment(controller, plant_params=None, estimate=None, **kw) -> OutputStepResult:

@@ -37,7 +37,7 @@ from design.control.controller_file import from_design, save_controllers
 from design.control.pipeline import design_controllers
 from design.control.structured_feedback import design_structured_controllers
 from design.identification.excitation import ExcitationPlan
-from diagrams.campaign import run_campaign
+from diagrams.campaign import run_batched_campaign, run_campaign
 from diagrams.design_inputs import configuration_models
 from diagrams.experiments import (
     load_drop_experiment,
@@ -248,12 +248,12 @@ def run_all(out_dir, settings: ReproduceSettings = ReproduceSettings()) -> RunRe
     with timer.stage("monte_carlo_time"):
         tstudy = TimeDomainStudy(design, pid, estimate)
         tsets = sample_parameter_sets(estimate, settings.time_sets, seed=settings.seed)
-        timed = run_campaign(
-            tstudy,
+        timed = run_batched_campaign(  # one batched simulation per worker
+            tstudy.batch,
             tsets,
             max_workers=settings.max_workers,
             progress=settings.progress,
-            description="time-domain sets",
+            description="time-domain set batches",
         )
         summary = time_domain_summary(timed.succeeded) if timed.succeeded else {}
     return RunResults(

@@ -42,3 +42,11 @@ def per_arm(name: str, value, arms: int, shape: tuple[int, ...]) -> np.ndarray:
         raise ValueError(f"{name} must be finite with shape {shape} or {(arms,) + shape}, "
                          f"got shape {a.shape}")
     return np.array(a)
+
+
+def per_arm_product(matrix: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """``matrix @ rows[a]`` for every arm a, as (arms, m): numpy's stacked product, which runs the
+    single-vector product per arm, so each row equals the single arm's ``matrix @ x`` bit for bit
+    (``rows @ matrix.T`` is one matrix-matrix product whose sums are ordered differently, ~1e-12
+    relative on a controller's output)."""
+    return (matrix[np.newaxis] @ rows[:, :, np.newaxis])[:, :, 0]

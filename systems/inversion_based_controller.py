@@ -15,6 +15,11 @@ Implementation: one LeafSystem (the design card's shape). The PID bank's state i
 discrete state, advanced at t = k Ts with e = theta_d - theta folded into constant stacked
 matrices; [theta_d, tau_d] is the cached ``feedforward`` output port, which both the update and
 the torque output read, so eqs (1)-(2) are evaluated once per sample.
+
+With ``arms`` = N > 1 the PID bank runs for N independent arms (:mod:`systems.arm_batch`: input
+``motor_angle`` and output ``motor_torque`` of N n, the N PID states stacked) that share the
+nominal arm and the reference: [theta_d, tau_d] (2 n) is evaluated once per sample for all of them
+(a Monte Carlo batch varies the true arm, not what the controller knows).
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ import math
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from systems.arm_batch import arm_count, per_arm_product
 from systems.arm_parameters import ArmParameters
 from systems.discrete_lti import stack_siso
 from systems.elastic_joint_plant import _as_float_parameters
@@ -43,15 +49,18 @@ class InversionBasedController(LeafSystem):
         R_i per joint.
     sample_time : float
         Ts, s (> 0).
+    arms : int
+        Number of independent arms N sharing the estimate and the reference (default 1).
 
     Ports
     -----
-    Inputs ``link_reference`` (5 n) and ``motor_angle`` (rad). Outputs ``motor_torque`` (N m,
-    feedthrough) and ``feedforward`` (2 n: theta_d in rad, then tau_d in N m).
+    Inputs ``link_reference`` (5 n) and ``motor_angle`` (rad, N n). Outputs ``motor_torque`` (N m,
+    feedthrough, N n) and ``feedforward`` (2 n: theta_d in rad, then tau_d in N m).
     """
 
-    def __init__(self, estimate: ArmParameters, gains, sample_time: float):
+    def __init__(self, estimate: ArmParameters, gains, sample_time: float, arms: int = 1):
         super().__init__()
+        arms = arm_count("arms", arms)
         if not isinstance(estimate, ArmParameters):
             raise TypeError(f"estimate must be ArmParameters, got {type(estimate).__name__}")
         check_two_link(estimate)
@@ -73,14 +82,20 @@ class InversionBasedController(LeafSystem):
         eye = np.eye(n)
         W = np.hstack([eye, -eye])  # e = [I -I] [theta_d; theta]
         self._BW, self._DW = B @ W, D @ W
+        self._arms = arms
+        self._nx = A.shape[0]
         self.DeclareNumericParameter(BasicVector(estimate.to_vector()))
-        self._xd = self.DeclareDiscreteState(A.shape[0])
+        self._xd = self.DeclareDiscreteState(self._nx * arms)
         self._ref = self.DeclareVectorInputPort("link_reference", ORDERS * n)
-        self._theta = self.DeclareVectorInputPort("motor_angle", n)
+        self._theta = self.DeclareVectorInputPort("motor_angle", n * arms)
         self._ff = self.DeclareVectorOutputPort(
             "feedforward", 2 * n, self._calc_feedforward, {self._ref.ticket(), self.all_parameters_ticket()})
-        self.DeclareVectorOutputPort("motor_torque", n, self._calc_torque)
-        self.DeclarePeriodicDiscreteUpdateEvent(ts, 0.0, self._update)
+        if arms == 1:
+            self.DeclareVectorOutputPort("motor_torque", n, self._calc_torque)
+            self.DeclarePeriodicDiscreteUpdateEvent(ts, 0.0, self._update)
+        else:
+            self.DeclareVectorOutputPort("motor_torque", n * arms, self._batch_calc_torque)
+            self.DeclarePeriodicDiscreteUpdateEvent(ts, 0.0, self._batch_update)
         self.set_name("inversion_controller")
 
     def _calc_feedforward(self, context, output):
@@ -108,10 +123,39 @@ class InversionBasedController(LeafSystem):
         ff, w = self._w(context)
         output.SetFromVector(ff[self._n:] + self._C @ x + self._DW @ w)
 
+    def _batch_w(self, context):
+        """The shared [theta_d, tau_d] and (N, 2n) rows [theta_d, theta] of each arm."""
+        n, arms = self._n, self._arms
+        ff = self._ff.Eval(context)
+        theta = self._theta.Eval(context).reshape(arms, n)
+        return ff, np.hstack([np.broadcast_to(ff[:n], (arms, n)), theta])
+
+    def _batch_update(self, context, discrete_state):
+        x = context.get_discrete_state(self._xd).value().reshape(self._arms, self._nx)
+        _, w = self._batch_w(context)
+        new = per_arm_product(self._A, x) + per_arm_product(self._BW, w)
+        discrete_state.get_mutable_vector(self._xd).SetFromVector(new.reshape(-1))
+
+    def _batch_calc_torque(self, context, output):
+        x = context.get_discrete_state(self._xd).value().reshape(self._arms, self._nx)
+        ff, w = self._batch_w(context)
+        tau = ff[self._n:] + per_arm_product(self._C, x) + per_arm_product(self._DW, w)
+        output.SetFromVector(tau.reshape(-1))
+
     @property
     def n(self) -> int:
         """Number of joints."""
         return self._n
+
+    @property
+    def arms(self) -> int:
+        """Number of arms N in the batch."""
+        return self._arms
+
+    @property
+    def state_size(self) -> int:
+        """Size of one arm's PID state."""
+        return self._nx
 
     @property
     def sample_time(self) -> float:
@@ -151,8 +195,9 @@ class InversionBasedController(LeafSystem):
         return np.linalg.lstsq(lhs, rhs, rcond=None)[0]
 
     def set_controller_state(self, context, x) -> None:
-        """Set the PID states (balanced Tustin realization, joint by joint) in the root ``context``."""
+        """Set the PID states (balanced Tustin realization, joint by joint; for a batch the arms one
+        after the other) in the root ``context``."""
         x = np.asarray(x, dtype=float).ravel()
-        if x.size != self._A.shape[0] or not np.all(np.isfinite(x)):
-            raise ValueError(f"x must be {self._A.shape[0]} finite values, got {x.size}")
+        if x.size != self._nx * self._arms or not np.all(np.isfinite(x)):
+            raise ValueError(f"x must be {self._nx * self._arms} finite values, got {x.size}")
         self.GetMyMutableContextFromRoot(context).SetDiscreteState(self._xd, x)

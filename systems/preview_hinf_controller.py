@@ -29,6 +29,11 @@ A LeafSystem (the design card's shape) whose discrete state is the stacked state
 H_ff,1..n; the sign convention and the sum u = y_fb + y_ff are folded into constant stacked
 matrices: w = [theta_ahead, theta_ref, theta] and e = theta_ref - theta. Each sample costs two
 Python callbacks (the update and one evaluation of ``u``), about 2 x 10 us (docs/closed_loops.md).
+
+With ``arms`` = N > 1 the system is N independent copies of the same law (:mod:`systems.arm_batch`):
+inputs and output of N n, the N stacked states in the discrete state; one matrix product per
+callback advances every arm, the single arm's products per arm
+(:func:`systems.arm_batch.per_arm_product`).
 """
 
 from __future__ import annotations
@@ -39,6 +44,7 @@ import numpy as np
 import scipy.linalg
 from pydrake.systems.framework import LeafSystem
 
+from systems.arm_batch import arm_count, per_arm_product
 from systems.discrete_lti import balance, check_sample_time, mimo_matrices, siso_matrices, stack_siso
 
 
@@ -56,15 +62,19 @@ class PreviewHinfController(LeafSystem):
         design).
     sample_time : float
         Ts, s (> 0).
+    arms : int
+        Number of independent arms N the law runs for (default 1).
 
     Ports
     -----
     Inputs ``theta_ahead``, ``theta_ref``, ``motor_angle`` (rad, n each); output ``u`` (rad/s^2,
-    n), direct feedthrough from all three inputs (see the module's sampling convention).
+    n), direct feedthrough from all three inputs (see the module's sampling convention). N n each
+    for a batch.
     """
 
-    def __init__(self, feedback, feedforward, sample_time: float):
+    def __init__(self, feedback, feedforward, sample_time: float, arms: int = 1):
         super().__init__()
+        arms = arm_count("arms", arms)
         try:
             ts = float(sample_time)
         except (TypeError, ValueError) as err:
@@ -102,20 +112,40 @@ class PreviewHinfController(LeafSystem):
         W = np.block([[zero, eye, -eye], [eye, zero, zero]])
         S = np.hstack([eye, eye])
         self._n = n
+        self._arms = arms
         self._ts = ts
         self._orders = tuple(orders)
         self._nx = A.shape[0]
         # constant stacked matrices (not state): x[k+1] = A x + B w, u = C x + D w
         self._A, self._B, self._C, self._D = A, B @ W, S @ C, S @ D @ W
-        self._xd = self.DeclareDiscreteState(self._nx)
-        self._inputs = [self.DeclareVectorInputPort(name, n) for name in ("theta_ahead", "theta_ref",
-                                                                            "motor_angle")]
-        self.DeclarePeriodicDiscreteUpdateEvent(ts, 0.0, self._update)
-        self.DeclareVectorOutputPort("u", n, self._calc_u)
+        self._xd = self.DeclareDiscreteState(self._nx * arms)
+        self._inputs = [self.DeclareVectorInputPort(name, n * arms)
+                        for name in ("theta_ahead", "theta_ref", "motor_angle")]
+        if arms == 1:
+            self.DeclarePeriodicDiscreteUpdateEvent(ts, 0.0, self._update)
+            self.DeclareVectorOutputPort("u", n, self._calc_u)
+        else:
+            self.DeclarePeriodicDiscreteUpdateEvent(ts, 0.0, self._batch_update)
+            self.DeclareVectorOutputPort("u", n * arms, self._batch_calc_u)
         self.set_name("preview_controller")
 
     def _w(self, context) -> np.ndarray:
         return np.concatenate([p.EvalBasicVector(context).value() for p in self._inputs])
+
+    def _batch_w(self, context) -> np.ndarray:
+        """(N, 3n): row a = [theta_ahead, theta_ref, theta] of arm a."""
+        n, arms = self._n, self._arms
+        return np.hstack([p.Eval(context).reshape(arms, n) for p in self._inputs])
+
+    def _batch_update(self, context, discrete_state):
+        x = context.get_discrete_state(self._xd).value().reshape(self._arms, self._nx)
+        new = per_arm_product(self._A, x) + per_arm_product(self._B, self._batch_w(context))
+        discrete_state.get_mutable_vector(self._xd).SetFromVector(new.reshape(-1))
+
+    def _batch_calc_u(self, context, output):
+        x = context.get_discrete_state(self._xd).value().reshape(self._arms, self._nx)
+        u = per_arm_product(self._C, x) + per_arm_product(self._D, self._batch_w(context))
+        output.SetFromVector(u.reshape(-1))
 
     def _update(self, context, discrete_state):
         x = context.get_discrete_state(self._xd).value()
@@ -126,13 +156,23 @@ class PreviewHinfController(LeafSystem):
         output.SetFromVector(self._C @ x + self._D @ self._w(context))
 
     @classmethod
-    def from_law(cls, law) -> PreviewHinfController:
+    def from_law(cls, law, arms: int = 1) -> PreviewHinfController:
         """Build from a preview law (``design.control.law.PreviewLaw``: ``sample_time``,
-        ``feedback`` per joint, ``feedforward`` per joint or n x n)."""
+        ``feedback`` per joint, ``feedforward`` per joint or n x n), for ``arms`` arms."""
         for attr in ("sample_time", "feedback", "feedforward"):
             if not hasattr(law, attr):
                 raise TypeError(f"law must have a '{attr}' attribute, got {type(law).__name__}")
-        return cls(law.feedback, law.feedforward, law.sample_time)
+        return cls(law.feedback, law.feedforward, law.sample_time, arms=arms)
+
+    @property
+    def arms(self) -> int:
+        """Number of arms N in the batch."""
+        return self._arms
+
+    @property
+    def state_size(self) -> int:
+        """Size of one arm's stacked state."""
+        return self._nx
 
     def stacked_matrices(self) -> tuple:
         """(A, B, C, D) of the whole law: x[k+1] = A x + B w, u = C x + D w with
@@ -156,10 +196,11 @@ class PreviewHinfController(LeafSystem):
 
     def set_controller_state(self, context, x) -> None:
         """Set the stacked controller state in the root ``context`` (order: H_fb,1..n then
-        H_ff,1..n or the n x n H_ff, each block balanced)."""
+        H_ff,1..n or the n x n H_ff, each block balanced; for a batch, the arms one after the
+        other)."""
         x = np.asarray(x, dtype=float).ravel()
-        if x.size != self._nx or not np.all(np.isfinite(x)):
-            raise ValueError(f"x must be {self._nx} finite values, got {x.size}")
+        if x.size != self._nx * self._arms or not np.all(np.isfinite(x)):
+            raise ValueError(f"x must be {self._nx * self._arms} finite values, got {x.size}")
         self.GetMyMutableContextFromRoot(context).SetDiscreteState(self._xd, x)
 
     def controller_state(self, context) -> np.ndarray:

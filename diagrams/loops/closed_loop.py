@@ -18,6 +18,13 @@ The plant's state is checked every ``check_every`` samples (0.1 s by default): n
 |angle| > ``angle_bound`` or |velocity| > ``velocity_bound`` stop the simulation with
 :class:`SimulationDivergedError` naming the time and state, and the first logged sample that left
 the bounds.
+
+A loop built for ``arms`` = N > 1 simulates N independent true arms at once
+(:meth:`ClosedLoop.run_batch`, :mod:`systems.arm_batch`): with the fixed step nothing is shared
+between the arms, so each arm's log is that of its single run (to round-off of the matrix
+products, tests/diagrams/test_batched_loops.py). An arm that leaves its bounds is reported with
+its own :class:`SimulationDivergedError` and restarted from rest, its results discarded, while the
+others go on.
 """
 
 from __future__ import annotations
@@ -125,6 +132,10 @@ class ClosedLoop:
     parts : dict
         Other named subsystems: ``velocity_estimate``, ``compensator``, ``delay``, ``output_step``,
         ``tip_load`` (absent when not in the diagram).
+    arms : int
+        Number of independent arms N of the diagram (1: :meth:`run`; more: :meth:`run_batch`).
+    shared_signals : frozenset
+        Logged signals common to every arm of a batch (the references); the others are stacked.
     """
 
     kind: str
@@ -135,6 +146,8 @@ class ClosedLoop:
     sample_time: float
     loggers: dict
     parts: dict = field(default_factory=dict)
+    arms: int = 1
+    shared_signals: frozenset = frozenset()
 
     @property
     def n(self) -> int:
@@ -196,6 +209,8 @@ class ClosedLoop:
         integrator = IntegratorConfig() if integrator is None else integrator
         if not isinstance(check_every, int) or check_every < 1:
             raise ValueError(f"check_every must be an integer >= 1 samples, got {check_every!r}")
+        if self.arms != 1:
+            raise ValueError(f"this loop holds {self.arms} arms: use run_batch")
         context = self.diagram.CreateDefaultContext()
         plant_ctx = self.plant.GetMyMutableContextFromRoot(context)
         if plant_params is not None:
@@ -219,17 +234,11 @@ class ClosedLoop:
             sys.set_step(sys.GetMyMutableContextFromRoot(context), *output_step)
         theta0 = self.theta_d0(context)
         q0 = link_equilibrium(plant_params, theta0, tip_mass)
-        self.plant.set_state(plant_ctx, q0, theta0)
-        vel = self.parts.get("velocity_estimate")
-        if vel is not None:
-            vel.set_previous_angle(context, theta0)
-        self._start_controller_at_rest(context, theta0, q0, plant_params, estimate)
+        self._start_at_rest(context, theta0, [q0], [plant_params], estimate)
         n = self.n
         bounds = np.concatenate([np.full(2 * n, angle_bound), np.full(2 * n, velocity_bound)])
-        simulator = Simulator(self.diagram, context)
-        ResetIntegratorFromFlags(simulator, integrator.scheme, integrator.step_fraction * self.sample_time)
+        simulator = self._simulator(context, integrator)
         integ = simulator.get_mutable_integrator()
-        integ.set_fixed_step_mode(integrator.fixed_step)
         if not integrator.fixed_step:
             integ.set_target_accuracy(integrator.accuracy)
             # an error-controlled run that makes no progress (steps shrinking while the state runs
@@ -254,28 +263,122 @@ class ClosedLoop:
             except (RuntimeError, ValueError, OverflowError, ZeroDivisionError) as err:
                 # a blow-up inside a chunk: math.cos(inf), an error-controlled step shrinking...
                 x = plant_ctx.get_continuous_state_vector().CopyToVector()
-                self._raise_diverged(context, x, angle_bound, velocity_bound,
-                                     f"{type(err).__name__}: {err}")
+                raise self._diverged(context, x, angle_bound, velocity_bound,
+                                     f"{type(err).__name__}: {err}") from None
             x = plant_ctx.get_continuous_state_vector().CopyToVector()
             if not np.all(np.abs(x) < bounds):  # False for NaN as well
-                self._raise_diverged(context, x, angle_bound, velocity_bound)
-        signals = {}
-        times = None
-        for name, logger in self.loggers.items():
-            log = logger.FindLog(context)
-            times = log.sample_times().copy() if times is None else times
-            signals[name] = log.data().T.copy()
-        self._derived_signals(signals, plant_params)
-        return SimulationLog(
-            times=times, signals=signals, sample_time=self.sample_time, plant_params=plant_params,
-            estimate=estimate,
-        )
+                raise self._diverged(context, x, angle_bound, velocity_bound)
+        return self._logs(context, [plant_params], estimate)[0]
 
-    def _start_controller_at_rest(self, context, theta0, q0, plant_params, estimate) -> None:
-        """Start as if the controller had been holding the arm at theta_d(0): zero error, the
-        preview delay filled with theta_d(0), every filter at rest and the integrators holding
-        the torque tau = K (theta - q) that the true arm (and load) needs there."""
-        tau_hold = np.asarray(plant_params.stiffness) * (theta0 - q0)
+    def run_batch(self, duration: float, plant_params, estimate: ArmParameters | None = None, *,
+                  output_step: tuple[float, object] | None = None, angle_bound: float = 20.0,
+                  velocity_bound: float = 1.0e3, check_every: int = 25) -> list:
+        """Simulate the N arms of a batched loop from rest (fixed-step RK3 at Ts, as :meth:`run`).
+
+        Parameters
+        ----------
+        duration : float
+            Simulated time, s (> 0).
+        plant_params : sequence of ArmParameters
+            The N true arms.
+        estimate : ArmParameters, optional
+            What the controllers and the compensator believe, shared by the arms.
+        output_step : (time_s, amplitude), optional
+            Output step (n values, rad) added to every arm's measured motor angles.
+        angle_bound, velocity_bound, check_every
+            As :meth:`run`.
+
+        Returns
+        -------
+        list
+            Per arm, its :class:`SimulationLog`, or the :class:`SimulationDivergedError` (not
+            raised) of an arm that left its bounds; such an arm is restarted from rest, its
+            samples discarded, and the others are not disturbed.
+        """
+        duration = float(duration)
+        if not math.isfinite(duration) or duration <= 0.0:
+            raise ValueError(f"duration must be finite and > 0 s, got {duration!r}")
+        if not isinstance(check_every, int) or check_every < 1:
+            raise ValueError(f"check_every must be an integer >= 1 samples, got {check_every!r}")
+        params = list(plant_params)
+        arms, n = self.arms, self.n
+        if len(params) != arms or not all(isinstance(p, ArmParameters) for p in params):
+            raise ValueError(f"plant_params must be {arms} ArmParameters (one per arm), got {len(params)}")
+        context = self.diagram.CreateDefaultContext()
+        plant_ctx = self.plant.GetMyMutableContextFromRoot(context)
+        for a, p in enumerate(params):
+            self.plant.set_arm_parameters(plant_ctx, p, arm=a)
+        if estimate is not None:
+            self._set_estimate(context, estimate)
+        estimate = self.reference_estimate(context)
+        if output_step is not None:
+            if "output_step" not in self.parts:
+                raise ValueError("output_step given but this loop was built without an output-step source")
+            sys = self.parts["output_step"]
+            step_time, amplitude = output_step
+            sys.set_step(sys.GetMyMutableContextFromRoot(context), step_time,
+                         np.tile(np.asarray(amplitude, dtype=float).ravel(), arms))
+        theta0 = self.theta_d0(context)
+        q0s = [link_equilibrium(p, theta0) for p in params]
+        self._start_at_rest(context, theta0, q0s, params, estimate)
+        start = context.Clone()  # the rest state a diverged arm restarts from
+        bounds = np.concatenate([np.full(2 * n, angle_bound), np.full(2 * n, velocity_bound)])
+        simulator = self._simulator(context, IntegratorConfig())
+        simulator.Initialize()
+        failed: dict[int, SimulationDivergedError] = {}
+        chunk = check_every * self.sample_time
+        k = 0
+        while k * chunk < duration and len(failed) < arms:
+            k += 1
+            with np.errstate(all="ignore"):  # a diverging arm's overflow is reported below
+                simulator.AdvanceTo(min(duration, k * chunk))
+            x = plant_ctx.get_continuous_state_vector().CopyToVector().reshape(4, arms, n)
+            new = [a for a in range(arms)
+                   if a not in failed and not np.all(np.abs(x[:, a].ravel()) < bounds)]
+            for a in new:
+                failed[a] = self._diverged(context, x[:, a].ravel(), angle_bound, velocity_bound, arm=a)
+            if new:
+                self._restart_arms(context, start, new)
+        logs = self._logs(context, params, estimate)
+        return [failed.get(a, log) for a, log in enumerate(logs)]
+
+    def _simulator(self, context, integrator: IntegratorConfig) -> Simulator:
+        simulator = Simulator(self.diagram, context)
+        ResetIntegratorFromFlags(simulator, integrator.scheme, integrator.step_fraction * self.sample_time)
+        simulator.get_mutable_integrator().set_fixed_step_mode(integrator.fixed_step)
+        return simulator
+
+    def _restart_arms(self, context, start, restart: list[int]) -> None:
+        """Put the plant, controller, velocity-estimate and torque-hold states of the arms
+        ``restart`` back to their values in ``start`` (each state vector holds one slice per
+        arm)."""
+        arms = self.arms
+        held = (self.plant, self.controller, self.parts.get("velocity_estimate"), self.parts["torque_hold"])
+        for sys in held:
+            if sys is None:
+                continue
+            for leaf in (sys.GetSystems() if hasattr(sys, "GetSystems") else [sys]):
+                now, then = leaf.GetMyMutableContextFromRoot(context), leaf.GetMyContextFromRoot(start)
+                if now.num_continuous_states():  # the plant: blocks [q, theta, dq, dtheta] over the arms
+                    x = now.get_continuous_state_vector().CopyToVector().reshape(4, arms, -1)
+                    x0 = then.get_continuous_state_vector().CopyToVector().reshape(4, arms, -1)
+                    x[:, restart] = x0[:, restart]
+                    now.SetContinuousState(x.reshape(-1))
+                for i in range(now.num_discrete_state_groups()):
+                    x = now.get_discrete_state(i).CopyToVector().reshape(arms, -1)
+                    x[restart] = then.get_discrete_state(i).CopyToVector().reshape(arms, -1)[restart]
+                    now.get_mutable_discrete_state(i).SetFromVector(x.reshape(-1))
+
+    def _start_at_rest(self, context, theta0, q0s, params, estimate) -> None:
+        """Start every arm at rest: motors at theta_d(0), links at ``q0s``, the velocity estimate
+        at zero and the controllers as if they had been holding the arms (zero error, the preview
+        delay filled with theta_d(0), every filter at rest and the integrators holding the torque
+        tau = K (theta - q) that each true arm (and load) needs there)."""
+        self.plant.set_state(self.plant.GetMyMutableContextFromRoot(context), np.array(q0s), theta0)
+        vel = self.parts.get("velocity_estimate")
+        if vel is not None:
+            vel.set_previous_angle(context, np.tile(theta0, self.arms))
+        holds = [np.asarray(p.stiffness) * (theta0 - q0) for p, q0 in zip(params, q0s, strict=True)]
         if self.kind == "preview_hinf":
             delay = self.parts.get("delay")
             if delay is not None:
@@ -283,13 +386,30 @@ class ClosedLoop:
                 for i in range(dctx.num_discrete_state_groups()):
                     size = dctx.get_discrete_state(i).size()
                     dctx.get_mutable_discrete_state(i).SetFromVector(np.resize(theta0, size))
-            u_hold = holding_input(estimate, theta0, tau_hold)
-            x = self.controller.rest_state(theta0, theta0, theta0, u=u_hold)
+            x = [self.controller.rest_state(theta0, theta0, theta0, u=holding_input(estimate, theta0, tau))
+                 for tau in holds]
         else:
             ff = self.controller.GetOutputPort("feedforward").Eval(
                 self.controller.GetMyContextFromRoot(context))
-            x = self.controller.rest_state(np.zeros(self.n), output=tau_hold - ff[self.n:])
-        self.controller.set_controller_state(context, x)
+            x = [self.controller.rest_state(np.zeros(self.n), output=tau - ff[self.n:]) for tau in holds]
+        self.controller.set_controller_state(context, np.concatenate(x))
+
+    def _logs(self, context, params, estimate) -> list[SimulationLog]:
+        """One :class:`SimulationLog` per arm from the loggers in ``context``."""
+        n, arms = self.n, self.arms
+        raw, times = {}, None
+        for name, logger in self.loggers.items():
+            log = logger.FindLog(context)
+            times = log.sample_times().copy() if times is None else times
+            raw[name] = log.data().T
+        logs = []
+        for a, p in enumerate(params):
+            signals = {name: (v if arms == 1 or name in self.shared_signals else v[:, a * n:(a + 1) * n])
+                       .copy() for name, v in raw.items()}
+            self._derived_signals(signals, p)
+            logs.append(SimulationLog(times=times, signals=signals, sample_time=self.sample_time,
+                                      plant_params=p, estimate=estimate))
+        return logs
 
     def reference_estimate(self, context) -> ArmParameters:
         """The nominal arm the references are computed with, in ``context``."""
@@ -297,8 +417,9 @@ class ClosedLoop:
             return self.controller.get_estimate(context)
         return self.reference.get_estimate(self.reference.GetMyContextFromRoot(context))
 
-    def _raise_diverged(self, context, x, angle_bound, velocity_bound, reason=None):
-        """Find the first logged sample outside the bounds and raise with its time and state."""
+    def _diverged(self, context, x, angle_bound, velocity_bound, reason=None, arm: int = 0):
+        """The error of an arm that left its bounds: its time and state, and its first logged
+        sample outside the bounds."""
         n = self.n
         if reason is not None:
             pass
@@ -310,7 +431,8 @@ class ClosedLoop:
             reason = f"|velocity| > {velocity_bound} rad/s"
         q = self.loggers["link_angle"].FindLog(context)
         th = self.loggers["motor_angle"].FindLog(context)
-        angles = np.vstack([q.data(), th.data()]).T
+        cols = slice(arm * n, (arm + 1) * n)
+        angles = np.vstack([q.data()[cols], th.data()[cols]]).T
         bad = np.nonzero(~np.all(np.abs(angles) < angle_bound, axis=1))[0]
         if bad.size:
             k = int(bad[0])
@@ -318,7 +440,7 @@ class ClosedLoop:
                      f"[q, theta] = {np.array2string(angles[k], precision=4)}")
         else:
             first = ""
-        raise SimulationDivergedError(context.get_time(), x, reason + first)
+        return SimulationDivergedError(context.get_time(), x, reason + first)
 
     def _derived_signals(self, signals: dict, plant_params: ArmParameters) -> None:
         q = signals["link_angle"]

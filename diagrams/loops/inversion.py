@@ -7,6 +7,8 @@ compensator).
 
 The controller computes theta_d (eq (1)) and tau_d (eq (2)) with the *nominal* arm and adds the
 PID R(z) on theta_d - theta; the torque is computed at the sample instants and held by the ZOH.
+With ``arms`` = N > 1 the loop is a batch of N independent arms sharing the motion, the estimate
+and [theta_d, tau_d] (one PID per arm, true parameters per arm in the Context).
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ def build_inversion_loop(
     *,
     tip_load: bool = False,
     output_step: bool = False,
+    arms: int = 1,
 ) -> ClosedLoop:
     """Build Fig. 10.
 
@@ -37,7 +40,7 @@ def build_inversion_loop(
     pid
         ``gains`` (one :class:`~systems.pid.PidGains` per joint) and ``sample_time`` (s), e.g. a
         :class:`diagrams.pid_tuning.PidDesign`.
-    motion, plant_params, estimate, tip_load, output_step
+    motion, plant_params, estimate, tip_load, output_step, arms
         As :func:`diagrams.loops.preview.build_preview_loop`.
     """
     estimate = plant_params if estimate is None else estimate
@@ -51,10 +54,10 @@ def build_inversion_loop(
             raise TypeError(f"pid must have a '{attr}' attribute, got {type(pid).__name__}")
     ts = float(pid.sample_time)
     builder = DiagramBuilder()
-    parts = add_plant_side(builder, plant_params, ts, tip_load, output_step)
+    parts = add_plant_side(builder, plant_params, ts, tip_load, output_step, arms)
     ref = builder.AddNamedSystem("link_reference_source", LinkReferenceSource(motion))
     ctrl = builder.AddNamedSystem(
-        "inversion_controller", InversionBasedController(estimate, pid.gains, ts))
+        "inversion_controller", InversionBasedController(estimate, pid.gains, ts, arms=arms))
     builder.Connect(ref.GetOutputPort("link_reference"), ctrl.GetInputPort("link_reference"))
     builder.Connect(parts["measured"], ctrl.GetInputPort("motor_angle"))
     builder.Connect(ctrl.GetOutputPort("motor_torque"), parts["torque_hold"].get_input_port())
@@ -65,5 +68,6 @@ def build_inversion_loop(
     diagram.set_name("inversion_based_loop")
     return ClosedLoop(
         kind="inversion_based", diagram=diagram, plant=parts["plant"], reference=ref,
-        controller=ctrl, sample_time=ts, loggers=loggers, parts=parts,
+        controller=ctrl, sample_time=ts, loggers=loggers, parts=parts, arms=arms,
+        shared_signals=frozenset({"feedforward"}),
     )

@@ -11,13 +11,17 @@ from systems.elastic_joint_plant import ElasticJointPlant
 
 
 def add_plant_side(builder, plant_params: ArmParameters, sample_time: float, tip_load: bool,
-                   output_step: bool):
+                   output_step: bool, arms: int = 1):
     """Add ``plant``, ``torque_hold`` (ZOH, Ts), and optionally ``tip_load`` and ``output_step`` +
     ``encoder`` (measured angle = theta + output step). Returns a dict of the systems, with
     ``measured`` the port every controller reads as the encoder (the plant's ``motor_angle``
-    when there is no output step: no Python callback for an always-zero signal)."""
-    n = plant_params.n
-    plant = builder.AddNamedSystem("plant", ElasticJointPlant(plant_params))
+    when there is no output step: no Python callback for an always-zero signal). With ``arms`` =
+    N > 1 every signal is stacked over N independent arms (:mod:`systems.arm_batch`); the tip load
+    is single-arm."""
+    if tip_load and arms > 1:
+        raise ValueError(f"tip_load is implemented for one arm, got arms = {arms}")
+    n = plant_params.n * arms
+    plant = builder.AddNamedSystem("plant", ElasticJointPlant(plant_params, arms=arms))
     hold = builder.AddNamedSystem("torque_hold", ZeroOrderHold(sample_time, n))
     builder.Connect(hold.get_output_port(), plant.GetInputPort("motor_torque"))
     # q and theta through a C++ Demultiplexer of the plant's C++ state port: no Python callback

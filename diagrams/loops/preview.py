@@ -16,12 +16,17 @@
   the backward-difference velocity estimate; ``torque_hold``: ZOH at Ts after it, so the torque
   is computed at the sample instants and held (docs/closed_loops.md).
 * ``plant``: the *true* parameters.
+
+With ``arms`` = N > 1 the loop is a batch of N independent arms (true parameters per arm in the
+Context) that share the motion and the estimate: ``theta_ahead_source`` and ``preview_delay``
+stay single, and C++ ``MatrixGain`` fan-outs feed their n values to every arm of the controller.
 """
 
 from __future__ import annotations
 
+import numpy as np
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import DiscreteTimeDelay
+from pydrake.systems.primitives import DiscreteTimeDelay, MatrixGain
 
 from diagrams.loops.closed_loop import ClosedLoop
 from diagrams.loops.parts import add_logger, add_plant_loggers, add_plant_side
@@ -41,6 +46,7 @@ def build_preview_loop(
     *,
     tip_load: bool = False,
     output_step: bool = False,
+    arms: int = 1,
 ) -> ClosedLoop:
     """Build Fig. 4.
 
@@ -59,6 +65,8 @@ def build_preview_loop(
         Include the ``tip_load`` source (experiment 2).
     output_step : bool
         Include the ``output_step`` source added to the measured motor angles (Section V-C).
+    arms : int
+        Number of independent arms N simulated together (default 1).
     """
     estimate = plant_params if estimate is None else estimate
     if motion.n != plant_params.n or estimate.n != plant_params.n:
@@ -68,20 +76,19 @@ def build_preview_loop(
         )
     law = design.law
     na = law.anticipation_samples
-    controller = PreviewHinfController.from_law(law)
+    controller = PreviewHinfController.from_law(law, arms=arms)
     if controller.n != plant_params.n:
         raise ValueError(f"design has {controller.n} joints, plant_params has {plant_params.n}")
     ts = controller.sample_time
     n = plant_params.n
     builder = DiagramBuilder()
-    parts = add_plant_side(builder, plant_params, ts, tip_load, output_step)
+    parts = add_plant_side(builder, plant_params, ts, tip_load, output_step, arms)
     plant, encoder = parts["plant"], parts["measured"]
     ahead = builder.AddNamedSystem(
         "theta_ahead_source", MotorReferenceSource(motion, estimate, lookahead=na * ts))
     ctrl = builder.AddNamedSystem("preview_controller", controller)
-    vel = builder.AddNamedSystem("velocity_estimate", BackwardDifferenceVelocity(n, ts))
-    comp = builder.AddNamedSystem("compensator", RigidCompensator(estimate))
-    builder.Connect(ahead.GetOutputPort("theta_d"), ctrl.GetInputPort("theta_ahead"))
+    vel = builder.AddNamedSystem("velocity_estimate", BackwardDifferenceVelocity(n, ts, arms=arms))
+    comp = builder.AddNamedSystem("compensator", RigidCompensator(estimate, arms=arms))
     if na >= 1:
         delay = builder.AddNamedSystem("preview_delay", DiscreteTimeDelay(ts, na - 1, n))
         builder.Connect(ahead.GetOutputPort("theta_d"), delay.get_input_port())
@@ -89,7 +96,12 @@ def build_preview_loop(
         parts["delay"] = delay
     else:
         ref_port = ahead.GetOutputPort("theta_d")
-    builder.Connect(ref_port, ctrl.GetInputPort("theta_ref"))
+    for port, name in ((ahead.GetOutputPort("theta_d"), "theta_ahead"), (ref_port, "theta_ref")):
+        if arms > 1:  # the same n values to every arm, in C++
+            fan = builder.AddNamedSystem(f"{name}_fan_out", MatrixGain(np.tile(np.eye(n), (arms, 1))))
+            builder.Connect(port, fan.get_input_port())
+            port = fan.get_output_port()
+        builder.Connect(port, ctrl.GetInputPort(name))
     builder.Connect(encoder, ctrl.GetInputPort("motor_angle"))
     builder.Connect(encoder, vel.GetInputPort("motor_angle"))
     builder.Connect(ctrl.GetOutputPort("u"), comp.GetInputPort("u"))
@@ -108,5 +120,6 @@ def build_preview_loop(
     parts.update(velocity_estimate=vel, compensator=comp)
     return ClosedLoop(
         kind="preview_hinf", diagram=diagram, plant=plant, reference=ahead, controller=ctrl,
-        sample_time=ts, loggers=loggers, parts=parts,
+        sample_time=ts, loggers=loggers, parts=parts, arms=arms,
+        shared_signals=frozenset({"theta_ref", "theta_ahead"}),
     )

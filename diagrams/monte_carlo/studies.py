@@ -9,7 +9,10 @@ so they run on a process pool, on threads or on a Dask cluster with identical re
 * :class:`TimeDomainStudy` runs experiment 1 (tracking) and the Section V-C output step on the
   nonlinear arm for both controllers. Each worker process builds the four closed-loop diagrams
   once (a per-process memo keyed by the study's token) and then only changes the plant
-  parameters in the Context for each set.
+  parameters in the Context for each set. :meth:`TimeDomainStudy.batch` runs a batch of sets in
+  the four loops built for that many arms (:meth:`diagrams.loops.closed_loop.ClosedLoop.run_batch`);
+  with :func:`diagrams.campaign.run_batched_campaign` a pool's (or Dask's) unit of work is a batch,
+  and a set that diverges is reported as its own failure while its batch mates finish.
 """
 
 from __future__ import annotations
@@ -21,11 +24,16 @@ import numpy as np
 
 from design import paper
 from diagrams.experiments import (
+    STEP_DURATION,
+    TRACKING_DURATION,
     TRACKING_PARTS,
     build_output_step_loop,
     build_tracking_loop,
+    output_step,
+    output_step_result,
     run_output_step,
     run_tracking,
+    tracking_result,
 )
 from systems.arm_parameters import ArmParameters
 
@@ -33,7 +41,7 @@ METHODS = ("inversion_based", "preview_hinf")
 PAPER_TABLE_II = paper.TABLE_II
 """Table II of the paper (:data:`design.paper.TABLE_II`)."""
 
-_LOOPS: dict[str, dict] = {}  # per-process memo of built diagrams, keyed by TimeDomainStudy.token
+_LOOPS: dict[tuple, dict] = {}  # per-process memo of built diagrams, keyed by (token, arms)
 
 
 @dataclass(frozen=True)
@@ -141,28 +149,61 @@ class TimeDomainStudy:
         self.pid, self.nominal, self.decimate = pid, nominal, int(decimate)
         self.token = uuid.uuid4().hex
 
-    def loops(self) -> dict:
-        """The four closed loops, built once per process."""
-        if self.token not in _LOOPS:
+    def loops(self, arms: int = 1) -> dict:
+        """The four closed loops for ``arms`` arms, built once per process."""
+        key = (self.token, arms)
+        if key not in _LOOPS:
             ctl = {"inversion_based": self.pid, "preview_hinf": self.design}
-            _LOOPS[self.token] = {
-                m: (build_tracking_loop(ctl[m], self.nominal, self.nominal),
-                    build_output_step_loop(ctl[m], self.nominal, self.nominal))
+            _LOOPS[key] = {
+                m: (build_tracking_loop(ctl[m], self.nominal, self.nominal, arms=arms),
+                    build_output_step_loop(ctl[m], self.nominal, self.nominal, arms=arms))
                 for m in METHODS
             }
-        return _LOOPS[self.token]
+        return _LOOPS[key]
 
     def __call__(self, plant_params: ArmParameters) -> TimeDomainOutcome:
+        results = {}
+        for method, (track_loop, step_loop) in self.loops().items():
+            results[method] = (run_tracking(track_loop, plant_params),
+                               run_output_step(step_loop, plant_params))
+        return self._outcome(plant_params, results)
+
+    def batch(self, sets) -> list:
+        """Both experiments for every set of ``sets`` in one batched simulation per loop.
+
+        Returns
+        -------
+        list
+            Per set, its :class:`TimeDomainOutcome` (equal to ``self(set)``), or the exception
+            (not raised) that ``self(set)`` would raise first: a
+            :class:`~diagrams.loops.closed_loop.SimulationDivergedError` of the first of its runs
+            (methods in :data:`METHODS` order, tracking before the step) that diverged.
+        """
+        sets = list(sets)
+        if not sets:
+            raise ValueError("batch needs at least one parameter set")
+        runs: list[dict] = [{} for _ in sets]
+        errors: list = [None] * len(sets)
+        for method, (track_loop, step_loop) in self.loops(len(sets)).items():
+            tracks = track_loop.run_batch(TRACKING_DURATION, sets)
+            steps = step_loop.run_batch(STEP_DURATION, sets, output_step=output_step(step_loop.n))
+            for a, (tr, st) in enumerate(zip(tracks, steps, strict=True)):
+                if errors[a] is None:
+                    errors[a] = next((r for r in (tr, st) if isinstance(r, Exception)), None)
+                if errors[a] is None:
+                    runs[a][method] = (tracking_result(method, tr), output_step_result(method, st))
+        return [errors[a] if errors[a] is not None else self._outcome(p, runs[a]) for a, p in enumerate(sets)]
+
+    def _outcome(self, plant_params: ArmParameters, results: dict) -> TimeDomainOutcome:
+        """The stored outcome from method -> (TrackingResult, OutputStepResult)."""
         tracking, settle, over, err, dev = {}, {}, {}, {}, {}
         t_track = t_step = None
         k = self.decimate
-        for method, (track_loop, step_loop) in self.loops().items():
-            tr = run_tracking(track_loop, plant_params)
+        for method, (tr, st) in results.items():
             tracking[method] = {part: [(m.max_abs_error, m.rms_error) for m in tr.metrics[part]]
                                 for part in (*TRACKING_PARTS, "all")}
             err[method] = tr.log.motor_error()[::k]
             t_track = tr.log.times[::k]
-            st = run_output_step(step_loop, plant_params)
             settle[method] = st.settling_time
             over[method] = st.overshoot_percent
             dev[method] = st.deviation[::k]

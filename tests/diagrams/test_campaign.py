@@ -5,12 +5,12 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pytest
 
-from diagrams.campaign import run_campaign
+from diagrams.campaign import batches, run_batched_campaign, run_campaign
 from diagrams.monte_carlo.sensitivity import SensitivityStudy
 from diagrams.pid_tuning import tune_pid
 from systems.arm_parameters import assist_arm
 from systems.uncertain_parameters import sample_parameter_sets
-from tests.support.campaign_tasks import first_resonance_or_fail, noisy_sum
+from tests.support.campaign_tasks import first_resonance_or_fail, first_resonances_or_fail, noisy_sum
 from tests.support.fixture_design import fixture_design
 
 
@@ -24,6 +24,23 @@ def test_a_failing_set_does_not_abort_the_campaign():
     assert out.results[1] is None
     assert out.results[0] == pytest.approx(5.72, abs=0.01) and out.results[2] < out.results[0]
     assert out.summary() == "2 of 3 succeeded, 1 failed"
+
+
+def test_a_batched_campaign_reports_each_failed_item_and_each_item_of_a_failed_batch():
+    arm = assist_arm()
+    items = [arm.with_payload(1.0), arm.replace(stiffness=(50.0, 645.0)), arm.with_payload(9.0), arm]
+    assert batches(len(items), 2) == [range(0, 2), range(2, 4)]
+    with ThreadPoolExecutor(1) as ex:
+        out = run_batched_campaign(first_resonances_or_fail, items, ex, batch_size=2, progress=False)
+    assert out.results[0] == first_resonance_or_fail(items[0])
+    assert [f.index for f in out.failures] == [1, 2, 3] and out.results[1:] == [None] * 3
+    assert out.failures[0].error == "RuntimeError: refusing a soft arm, K = (50.0, 645.0)"
+    assert "stiffness=(50.0" in out.failures[0].item
+    assert all(f.error == "ValueError: refusing a batch with a 9.0 kg payload" for f in out.failures[1:])
+    assert out.summary() == "1 of 4 succeeded, 3 failed"
+    assert batches(7, 2) == [range(0, 2), range(2, 4), range(4, 5), range(5, 7)]
+    with pytest.raises(ValueError, match="batch_size must be an integer >= 1"):
+        batches(3, 0)
 
 
 def test_process_pool_equals_in_process_run():

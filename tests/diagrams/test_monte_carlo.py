@@ -6,7 +6,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from diagrams.campaign import run_campaign
+from diagrams.campaign import run_batched_campaign, run_campaign
 from diagrams.monte_carlo.studies import TimeDomainStudy, table_ii, time_domain_summary
 from diagrams.pid_tuning import tune_pid
 from systems.arm_parameters import assist_arm
@@ -42,19 +42,27 @@ def test_table_ii_summarizes_worst_median_spread_and_advantage():
 
 
 @pytest.mark.slow
-def test_time_domain_study_is_the_same_in_a_process_pool_and_in_process():
+def test_time_domain_study_in_batches_on_a_process_pool_equals_single_sets_in_process():
+    """Reference: each set run alone in this process (the unbatched path); compared: batches of 2
+    sets (one batched simulation per loop) as the pool's unit of work. The batched arms repeat the
+    single arms' arithmetic, so the outcomes are equal bit for bit (within 1e-12 asserted first)."""
     nominal = assist_arm()
     study = TimeDomainStudy(fixture_design(), tune_pid(nominal), nominal, decimate=10)
-    sets = sample_parameter_sets(nominal, 2, seed=5)
+    sets = sample_parameter_sets(nominal, 4, seed=5)
     with ThreadPoolExecutor(1) as ex:
         local = run_campaign(study, sets, ex, progress=False)
-    pooled = run_campaign(study, sets, max_workers=2, progress=False)
+    pooled = run_batched_campaign(study.batch, sets, max_workers=2, progress=False)
     assert not local.failures and not pooled.failures
     for a, b in zip(local.results, pooled.results, strict=True):
+        np.testing.assert_allclose(np.array(b.tracking["preview_hinf"]["all"]),
+                                   np.array(a.tracking["preview_hinf"]["all"]), rtol=1e-12, atol=0)
         assert a.tracking == b.tracking and a.step_settling_s == b.step_settling_s
-        np.testing.assert_array_equal(a.tracking_error["preview_hinf"], b.tracking_error["preview_hinf"])
+        assert a.step_overshoot_percent == b.step_overshoot_percent
+        for method in ("inversion_based", "preview_hinf"):
+            np.testing.assert_array_equal(a.tracking_error[method], b.tracking_error[method])
+            np.testing.assert_array_equal(a.step_motor_deviation[method], b.step_motor_deviation[method])
     summary = time_domain_summary(local.results)
     for method in ("inversion_based", "preview_hinf"):
         worst = summary[method]["tracking"]["all"]["max_abs_error_worst"]
         assert len(worst) == 2 and all(0 < w < 0.5 for w in worst)  # tracked, not diverged
-        assert summary[method]["step_settling_s"]["sets"] == 2
+        assert summary[method]["step_settling_s"]["sets"] == 4

@@ -18,3 +18,17 @@ def first_resonance_or_fail(params: ArmParameters) -> float:
 def noisy_sum(seed: int) -> float:
     """A seeded random result, so equality across executors is meaningful."""
     return float(np.random.default_rng(seed).normal(size=1000).sum())
+
+
+def first_resonances_or_fail(batch: list) -> list:
+    """:func:`first_resonance_or_fail` over a batch: each item's result or its exception (not
+    raised); a batch holding an arm with a payload above 5 kg raises as a whole."""
+    if any(p.payload > 5.0 for p in batch):
+        raise ValueError(f"refusing a batch with a {max(p.payload for p in batch)} kg payload")
+    outcomes = []
+    for p in batch:
+        try:
+            outcomes.append(first_resonance_or_fail(p))
+        except RuntimeError as err:
+            outcomes.append(err)
+    return outcomes
