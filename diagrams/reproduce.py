@@ -76,6 +76,9 @@ class ReproduceSettings:
     tradeoff : bool
         Also run the load drop against the margins (:mod:`diagrams.load_drop_tradeoff`): one more
         structured design per decay bound, 10-100 s each.
+    sets : int, optional
+        Time-domain Monte Carlo sets (default 20, 4 with ``quick``); simulated in batches, one
+        per worker (about 0.02 s of CPU per set and controller on the built-in arm, 2 cores).
     """
 
     quick: bool = False
@@ -85,6 +88,7 @@ class ReproduceSettings:
     anticipation: int = paper.ANTICIPATION
     structure: str = "coupled"
     tradeoff: bool = False
+    sets: int | None = None
 
     @property
     def configurations(self) -> np.ndarray:
@@ -106,6 +110,8 @@ class ReproduceSettings:
 
     @property
     def time_sets(self) -> int:
+        if self.sets is not None:
+            return self.sets
         return 4 if self.quick else 20
 
 

@@ -95,3 +95,5 @@ def test_reproduce_quick_writes_every_linked_file(quick_run):
 def test_reproduce_rejects_a_negative_seed(tmp_path, capsys):
     assert main(["reproduce", "--out", str(tmp_path), "--seed", "-1"]) == 2
     assert "--seed must be >= 0" in capsys.readouterr().err
+    assert main(["reproduce", "--out", str(tmp_path), "--sets", "0"]) == 2
+    assert "--sets must be >= 1, got 0" in capsys.readouterr().err
