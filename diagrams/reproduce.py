@@ -37,7 +37,7 @@ from design.control.controller_file import from_design, save_controllers
 from design.control.pipeline import design_controllers
 from design.control.structured_feedback import design_structured_controllers
 from design.identification.excitation import ExcitationPlan
-from diagrams.campaign import run_campaign
+from diagrams.campaign import run_batched_campaign, run_campaign
 from diagrams.design_inputs import configuration_models
 from diagrams.experiments import (
     load_drop_experiment,
@@ -76,6 +76,9 @@ class ReproduceSettings:
     tradeoff : bool
         Also run the load drop against the margins (:mod:`diagrams.load_drop_tradeoff`): one more
         structured design per decay bound, 10-100 s each.
+    sets : int, optional
+        Time-domain Monte Carlo sets (default 20, 4 with ``quick``); simulated in batches, one
+        per worker (about 0.02 s of CPU per set and controller on the built-in arm, 2 cores).
     """
 
     quick: bool = False
@@ -85,6 +88,7 @@ class ReproduceSettings:
     anticipation: int = paper.ANTICIPATION
     structure: str = "coupled"
     tradeoff: bool = False
+    sets: int | None = None
 
     @property
     def configurations(self) -> np.ndarray:
@@ -106,6 +110,8 @@ class ReproduceSettings:
 
     @property
     def time_sets(self) -> int:
+        if self.sets is not None:
+            return self.sets
         return 4 if self.quick else 20
 
 
@@ -248,12 +254,12 @@ def run_all(out_dir, settings: ReproduceSettings = ReproduceSettings()) -> RunRe
     with timer.stage("monte_carlo_time"):
         tstudy = TimeDomainStudy(design, pid, estimate)
         tsets = sample_parameter_sets(estimate, settings.time_sets, seed=settings.seed)
-        timed = run_campaign(
-            tstudy,
+        timed = run_batched_campaign(  # one batched simulation per worker
+            tstudy.batch,
             tsets,
             max_workers=settings.max_workers,
             progress=settings.progress,
-            description="time-domain sets",
+            description="time-domain set batches",
         )
         summary = time_domain_summary(timed.succeeded) if timed.succeeded else {}
     return RunResults(

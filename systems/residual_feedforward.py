@@ -54,11 +54,10 @@ order 1-100, so the truncation error ~STEP^2 is far below the remainder's 1e-3 r
 
 def _compensated_input(v, x) -> np.ndarray:
     """u of eq (4) that produces the torque of eq (2) for x = [ddtheta, dtheta, theta, q] (8)."""
-    ddth, dth, th, q = x[0:2], x[2:4], x[4:6], x[6:8]
-    m11, m12, m22, h1, h2, g1, g2 = rigid_terms_2link(v, th[0], th[1], dth[0], dth[1])
-    tau = (v[8] * ddth[0] + v[14] * dth[0] + v[10] * (th[0] - q[0]),
-           v[9] * ddth[1] + v[15] * dth[1] + v[11] * (th[1] - q[1]))
-    b1, b2 = tau[0] - h1 - g1, tau[1] - h2 - g2
+    a1, a2, w1, w2, t1, t2, q1, q2 = (float(e) for e in x)
+    m11, m12, m22, h1, h2, g1, g2 = rigid_terms_2link(v, t1, t2, w1, w2)
+    b1 = v[8] * a1 + v[14] * w1 + v[10] * (t1 - q1) - h1 - g1
+    b2 = v[9] * a2 + v[15] * w2 + v[11] * (t2 - q2) - h2 - g2
     a11, a22 = m11 + v[8], m22 + v[9]
     det = a11 * a22 - m12 * m12
     return np.array([(a22 * b1 - m12 * b2) / det, (a11 * b2 - m12 * b1) / det])
@@ -172,21 +171,28 @@ class NonlinearResidualFeedforward(LeafSystem):
         # exact ZOH discretization: expm([[A, B], [0, 0]] Ts) = [[Ad, Bd], [0, I]]
         E = scipy.linalg.expm(np.block([[A, B], [np.zeros((n, 3 * n))]]) * ts)
         value.set_value({
-            "v": v, "theta0": th0, "u0": u0, "J_u": J_u, "J_theta": J_th,
+            "v": v, "theta0": th0.tolist(), "u0": u0.tolist(), "J_u": J_u, "J_u_rows": J_u.tolist(),
+            "J_theta_rows": J_th.tolist(), "rest": x0.tolist(),
             "Ad": E[:2 * n, :2 * n], "Bd": E[:2 * n, 2 * n:], "A": A, "B": B,
         })
 
     def _terms(self, d, t: float):
-        """(r, nl): u* - u_0 - J_u [.. q_d - q_0] and the nonlinear part n of theta_d, at time t."""
-        n, q0 = self._n, self._q0
+        """(r, nl): u* - u_0 - J_u [.. q_d - q_0] and the nonlinear part n of theta_d, at time t.
+
+        Scalar code on Python floats (numpy on 2-vectors costs ~3x per sample here)."""
         jet = self._motion.derivatives(t)
         th, dth, ddth = motor_reference(d["v"], jet)
-        q = np.array(jet[0])
-        x = np.concatenate([ddth, dth, th, q])
-        dx = x - np.concatenate([np.zeros(2 * n), d["theta0"], q0])
-        r = _compensated_input(d["v"], x) - d["u0"] - d["J_u"] @ dx
-        link = np.concatenate([q - q0, jet[1], jet[2]])
-        nl = np.asarray(th) - d["theta0"] - d["J_theta"] @ link
+        q = jet[0]
+        x = (ddth[0], ddth[1], dth[0], dth[1], th[0], th[1], q[0], q[1])
+        u = _compensated_input(d["v"], x)
+        rest, ju = d["rest"], d["J_u_rows"]
+        dx = [a - b for a, b in zip(x, rest, strict=True)]
+        r = np.array([u[i] - d["u0"][i] - sum(j * e for j, e in zip(ju[i], dx, strict=True)) for i in (0, 1)])
+        q0 = self._q0
+        link = (q[0] - q0[0], q[1] - q0[1], jet[1][0], jet[1][1], jet[2][0], jet[2][1])
+        jt = d["J_theta_rows"]
+        nl = np.array([th[i] - d["theta0"][i] - sum(j * e for j, e in zip(jt[i], link, strict=True))
+                       for i in (0, 1)])
         return r, nl
 
     def _mid_terms(self, context, value) -> None:

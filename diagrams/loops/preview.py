@@ -20,12 +20,18 @@
   u* - u_lin from the motion and the estimated arm (:mod:`systems.residual_feedforward`), added
   to the controller's u by ``u_total`` before the compensator. The logged ``u`` is the H-inf
   controller's output alone.
+
+With ``arms`` = N > 1 the loop is a batch of N independent arms (true parameters per arm in the
+Context) that share the motion and the estimate: ``theta_ahead_source``, ``preview_delay`` and
+``residual_feedforward`` stay single, and C++ ``MatrixGain`` fan-outs feed their n values to
+every arm.
 """
 
 from __future__ import annotations
 
+import numpy as np
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import Adder, DiscreteTimeDelay
+from pydrake.systems.primitives import Adder, DiscreteTimeDelay, MatrixGain
 
 from diagrams.loops.closed_loop import ClosedLoop
 from diagrams.loops.parts import add_logger, add_plant_loggers, add_plant_side
@@ -47,6 +53,7 @@ def build_preview_loop(
     tip_load: bool = False,
     output_step: bool = False,
     residual_feedforward: bool | None = None,
+    arms: int = 1,
 ) -> ClosedLoop:
     """Build Fig. 4.
 
@@ -69,6 +76,8 @@ def build_preview_loop(
         Add the nonlinear remainder of the inverse (:mod:`systems.residual_feedforward`) to u.
         Default: on for the coupled n x n H_ff (the project's design), off for the paper's
         per-joint H_ff, so that ``--structure decentralized`` stays Fig. 4 as published.
+    arms : int
+        Number of independent arms N simulated together (default 1).
     """
     estimate = plant_params if estimate is None else estimate
     if motion.n != plant_params.n or estimate.n != plant_params.n:
@@ -78,20 +87,19 @@ def build_preview_loop(
         )
     law = design.law
     na = law.anticipation_samples
-    controller = PreviewHinfController.from_law(law)
+    controller = PreviewHinfController.from_law(law, arms=arms)
     if controller.n != plant_params.n:
         raise ValueError(f"design has {controller.n} joints, plant_params has {plant_params.n}")
     ts = controller.sample_time
     n = plant_params.n
     builder = DiagramBuilder()
-    parts = add_plant_side(builder, plant_params, ts, tip_load, output_step)
+    parts = add_plant_side(builder, plant_params, ts, tip_load, output_step, arms)
     plant, encoder = parts["plant"], parts["measured"]
     ahead = builder.AddNamedSystem(
         "theta_ahead_source", MotorReferenceSource(motion, estimate, lookahead=na * ts))
     ctrl = builder.AddNamedSystem("preview_controller", controller)
-    vel = builder.AddNamedSystem("velocity_estimate", BackwardDifferenceVelocity(n, ts))
-    comp = builder.AddNamedSystem("compensator", RigidCompensator(estimate))
-    builder.Connect(ahead.GetOutputPort("theta_d"), ctrl.GetInputPort("theta_ahead"))
+    vel = builder.AddNamedSystem("velocity_estimate", BackwardDifferenceVelocity(n, ts, arms=arms))
+    comp = builder.AddNamedSystem("compensator", RigidCompensator(estimate, arms=arms))
     if na >= 1:
         delay = builder.AddNamedSystem("preview_delay", DiscreteTimeDelay(ts, na - 1, n))
         builder.Connect(ahead.GetOutputPort("theta_d"), delay.get_input_port())
@@ -99,7 +107,12 @@ def build_preview_loop(
         parts["delay"] = delay
     else:
         ref_port = ahead.GetOutputPort("theta_d")
-    builder.Connect(ref_port, ctrl.GetInputPort("theta_ref"))
+    for port, name in ((ahead.GetOutputPort("theta_d"), "theta_ahead"), (ref_port, "theta_ref")):
+        if arms > 1:  # the same n values to every arm, in C++
+            fan = builder.AddNamedSystem(f"{name}_fan_out", MatrixGain(np.tile(np.eye(n), (arms, 1))))
+            builder.Connect(port, fan.get_input_port())
+            port = fan.get_output_port()
+        builder.Connect(port, ctrl.GetInputPort(name))
     builder.Connect(encoder, ctrl.GetInputPort("motor_angle"))
     builder.Connect(encoder, vel.GetInputPort("motor_angle"))
     if residual_feedforward is None:
@@ -107,9 +120,14 @@ def build_preview_loop(
     if residual_feedforward:
         res = builder.AddNamedSystem("residual_feedforward",
                                      NonlinearResidualFeedforward(motion, estimate, ts))
-        total = builder.AddNamedSystem("u_total", Adder(2, n))
+        total = builder.AddNamedSystem("u_total", Adder(2, arms * n))
         builder.Connect(ctrl.GetOutputPort("u"), total.get_input_port(0))
-        builder.Connect(res.GetOutputPort("u_residual"), total.get_input_port(1))
+        res_port = res.GetOutputPort("u_residual")
+        if arms > 1:  # motion and estimate are shared by the batch: one remainder for every arm
+            fan = builder.AddNamedSystem("u_residual_fan_out", MatrixGain(np.tile(np.eye(n), (arms, 1))))
+            builder.Connect(res_port, fan.get_input_port())
+            res_port = fan.get_output_port()
+        builder.Connect(res_port, total.get_input_port(1))
         builder.Connect(total.get_output_port(), comp.GetInputPort("u"))
         parts["residual_feedforward"] = res
     else:
@@ -129,5 +147,6 @@ def build_preview_loop(
     parts.update(velocity_estimate=vel, compensator=comp)
     return ClosedLoop(
         kind="preview_hinf", diagram=diagram, plant=plant, reference=ahead, controller=ctrl,
-        sample_time=ts, loggers=loggers, parts=parts,
+        sample_time=ts, loggers=loggers, parts=parts, arms=arms,
+        shared_signals=frozenset({"theta_ref", "theta_ahead"}),
     )

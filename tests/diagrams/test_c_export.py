@@ -15,36 +15,22 @@ import shutil
 import subprocess
 from dataclasses import replace
 
-import control
 import numpy as np
 import pytest
-import scipy.linalg
 
-from design.control.law import PreviewLaw
 from diagrams.c_export import compile_library, export_c, state_bytes
 from diagrams.experiments import run_tracking, tracking_motion
 from diagrams.loops.preview import build_preview_loop
 from systems.arm_parameters import assist_arm
 from systems.preview_hinf_controller import PreviewHinfController
 from systems.references import LinkMotion, SinusoidSegment
-from tests.support.fixture_design import fixture_design
+from tests.support.fixture_design import coupled_law, fixture_design
 
 CC = shutil.which("cc")
 pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler 'cc' on this machine: export not checked")
 FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"]
 TS = 0.004
 SHORT = LinkMotion((0.0, 0.0), (SinusoidSegment((0.05, 0.03), 1.5, 0.1, 0.8, 0.2),))
-
-
-def coupled_law(na: int = 7) -> PreviewLaw:
-    """The fixture's feedback with a 2 x 2 FIR H_ff that couples the joints (test data only)."""
-    base = fixture_design(na=na)
-    f1, f2 = base.feedforward
-    A = scipy.linalg.block_diag(f1.A, f2.A)
-    B = scipy.linalg.block_diag(f1.B, f2.B)
-    C = np.block([[f1.C, 0.1 * f2.C], [0.05 * f1.C, f2.C]])
-    D = np.array([[f1.D[0, 0], 0.1 * f2.D[0, 0]], [0.05 * f1.D[0, 0], f2.D[0, 0]]])
-    return replace(base, feedforward=control.ss(A, B, C, D, TS))
 
 
 def build(tmp_path, law, name="ctl"):

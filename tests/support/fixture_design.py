@@ -56,3 +56,19 @@ def fixture_design(na: int = 7, ts: float = 0.004, crossover_hz: float = 10.0, p
     n = params.n
     feedback = tuple(control.ss(*lead_pid(ts, crossover_hz, G[i, i]).discrete(ts), ts) for i in range(n))
     return PreviewLaw(ts, na, feedback, tuple(second_difference_feedforward(na, ts) for _ in range(params.n)))
+
+
+def coupled_law(na: int = 7, ts: float = 0.004) -> PreviewLaw:
+    """The fixture's feedback with a 2 x 2 FIR H_ff that couples the joints (TEST ONLY): the
+    loop builders treat it as a coupled design (the remainder feedforward is on by default)."""
+    from dataclasses import replace
+
+    import scipy.linalg
+
+    base = fixture_design(na=na, ts=ts)
+    f1, f2 = base.feedforward
+    A = scipy.linalg.block_diag(f1.A, f2.A)
+    B = scipy.linalg.block_diag(f1.B, f2.B)
+    C = np.block([[f1.C, 0.1 * f2.C], [0.05 * f1.C, f2.C]])
+    D = np.array([[f1.D[0, 0], 0.1 * f2.D[0, 0]], [0.05 * f1.D[0, 0], f2.D[0, 0]]])
+    return replace(base, feedforward=control.ss(A, B, C, D, ts))
