@@ -108,28 +108,13 @@ def build_preview_loop(
     else:
         ref_port = ahead.GetOutputPort("theta_d")
     for port, name in ((ahead.GetOutputPort("theta_d"), "theta_ahead"), (ref_port, "theta_ref")):
-        if arms > 1:  # the same n values to every arm, in C++
-            fan = builder.AddNamedSystem(f"{name}_fan_out", MatrixGain(np.tile(np.eye(n), (arms, 1))))
-            builder.Connect(port, fan.get_input_port())
-            port = fan.get_output_port()
-        builder.Connect(port, ctrl.GetInputPort(name))
+        builder.Connect(_fan_out(builder, port, name, n, arms), ctrl.GetInputPort(name))
     builder.Connect(encoder, ctrl.GetInputPort("motor_angle"))
     builder.Connect(encoder, vel.GetInputPort("motor_angle"))
-    if residual_feedforward is None:
-        residual_feedforward = law.structure == "coupled"
-    if residual_feedforward:
-        res = builder.AddNamedSystem("residual_feedforward",
-                                     NonlinearResidualFeedforward(motion, estimate, ts))
-        total = builder.AddNamedSystem("u_total", Adder(2, arms * n))
-        builder.Connect(ctrl.GetOutputPort("u"), total.get_input_port(0))
-        res_port = res.GetOutputPort("u_residual")
-        if arms > 1:  # motion and estimate are shared by the batch: one remainder for every arm
-            fan = builder.AddNamedSystem("u_residual_fan_out", MatrixGain(np.tile(np.eye(n), (arms, 1))))
-            builder.Connect(res_port, fan.get_input_port())
-            res_port = fan.get_output_port()
-        builder.Connect(res_port, total.get_input_port(1))
-        builder.Connect(total.get_output_port(), comp.GetInputPort("u"))
-        parts["residual_feedforward"] = res
+    remainder = law.structure == "coupled" if residual_feedforward is None else residual_feedforward
+    if remainder:
+        parts["residual_feedforward"] = _add_remainder(
+            builder, ctrl.GetOutputPort("u"), comp.GetInputPort("u"), motion, estimate, ts, arms)
     else:
         builder.Connect(ctrl.GetOutputPort("u"), comp.GetInputPort("u"))
     builder.Connect(encoder, comp.GetInputPort("motor_angle"))
@@ -150,3 +135,26 @@ def build_preview_loop(
         sample_time=ts, loggers=loggers, parts=parts, arms=arms,
         shared_signals=frozenset({"theta_ref", "theta_ahead"}),
     )
+
+
+def _fan_out(builder, port, name: str, n: int, arms: int):
+    """``port`` (n values shared by a batch) as N n values, one copy per arm, by a C++
+    ``MatrixGain`` (the port itself for a single arm)."""
+    if arms == 1:
+        return port
+    fan = builder.AddNamedSystem(f"{name}_fan_out", MatrixGain(np.tile(np.eye(n), (arms, 1))))
+    builder.Connect(port, fan.get_input_port())
+    return fan.get_output_port()
+
+
+def _add_remainder(builder, u_port, compensator_u, motion, estimate, ts: float, arms: int):
+    """u_total = u + u_res into the compensator; u_res from one remainder system shared by the
+    batch (the motion and the estimate are). Returns the remainder system."""
+    n = estimate.n
+    res = builder.AddNamedSystem("residual_feedforward", NonlinearResidualFeedforward(motion, estimate, ts))
+    total = builder.AddNamedSystem("u_total", Adder(2, arms * n))
+    builder.Connect(u_port, total.get_input_port(0))
+    builder.Connect(_fan_out(builder, res.GetOutputPort("u_residual"), "u_residual", n, arms),
+                    total.get_input_port(1))
+    builder.Connect(total.get_output_port(), compensator_u)
+    return res
