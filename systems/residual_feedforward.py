@@ -199,11 +199,22 @@ class NonlinearResidualFeedforward(LeafSystem):
         """(r, n) of :meth:`_terms` at t + Ts/2 (cached: the update and the output share it)."""
         value.set_value(self._terms(self._derived.Eval(context), context.get_time() + 0.5 * self._ts))
 
-    def _initialize(self, context, discrete_state) -> None:
+    def _rest_filter_state(self, context) -> np.ndarray:
+        """The filter state at rest for the configuration at the context's time: static dq."""
         d = self._derived.Eval(context)
         _, nl = self._mid.Eval(context)
-        x = -np.linalg.solve(d["A"], d["B"] @ nl)  # static dq for the first configuration
-        discrete_state.get_mutable_vector(self._x).SetFromVector(x)
+        return -np.linalg.solve(d["A"], d["B"] @ nl)
+
+    def rest_output(self, context) -> np.ndarray:
+        """u_residual at the context's time with the filter at rest (what the output is right
+        after the initialization event), rad/s^2: the closed loop subtracts it from the input
+        the controller's integrators hold, so that a motion starting away from q_0 starts at rest."""
+        d = self._derived.Eval(context)
+        r, _ = self._mid.Eval(context)
+        return r - d["J_u"][:, 3 * self._n:] @ self._rest_filter_state(context)[: self._n]
+
+    def _initialize(self, context, discrete_state) -> None:
+        discrete_state.get_mutable_vector(self._x).SetFromVector(self._rest_filter_state(context))
 
     def _update(self, context, discrete_state) -> None:
         d = self._derived.Eval(context)

@@ -386,7 +386,10 @@ class ClosedLoop:
                 for i in range(dctx.num_discrete_state_groups()):
                     size = dctx.get_discrete_state(i).size()
                     dctx.get_mutable_discrete_state(i).SetFromVector(np.resize(theta0, size))
-            x = [self.controller.rest_state(theta0, theta0, theta0, u=holding_input(estimate, theta0, tau))
+            res = self.parts.get("residual_feedforward")
+            u_res = 0.0 if res is None else res.rest_output(res.GetMyContextFromRoot(context))
+            x = [self.controller.rest_state(theta0, theta0, theta0,
+                                            u=holding_input(estimate, theta0, tau) - u_res)
                  for tau in holds]
         else:
             ff = self.controller.GetOutputPort("feedforward").Eval(

@@ -70,3 +70,14 @@ def test_a_diverging_arm_is_reported_and_its_batch_mates_finish(kind):
     first = str(alone.value).split("first logged sample outside the bounds: ")[1].split(";")[0]
     assert f"first logged sample outside the bounds: {first}" in str(logs[1])
     assert 0.0 < logs[1].time <= 0.2 + 1e-9
+
+
+def test_a_coupled_loop_held_away_from_the_design_configuration_stays_at_rest():
+    """The loop starts as if it had been holding the arm: with the remainder feedforward's rest
+    output taken out of the integrators' holding input, max |e| over 1 s at q = (0.6, -0.4) rad
+    is rounding (measured 4e-11 rad; 3.5e-6 rad without it)."""
+    from diagrams.loops.preview import build_preview_loop
+    from systems.references import hold
+
+    log = build_preview_loop(CONTROLLERS["preview_coupled"], hold((0.6, -0.4)), NOMINAL).run(1.0, NOMINAL)
+    assert np.max(np.abs(log.motor_error())) < 1e-9

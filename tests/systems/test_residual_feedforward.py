@@ -162,3 +162,15 @@ def test_bad_arguments_name_the_argument(kw, match):
 def test_a_motion_of_another_joint_count_is_refused():
     with pytest.raises(ValueError, match="motion has 3 joints, estimate has 2"):
         NonlinearResidualFeedforward(LinkMotion((0.0, 0.0, 0.0)), assist_arm(), TS)
+
+
+def test_rest_output_is_the_output_after_initialization():
+    """Held away from q_0 the remainder is a constant (the static, gravity-related part): the
+    initialization event puts the link filter at rest, and ``rest_output`` is that output
+    (the closed loop subtracts it from the integrators' holding input)."""
+    motion = hold((0.6, -0.4))
+    res = NonlinearResidualFeedforward(motion, assist_arm(), TS)
+    t, u = _run(motion, assist_arm(), duration=1.0)
+    expected = res.rest_output(res.CreateDefaultContext())
+    assert np.max(np.abs(expected)) > 1e-4  # rad/s^2: not trivially zero here
+    np.testing.assert_allclose(u, np.tile(expected, (u.shape[0], 1)), rtol=0, atol=1e-12)
