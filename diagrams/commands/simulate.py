@@ -79,6 +79,9 @@ def run(args) -> int:
         raise ValueError(f"{args.arm or 'the built-in arm'} has {arm.n} joints, the controller file "
                          f"{args.design} {design.law.n}")
     pid = tune_pid(arm, sample_time=design.sample_time)
+    if design.law.structure == "coupled":
+        print("preview loop: coupled H_ff plus the nonlinear remainder feedforward "
+              "(systems/residual_feedforward.py; not in the C export)")
     with staged_folder(args.out, last=("metrics.json",)) as out:
         _simulate(out, design, arm, pid, experiments)
     out = args.out
