@@ -12,8 +12,9 @@ on the whole G_0 (every block of :func:`design.control.synthesis.preview_plant` 
 
 and one n x n H_ff: theta_ahead of every joint -> u of every joint is synthesized by the same
 gamma bisection (the off-diagonal terms of H_ff are what cancels the coupling). It is reduced
-(balanced, DC matching) to the sum of the per-joint H_ff orders, so the real-time cost is the
-decentralized design's, and discretized by Tustin (Tustin(D) = z^-Na exactly). The feedback
+(balanced, DC matching) to the smallest adequate order from the sum of the per-joint H_ff
+orders up (:func:`choose_order`; the sum, the decentralized design's real-time cost, where it
+suffices), and discretized by Tustin (Tustin(D) = z^-Na exactly). The feedback
 stays the decentralized H_fb of Section IV-A.
 """
 
@@ -24,7 +25,9 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from design.control.discretize import delay_allpass, discretize_controller
+from design.analysis.tracking import coupled_errors
+from design.control.discretize import delay_allpass, discretize_controller, zoh
+from design.control.law import PreviewLaw
 from design.control.preview import hold_delay
 from design.control.reduction import Reduction, reduce_balanced
 from design.control.synthesis import Synthesis, preview_plant, synthesize
@@ -37,6 +40,17 @@ before the synthesis, as in the per-joint design."""
 START_FRACTION, GAMMA_GROWTH, GAMMA_TOLERANCE = 0.9, 1.25, 0.05
 """The gamma bisection of the n x n problem: first level START_FRACTION x the largest per-joint
 gamma, steps of GAMMA_GROWTH until feasible, then bisection to GAMMA_TOLERANCE (relative)."""
+
+
+ORDER_STEP, ORDER_HEADROOM, ORDER_TOLERANCE = 5, 20, 1.5
+"""Automatic reduced order of the n x n H_ff (:func:`choose_order`): candidates from the sum of
+the per-joint orders in steps of ORDER_STEP; the reference is that sum + ORDER_HEADROOM (the
+errors stop changing well before: on the built-in arm they agree to 1e-8 rad from 45 to 55); a
+candidate is kept when every experiment-1 error component is at most ORDER_TOLERANCE times the
+reference's. The full-order H_ff is not a usable reference: discretized by Tustin without
+reduction its fast poles ruin the sampled response (errors of 1e4 rad measured on a sampled arm).
+On the built-in arm this keeps 40 (the errors at 40 are within 1.16x of the reference); on sampled
+arm 2016/0 order 40 left joint 2 at 6.0e-5 rad (0.2 Hz) against 3.9e-6 from order 50."""
 
 
 @dataclass(frozen=True)
@@ -71,13 +85,17 @@ def design_coupled_feedforward(G0, joints, ts: float, anticipation: int,
     anticipation : int
         Na, samples.
     order : int, optional
-        Reduced order (default: the sum of the per-joint H_ff orders).
+        Reduced order. Default: :func:`choose_order`, the smallest of the per-joint orders' sum,
+        +5, +10, ... whose experiment-1 errors on the sampled G_0 are all within ORDER_TOLERANCE
+        of those of the reference order (sum + ORDER_HEADROOM).
     """
     G0 = control.ss(G0)
     n = G0.ninputs
+    automatic = order is None
     if G0.noutputs != n or len(joints) != n:
         raise ValueError(f"design_coupled_feedforward: G0 is {G0.noutputs}x{n}, {len(joints)} joint designs")
-    order = sum(j.feedforward.nstates for j in joints) if order is None else int(order)
+    base = sum(j.feedforward.nstates for j in joints)
+    order = base if order is None else int(order)  # placeholder when automatic, chosen below
     if order < 1:
         raise ValueError(f"coupled feedforward order must be >= 1, got {order}")
     hold = _append([hold_delay(j.config.feedforward_delay_samples * ts) for j in joints])
@@ -103,7 +121,34 @@ def design_coupled_feedforward(G0, joints, ts: float, anticipation: int,
     ev = np.linalg.eigvals(Hff.A) if Hff.nstates else np.array([])
     if ev.size and ev.real.max() >= 0:
         raise ValueError(f"coupled H_ff is unstable (pole {ev[ev.real.argmax()]:.4g})")
-    red = reduce_balanced(Hff, order)
-    Hd = discretize_controller(red.system, ts)
+    if automatic:
+        red, Hd = choose_order(Hff, G0, joints, ts, anticipation, base)
+    else:
+        red = reduce_balanced(Hff, order)
+        Hd = discretize_controller(red.system, ts)
     return CoupledFeedforwardDesign(full=Hff, reduction=red, discrete=Hd, synthesis=syn,
                                     anticipation_samples=int(anticipation))
+
+
+def choose_order(Hff: control.StateSpace, G0: control.StateSpace, joints, ts: float, anticipation: int,
+                 base: int):
+    """(reduction, discrete H_ff) of the smallest adequate order (ORDER_STEP, ORDER_HEADROOM,
+    ORDER_TOLERANCE): the errors are those of :func:`design.analysis.tracking.coupled_errors` on
+    the ZOH-sampled ``G0`` with the joints' discrete H_fb."""
+    Gd = zoh(G0, ts)
+    fb = tuple(j.feedback for j in joints)
+
+    def candidate(k):
+        red = reduce_balanced(Hff, k)
+        Hd = discretize_controller(red.system, ts)
+        errors = np.array(coupled_errors(Gd, PreviewLaw(ts, int(anticipation), fb, Hd)))
+        return red, Hd, errors
+
+    top = min(base + ORDER_HEADROOM, Hff.nstates - 1)
+    reference = candidate(top)[2]
+    for k in range(base, top, ORDER_STEP):
+        red, Hd, errors = candidate(k)
+        if np.all(errors <= ORDER_TOLERANCE * reference):
+            return red, Hd
+    red, Hd, _ = candidate(top)
+    return red, Hd

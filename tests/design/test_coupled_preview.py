@@ -100,9 +100,31 @@ def test_coupled_feedforward_removes_the_coupling_on_the_nominal_2x2_loop():
         assert e_d[1] > 20 * e_c[1]
 
 
-def test_reduction_keeps_the_real_time_cost_and_is_stable():
+def test_automatic_order_is_the_smallest_adequate_candidate_and_is_stable():
+    """The reduced order is a candidate (per-joint sum + 5 k, at most + 20), its experiment-1
+    errors are within 1.5x of the reference order's (recomputed here from a fresh reduction), and
+    the next smaller candidate, if any, is not (measured on this design: 40, the per-joint sum)."""
+    from design.control.coupled_preview import ORDER_HEADROOM, ORDER_STEP, ORDER_TOLERANCE
+    from design.control.discretize import discretize_controller
+    from design.control.law import PreviewLaw
+    from design.control.reduction import reduce_balanced
+
     d = coupled()
     c = d.coupled
-    assert c.discrete.nstates == sum(j.feedforward.nstates for j in d.joints)
+    base = sum(j.feedforward.nstates for j in d.joints)
+    k = c.discrete.nstates
+    assert base <= k <= base + ORDER_HEADROOM and (k - base) % ORDER_STEP == 0, k
     assert np.abs(np.linalg.eigvals(c.discrete.A)).max() < 1.0
-    assert d.law.structure == "coupled" and d.law.feedforward_order() == c.discrete.nstates
+    assert d.law.structure == "coupled" and d.law.feedforward_order() == k
+    Gd = zoh(control.ss(inputs().G0), TS)
+    fb = tuple(j.feedback for j in d.joints)
+
+    def errors(order):
+        Hd = discretize_controller(reduce_balanced(c.full, order).system, TS)
+        return np.array(coupled_errors(Gd, PreviewLaw(TS, d.anticipation_samples, fb, Hd)))
+
+    reference = errors(min(base + ORDER_HEADROOM, c.full.nstates - 1))
+    np.testing.assert_allclose(errors(k), np.array(coupled_errors(Gd, d.law)), rtol=1e-9)
+    assert np.all(errors(k) <= ORDER_TOLERANCE * reference)
+    if k > base:
+        assert not np.all(errors(k - ORDER_STEP) <= ORDER_TOLERANCE * reference)
