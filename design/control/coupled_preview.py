@@ -91,12 +91,10 @@ def design_coupled_feedforward(G0, joints, ts: float, anticipation: int,
     """
     G0 = control.ss(G0)
     n = G0.ninputs
-    automatic = order is None
     if G0.noutputs != n or len(joints) != n:
         raise ValueError(f"design_coupled_feedforward: G0 is {G0.noutputs}x{n}, {len(joints)} joint designs")
     base = sum(j.feedforward.nstates for j in joints)
-    order = base if order is None else int(order)  # placeholder when automatic, chosen below
-    if order < 1:
+    if order is not None and int(order) < 1:
         raise ValueError(f"coupled feedforward order must be >= 1, got {order}")
     hold = _append([hold_delay(j.config.feedforward_delay_samples * ts) for j in joints])
     G = G0 * hold
@@ -121,10 +119,10 @@ def design_coupled_feedforward(G0, joints, ts: float, anticipation: int,
     ev = np.linalg.eigvals(Hff.A) if Hff.nstates else np.array([])
     if ev.size and ev.real.max() >= 0:
         raise ValueError(f"coupled H_ff is unstable (pole {ev[ev.real.argmax()]:.4g})")
-    if automatic:
+    if order is None:
         red, Hd = choose_order(Hff, G0, joints, ts, anticipation, base)
     else:
-        red = reduce_balanced(Hff, order)
+        red = reduce_balanced(Hff, int(order))
         Hd = discretize_controller(red.system, ts)
     return CoupledFeedforwardDesign(full=Hff, reduction=red, discrete=Hd, synthesis=syn,
                                     anticipation_samples=int(anticipation))
@@ -144,11 +142,9 @@ def choose_order(Hff: control.StateSpace, G0: control.StateSpace, joints, ts: fl
         errors = np.array(coupled_errors(Gd, PreviewLaw(ts, int(anticipation), fb, Hd)))
         return red, Hd, errors
 
-    top = min(base + ORDER_HEADROOM, Hff.nstates - 1)
-    reference = candidate(top)[2]
-    for k in range(base, top, ORDER_STEP):
+    top = candidate(min(base + ORDER_HEADROOM, Hff.nstates - 1))
+    for k in range(base, top[0].system.nstates, ORDER_STEP):
         red, Hd, errors = candidate(k)
-        if np.all(errors <= ORDER_TOLERANCE * reference):
+        if np.all(errors <= ORDER_TOLERANCE * top[2]):
             return red, Hd
-    red, Hd, _ = candidate(top)
-    return red, Hd
+    return top[:2]

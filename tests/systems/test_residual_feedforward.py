@@ -87,8 +87,7 @@ def _reference(motion, arm, times):
         jet = motion.derivatives(t)
         yl = np.array([np.interp(t, fine, y[:, j]) for j in range(6)])
         # the 3rd and 4th derivatives of q_lin follow from differentiating the linear ODE
-        thd1 = np.array(motor_reference(v, jet)[1])
-        thd2 = np.array(motor_reference(v, jet)[2])
+        _, thd1, thd2 = (np.array(x) for x in motor_reference(v, jet))
         d3 = A[2:] @ np.concatenate([yl[2:4], yl[4:6]]) + B[2:] @ thd1
         d4 = A[2:] @ np.concatenate([yl[4:6], d3]) + B[2:] @ thd2
         # J acts on the deviation of the linear link jet from rest
