@@ -178,6 +178,101 @@ def pole_frequencies(poles_s, w_max: float, cap: float = np.inf, damping: float 
     return np.concatenate(out) if out else np.zeros(0)
 
 
+def _closed_loop_poles(L: control.StateSpace) -> tuple[np.ndarray, bool]:
+    """Eigenvalues of the unity-feedback closed loop A - B C / (1 + D) of the SISO ``L`` and
+    whether they all lie inside the unit circle (True for a static loop)."""
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (L.A, L.B, L.C, L.D))
+    if abs(1 + D[0, 0]) < 1e-14:
+        raise ValueError("loop has 1 + D = 0: algebraic loop")
+    Acl = A - B @ C / (1 + D[0, 0])
+    poles = np.linalg.eigvals(Acl) if A.shape[0] else np.zeros(0)
+    stable = bool(np.abs(poles).max() < 1) if A.shape[0] else True
+    return poles, stable
+
+
+def _margin_grid(poles: np.ndarray, ts: float, f_min_hz: float, n_grid: int) -> np.ndarray:
+    """Log grid (Hz) from ``f_min_hz`` to just below Nyquist, refined around every lightly damped
+    closed-loop pole (``poles`` in the z-plane)."""
+    f_nyq = 0.5 / ts
+    # |S| and |T| peak at a lightly damped closed-loop pole with a half-width ~zeta w_n that the
+    # log grid misses for small zeta (measured on a loop with a closed-loop pole of damping 3e-4:
+    # disk margin 8.2e-4 on the log grid, 5.96e-4 true)
+    f = np.logspace(np.log10(f_min_hz), np.log10(f_nyq * 0.99999), n_grid)
+    z = poles[np.abs(poles) > 0].astype(complex)
+    f_peaks = pole_frequencies(np.log(z) / ts, np.pi / ts, min_half=1e-4) / (2 * np.pi)
+    return np.unique(np.concatenate([f, f_peaks[(f_peaks > 0) & (f_peaks < f_nyq * 0.99999)]]))
+
+
+def _bisect_log(fun, a: float, b: float) -> float:
+    """Sign change of ``fun`` in [a, b] (Hz, 0 < a < b) by 60 bisections at the geometric mean."""
+    fa = fun(a)
+    for _ in range(60):
+        m = np.sqrt(a * b)
+        fm = fun(m)
+        if np.sign(fm) == np.sign(fa):
+            a, fa = m, fm
+        else:
+            b = m
+    return np.sqrt(a * b)
+
+
+def _gain_crossovers(f: np.ndarray, h: np.ndarray, resp) -> list:
+    """Every frequency (Hz, ascending) where |L| crosses 1 between two grid points of ``f``,
+    refined by bisection on log |L|; ``h`` is L on ``f``, ``resp(x)`` L at x Hz."""
+    lg = np.log(np.abs(h))
+    gc = []
+    for k in np.nonzero(np.sign(lg[:-1]) != np.sign(lg[1:]))[0]:
+        gc.append(float(_bisect_log(lambda x: np.log(abs(resp(x))), f[k], f[k + 1])))
+    return gc
+
+
+def _crossover_margins(gc: list, resp, ts: float) -> tuple[list, list]:
+    """Phase margin 180 deg - |arg L| (deg) and delay margin ((180 deg + arg L) mod 360 deg) /
+    (w_k Ts) (samples) at each gain crossover ``gc`` (Hz)."""
+    pms = []
+    dms = []
+    for fc in gc:
+        ph = float(np.angle(resp(fc)))  # in [-pi, pi]
+        pms.append(float(np.degrees(np.pi - abs(ph))))
+        lag = (np.pi + ph) % (2 * np.pi)  # phase a delay must add to reach -1, in [0, 2 pi)
+        dms.append(float(lag / (2 * np.pi * fc) / ts))
+    return pms, dms
+
+
+def _phase_crossovers(f: np.ndarray, h: np.ndarray, resp, f_nyq: float) -> tuple[list, complex]:
+    """Phase crossovers: [(Hz, |L|)] where Im L = 0 with Re L < 0, on the grid (refined by
+    bisection on Im L) and at the Nyquist frequency; and L at the Nyquist frequency."""
+    im = h.imag
+    pc = []
+    for k in np.nonzero(np.sign(im[:-1]) != np.sign(im[1:]))[0]:
+        fp = float(_bisect_log(lambda x: resp(x).imag, f[k], f[k + 1]))
+        v = resp(fp)
+        if v.real < 0:
+            pc.append((fp, abs(v)))
+    h_nyq = resp(f_nyq)  # real for a real loop
+    if np.isfinite(h_nyq) and h_nyq.real < 0:
+        pc.append((f_nyq, abs(h_nyq.real)))
+    return pc, h_nyq
+
+
+def _gain_margins(pc: list) -> tuple[list, list]:
+    """Upward gain margins -20 log10 |L| (dB) of the phase crossovers ``pc`` with |L| < 1 and
+    downward ones 20 log10 |L| of those with |L| > 1."""
+    gms = [-20 * np.log10(a) for _, a in pc if a < 1]
+    gms_down = [20 * np.log10(a) for _, a in pc if a > 1]
+    return gms, gms_down
+
+
+def _sensitivity_peaks(h: np.ndarray, h_nyq: complex, stable: bool) -> tuple[float, float, float]:
+    """max |S_y| (dB), max |T_y| (dB) and the balanced disk margin (0 if not ``stable``) on the
+    grid response ``h`` plus the Nyquist frequency's ``h_nyq``."""
+    hh = np.append(h, h_nyq.real) if np.isfinite(h_nyq) else h
+    s = 1 / (1 + hh)
+    t = hh / (1 + hh)
+    alpha = balanced_disk_margin(s) if stable else 0.0
+    return float(20 * np.log10(np.abs(s).max())), float(20 * np.log10(np.abs(t).max())), alpha
+
+
 def loop_margins(L: control.StateSpace, f_min_hz: float = 1e-4, n_grid: int = 20000) -> Margins:
     """Margins of the unity-feedback loop with discrete open loop ``L`` (SISO, dt > 0).
 
@@ -202,76 +297,27 @@ def loop_margins(L: control.StateSpace, f_min_hz: float = 1e-4, n_grid: int = 20
         raise ValueError("loop_margins expects a discrete loop (dt > 0)")
     ts = float(L.dt)
     f_nyq = 0.5 / ts
-    # closed-loop stability
-    A, B, C, D = (np.asarray(m, dtype=float) for m in (L.A, L.B, L.C, L.D))
-    if abs(1 + D[0, 0]) < 1e-14:
-        raise ValueError("loop has 1 + D = 0: algebraic loop")
-    Acl = A - B @ C / (1 + D[0, 0])
-    poles = np.linalg.eigvals(Acl) if A.shape[0] else np.zeros(0)
-    stable = bool(np.abs(poles).max() < 1) if A.shape[0] else True
-    # log grid, refined around every lightly damped closed-loop pole: |S| and |T| peak there
-    # with a half-width ~zeta w_n that the log grid misses for small zeta (measured on a loop
-    # with a closed-loop pole of damping 3e-4: disk margin 8.2e-4 on the log grid, 5.96e-4 true)
-    f = np.logspace(np.log10(f_min_hz), np.log10(f_nyq * 0.99999), n_grid)
-    z = poles[np.abs(poles) > 0].astype(complex)
-    f_peaks = pole_frequencies(np.log(z) / ts, np.pi / ts, min_half=1e-4) / (2 * np.pi)
-    f = np.unique(np.concatenate([f, f_peaks[(f_peaks > 0) & (f_peaks < f_nyq * 0.99999)]]))
+    poles, stable = _closed_loop_poles(L)
+    f = _margin_grid(poles, ts, f_min_hz, n_grid)
     ev = FrequencyEvaluator(L)
     h = ev(2 * np.pi * f)[0, 0]
-    mag = np.abs(h)
-
-    def refine(fun, a, b):
-        fa = fun(a)
-        for _ in range(60):
-            m = np.sqrt(a * b)
-            fm = fun(m)
-            if np.sign(fm) == np.sign(fa):
-                a, fa = m, fm
-            else:
-                b = m
-        return np.sqrt(a * b)
 
     def resp(x):
         return ev(np.array([2 * np.pi * x]))[0, 0, 0]
 
-    # gain crossovers
-    lg = np.log(mag)
-    gc = []
-    for k in np.nonzero(np.sign(lg[:-1]) != np.sign(lg[1:]))[0]:
-        gc.append(float(refine(lambda x: np.log(abs(resp(x))), f[k], f[k + 1])))
-    pms = []
-    dms = []
-    for fc in gc:
-        ph = float(np.angle(resp(fc)))  # in [-pi, pi]
-        pms.append(float(np.degrees(np.pi - abs(ph))))
-        lag = (np.pi + ph) % (2 * np.pi)  # phase a delay must add to reach -1, in [0, 2 pi)
-        dms.append(float(lag / (2 * np.pi * fc) / ts))
-    # phase crossovers: Im L = 0 with Re L < 0, on the grid and at the Nyquist frequency
-    im = h.imag
-    pc = []
-    for k in np.nonzero(np.sign(im[:-1]) != np.sign(im[1:]))[0]:
-        fp = float(refine(lambda x: resp(x).imag, f[k], f[k + 1]))
-        v = resp(fp)
-        if v.real < 0:
-            pc.append((fp, abs(v)))
-    h_nyq = resp(f_nyq)  # real for a real loop
-    if np.isfinite(h_nyq) and h_nyq.real < 0:
-        pc.append((f_nyq, abs(h_nyq.real)))
-    gms = [-20 * np.log10(a) for _, a in pc if a < 1]
-    gms_down = [20 * np.log10(a) for _, a in pc if a > 1]
-    # sensitivities and disk margin on the grid plus the Nyquist frequency
-    hh = np.append(h, h_nyq.real) if np.isfinite(h_nyq) else h
-    s = 1 / (1 + hh)
-    t = hh / (1 + hh)
-    alpha = balanced_disk_margin(s) if stable else 0.0
+    gc = _gain_crossovers(f, h, resp)
+    pms, dms = _crossover_margins(gc, resp, ts)
+    pc, h_nyq = _phase_crossovers(f, h, resp, f_nyq)
+    gms, gms_down = _gain_margins(pc)
+    max_s_db, max_t_db, alpha = _sensitivity_peaks(h, h_nyq, stable)
     dgm, dpm = disk_gain_phase_margins(alpha)
     return Margins(
         phase_margin_deg=float(min(pms)) if pms else float("inf"),
         crossover_hz=float(gc[-1]) if gc else float("nan"),
         gain_margin_db=float(min(gms)) if gms else float("inf"),
         delay_margin_samples=float(min(dms)) if dms else float("inf"),
-        max_sensitivity_db=float(20 * np.log10(np.abs(s).max())),
-        max_complementary_db=float(20 * np.log10(np.abs(t).max())),
+        max_sensitivity_db=max_s_db,
+        max_complementary_db=max_t_db,
         n_gain_crossovers=len(gc),
         stable=stable,
         crossings_hz=tuple(gc),
