@@ -158,6 +158,114 @@ SETTLING_HORIZON_S = 3.0
 search of :mod:`design.control.structured_feedback` simulates at least as long)."""
 
 
+def _check_inputs(feedback, models) -> float:
+    """The common sample time Ts (s) of ``feedback``; ``ValueError`` unless every H_fb is discrete
+    with it and every model is continuous n x n, n = len(feedback)."""
+    n = len(feedback)
+    if not models:
+        raise ValueError("verify_feedback: models must hold at least the nominal configuration")
+    ts = float(feedback[0].dt) if feedback[0].dt else 0.0
+    if ts <= 0 or any(float(h.dt or 0) != ts for h in feedback):
+        raise ValueError("verify_feedback: every H_fb must be discrete with the same sample time")
+    for i, g in enumerate(models):
+        if g.isdtime(strict=True) or g.ninputs != n or g.noutputs != n:
+            raise ValueError(f"verify_feedback: model {i} must be continuous {n}x{n}, "
+                             f"got {g.noutputs}x{g.ninputs} dt={g.dt}")
+    return ts
+
+
+def _joint_plant(gd: control.StateSpace, j: int, ts: float) -> control.StateSpace:
+    """G_i,jj,d: input j to output j of the sampled n x n ``gd``."""
+    return control.ss(gd.A, gd.B[:, [j]], gd.C[[j], :], gd.D[[j]][:, [j]], ts)
+
+
+def _verification_grid(sampled, feedback, hdiag, ts: float) -> np.ndarray:
+    """:func:`loop_grid` of the sampled plants and the controllers, also refined at the
+    closed-loop poles of every configuration's MIMO loop and of every SISO loop."""
+    # a closed-loop pole of damping zeta makes a peak of |S| of half-width ~zeta w_n, which a log
+    # grid misses when zeta is small (measured: disk margin >= 1 on the plant-refined grid, 0.30
+    # at a 5.1 Hz closed-loop pole)
+    n = len(feedback)
+    closed = []
+    for gd in sampled:
+        closed.append(np.linalg.eigvals(control.feedback(gd * hdiag, np.eye(n)).A))
+        for j in range(n):
+            gjj = _joint_plant(gd, j, ts)
+            closed.append(np.linalg.eigvals(control.feedback(gjj * feedback[j], 1).A))
+    ev = np.concatenate(closed).astype(complex)
+    ev = ev[np.abs(ev) > 0]
+    return loop_grid(sampled + feedback, ts, extra_poles=np.log(ev) / ts)
+
+
+def _siso_margins(gd, feedback, ts: float, n_grid: int) -> tuple:
+    """Table I margins (:func:`loop_margins`) of each joint's SISO loop G_i,jj,d H_fb,j."""
+    return tuple(loop_margins(_joint_plant(gd, j, ts) * feedback[j], n_grid=n_grid)
+                 for j in range(len(feedback)))
+
+
+def _siso_disk_margins(row, gr: np.ndarray, hresp: np.ndarray) -> tuple:
+    """Balanced disk margin of each joint's SISO loop: the smaller of the refined grid's (``gr``
+    the plant's response, (n_freq, n, n); ``hresp`` the controllers', (n, n_freq)) and
+    :func:`loop_margins`' own dense log grid's (``row``)."""
+    # the latter is 0 where the SISO loop, the other joints open, is unstable: the MIMO loop
+    # judges that
+    return tuple(min(balanced_disk_margin(1.0 / (1.0 + gr[:, j, j] * hresp[j])),
+                     row[j].disk_margin if row[j].stable else np.inf) for j in range(len(row)))
+
+
+def _mimo_checks(gd, hdiag, gr: np.ndarray, hresp: np.ndarray, ts: float,
+                 decay_above_hz: float) -> tuple[bool, float, float]:
+    """Decentralized MIMO loop G_i,d diag(H_fb,j): stability, slowest decay rate (1/s) of the
+    closed-loop poles above ``decay_above_hz`` (inf if none) and unstructured balanced disk margin
+    of S = (I + G diag(H))^-1 on the grid (0 if unstable)."""
+    n = hresp.shape[0]
+    cl = control.feedback(gd * hdiag, np.eye(n))
+    ev = np.linalg.eigvals(cl.A)
+    st = bool(np.abs(ev).max() < 1.0)
+    rates = _decay_rates(ev, ts, decay_above_hz)
+    decay = float(rates.min()) if rates.size else float("inf")
+    s = np.linalg.inv(np.eye(n)[None] + gr * hresp.T[:, None, :])
+    return st, decay, balanced_disk_margin(s) if st else 0.0
+
+
+def _step_settling(gd, hdiag, n: int, ts: float, horizon_s: float, band: float) -> tuple:
+    """Each joint's settling time (s) after a unit step at its own plant input on the MIMO loop
+    with ``n`` joints."""
+    # theta = G (d - H theta): every input's step at once, outputs[j, j] is joint j's own
+    t = np.arange(int(round(horizon_s / ts))) * ts
+    y = np.asarray(control.step_response(control.feedback(gd, hdiag), t, squeeze=False).outputs)
+    return tuple(settling_time(y[j, j], ts, band) for j in range(n))
+
+
+def _configuration_misses(i: int, stable: bool, decay: float, disks, spec: DesignSpec) -> list:
+    """Misses of configuration ``i``: MIMO stability and decay, every joint's disk margin."""
+    misses = []
+    if not stable:
+        misses.append(Miss("stability", 0, i, 0.0, 1.0, ">="))
+    if decay < spec.min_decay_rate:
+        misses.append(Miss("min_decay_rate", 0, i, decay, spec.min_decay_rate, ">="))
+    for j in range(len(disks)):
+        if not disks[j] >= spec.disk_margin:
+            misses.append(Miss("disk_margin", j + 1, i, float(disks[j]), spec.disk_margin, ">="))
+    return misses
+
+
+def _nominal_misses(nominal, settle, spec: DesignSpec) -> list:
+    """Misses of the nominal configuration's Table I margins and settling times, per joint."""
+    misses = []
+    for j in range(len(nominal)):
+        for name in TABLE_I_FIELDS:
+            v = float(getattr(nominal[j], name))
+            lim = float(getattr(spec, name))
+            op = DesignSpec.goal(name)[1]
+            ok = (v >= lim) if op == ">=" else (v <= lim)
+            if not ok:
+                misses.append(Miss(name, j + 1, 0, v, lim, op))
+        if not settle[j] <= spec.settling_time_s:
+            misses.append(Miss("settling_time_s", j + 1, 0, settle[j], spec.settling_time_s, "<="))
+    return misses
+
+
 def verify_feedback(feedback, models, spec: DesignSpec | None = None, *, n_grid: int = 20000,
                     horizon_s: float = SETTLING_HORIZON_S) -> Verification:
     """Check discrete per-joint feedback controllers on every configuration's sampled loop.
@@ -178,77 +286,29 @@ def verify_feedback(feedback, models, spec: DesignSpec | None = None, *, n_grid:
     spec = DesignSpec() if spec is None else spec
     feedback = [control.ss(h) for h in feedback]
     models = [control.ss(g) for g in models]
-    n = len(feedback)
-    if not models:
-        raise ValueError("verify_feedback: models must hold at least the nominal configuration")
-    ts = float(feedback[0].dt) if feedback[0].dt else 0.0
-    if ts <= 0 or any(float(h.dt or 0) != ts for h in feedback):
-        raise ValueError("verify_feedback: every H_fb must be discrete with the same sample time")
-    for i, g in enumerate(models):
-        if g.isdtime(strict=True) or g.ninputs != n or g.noutputs != n:
-            raise ValueError(f"verify_feedback: model {i} must be continuous {n}x{n}, "
-                             f"got {g.noutputs}x{g.ninputs} dt={g.dt}")
+    ts = _check_inputs(feedback, models)
     # refined at the plant's lightly damped modes, at the controllers' own poles and at the
-    # closed-loop poles of every SISO and MIMO loop: a closed-loop pole of damping zeta makes a
-    # peak of |S| of half-width ~zeta w_n, which a log grid misses when zeta is small (measured:
-    # disk margin >= 1 on the plant-refined grid, 0.30 at a 5.1 Hz closed-loop pole)
+    # closed-loop poles of every SISO and MIMO loop
     sampled = [zoh(g, ts) for g in models]
     hdiag = control.append(*feedback)
-    closed = []
-    for gd in sampled:
-        closed.append(np.linalg.eigvals(control.feedback(gd * hdiag, np.eye(n)).A))
-        for j in range(n):
-            gjj = control.ss(gd.A, gd.B[:, [j]], gd.C[[j], :], gd.D[[j]][:, [j]], ts)
-            closed.append(np.linalg.eigvals(control.feedback(gjj * feedback[j], 1).A))
-    ev = np.concatenate(closed).astype(complex)
-    ev = ev[np.abs(ev) > 0]
-    w = loop_grid(sampled + feedback, ts, extra_poles=np.log(ev) / ts)
+    w = _verification_grid(sampled, feedback, hdiag, ts)
     hresp = np.array([freqresp(h, w)[0, 0] for h in feedback])
     margins, disks, stable, disk, decay = [], [], [], [], []
     misses: list[Miss] = []
     settle = ()
     for i, gd in enumerate(sampled):
-        row = []
-        for j in range(n):
-            gjj = control.ss(gd.A, gd.B[:, [j]], gd.C[[j], :], gd.D[[j]][:, [j]], ts)
-            row.append(loop_margins(gjj * feedback[j], n_grid=n_grid))
-        margins.append(tuple(row))
+        row = _siso_margins(gd, feedback, ts, n_grid)
+        margins.append(row)
         gr = np.moveaxis(freqresp(gd, w), 2, 0)
-        # the smaller of the refined grid's and loop_margins' own dense log grid's (which is 0
-        # where the SISO loop, the other joints open, is unstable: the MIMO loop judges that)
-        disks.append(tuple(min(balanced_disk_margin(1.0 / (1.0 + gr[:, j, j] * hresp[j])),
-                               row[j].disk_margin if row[j].stable else np.inf) for j in range(n)))
-        cl = control.feedback(gd * hdiag, np.eye(n))
-        ev = np.linalg.eigvals(cl.A)
-        st = bool(np.abs(ev).max() < 1.0)
+        disks.append(_siso_disk_margins(row, gr, hresp))
+        st, dec, dsk = _mimo_checks(gd, hdiag, gr, hresp, ts, spec.decay_above_hz)
         stable.append(st)
-        rates = _decay_rates(ev, ts, spec.decay_above_hz)
-        decay.append(float(rates.min()) if rates.size else float("inf"))
-        s = np.linalg.inv(np.eye(n)[None] + gr * hresp.T[:, None, :])
-        disk.append(balanced_disk_margin(s) if st else 0.0)
+        decay.append(dec)
+        disk.append(dsk)
         if i == 0:
-            # theta = G (d - H theta): every input's step at once, outputs[j, j] is joint j's own
-            t = np.arange(int(round(horizon_s / ts))) * ts
-            y = np.asarray(control.step_response(control.feedback(gd, hdiag), t, squeeze=False).outputs)
-            settle = tuple(settling_time(y[j, j], ts, spec.settling_band) for j in range(n))
-        if not st:
-            misses.append(Miss("stability", 0, i, 0.0, 1.0, ">="))
-        if decay[-1] < spec.min_decay_rate:
-            misses.append(Miss("min_decay_rate", 0, i, decay[-1], spec.min_decay_rate, ">="))
-        for j in range(n):
-            if not disks[-1][j] >= spec.disk_margin:
-                misses.append(Miss("disk_margin", j + 1, i, float(disks[-1][j]), spec.disk_margin, ">="))
-    nominal = margins[0]
-    for j in range(n):
-        for name in TABLE_I_FIELDS:
-            v = float(getattr(nominal[j], name))
-            lim = float(getattr(spec, name))
-            op = DesignSpec.goal(name)[1]
-            ok = (v >= lim) if op == ">=" else (v <= lim)
-            if not ok:
-                misses.append(Miss(name, j + 1, 0, v, lim, op))
-        if not settle[j] <= spec.settling_time_s:
-            misses.append(Miss("settling_time_s", j + 1, 0, settle[j], spec.settling_time_s, "<="))
+            settle = _step_settling(gd, hdiag, len(feedback), ts, horizon_s, spec.settling_band)
+        misses += _configuration_misses(i, st, dec, disks[-1], spec)
+    misses += _nominal_misses(margins[0], settle, spec)
     return Verification(
         margins=tuple(margins),
         disk_margin=tuple(disks),
