@@ -117,6 +117,93 @@ def _attempt(P, nmeas, ncon, gamma, n_grid):
     return K, cl, norm
 
 
+def _first_achieved(P, nmeas, ncon, gamma_start, gamma_max, growth, verify_tolerance, names):
+    """Trial levels gamma_start growth^k, k = 0, 1, ..., until one is achieved (stable closed
+    loop, verified norm <= gamma (1 + ``verify_tolerance``)).
+
+    Returns ``(best, lo, iterations)``: ``best`` = (gamma, :func:`_attempt` result) of the
+    achieved level, ``lo`` the last level not achieved (0.0 if ``gamma_start`` was). Raises
+    ``ValueError`` above ``gamma_max``.
+    """
+    iters = 0
+    best = None
+    g = float(gamma_start)
+    lo = 0.0
+    while best is None:
+        iters += 1
+        res = _attempt(P, nmeas, ncon, g, 400)
+        if res is not None and res[2] <= g * (1 + verify_tolerance):
+            best = (g, res)
+            break
+        lo = g
+        g *= growth
+        if g > gamma_max:
+            raise ValueError(
+                f"no stabilizing H-infinity controller with gamma <= {gamma_max:g}; "
+                f"the weights ({names[0]} and the performance weight) are incompatible"
+            )
+    return best, lo, iters
+
+
+def _search_below(P, nmeas, ncon, best, growth, verify_tolerance):
+    """The start was achieved: levels best_gamma / growth^k, k = 1, 2, ..., until one is not.
+
+    Returns ``(hi, lo, best, iterations)``: the lowest achieved level, the first level not
+    achieved below it, and the achieved level's (gamma, :func:`_attempt` result).
+    """
+    iters = 0
+    hi = best[0]
+    lo = max(hi / growth, 1e-12)
+    while True:
+        iters += 1
+        res = _attempt(P, nmeas, ncon, lo, 400)
+        if res is None or res[2] > lo * (1 + verify_tolerance):
+            break
+        hi, best = lo, (lo, res)
+        lo /= growth
+    return hi, lo, best, iters
+
+
+def _bisect_gamma(P, nmeas, ncon, hi, lo, best, tolerance, verify_tolerance):
+    """Bisection at the geometric mean of [lo, hi] until hi / lo <= 1 + ``tolerance``.
+
+    Returns ``(best, iterations)``, ``best`` = (gamma, :func:`_attempt` result) of the lowest
+    achieved level.
+    """
+    iters = 0
+    while hi / lo > 1 + tolerance:
+        mid = np.sqrt(hi * lo)
+        iters += 1
+        res = _attempt(P, nmeas, ncon, mid, 400)
+        if res is not None and res[2] <= mid * (1 + verify_tolerance):
+            hi, best = mid, (mid, res)
+        else:
+            lo = mid
+    return best, iters
+
+
+def _verify_dense(P, nmeas, ncon, best, tolerance, verify_tolerance, gamma_max):
+    """Final dense verification of ``best`` = (gamma, :func:`_attempt` result); the level steps up
+    by 1 + ``tolerance`` (new central controller) while the dense sweep finds a higher peak.
+
+    Returns ``(K, closed_loop, gamma, verified_norm, iterations)``.
+    """
+    iters = 0
+    gamma, (K, cl, _) = best
+    while True:
+        norm, _ = hinf_norm(cl, n_grid=3000)
+        if norm <= gamma * (1 + verify_tolerance):
+            break
+        gamma *= 1 + tolerance
+        iters += 1
+        res = _attempt(P, nmeas, ncon, gamma, 3000)
+        if res is not None:
+            K, cl, _ = res
+        if gamma > gamma_max:
+            raise ValueError("gamma verification failed up to gamma_max")
+    return K, cl, gamma, norm, iters
+
+
 def synthesize(
     P: control.StateSpace,
     nmeas: int,
@@ -165,57 +252,18 @@ def synthesize(
         raise ValueError(f"synthesize: growth must be > 1, got {growth!r}")
     if balance:
         P = balanced_ss(P)
-    iters = 0
-    best = None
-    g = float(gamma_start)
-    lo = 0.0
-    while best is None:
-        iters += 1
-        res = _attempt(P, nmeas, ncon, g, 400)
-        if res is not None and res[2] <= g * (1 + verify_tolerance):
-            best = (g, res)
-            break
-        lo = g
-        g *= growth
-        if g > gamma_max:
-            raise ValueError(
-                f"no stabilizing H-infinity controller with gamma <= {gamma_max:g}; "
-                f"the weights ({names[0]} and the performance weight) are incompatible"
-            )
+    best, lo, iters = _first_achieved(P, nmeas, ncon, gamma_start, gamma_max, growth, verify_tolerance, names)
     hi = best[0]
     if lo == 0.0:
-        lo = max(hi / growth, 1e-12)
         # the start was feasible: look below it
-        while True:
-            iters += 1
-            res = _attempt(P, nmeas, ncon, lo, 400)
-            if res is None or res[2] > lo * (1 + verify_tolerance):
-                break
-            hi, best = lo, (lo, res)
-            lo /= growth
-    while hi / lo > 1 + tolerance:
-        mid = np.sqrt(hi * lo)
-        iters += 1
-        res = _attempt(P, nmeas, ncon, mid, 400)
-        if res is not None and res[2] <= mid * (1 + verify_tolerance):
-            hi, best = mid, (mid, res)
-        else:
-            lo = mid
+        hi, lo, best, n_below = _search_below(P, nmeas, ncon, best, growth, verify_tolerance)
+        iters += n_below
+    best, n_bisect = _bisect_gamma(P, nmeas, ncon, hi, lo, best, tolerance, verify_tolerance)
     # final dense verification; step up if the dense sweep finds a higher peak
-    gamma, (K, cl, _) = best
-    while True:
-        norm, _ = hinf_norm(cl, n_grid=3000)
-        if norm <= gamma * (1 + verify_tolerance):
-            break
-        gamma *= 1 + tolerance
-        iters += 1
-        res = _attempt(P, nmeas, ncon, gamma, 3000)
-        if res is not None:
-            K, cl, _ = res
-        if gamma > gamma_max:
-            raise ValueError("gamma verification failed up to gamma_max")
+    K, cl, gamma, norm, n_dense = _verify_dense(P, nmeas, ncon, best, tolerance, verify_tolerance, gamma_max)
     return Synthesis(
-        controller=K, closed_loop=cl, gamma=float(gamma), gamma_verified=float(norm), iterations=iters
+        controller=K, closed_loop=cl, gamma=float(gamma), gamma_verified=float(norm),
+        iterations=iters + n_bisect + n_dense,
     )
 
 
