@@ -618,6 +618,61 @@ class StructuredTuning:
                 "evaluations": self.evaluations}
 
 
+def _tune_joint(prob: _Problem, j: int, start: FeedbackShape, evaluations: int, restarts: int) -> np.ndarray:
+    """The joint stage of :func:`tune_structured` for joint ``j``: :func:`_search` from the best of
+    the variants of ``start`` (:func:`_best_start`) on joint j's goals alone, its nominal SISO
+    loop's poles and step response standing in for the MIMO ones. Returns the search vector."""
+
+    def joint_cost(xv):
+        prob.evaluations += 1
+        try:
+            return _score(prob.joint_violations(FeedbackShape.from_vector(xv), j, True)[0])
+        except (ValueError, np.linalg.LinAlgError):
+            return 1e3
+
+    def goals(xv):
+        prob.evaluations += 1
+        return prob.joint_goals(FeedbackShape.from_vector(xv), j, True)
+
+    x = _best_start(goals, start)
+    return _search(goals, joint_cost, x, evaluations, restarts, SLSQP_ITERATIONS["joint"])
+
+
+def _tune_mimo(prob: _Problem, joint_vectors, evaluations: int) -> tuple[list, float]:
+    """The MIMO stage of :func:`tune_structured`: :func:`_search` (one restart) on every joint's
+    goals and the MIMO goals together, from the joint stage's vectors ``joint_vectors``. Returns
+    the shapes and the largest goal left (0 when every goal is met with :data:`SLACK`)."""
+    n = prob.n
+    sizes = [len(x) for x in joint_vectors]
+    cuts = np.cumsum([0] + sizes)
+
+    def split(xall):
+        return [FeedbackShape.from_vector(xall[cuts[j]:cuts[j + 1]]) for j in range(n)]
+
+    def full_cost(xall):
+        prob.evaluations += 1
+        try:
+            sh = split(xall)
+            v = []
+            for j, s in enumerate(sh):
+                v += prob.joint_violations(s, j, False)[0]
+            v += prob.mimo_violations(sh)[0]
+            return _score(v)
+        except (ValueError, np.linalg.LinAlgError):
+            return 1e3
+
+    def all_goals(xv):
+        prob.evaluations += 1
+        sh = split(xv)
+        per_joint = [prob.joint_goals(s_, j, False) for j, s_ in enumerate(sh)]
+        return np.concatenate(per_joint + [prob.mimo_goals(sh)])
+
+    xall = _search(all_goals, full_cost, np.concatenate(joint_vectors), evaluations, 1,
+                   SLSQP_ITERATIONS["mimo"])
+    score = max(0.0, float(np.max(all_goals(xall))))
+    return split(xall), score
+
+
 def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | None = None,
                     ts: float = paper.SAMPLE_TIME, *, n_freq: int = 1000, joint_evaluations: int = 1500,
                     mimo_evaluations: int = 2000, restarts: int = 1) -> StructuredTuning:
@@ -650,50 +705,9 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
         raise ValueError(f"tune_structured: {len(joint_models)} joint models for a {n}-joint plant")
     shapes = []
     for j in range(n):
-        x = initial_shape(joint_models[j], resonance_ranges, spec).vector()
-
-        def joint_cost(xv, j=j):
-            prob.evaluations += 1
-            try:
-                return _score(prob.joint_violations(FeedbackShape.from_vector(xv), j, True)[0])
-            except (ValueError, np.linalg.LinAlgError):
-                return 1e3
-
-        def goals(xv, j=j):
-            prob.evaluations += 1
-            return prob.joint_goals(FeedbackShape.from_vector(xv), j, True)
-
-        x = _best_start(goals, initial_shape(joint_models[j], resonance_ranges, spec))
-        shapes_j = _search(goals, joint_cost, x, joint_evaluations, restarts, SLSQP_ITERATIONS["joint"])
-        shapes.append(shapes_j)
-    sizes = [len(x) for x in shapes]
-    cuts = np.cumsum([0] + sizes)
-
-    def split(xall):
-        return [FeedbackShape.from_vector(xall[cuts[j]:cuts[j + 1]]) for j in range(n)]
-
-    def full_cost(xall):
-        prob.evaluations += 1
-        try:
-            sh = split(xall)
-            v = []
-            for j, s in enumerate(sh):
-                v += prob.joint_violations(s, j, False)[0]
-            v += prob.mimo_violations(sh)[0]
-            return _score(v)
-        except (ValueError, np.linalg.LinAlgError):
-            return 1e3
-
-    def all_goals(xv):
-        prob.evaluations += 1
-        sh = split(xv)
-        per_joint = [prob.joint_goals(s_, j, False) for j, s_ in enumerate(sh)]
-        return np.concatenate(per_joint + [prob.mimo_goals(sh)])
-
-    xall = _search(all_goals, full_cost, np.concatenate(shapes), mimo_evaluations, 1,
-                   SLSQP_ITERATIONS["mimo"])
-    score = max(0.0, float(np.max(all_goals(xall))))
-    final = split(xall)
+        start = initial_shape(joint_models[j], resonance_ranges, spec)
+        shapes.append(_tune_joint(prob, j, start, joint_evaluations, restarts))
+    final, score = _tune_mimo(prob, shapes, mimo_evaluations)
     report = {"joints": [prob.joint_violations(s, j, False)[1] for j, s in enumerate(final)],
               "mimo": prob.mimo_violations(final)[1]}
     controllers = tuple(discrete_controller(s, sampled[0], j, ts) for j, s in enumerate(final))
