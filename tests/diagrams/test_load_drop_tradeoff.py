@@ -73,13 +73,13 @@ def test_bad_bounds_are_refused_before_any_work(tmp_path, capsys, bounds):
 
 
 def test_report_section_has_the_table_figure_and_summary(tmp_path):
-    from diagrams.report import _tradeoff_section
+    from diagrams.report.tradeoff import tradeoff_section
 
     pts = [_point(2.0, 1.41), _point(4.0, 0.85, ("phase_margin_deg",))]
-    lines = _tradeoff_section(pts, tmp_path, tmp_path)
+    lines = tradeoff_section(pts, tmp_path, tmp_path)
     rows = [ln for ln in lines if ln.startswith("| 2 |") or ln.startswith("| 4 |")]
     assert len(rows) == 2 and "0.85" in rows[1] and "phase_margin_deg" in rows[1]
     assert (tmp_path / "fig9_tradeoff.png").stat().st_size > 0
     assert (tmp_path / "fig9_tradeoff.csv").read_text().count("\n") == 3
     assert any("within 1 s from decay bound 4 1/s on (0.85 s)" in ln for ln in lines)
-    assert "reproduce --tradeoff" in " ".join(_tradeoff_section([], tmp_path, tmp_path))
+    assert "reproduce --tradeoff" in " ".join(tradeoff_section([], tmp_path, tmp_path))

@@ -1,0 +1,158 @@
+"""The report's list of where the run differs from the paper, and why."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from design.analysis.margins import TARGETS, meets_targets
+from diagrams.experiments import payload_targets, versus_inversion
+from diagrams.load_drop_tradeoff import summary as tradeoff_summary
+from diagrams.monte_carlo.studies import PAPER_TABLE_II
+from diagrams.report.tables import fmt
+
+
+def differences_section(r, figs: Path, tabs: Path) -> list[str]:
+    """Where we differ from the paper, and why: one bullet per measured difference."""
+    L = ["## Where we differ from the paper, and why", ""]
+    L += _table_i_margins(r)
+    L += _load_drop_settling(r)
+    L += _payload_impact(r)
+    L += _versus_inversion_misses(r)
+    L += _table_ii_preview(r)
+    L += _output_step_sets(r)
+    L += _identification_bound()
+    L += _table_ii_inversion(r)
+    return L + [""]
+
+
+def _table_i_margins(r) -> list[str]:
+    """Per joint, the Table I targets the structured H_fb misses."""
+    L = []
+    for i, j in enumerate(r.design.joints):
+        missed = [
+            f"{k} = {fmt(getattr(j.margins, k))} (target {TARGETS[k][0]} {TARGETS[k][1]})"
+            for k, ok in meets_targets(j.margins).items()
+            if not ok
+        ]
+        L += [
+            f"- Table I, joint {i + 1}: "
+            + (
+                "every margin target met."
+                if not missed
+                else "missed " + "; ".join(missed) + ": the structured search ends at the frontier of "
+                "the default spec, whose link-mode decay, |T_y| and settling goals pull against each other "
+                "at a 20 Hz crossover (docs/design.md, 'Structured H_fb')."
+            )
+        ]
+    return L
+
+
+def _load_drop_settling(r) -> list[str]:
+    """Fig. 9: a load drop that does not settle within 1 s, and what a higher decay bound costs."""
+    ld_p = r.load_drop[("preview_hinf", 0.0)].settling_time
+    ld_p1 = r.load_drop[("preview_hinf", 1.0)].settling_time
+    if not max(ld_p, ld_p1) > 1.0:  # "not >": a NaN adds no bullet
+        return []
+    return [
+        f"- Fig. 9: the load drop settles (5 %) in {ld_p:.2f} s (nominal) and {ld_p1:.2f} s "
+        "(1 kg kept on), not within 1 s, although the motor-side step rejection of the nominal "
+        "loop settles in " + ", ".join(f"{t:.2f}" for t in r.verification.settling_time_s) + " s: the "
+        "tip's link mode, the transmission zero of the 2x2 G that a stiff motor loop pins the "
+        "pole to, decays at about 1.25 1/s nominal and 0.57 1/s with 1 kg (docs/design.md). The "
+        "search stops at the first design meeting the spec's decay bound of the MIMO poles; a higher "
+        "bound makes the load drop faster at a price in margins: "
+        + ("; ".join(tradeoff_summary(r.tradeoff)) + " (the trade-off table above)." if r.tradeoff else
+           "`elastic-hinf reproduce --tradeoff` measures it.")
+    ]
+
+
+def _payload_impact(r) -> list[str]:
+    """Fig. 8: the 1 kg payload's effect on the preview controller's error, and its cause."""
+    tr = r.tracking
+    targets = payload_targets(tr[("preview_hinf", 0.0)], tr[("preview_hinf", 1.0)],
+                              tr[("inversion_based", 1.0)])
+    if not max(targets.payload_ratio) > 1.3:
+        return []
+    ratios = " and ".join(f"{x:.1f}x (joint {i + 1})" for i, x in enumerate(targets.payload_ratio))
+    why = ("The error is dominated by the coupling between the joints, which the per-joint SISO designs "
+           "do not model (the uncompensated friction of eq (4) leaves G coupled below 2 Hz; "
+           "docs/closed_loops.md)." if r.design.coupled is None else
+           "The coupled H_ff removes the coupling error of the nominal arm (the ratio is large because "
+           "the nominal error is small); the payload's model error reaches e through S_y of the "
+           "feedback, which no feedforward changes, and it is as large with the per-joint H_ff "
+           "(docs/design.md, 'Coupled preview H_ff').")
+    return [f"- Fig. 8: the 1 kg payload raises the preview controller's max |e| by {ratios}, where the "
+            f"paper reports a very limited impact. {why}"]
+
+
+def _versus_inversion_misses(r) -> list[str]:
+    """Experiment 1: the cases where the preview loop's error exceeds its bound relative to the
+    inversion-based loop's."""
+    tr = r.tracking
+    missed = [row for row in versus_inversion(tr) if not row[6]] if ("inversion_based", 0.0) in tr else []
+    if not missed:
+        return []
+    return ["- Experiment 1 against the inversion-based loop (table above): "
+            + "; ".join(f"{case}, {part} part, joint {j}: {x:.2f}x (target <= {b:g}x)"
+                        for case, _, part, j, x, b, _ in missed)
+            + ". A payload is a model error only the feedback sees: the inversion-based PID rejects "
+            "torque disturbances better at 0.2-2 Hz, at the price of its Table II peaks; a nominal "
+            "miss on the low part is a linear error of the design (the second-order one is removed "
+            "by the remainder feedforward; docs/design.md, 'Nonlinear remainder feedforward')."]
+
+
+def _table_ii_preview(r) -> list[str]:
+    """Table II: preview peaks above the paper's, and the payload of the worst set."""
+    pre = r.table2.rows["preview_hinf"]
+    pre_s, pre_t = pre["S_max_db"]["worst"], pre["T_max_db"]["worst"]
+    pp = PAPER_TABLE_II["preview_hinf"]
+    pairs = [(res, m) for res, m in zip(r.sensitivity_results, r.frequency_payloads, strict=False)
+             if res is not None]
+    if not ((pre_s > pp["S_max_db"] or pre_t > pp["T_max_db"]) and pairs):
+        return []
+    worst = max(pairs, key=lambda e: e[0].s2_peak_db)
+    light = [res for res, m in pairs if m <= 1.0]
+    tail = "" if not light else (
+        f"; over the {len(light)} sets with at most 1 kg the worst is "
+        f"{max(x.s2_peak_db for x in light):.1f} / {max(x.t2_peak_db for x in light):.1f} dB")
+    return [f"- Table II: the preview loop's worst |S|max / |T|max ({pre_s:.1f} / {pre_t:.1f} dB) exceed "
+            f"the paper's {pp['S_max_db']} / {pp['T_max_db']} dB. The worst set carries {worst[1]:.2f} kg"
+            f"{tail}. The design's W_Delta (spread over the identified configurations of the nominal "
+            "arm) does not cover the Section V-A payloads of up to 3 kg."]
+
+
+def _output_step_sets(r) -> list[str]:
+    """Fig. 12: the uncertain sets that do not settle within 1 s, by payload."""
+    step = r.time_summary.get("preview_hinf", {}).get("step_settling_s")
+    if not (step and step["within_1s"] < step["sets"]):
+        return []
+    done = [o for o in r.time_outcomes if o is not None]
+    slow = sorted(o.payload for o in done if o.step_settling_s["preview_hinf"] > 1.0)
+    fast = [o.payload for o in done if o.step_settling_s["preview_hinf"] <= 1.0]
+    return [f"- Fig. 12: {step['within_1s']} of {step['sets']} uncertain sets settle within 1 s after the "
+            f"output step (table above); the slower sets carry payloads of {slow[0]:.2f}-{slow[-1]:.2f} "
+            f"kg, the others at most {max(fast, default=0.0):.2f} kg. The spec the H_fb is tuned and "
+            "verified against covers the identified configurations of the nominal arm, not the Section "
+            "V-A payload spread (0-3 kg); a spec over payload variants is the next step (docs/design.md)."]
+
+
+def _identification_bound() -> list[str]:
+    """Identification: why the design uses the parametric W_Delta, not the FRF-based one."""
+    return [
+        "- Identification: the default weights were tuned on noise-free models; designed with the "
+        "FRF-based W_Delta of Section III-D they lose joint 2's phase margin (Table I rows above), so "
+        "the design uses the spread of the per-configuration grey-box models (docs/design.md).",
+    ]
+
+
+def _table_ii_inversion(r) -> list[str]:
+    """Table II: an inversion-based |S|max well above the paper's, and why."""
+    inv_s = r.table2.rows["inversion_based"]["S_max_db"]["worst"]
+    if not inv_s > PAPER_TABLE_II["inversion_based"]["S_max_db"] + 1.0:
+        return []
+    return [
+        f"- Table II: our inversion-based worst |S|max ({inv_s:.1f} dB) exceeds the paper's "
+        f"{PAPER_TABLE_II['inversion_based']['S_max_db']} dB: "
+        "its feedforward inverts the nominal model exactly, so payloads up to 3 kg, which move the "
+        "first resonance well below the nominal one, leave a large I - G' G'_0^-1 near the resonances."
+    ]

@@ -1,0 +1,124 @@
+"""The report's Section IV-B: experiments 1-3 on the nonlinear arm (Figs 7-9, the output step)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from diagrams.experiment_plots import (
+    plot_load_drop,
+    plot_motor_references,
+    plot_output_step,
+    plot_tracking_errors,
+)
+from diagrams.experiments import CONTROLLER_LABELS as LABEL
+from diagrams.experiments import payload_targets, versus_inversion
+from diagrams.monte_carlo.studies import METHODS
+from diagrams.plotting import plt
+from diagrams.report.tables import markdown_table, write_csv
+from diagrams.report.tradeoff import tradeoff_section
+
+
+def experiments_section(r, figs: Path, tabs: Path) -> list[str]:
+    """Section IV-B: experiments 1-3 on the nonlinear arm (Figs 7-9, the output step)."""
+    return (_experiment_1(r, figs, tabs) + _versus_inversion(r, tabs) + _load_drop(r, figs, tabs)
+            + tradeoff_section(r.tradeoff, figs, tabs) + _output_step(r, figs, tabs))
+
+
+def _experiment_1(r, figs: Path, tabs: Path) -> list[str]:
+    """The section's heading, Figs 7-8 and experiment 1's errors (``experiment1_metrics.csv``)."""
+    tr = r.tracking
+    plot_motor_references(tr[("preview_hinf", 0.0)], figs / "fig7_references.png")
+    plot_tracking_errors([tr[("preview_hinf", 0.0)], tr[("preview_hinf", 1.0)]], figs / "fig8_tracking.png")
+    plot_tracking_errors([tr[(c, p)] for c in METHODS for p in (0.0, 1.0)], figs / "fig8_both.png")
+    plt.close("all")
+    ex_rows = []
+    for (c, p), res in tr.items():
+        for part in ("low", "high"):
+            for i, jm in enumerate(res.metrics[part]):
+                ex_rows.append([LABEL[c], p, part, i + 1, jm.max_abs_error, jm.rms_error, jm.max_abs_torque])
+    header = [
+        "controller",
+        "payload (kg)",
+        "part",
+        "joint",
+        "max |e| (rad)",
+        "RMS e (rad)",
+        "max |tau| (N m)",
+    ]
+    targets = payload_targets(
+        tr[("preview_hinf", 0.0)], tr[("preview_hinf", 1.0)], tr[("inversion_based", 1.0)]
+    )
+    L = [
+        "## Section IV-B: experiments on the nonlinear arm",
+        "",
+        "Experiment 1 (Figs 7-8): desired link motion q_d = (1.0, 0.5) rad at 0.2 Hz on [1, 11] s, then "
+        "(0.05, 0.05) rad at 2 Hz on [11.5, 14.5] s; theta_d from eq (1). The 1 kg payload is unknown to "
+        "the controllers and the compensator.",
+        "",
+        "![Fig. 7: motor references](figures/fig7_references.png)",
+        "",
+        "![Fig. 8: preview H-inf tracking error, without and with 1 kg](figures/fig8_tracking.png)",
+        "",
+        "![Fig. 8 with the inversion-based controller](figures/fig8_both.png)",
+        "",
+    ]
+    L += markdown_table(header, ex_rows)
+    write_csv(tabs / "experiment1_metrics.csv", header, ex_rows)
+    return L + [f"Targets: {targets.summary()}", ""]
+
+
+def _versus_inversion(r, tabs: Path) -> list[str]:
+    """Experiment 1's preview errors relative to the inversion-based loop's
+    (``experiment1_versus_inversion.csv``)."""
+    tr = r.tracking
+    vs_rows = [[LABEL[c], *row[:5], f"<= {row[5]:g}", "yes" if row[6] else "NO"]
+               for c in ("preview_hinf", "preview_decentralized") if (c, 0.0) in tr
+               for row in versus_inversion(tr, c)]
+    header = ["controller", "case", "payload (kg)", "part", "joint", "max |e| / inversion-based", "target",
+              "met"]
+    L = [
+        f"Preview against the inversion-based loop with the same payload (design structure "
+        f"`{r.design.structure}`; the paper reports similar low-frequency errors and smaller "
+        "high-frequency ones, Figs 8 and 11):",
+        "",
+    ]
+    L += markdown_table(header, vs_rows)
+    write_csv(tabs / "experiment1_versus_inversion.csv", header, vs_rows)
+    return L
+
+
+def _load_drop(r, figs: Path, tabs: Path) -> list[str]:
+    """Experiment 2, the load drop (Fig. 9, ``experiment2_load_drop.csv``)."""
+    ld = r.load_drop
+    plot_load_drop([ld[k] for k in ld], figs / "fig9_load_drop.png")
+    plt.close("all")
+    ld_rows = [[LABEL[c], p, res.final_displacement, res.settling_time] for (c, p), res in ld.items()]
+    header = ["controller", "payload kept on (kg)", "final tip displacement (m)", "5 % settling time (s)"]
+    L = [
+        "Experiment 2 (Fig. 9): 1 kg released from the tip at rest at (0, 0); paper: vibrations damped "
+        "within 1 s, with and without payload.",
+        "",
+        "![Fig. 9](figures/fig9_load_drop.png)",
+        "",
+    ]
+    L += markdown_table(header, ld_rows)
+    write_csv(tabs / "experiment2_load_drop.csv", header, ld_rows)
+    return L
+
+
+def _output_step(r, figs: Path, tabs: Path) -> list[str]:
+    """The Section V-C output step on the nominal arm (``output_step_nominal.csv``)."""
+    os_ = r.output_step
+    plot_output_step([os_[c] for c in METHODS], figs / "output_step_nominal.png")
+    plt.close("all")
+    st_rows = [
+        [LABEL[c], res.settling_time, res.overshoot_percent, res.peak_other_joint] for c, res in os_.items()
+    ]
+    header = ["controller", "5 % settling (s)", "overshoot (%)", "peak |theta_1 - ref| (rad)"]
+    write_csv(tabs / "output_step_nominal.csv", header, st_rows)
+    return [
+        "Section V-C output step (0.1 rad on joint 2, nominal arm):",
+        "",
+        "![output step, nominal](figures/output_step_nominal.png)",
+        "",
+    ] + markdown_table(header, st_rows)

@@ -1,0 +1,65 @@
+"""The report's Section III: identification (Fig. 2, the grey-box fit, W_Delta)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from design import paper
+from diagrams.identification.plots import fig2_data, fig2_plot, uncertainty_data, uncertainty_plot
+from diagrams.plotting import save_figure
+from diagrams.report.tables import markdown_table, write_csv
+
+
+def identification_section(r, figs: Path, tabs: Path) -> list[str]:
+    """Section III: identification (Fig. 2, the grey-box fit, W_Delta)."""
+    s = r.settings
+    L: list[str] = []
+    model = r.model
+    fig2 = fig2_plot(fig2_data(model))
+    save_figure(fig2, figs / "fig2_frf.png")
+    save_figure(uncertainty_plot(uncertainty_data(model)), figs / "w_delta.png")
+    L += [
+        "## Section III: frequency-domain identification",
+        "",
+        f"{len(model.configurations)} configurations x {s.realizations} realizations x {r.truth.n} joints "
+        f"({s.periods} periods each, the first discarded as transient) "
+        "of odd random-phase multisines (N_p = 4096, Ts = 4 ms, 0.5-50 Hz) in closed loop under the PD "
+        "F_ident, written to `data/` in the documented file format and read back from the files.",
+        "",
+        "![Fig. 2: FRF, sigma and fitted G_0](figures/fig2_frf.png)",
+        "",
+        "![Delta_G and W_Delta](figures/w_delta.png)",
+        "",
+    ]
+    return L + _parameter_table(r, tabs)
+
+
+def _parameter_table(r, tabs: Path) -> list[str]:
+    """The grey-box estimates of K, F_v, F_vm beside the truth and the paper's values."""
+    model = r.model
+    ident_rows = []
+    for field_name, label in (
+        ("stiffness", "K (N m/rad)"),
+        ("link_friction", "F_v (N m s/rad)"),
+        ("motor_friction", "F_vm (N m s/rad)"),
+    ):
+        est = np.asarray(getattr(model, field_name))
+        se = np.asarray(getattr(model, field_name + "_se"))
+        true = np.asarray(getattr(r.truth, field_name))
+        for i in range(r.truth.n):
+            ident_rows.append(
+                [
+                    f"{label}, joint {i + 1}",
+                    paper.ELASTIC[field_name][i],
+                    true[i],
+                    est[i],
+                    se[i],
+                    100 * (est[i] - true[i]) / true[i],
+                ]
+            )
+    header = ["parameter", "paper (identified)", "our truth", "our estimate", "std. error", "error (%)"]
+    write_csv(tabs / "identified_parameters.csv", header, ident_rows)
+    return (["Grey-box fit at the nominal configuration (eqs (15)-(16)):", ""]
+            + markdown_table(header, ident_rows))

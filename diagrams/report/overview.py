@@ -1,0 +1,39 @@
+"""The report's opening: title, how the run was made (quick, seed, versions) and its stage times."""
+
+from __future__ import annotations
+
+import datetime
+import platform
+from pathlib import Path
+
+from diagrams.report.tables import markdown_table, write_csv
+
+
+def overview_section(r, tabs: Path, wall_time_s: float) -> list[str]:
+    """The title, the run's command, date, Python version, wall time and seeds, and the time per
+    stage (``stage_times.csv``)."""
+    s = r.settings
+    L: list[str] = []
+    L += ["# elastic-hinf: reproduction of Makarov et al. (2016) on the built-in ASSIST-like arm", ""]
+    if s.quick:
+        L += [
+            "> **Quick run** (`--quick`): 3 identification configurations, 3 realizations, "
+            f"{s.frequency_sets} frequency-domain and {s.time_sets} time-domain Monte Carlo sets. "
+            "Numbers are indicative; run without `--quick` for the full study.",
+            "",
+        ]
+    L += [
+        f"Generated {datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds')} by "
+        f"`elastic-hinf reproduce{' --quick' if s.quick else ''} --seed {s.seed}`; Python "
+        f"{platform.python_version()}; total wall time {wall_time_s:.1f} s.",
+        "",
+    ]
+    L += [
+        "Seeds: measurement noise, multisine phases and Monte Carlo sets all use seed "
+        f"**{s.seed}** (set k of a campaign is drawn from `default_rng([{s.seed}, k])`).",
+        "",
+    ]
+    L += ["## Run time per stage", ""]
+    L += markdown_table(["stage", "wall time (s)"], [[k, v] for k, v in r.timer.stages.items()])
+    write_csv(tabs / "stage_times.csv", ["stage", "wall_time_s"], list(r.timer.stages.items()))
+    return L
