@@ -177,6 +177,20 @@ def design_bounds(model) -> tuple[list, list]:
     return model.w_delta, model.w_delta_frf
 
 
+@dataclass(frozen=True)
+class _Designs:
+    """The controllers of the design stage and what the later stages reuse."""
+
+    design: object
+    verification: object
+    four_block: object
+    frf: object
+    pid: object
+    pid_margins: list
+    models: list
+    w_delta: list
+
+
 def run_all(out_dir, settings: ReproduceSettings = ReproduceSettings()) -> RunResults:
     """Run every stage, writing data, model and controller files into ``out_dir``."""
     out = Path(out_dir)
@@ -184,95 +198,32 @@ def run_all(out_dir, settings: ReproduceSettings = ReproduceSettings()) -> RunRe
     timer = Timer(echo=sys.stderr.isatty() if settings.progress is None else bool(settings.progress))
     truth = assist_arm()
     with timer.stage("identification"):
-        plan = ExcitationPlan(n_joints=truth.n, n_realizations=settings.realizations, seed=settings.seed)
-        model = run_identification(
-            out / "data",
-            plant_params=truth,
-            rigid=truth,
-            configurations=settings.configurations,
-            plan=plan,
-            seed=settings.seed,
-            n_periods=settings.periods,
-            max_workers=settings.max_workers,
-            progress=settings.progress,
-        )
-        model.save(out / "model.json")
+        model = _identify(out, truth, settings)
     estimate = estimated_arm(truth, model)
     with timer.stage("design"):
-        # the model's W_Delta, as `elastic-hinf design model.json` uses it; the Section III-D
-        # diagnostic bound is designed too, for the report (docs/identification.md)
-        w_delta, w_delta_frf = design_bounds(model)
-        # the default route of `elastic-hinf design`: the structured H_fb tuned against the default
-        # spec on the identified configurations (rigid model: the one identify held fixed)
-        models = configuration_models(truth, model.configurations, model.configuration_parameters)
-        design, _ = design_structured_controllers(
-            model.G0, w_delta, model.resonance_range_hz, models, DesignSpec(),
-            anticipation=settings.anticipation, structure=settings.structure,
-        )
-        verification = verify_feedback([j.feedback for j in design.joints], models, DesignSpec())
-        design_four_block = design_controllers(
-            model.G0, w_delta, model.resonance_range_hz, anticipation=settings.anticipation
-        )
-        design_frf = design_controllers(
-            model.G0, w_delta_frf, model.resonance_range_hz, anticipation=settings.anticipation
-        )
-        save_controllers(out / "design.json", from_design(design))
-        pid = tune_pid(estimate, design.sample_time)
-        margins_pid = pid_margins(pid, estimate)
+        d = _design(out, truth, estimate, model, settings)
     with timer.stage("experiments"):
-        # the paper's per-joint H_ff on the same H_fb, beside the coupled one
-        compared = (("preview_hinf", design), ("inversion_based", pid))
-        if design.coupled is not None:
-            compared += (("preview_decentralized", replace(design, coupled=None)),)
-        tracking = {
-            (c, p): tracking_experiment(ctl, payload=p, plant_params=truth, estimate=estimate)
-            for c, ctl in compared
-            for p in (0.0, 1.0)
-        }
-        load_drop = {
-            (c, p): load_drop_experiment(ctl, payload=p, plant_params=truth, estimate=estimate)
-            for c, ctl in (("preview_hinf", design), ("inversion_based", pid))
-            for p in (0.0, 1.0)
-        }
-        output_step = {
-            c: output_step_experiment(ctl, plant_params=truth, estimate=estimate)
-            for c, ctl in (("preview_hinf", design), ("inversion_based", pid))
-        }
+        tracking, load_drop, output_step = _experiments(d.design, d.pid, truth, estimate)
     tradeoff = []
     if settings.tradeoff:
         with timer.stage("tradeoff"):
-            tradeoff = load_drop_tradeoff(model.G0, w_delta, model.resonance_range_hz, models, truth,
+            tradeoff = load_drop_tradeoff(model.G0, d.w_delta, model.resonance_range_hz, d.models, truth,
                                           estimate)
     with timer.stage("monte_carlo_frequency"):
-        study = SensitivityStudy(design, pid, estimate)
-        sets = sample_parameter_sets(estimate, settings.frequency_sets, seed=settings.seed)
-        with ThreadPoolExecutor(1) as ex:  # ~15 ms per set: worker start-up would cost more
-            freq = run_campaign(
-                study.evaluate, sets, ex, progress=settings.progress, description="Table II sets"
-            )
-        t2 = table_ii(freq.succeeded, failed=len(freq.failures))
+        sets, freq, t2 = _frequency_study(d.design, d.pid, estimate, settings)
     with timer.stage("monte_carlo_time"):
-        tstudy = TimeDomainStudy(design, pid, estimate)
-        tsets = sample_parameter_sets(estimate, settings.time_sets, seed=settings.seed)
-        timed = run_batched_campaign(  # one batched simulation per worker
-            tstudy.batch,
-            tsets,
-            max_workers=settings.max_workers,
-            progress=settings.progress,
-            description="time-domain set batches",
-        )
-        summary = time_domain_summary(timed.succeeded) if timed.succeeded else {}
+        timed, summary = _time_study(d.design, d.pid, estimate, settings)
     return RunResults(
         settings,
         truth,
         estimate,
         model,
-        design,
-        design_four_block,
-        design_frf,
-        verification,
-        pid,
-        margins_pid,
+        d.design,
+        d.four_block,
+        d.frf,
+        d.verification,
+        d.pid,
+        d.pid_margins,
         tracking,
         load_drop,
         output_step,
@@ -286,6 +237,101 @@ def run_all(out_dir, settings: ReproduceSettings = ReproduceSettings()) -> RunRe
         frequency_payloads=[p.payload for p in sets],
         tradeoff=tradeoff,
     )
+
+
+def _identify(out: Path, truth: ArmParameters, settings: ReproduceSettings):
+    """Stage 1: the identification campaign into ``out/data``, the model into ``out/model.json``."""
+    plan = ExcitationPlan(n_joints=truth.n, n_realizations=settings.realizations, seed=settings.seed)
+    model = run_identification(
+        out / "data",
+        plant_params=truth,
+        rigid=truth,
+        configurations=settings.configurations,
+        plan=plan,
+        seed=settings.seed,
+        n_periods=settings.periods,
+        max_workers=settings.max_workers,
+        progress=settings.progress,
+    )
+    model.save(out / "model.json")
+    return model
+
+
+def _design(out: Path, truth: ArmParameters, estimate: ArmParameters, model,
+            settings: ReproduceSettings) -> _Designs:
+    """Stage 2: the structured design (verified, saved to ``out/design.json``), the four-block
+    designs on both bounds and the inversion-based PID."""
+    # the model's W_Delta, as `elastic-hinf design model.json` uses it; the Section III-D
+    # diagnostic bound is designed too, for the report (docs/identification.md)
+    w_delta, w_delta_frf = design_bounds(model)
+    # the default route of `elastic-hinf design`: the structured H_fb tuned against the default
+    # spec on the identified configurations (rigid model: the one identify held fixed)
+    models = configuration_models(truth, model.configurations, model.configuration_parameters)
+    design, _ = design_structured_controllers(
+        model.G0, w_delta, model.resonance_range_hz, models, DesignSpec(),
+        anticipation=settings.anticipation, structure=settings.structure,
+    )
+    verification = verify_feedback([j.feedback for j in design.joints], models, DesignSpec())
+    design_four_block = design_controllers(
+        model.G0, w_delta, model.resonance_range_hz, anticipation=settings.anticipation
+    )
+    design_frf = design_controllers(
+        model.G0, w_delta_frf, model.resonance_range_hz, anticipation=settings.anticipation
+    )
+    save_controllers(out / "design.json", from_design(design))
+    pid = tune_pid(estimate, design.sample_time)
+    margins_pid = pid_margins(pid, estimate)
+    return _Designs(design, verification, design_four_block, design_frf, pid, margins_pid, models, w_delta)
+
+
+def _experiments(design, pid, truth: ArmParameters, estimate: ArmParameters) -> tuple[dict, dict, dict]:
+    """Stage 3: experiment 1 (tracking), experiment 2 (load drop) and the output step."""
+    # the paper's per-joint H_ff on the same H_fb, beside the coupled one
+    compared = (("preview_hinf", design), ("inversion_based", pid))
+    if design.coupled is not None:
+        compared += (("preview_decentralized", replace(design, coupled=None)),)
+    tracking = {
+        (c, p): tracking_experiment(ctl, payload=p, plant_params=truth, estimate=estimate)
+        for c, ctl in compared
+        for p in (0.0, 1.0)
+    }
+    load_drop = {
+        (c, p): load_drop_experiment(ctl, payload=p, plant_params=truth, estimate=estimate)
+        for c, ctl in (("preview_hinf", design), ("inversion_based", pid))
+        for p in (0.0, 1.0)
+    }
+    output_step = {
+        c: output_step_experiment(ctl, plant_params=truth, estimate=estimate)
+        for c, ctl in (("preview_hinf", design), ("inversion_based", pid))
+    }
+    return tracking, load_drop, output_step
+
+
+def _frequency_study(design, pid, estimate: ArmParameters, settings: ReproduceSettings):
+    """Stage 4a: Table II over the frequency-domain sets; returns (sets, campaign, Table II)."""
+    study = SensitivityStudy(design, pid, estimate)
+    sets = sample_parameter_sets(estimate, settings.frequency_sets, seed=settings.seed)
+    with ThreadPoolExecutor(1) as ex:  # ~15 ms per set: worker start-up would cost more
+        freq = run_campaign(
+            study.evaluate, sets, ex, progress=settings.progress, description="Table II sets"
+        )
+    t2 = table_ii(freq.succeeded, failed=len(freq.failures))
+    return sets, freq, t2
+
+
+def _time_study(design, pid, estimate: ArmParameters, settings: ReproduceSettings):
+    """Stage 4b: the nonlinear simulations over the time-domain sets; returns (campaign, summary)."""
+    tstudy = TimeDomainStudy(design, pid, estimate)
+    tsets = sample_parameter_sets(estimate, settings.time_sets, seed=settings.seed)
+    timed = run_batched_campaign(  # one batched simulation per worker
+        tstudy.batch,
+        tsets,
+        max_workers=settings.max_workers,
+        progress=settings.progress,
+        description="time-domain set batches",
+    )
+    summary = time_domain_summary(timed.succeeded) if timed.succeeded else {}
+    return timed, summary
 
 
 def reproduce(out_dir, settings: ReproduceSettings = ReproduceSettings()) -> Path:
