@@ -14,6 +14,7 @@ The Section III-D bound of the raw FRF deviation is kept as a diagnostic (``w_de
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -77,24 +78,12 @@ def identify_from_folder(folder, rigid: ArmParameters | None = None, *, initial_
     rigid = assist_arm() if rigid is None else rigid
     if not isinstance(rigid, ArmParameters):
         raise TypeError(f"rigid must be ArmParameters, got {type(rigid).__name__}")
-    data = read_data_folder(folder, min_realizations=min_realizations)
+    data = _read_measurements(folder, rigid, min_realizations)
     man = data.manifest
-    if man.content != "measurements":
-        raise ValueError(f"{Path(folder) / 'manifest.json'}: content is {man.content!r}; identification "
-                         f"needs measured t,r,u,theta files (play the references and log them)")
-    if man.n_joints != rigid.n:
-        raise ValueError(f"{Path(folder) / 'manifest.json'}: n_joints = {man.n_joints}, the rigid model "
-                         f"has {rigid.n} joints")
     n = rigid.n
     configs = data.configurations()
-    estimates = []
-    for cfg in configs:
-        exps = [e for e in data.experiments if e.info.configuration == tuple(cfg)]
-        estimates.append(frf_from_experiments(exps, man.period_samples, man.sample_time, n))
+    estimates = _configuration_frfs(data, configs, n)
     freqs = estimates[0].frequencies
-    for cfg, est in zip(configs, estimates, strict=True):
-        if not np.array_equal(est.lines, estimates[0].lines):
-            raise ValueError(f"configuration {list(cfg)} is excited at other lines than the nominal one")
     p0 = elastic_vector(rigid) if initial_guess is None else np.asarray(initial_guess, dtype=float)
     model = CompensatedArmModel(rigid, freqs, man.sample_time)
     fits = fit_configurations(model, [(e.G, e.sigma) for e in estimates], configs, p0, weighting=weighting)
@@ -108,16 +97,8 @@ def identify_from_folder(folder, rigid: ArmParameters | None = None, *, initial_
     resonances = np.array([elastic_modes_hz(model.continuous(f.parameters, f.configuration), n)
                            for f in fits])
     config_params = np.stack([np.stack(f.split()) for f in fits])
-    # the design's W_Delta: parametric spread, raised where the noise-subtracted FRF deviation needs it
-    spread = parametric_design_inputs(rigid, configs, config_params)
-    coverage = ([coverage_factor(len(e.blocks)) for e in estimates] if noise_coverage is None
-                else [float(noise_coverage)] * len(estimates))
-    delta_net = noise_subtracted_deviation(G0_lines, frf, sigma, coverage)
-    delta_net_c = delta_net / hold_gain(freqs, man.sample_time)[:, None, None]
-    raised = [[raise_bound(spread.w_delta[a][b], spread.frequencies_hz, freqs, delta_net_c[:, a, b],
-                           max_order=max_order) for b in range(n)] for a in range(n)]
-    w_design = [[w for w, _ in row] for row in raised]
-    ratios = _frf_to_parametric(freqs, delta_net_c, spread)
+    bound = _design_bound(rigid, configs, config_params, G0_lines, frf, sigma, estimates, man.sample_time,
+                          noise_coverage, max_order)
     K, Fv, Fvm = nominal.split()
     sK, sFv, sFvm = nominal.split_errors()
     return IdentifiedModel(
@@ -128,33 +109,101 @@ def identify_from_folder(folder, rigid: ArmParameters | None = None, *, initial_
         frequencies=freqs, frf=frf, sigma=sigma, delta_g_frf=delta,
         w_delta_frf=[[w.tf for w in row] for row in w_fits],
         G0=model.continuous(nominal.parameters, configs[0]),
-        w_delta=w_design,
-        spread_frequencies=spread.frequencies_hz,
-        delta_g_spread=spread.delta_g,
-        delta_g_frf_noise_subtracted=delta_net,
+        w_delta=bound.w_design,
+        spread_frequencies=bound.spread.frequencies_hz,
+        delta_g_spread=bound.spread.delta_g,
+        delta_g_frf_noise_subtracted=bound.delta_net,
         resonance_range_hz=np.column_stack([resonances.min(axis=0), resonances.max(axis=0)]),
         configuration_parameters=config_params,
         configuration_standard_errors=np.stack([np.stack(f.split_errors()) for f in fits]),
-        metadata={
-            "data_folder": str(folder),
-            "weighting": weighting,
-            "initial_guess": p0.tolist(),
-            "rigid_model": rigid.to_dict(),
-            "fit_cost": [f.cost for f in fits],
-            "fit_success": [f.success for f in fits],
-            "w_delta_source": W_DELTA_SOURCE,
-            "w_delta_order": [[len(w.poles()) for w in row] for row in w_design],
-            "w_delta_raised_by_frf": [[bool(x > 1.0) for _, x in row] for row in raised],
-            "w_delta_min_ratio": _min_ratio(w_design, spread),
-            "spread_floor": SPREAD_FLOOR,
-            "noise_coverage": coverage,
-            "noise_false_alarm": FALSE_ALARM if noise_coverage is None else None,
-            **ratios,
-            "w_delta_frf_order": [[w.order for w in row] for row in w_fits],
-            "w_delta_frf_min_ratio": [[w.min_ratio for w in row] for row in w_fits],
-            "realizations": len(estimates[0].blocks),
-        },
+        metadata=_metadata(folder, weighting, p0, rigid, fits, bound, noise_coverage, w_fits,
+                           len(estimates[0].blocks)),
     )
+
+
+def _read_measurements(folder, rigid: ArmParameters, min_realizations: int):
+    """The data folder, refused unless it holds measurements of an arm with ``rigid``'s joints."""
+    data = read_data_folder(folder, min_realizations=min_realizations)
+    man = data.manifest
+    if man.content != "measurements":
+        raise ValueError(f"{Path(folder) / 'manifest.json'}: content is {man.content!r}; identification "
+                         f"needs measured t,r,u,theta files (play the references and log them)")
+    if man.n_joints != rigid.n:
+        raise ValueError(f"{Path(folder) / 'manifest.json'}: n_joints = {man.n_joints}, the rigid model "
+                         f"has {rigid.n} joints")
+    return data
+
+
+def _configuration_frfs(data, configs, n: int) -> list:
+    """The FRF estimate (with its variance) of each configuration, all at the nominal one's lines."""
+    man = data.manifest
+    estimates = []
+    for cfg in configs:
+        exps = [e for e in data.experiments if e.info.configuration == tuple(cfg)]
+        estimates.append(frf_from_experiments(exps, man.period_samples, man.sample_time, n))
+    for cfg, est in zip(configs, estimates, strict=True):
+        if not np.array_equal(est.lines, estimates[0].lines):
+            raise ValueError(f"configuration {list(cfg)} is excited at other lines than the nominal one")
+    return estimates
+
+
+@dataclass(frozen=True)
+class _DesignBound:
+    """The design's W_Delta and the quantities it was built from."""
+
+    spread: object
+    """The parametric spread (:func:`diagrams.design_inputs.parametric_design_inputs`)."""
+    coverage: list
+    """c of Delta_FRF per configuration."""
+    delta_net: np.ndarray
+    """Delta_FRF, the noise-subtracted FRF deviation."""
+    raised: list
+    """(bound, raise factor) per element, [a][b]."""
+    w_design: list
+    """W_Delta per element, [a][b]."""
+    ratios: dict
+    """Delta_FRF over the parametric spread and over its bound, per band (:func:`_frf_to_parametric`)."""
+
+
+def _design_bound(rigid, configs, config_params, G0_lines, frf, sigma, estimates, sample_time: float,
+                  noise_coverage, max_order: int) -> _DesignBound:
+    """The design's W_Delta: parametric spread, raised where the noise-subtracted FRF deviation needs it."""
+    n = rigid.n
+    freqs = estimates[0].frequencies
+    spread = parametric_design_inputs(rigid, configs, config_params)
+    coverage = ([coverage_factor(len(e.blocks)) for e in estimates] if noise_coverage is None
+                else [float(noise_coverage)] * len(estimates))
+    delta_net = noise_subtracted_deviation(G0_lines, frf, sigma, coverage)
+    delta_net_c = delta_net / hold_gain(freqs, sample_time)[:, None, None]
+    raised = [[raise_bound(spread.w_delta[a][b], spread.frequencies_hz, freqs, delta_net_c[:, a, b],
+                           max_order=max_order) for b in range(n)] for a in range(n)]
+    w_design = [[w for w, _ in row] for row in raised]
+    ratios = _frf_to_parametric(freqs, delta_net_c, spread)
+    return _DesignBound(spread, coverage, delta_net, raised, w_design, ratios)
+
+
+def _metadata(folder, weighting: str, p0, rigid: ArmParameters, fits, bound: _DesignBound, noise_coverage,
+              w_fits, realizations: int) -> dict:
+    """The identified model's ``metadata``: inputs of the fit, its outcome, how W_Delta was built."""
+    return {
+        "data_folder": str(folder),
+        "weighting": weighting,
+        "initial_guess": p0.tolist(),
+        "rigid_model": rigid.to_dict(),
+        "fit_cost": [f.cost for f in fits],
+        "fit_success": [f.success for f in fits],
+        "w_delta_source": W_DELTA_SOURCE,
+        "w_delta_order": [[len(w.poles()) for w in row] for row in bound.w_design],
+        "w_delta_raised_by_frf": [[bool(x > 1.0) for _, x in row] for row in bound.raised],
+        "w_delta_min_ratio": _min_ratio(bound.w_design, bound.spread),
+        "spread_floor": SPREAD_FLOOR,
+        "noise_coverage": bound.coverage,
+        "noise_false_alarm": FALSE_ALARM if noise_coverage is None else None,
+        **bound.ratios,
+        "w_delta_frf_order": [[w.order for w in row] for row in w_fits],
+        "w_delta_frf_min_ratio": [[w.min_ratio for w in row] for row in w_fits],
+        "realizations": realizations,
+    }
 
 
 def _min_ratio(w_design, spread) -> list:
