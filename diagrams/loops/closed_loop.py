@@ -219,6 +219,20 @@ class ClosedLoop:
         if estimate is not None:
             self._set_estimate(context, estimate)
         estimate = self.reference_estimate(context)
+        tip_mass = self._set_disturbances(context, plant_params, tip_load, output_step)
+        theta0 = self.theta_d0(context)
+        q0 = link_equilibrium(plant_params, theta0, tip_mass)
+        self._start_at_rest(context, theta0, [q0], [plant_params], estimate)
+        simulator = self._simulator(context, integrator)
+        if not integrator.fixed_step:
+            self._limit_steps(simulator, integrator, duration)
+        simulator.Initialize()
+        self._advance_checked(simulator, context, plant_ctx, duration, check_every, angle_bound,
+                              velocity_bound)
+        return self._logs(context, [plant_params], estimate)[0]
+
+    def _set_disturbances(self, context, plant_params: ArmParameters, tip_load, output_step) -> float:
+        """Write a run's tip load and output step into ``context``; returns the tip mass, kg."""
         tip_mass = 0.0
         if tip_load is not None:
             if "tip_load" not in self.parts:
@@ -232,28 +246,31 @@ class ClosedLoop:
                 raise ValueError("output_step given but this loop was built without an output-step source")
             sys = self.parts["output_step"]
             sys.set_step(sys.GetMyMutableContextFromRoot(context), *output_step)
-        theta0 = self.theta_d0(context)
-        q0 = link_equilibrium(plant_params, theta0, tip_mass)
-        self._start_at_rest(context, theta0, [q0], [plant_params], estimate)
+        return tip_mass
+
+    def _limit_steps(self, simulator, integrator: IntegratorConfig, duration: float) -> None:
+        """Error control at ``integrator.accuracy`` and a monitor failing the run after its step budget."""
+        integ = simulator.get_mutable_integrator()
+        integ.set_target_accuracy(integrator.accuracy)
+        # an error-controlled run that makes no progress (steps shrinking while the state runs
+        # away inside a chunk) stops after a step budget, checked after every step
+        budget = int(MAX_STEPS_PER_SAMPLE * duration / self.sample_time) + MAX_STEPS_PER_SAMPLE
+
+        def monitor(_):
+            if integ.get_num_steps_taken() > budget:
+                return EventStatus.Failed(self.diagram, f"more than {budget} integrator steps "
+                                          f"({MAX_STEPS_PER_SAMPLE} per sample): the error-controlled "
+                                          "run makes no progress")
+            return EventStatus.DidNothing()
+
+        simulator.set_monitor(monitor)
+
+    def _advance_checked(self, simulator, context, plant_ctx, duration: float, check_every: int,
+                         angle_bound: float, velocity_bound: float) -> None:
+        """Advance to ``duration`` in chunks of ``check_every`` samples, raising
+        :class:`SimulationDivergedError` after a chunk that fails or leaves the bounds."""
         n = self.n
         bounds = np.concatenate([np.full(2 * n, angle_bound), np.full(2 * n, velocity_bound)])
-        simulator = self._simulator(context, integrator)
-        integ = simulator.get_mutable_integrator()
-        if not integrator.fixed_step:
-            integ.set_target_accuracy(integrator.accuracy)
-            # an error-controlled run that makes no progress (steps shrinking while the state runs
-            # away inside a chunk) stops after a step budget, checked after every step
-            budget = int(MAX_STEPS_PER_SAMPLE * duration / self.sample_time) + MAX_STEPS_PER_SAMPLE
-
-            def monitor(_):
-                if integ.get_num_steps_taken() > budget:
-                    return EventStatus.Failed(self.diagram, f"more than {budget} integrator steps "
-                                              f"({MAX_STEPS_PER_SAMPLE} per sample): the error-controlled "
-                                              "run makes no progress")
-                return EventStatus.DidNothing()
-
-            simulator.set_monitor(monitor)
-        simulator.Initialize()
         chunk = check_every * self.sample_time
         k = 0
         while k * chunk < duration:
@@ -268,7 +285,6 @@ class ClosedLoop:
             x = plant_ctx.get_continuous_state_vector().CopyToVector()
             if not np.all(np.abs(x) < bounds):  # False for NaN as well
                 raise self._diverged(context, x, angle_bound, velocity_bound)
-        return self._logs(context, [plant_params], estimate)[0]
 
     def run_batch(self, duration: float, plant_params, estimate: ArmParameters | None = None, *,
                   output_step: tuple[float, object] | None = None, angle_bound: float = 20.0,

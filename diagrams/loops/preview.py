@@ -100,6 +100,25 @@ def build_preview_loop(
     ctrl = builder.AddNamedSystem("preview_controller", controller)
     vel = builder.AddNamedSystem("velocity_estimate", BackwardDifferenceVelocity(n, ts, arms=arms))
     comp = builder.AddNamedSystem("compensator", RigidCompensator(estimate, arms=arms))
+    ref_port = _add_preview_delay(builder, ahead, ctrl, parts, na, ts, n, arms)
+    builder.Connect(encoder, ctrl.GetInputPort("motor_angle"))
+    builder.Connect(encoder, vel.GetInputPort("motor_angle"))
+    remainder = law.structure == "coupled" if residual_feedforward is None else residual_feedforward
+    _connect_compensator(builder, ctrl, comp, vel, parts, remainder, motion, estimate, ts, arms)
+    loggers = _export_and_log(builder, parts, ahead, ctrl, comp, ref_port, ts)
+    diagram = builder.Build()
+    diagram.set_name("preview_hinf_loop")
+    parts.update(velocity_estimate=vel, compensator=comp)
+    return ClosedLoop(
+        kind="preview_hinf", diagram=diagram, plant=plant, reference=ahead, controller=ctrl,
+        sample_time=ts, loggers=loggers, parts=parts, arms=arms,
+        shared_signals=frozenset({"theta_ref", "theta_ahead"}),
+    )
+
+
+def _add_preview_delay(builder, ahead, ctrl, parts: dict, na: int, ts: float, n: int, arms: int):
+    """theta_ref = z^-Na theta_ahead (``parts["delay"]`` for Na >= 1), both wired into the
+    controller; returns the theta_ref port."""
     if na >= 1:
         delay = builder.AddNamedSystem("preview_delay", DiscreteTimeDelay(ts, na - 1, n))
         builder.Connect(ahead.GetOutputPort("theta_d"), delay.get_input_port())
@@ -109,9 +128,14 @@ def build_preview_loop(
         ref_port = ahead.GetOutputPort("theta_d")
     for port, name in ((ahead.GetOutputPort("theta_d"), "theta_ahead"), (ref_port, "theta_ref")):
         builder.Connect(_fan_out(builder, port, name, n, arms), ctrl.GetInputPort(name))
-    builder.Connect(encoder, ctrl.GetInputPort("motor_angle"))
-    builder.Connect(encoder, vel.GetInputPort("motor_angle"))
-    remainder = law.structure == "coupled" if residual_feedforward is None else residual_feedforward
+    return ref_port
+
+
+def _connect_compensator(builder, ctrl, comp, vel, parts: dict, remainder: bool, motion, estimate,
+                         ts: float, arms: int) -> None:
+    """u (plus the remainder feedforward if ``remainder``), the measured angle and the velocity
+    estimate into the compensator, its torque into the hold."""
+    encoder = parts["measured"]
     if remainder:
         parts["residual_feedforward"] = _add_remainder(
             builder, ctrl.GetOutputPort("u"), comp.GetInputPort("u"), motion, estimate, ts, arms)
@@ -120,6 +144,10 @@ def build_preview_loop(
     builder.Connect(encoder, comp.GetInputPort("motor_angle"))
     builder.Connect(vel.GetOutputPort("motor_velocity"), comp.GetInputPort("motor_velocity"))
     builder.Connect(comp.GetOutputPort("motor_torque"), parts["torque_hold"].get_input_port())
+
+
+def _export_and_log(builder, parts: dict, ahead, ctrl, comp, ref_port, ts: float) -> dict:
+    """Export theta_ref, theta_ahead and u; returns the loggers (the plant's, then those three)."""
     builder.ExportOutput(ref_port, "theta_ref")
     builder.ExportOutput(ahead.GetOutputPort("theta_d"), "theta_ahead")
     builder.ExportOutput(ctrl.GetOutputPort("u"), "u")
@@ -127,14 +155,7 @@ def build_preview_loop(
     loggers["theta_ref"] = add_logger(builder, "theta_ref", ref_port, ts)
     loggers["theta_ahead"] = add_logger(builder, "theta_ahead", ahead.GetOutputPort("theta_d"), ts)
     loggers["u"] = add_logger(builder, "u", ctrl.GetOutputPort("u"), ts)
-    diagram = builder.Build()
-    diagram.set_name("preview_hinf_loop")
-    parts.update(velocity_estimate=vel, compensator=comp)
-    return ClosedLoop(
-        kind="preview_hinf", diagram=diagram, plant=plant, reference=ahead, controller=ctrl,
-        sample_time=ts, loggers=loggers, parts=parts, arms=arms,
-        shared_signals=frozenset({"theta_ref", "theta_ahead"}),
-    )
+    return loggers
 
 
 def _fan_out(builder, port, name: str, n: int, arms: int):
