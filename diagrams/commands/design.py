@@ -242,26 +242,52 @@ def run(args) -> int:
     config = design_config(model, args.config)
     models = configuration_models(rigid, model.configurations, model.configuration_parameters)
     t0 = time.perf_counter()
-    tuning = None
+    design, tuning = _design(args, model, models, spec, config)
+    elapsed = time.perf_counter() - t0
+    if tuning is not None:
+        _write_tuning(tuning, side["tuning.json"])
+    _write_table_one(design, elapsed, side["margins.csv"])
+    _write_tracking(design, side["tracking.csv"])
+    print_coupled_tracking(design, model.G0)
+    with staged_file(args.out) as tmp:  # the controller file last: its side files are complete
+        save_controllers(tmp, from_design(design))
+    print(f"wrote {args.out}, {side['margins.csv']}, {side['tracking.csv']}")
+    v = verify_feedback([j.feedback for j in design.joints], models, spec)
+    print_verification(v, spec, model.configurations)
+    if not v.met and not args.allow_missed_targets:
+        print(f"design: {len(v.misses)} target(s) of the spec missed; the controller file was written but "
+              f"should not be shipped (exit status {EXIT_TARGETS_MISSED}; --allow-missed-targets accepts it)")
+        return EXIT_TARGETS_MISSED
+    return 0
+
+
+def _design(args, model, models, spec: DesignSpec, config: DesignConfig):
+    """The design of ``--feedback`` and ``--structure``; returns (design, tuning or None)."""
     if args.feedback == "structured":
         from design.control.structured_feedback import design_structured_controllers
 
-        design, tuning = design_structured_controllers(
+        return design_structured_controllers(
             model.G0, model.w_delta, model.resonance_range_hz, models, spec, config, args.anticipation,
             structure=args.structure)
-    else:
-        design = design_controllers(
-            model.G0, model.w_delta, model.resonance_range_hz, config, args.anticipation,
-            structure=args.structure)
-    elapsed = time.perf_counter() - t0
-    if tuning is not None:
-        print(f"structured H_fb tuned against the spec: {tuning.evaluations} candidates evaluated, "
-              f"search score {tuning.score:.3g} (0: every goal met with the search slack)")
-        for j, shape in enumerate(tuning.shapes):
-            print(f"  joint {j + 1}: " + ", ".join(f"{k} {_fmt(v) if not isinstance(v, list) else v}"
-                                                    for k, v in shape.to_dict().items()))
-        with staged_file(side["tuning.json"]) as tmp:
-            tmp.write_text(json.dumps(tuning.to_dict(), indent=2))
+    design = design_controllers(
+        model.G0, model.w_delta, model.resonance_range_hz, config, args.anticipation,
+        structure=args.structure)
+    return design, None
+
+
+def _write_tuning(tuning, path: Path) -> None:
+    """Print the structured H_fb's search and parameters, and write them to ``path`` (JSON)."""
+    print(f"structured H_fb tuned against the spec: {tuning.evaluations} candidates evaluated, "
+          f"search score {tuning.score:.3g} (0: every goal met with the search slack)")
+    for j, shape in enumerate(tuning.shapes):
+        print(f"  joint {j + 1}: " + ", ".join(f"{k} {_fmt(v) if not isinstance(v, list) else v}"
+                                                for k, v in shape.to_dict().items()))
+    with staged_file(path) as tmp:
+        tmp.write_text(json.dumps(tuning.to_dict(), indent=2))
+
+
+def _write_table_one(design, elapsed: float, path: Path) -> None:
+    """Print Table I (ours beside the paper's) and write it to ``path`` (CSV)."""
     rows = table_rows(design)
     head = ["joint", "source"] + [c for _, c in COLUMNS] + ["gamma (cont.)", "gamma (disc.)", "stable"]
     keys = ["joint", "source"] + [k for k, _ in COLUMNS] + ["gamma_continuous", "gamma_discrete", "stable"]
@@ -269,11 +295,15 @@ def run(args) -> int:
     print(" | ".join(head))
     for r in rows:
         print(" | ".join(_fmt(r[k]) for k in keys))
-    with staged_file(side["margins.csv"]) as tmp, open(tmp, "w", newline="") as fh:
+    with staged_file(path) as tmp, open(tmp, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=keys)
         w.writeheader()
         w.writerows(rows)
-    with staged_file(side["tracking.csv"]) as tmp, open(tmp, "w", newline="") as fh:
+
+
+def _write_tracking(design, path: Path) -> None:
+    """Print the per-joint nominal tracking errors and write them to ``path`` (CSV)."""
+    with staged_file(path) as tmp, open(tmp, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(
             [
@@ -298,14 +328,3 @@ def run(args) -> int:
                     f"  joint {i + 1} (per-joint H_ff on G~_0{i + 1}): {a} rad at {f} Hz: preview {pv:.3e}, "
                     f"feedback alone {fb:.3e}, ZOH inverse model {zi:.3e}"
                 )
-    print_coupled_tracking(design, model.G0)
-    with staged_file(args.out) as tmp:  # the controller file last: its side files are complete
-        save_controllers(tmp, from_design(design))
-    print(f"wrote {args.out}, {side['margins.csv']}, {side['tracking.csv']}")
-    v = verify_feedback([j.feedback for j in design.joints], models, spec)
-    print_verification(v, spec, model.configurations)
-    if not v.met and not args.allow_missed_targets:
-        print(f"design: {len(v.misses)} target(s) of the spec missed; the controller file was written but "
-              f"should not be shipped (exit status {EXIT_TARGETS_MISSED}; --allow-missed-targets accepts it)")
-        return EXIT_TARGETS_MISSED
-    return 0
