@@ -8,9 +8,20 @@ on the whole G_0 (every block of :func:`design.control.synthesis.preview_plant` 
 - G = G_0(s) Pade_{Ts/2}(s) I (the hold's half-sample lag, as in the per-joint design),
 - H = diag(H_fb,i) (the continuous H_fb of each joint with its integrator at -w_I/100),
 - D = D(s) I with D(s) = ((1 - s Ts/2)/(1 + s Ts/2))^Na,
-- W1 = diag(W1_ff,i), W2 = diag(W2_ff,i) (eqs (26)-(27), the per-joint weights unchanged),
+- W1 = diag(W1_ff,i / gamma_i), W2 = diag(W2_ff,i / gamma_i): the per-joint weights of eqs
+  (26)-(27), each joint's divided by the level gamma_i its own per-joint problem reaches
+  (``normalize_joints``; below).
 
-and one n x n H_ff: theta_ahead of every joint -> u of every joint is synthesized by the same
+Joint j's rows of W1 and W2 are divided by gamma_j so that the n x n problem measures every
+joint in units of what that joint alone can reach. The weights come from the identified
+W_Delta, whose size differs between joints and arms: on sampled arm 2016/0 (0.91 kg mounted)
+joint 2's W_Delta is 33x the built-in arm's at 0.2 Hz, its per-joint gamma 31 against joint 1's
+1.23. Undivided, the coupled gamma (33) is set by joint 2's effort near the link mode, and the
+central controller leaves joint 1's weighted error far below that level but far above its own
+reach: joint 1's experiment-1 error (linear, low part) was 1.13e-4 rad, 3.5e-6 with the division
+(docs/design.md, "Coupled preview H_ff").
+
+One n x n H_ff, theta_ahead of every joint -> u of every joint, is synthesized by the same
 gamma bisection (the off-diagonal terms of H_ff are what cancels the coupling). It is reduced
 (balanced, DC matching) to the smallest adequate order from the sum of the per-joint H_ff
 orders up (:func:`choose_order`; the sum, the decentralized design's real-time cost, where it
@@ -38,8 +49,10 @@ before the synthesis, as in the per-joint design."""
 
 
 START_FRACTION, GAMMA_GROWTH, GAMMA_TOLERANCE = 0.9, 1.25, 0.05
-"""The gamma bisection of the n x n problem: first level START_FRACTION x the largest per-joint
-gamma, steps of GAMMA_GROWTH until feasible, then bisection to GAMMA_TOLERANCE (relative)."""
+"""The gamma bisection of the n x n problem: first level START_FRACTION x the largest normalized
+per-joint level (1), steps of GAMMA_GROWTH until feasible, then bisection to GAMMA_TOLERANCE
+(relative)."""
+
 
 
 ORDER_STEP, ORDER_HEADROOM, ORDER_TOLERANCE = 5, 20, 1.5
@@ -62,6 +75,9 @@ class CoupledFeedforwardDesign:
     discrete: control.StateSpace
     synthesis: Synthesis
     anticipation_samples: int
+    joint_levels: tuple
+    """gamma_j of each joint's per-joint H_ff: joint j's W1 and W2 rows were divided by it
+    (all 1 with ``normalize_joints=False``)."""
 
 
 def _append(systems) -> control.StateSpace:
@@ -69,8 +85,8 @@ def _append(systems) -> control.StateSpace:
     return control.append(*systems) if len(systems) > 1 else systems[0]
 
 
-def design_coupled_feedforward(G0, joints, ts: float, anticipation: int,
-                               order: int | None = None) -> CoupledFeedforwardDesign:
+def design_coupled_feedforward(G0, joints, ts: float, anticipation: int, order: int | None = None,
+                               normalize_joints: bool = True) -> CoupledFeedforwardDesign:
     """The n x n H_ff of the module docstring.
 
     Parameters
@@ -88,6 +104,9 @@ def design_coupled_feedforward(G0, joints, ts: float, anticipation: int,
         Reduced order. Default: :func:`choose_order`, the smallest of the per-joint orders' sum,
         +5, +10, ... whose experiment-1 errors on the sampled G_0 are all within ORDER_TOLERANCE
         of those of the reference order (sum + ORDER_HEADROOM).
+    normalize_joints : bool
+        Divide joint j's W1 and W2 by its per-joint gamma_j (module docstring); False keeps the
+        per-joint weights as they are.
     """
     G0 = control.ss(G0)
     n = G0.ninputs
@@ -100,8 +119,10 @@ def design_coupled_feedforward(G0, joints, ts: float, anticipation: int,
     G = G0 * hold
     H = _append([j.feedback_design.full for j in joints])
     Dly = _append([delay_allpass(anticipation, ts)] * n)
-    W1 = _append([j.feedforward_design.weights.w1 for j in joints])
-    W2 = _append([j.feedforward_design.weights.w2 for j in joints])
+    levels = tuple(float(j.feedforward_design.synthesis.gamma) if normalize_joints else 1.0
+                   for j in joints)
+    W1 = _append([j.feedforward_design.weights.w1 * (1.0 / g) for j, g in zip(joints, levels, strict=True)])
+    W2 = _append([j.feedforward_design.weights.w2 * (1.0 / g) for j, g in zip(joints, levels, strict=True)])
     P = preview_plant(G, H, Dly, W1, W2)
     w = 2j * np.pi * SCALING_FREQUENCY_HZ
     sigma = np.array([1.0 / abs(complex(control.evalfr(G[i, i], w))) for i in range(n)])
@@ -109,9 +130,10 @@ def design_coupled_feedforward(G0, joints, ts: float, anticipation: int,
     B[:, n:] *= sigma
     D[:, n:] *= sigma
     P = control.ss(P.A, B, P.C, D)
-    # the coupled level is close to the worst per-joint level (6.80 against 6.96 on the built-in
-    # arm): start just below it with small steps; gamma is no target here, 5 % is enough
-    start = START_FRACTION * max(j.feedforward_design.synthesis.gamma for j in joints)
+    # the coupled level is close to the worst normalized per-joint level (1.16 against 1 on the
+    # built-in arm): start just below it with small steps; gamma is no target here, 5 % is enough
+    start = START_FRACTION * max(j.feedforward_design.synthesis.gamma / g
+                                 for j, g in zip(joints, levels, strict=True))
     syn = synthesize(P, n, n, gamma_start=start, tolerance=GAMMA_TOLERANCE, growth=GAMMA_GROWTH,
                      names=("W2_ff = k2_ff W_Delta", "theta_ahead"))
     K = syn.controller
@@ -125,7 +147,7 @@ def design_coupled_feedforward(G0, joints, ts: float, anticipation: int,
         red = reduce_balanced(Hff, int(order))
         Hd = discretize_controller(red.system, ts)
     return CoupledFeedforwardDesign(full=Hff, reduction=red, discrete=Hd, synthesis=syn,
-                                    anticipation_samples=int(anticipation))
+                                    anticipation_samples=int(anticipation), joint_levels=levels)
 
 
 def choose_order(Hff: control.StateSpace, G0: control.StateSpace, joints, ts: float, anticipation: int,

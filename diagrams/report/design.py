@@ -117,8 +117,10 @@ def _coupled_feedforward(d) -> list[str]:
         return []
     return [f"Coupled H_ff (one {len(d.joints)} x {len(d.joints)} system on the full G_0, "
             f"docs/design.md 'Coupled preview H_ff'): synthesis order {d.coupled.full.nstates}, "
-            f"reduced to {d.coupled.discrete.nstates} (the per-joint orders' sum), gamma "
-            f"{d.coupled.synthesis.gamma_verified:.3g}.", ""]
+            f"reduced to {d.coupled.discrete.nstates} (automatic order; the per-joint orders sum to "
+            f"{sum(j.feedforward.nstates for j in d.joints)}), gamma "
+            f"{d.coupled.synthesis.gamma_verified:.3g} with each joint's weights divided by its "
+            "per-joint gamma (" + ", ".join(f"{g:.3g}" for g in d.coupled.joint_levels) + ").", ""]
 
 
 def _nominal_tracking(d, tabs: Path) -> list[str]:

@@ -59,13 +59,17 @@ def test_shape_errors_name_the_block():
 def test_synthesized_norm_recomputed_from_the_loop_equations():
     """||[W1 e; W2 u_tot]|| over theta_ahead with the full continuous coupled H_ff, recomputed
     from e = S (D - G H_ff) theta_ahead, u_tot = H e + H_ff theta_ahead on a grid, is at most the
-    verified gamma (1 % grid allowance) and within 10 % of it (the bound is attained)."""
+    verified gamma (1 % grid allowance) and within 10 % of it (the bound is attained). Joint j's
+    weights are divided by its per-joint gamma_j, taken here from the per-joint designs."""
     d = coupled()
     c = d.coupled
     G = control.ss(inputs().G0) * control.append(*[hold_delay(TS / 2)] * 2)
     H = control.append(*[j.feedback_design.full for j in d.joints])
-    W1 = control.append(*[j.feedforward_design.weights.w1 for j in d.joints])
-    W2 = control.append(*[j.feedforward_design.weights.w2 for j in d.joints])
+    levels = [j.feedforward_design.synthesis.gamma for j in d.joints]
+    np.testing.assert_array_equal(c.joint_levels, levels)
+    pairs = list(zip(d.joints, levels, strict=True))
+    W1 = control.append(*[j.feedforward_design.weights.w1 * (1 / g) for j, g in pairs])
+    W2 = control.append(*[j.feedforward_design.weights.w2 * (1 / g) for j, g in pairs])
     w = np.logspace(-3, np.log10(2 * np.pi * 2000), 3000)
     g, h, k = (np.moveaxis(freqresp(s, w), 2, 0) for s in (G, H, c.full))
     w1, w2 = (np.moveaxis(freqresp(s, w), 2, 0) for s in (W1, W2))
@@ -128,3 +132,40 @@ def test_automatic_order_is_the_smallest_adequate_candidate_and_is_stable():
     assert np.all(errors(k) <= ORDER_TOLERANCE * reference)
     if k > base:
         assert not np.all(errors(k - ORDER_STEP) <= ORDER_TOLERANCE * reference)
+
+
+def test_coupled_design_does_not_depend_on_the_size_of_one_joints_weights():
+    """Joint 2's feedforward weights scaled by 10 (k1_ff, k2_ff and the effort term: W1_ff and
+    W2_ff x 10, as a 10x larger W_Delta with a 10x stricter tracking weight would) raise its
+    per-joint gamma 10x. Each joint's rows being divided by its per-joint gamma, the coupled H_ff
+    is the same: its experiment-1 errors move by at most 0.4 %. Undivided, joint 2's rows set the
+    coupled level and joint 1's errors grow 59x / 91x.
+
+    | quantity | measured | asserted | source |
+    |---|---|---|---|
+    | per-joint gamma of joint 2, scaled / default | 69.04 / 6.912 | 10x within 2 % | bisection tolerance |
+    | coupled errors, scaled / default, normalized | 0.996-1.003 | within 3 % | fixed order 40 |
+    | joint-1 errors, scaled / default, undivided | 59x (0.2 Hz), 91x (2 Hz) | > 10x | the defect removed |
+    """
+    from design.control.coupled_preview import design_coupled_feedforward
+    from design.control.preview import design_feedforward
+
+    d = coupled()
+    di = inputs()
+    ts, na = d.sample_time, d.anticipation_samples
+    j2 = d.joints[1]
+    cfg = replace(j2.config, k1_ff=10 * j2.config.k1_ff, k2_ff=10 * j2.config.k2_ff,
+                  effort_hf=10 * j2.config.effort_hf)
+    ff = design_feedforward(j2.model, j2.feedback_design.full, di.w_delta[1][1],
+                            j2.feedback_design.weights.notch, cfg, ts, na)
+    np.testing.assert_allclose(ff.synthesis.gamma, 10 * j2.feedforward_design.synthesis.gamma, rtol=0.02)
+    scaled = [d.joints[0], replace(j2, feedforward_design=ff)]
+    Gd = zoh(control.ss(di.G0), ts)
+
+    def errors(joints, normalize):
+        c = design_coupled_feedforward(di.G0, joints, ts, na, order=40, normalize_joints=normalize)
+        return np.array(coupled_errors(Gd, replace(d, coupled=c).law))
+
+    np.testing.assert_allclose(errors(scaled, True), errors(d.joints, True), rtol=0.03)
+    undivided = errors(scaled, False) / errors(d.joints, False)
+    assert np.all(undivided[:, 0] > 10), undivided
