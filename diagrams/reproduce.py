@@ -278,7 +278,7 @@ def _design(out: Path, truth: ArmParameters, estimate: ArmParameters, model,
     design_frf = design_controllers(
         model.G0, w_delta_frf, model.resonance_range_hz, anticipation=settings.anticipation
     )
-    save_controllers(out / "design.json", from_design(design))
+    save_controllers(out / "design.json", from_design(design, nominal_configuration=model.configurations[0]))
     pid = tune_pid(estimate, design.sample_time)
     margins_pid = pid_margins(pid, estimate)
     return _Designs(design, verification, design_four_block, design_frf, pid, margins_pid, models, w_delta)

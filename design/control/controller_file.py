@@ -1,9 +1,9 @@
 """The controller file: the discrete law of Fig. 4 as JSON a real-time target can load.
 
-Format (version 2)::
+Format (version 3)::
 
-    {"format": "elastic-hinf/controller", "version": 2, "sample_time": 0.004,
-     "anticipation_samples": 7,
+    {"format": "elastic-hinf/controller", "version": 3, "sample_time": 0.004,
+     "anticipation_samples": 7, "nominal_configuration": [0.0, 0.0],   (optional)
      "law": "u = H_fb (theta_ref - theta) + H_ff theta_ahead; theta_ref = theta_ahead delayed by
              anticipation_samples",
      "structure": "decentralized" or "coupled",
@@ -15,8 +15,12 @@ Format (version 2)::
 Per joint, matrices are SISO discrete state space (x[k+1] = A x[k] + B e[k], u[k] = C x[k] +
 D e[k]); the coupled H_ff is one n x n system from theta_ahead of every joint (inputs in joint
 order) to u of every joint. u is in the compensator's acceleration units (rad/s^2); floats are
-written with ``repr`` precision so loading gives back the same systems exactly. Version 1 files
-(no ``structure``, per-joint H_ff) still load. :func:`load_controllers` is strict: unknown format
+written with ``repr`` precision so loading gives back the same systems exactly.
+``nominal_configuration`` (rad) is q_0, the configuration of the G_0 the H_ff inverts (the
+identified model's first configuration); the coupled loop linearizes its remainder feedforward
+there (:mod:`systems.residual_feedforward`), and a file without it means (0, ..., 0). Version 2
+files (no ``nominal_configuration``) and version 1 files (no ``structure``, per-joint H_ff) still
+load. :func:`load_controllers` is strict: unknown format
 or version, missing keys, wrong shapes, non-finite entries or an unstable H_ff raise
 ``ValueError`` (H_fb may be unstable: only the closed loop must be stable).
 """
@@ -31,11 +35,11 @@ from pathlib import Path
 import control
 import numpy as np
 
-from design.control.law import STRUCTURES, PreviewLaw, check_anticipation
+from design.control.law import STRUCTURES, PreviewLaw, check_anticipation, check_configuration
 
 FORMAT = "elastic-hinf/controller"
-VERSION = 2
-READABLE_VERSIONS = (1, 2)
+VERSION = 3
+READABLE_VERSIONS = (1, 2, 3)
 LAW = (
     "u = H_fb (theta_ref - theta) + H_ff theta_ahead; theta_ref = theta_ahead delayed by anticipation_samples"
 )
@@ -61,6 +65,12 @@ class ControllerFile:
     anticipation_samples: int
     joints: tuple
     feedforward: control.StateSpace | None = None
+    nominal_configuration: tuple | None = None
+
+    def __post_init__(self):
+        if self.nominal_configuration is not None:
+            object.__setattr__(self, "nominal_configuration", check_configuration(
+                self.nominal_configuration, "ControllerFile.nominal_configuration", len(self.joints)))
 
     @property
     def structure(self) -> str:
@@ -70,7 +80,7 @@ class ControllerFile:
     def law(self) -> PreviewLaw:
         """The discrete Fig. 4 law the closed loops run."""
         return PreviewLaw.from_parts(self.sample_time, self.anticipation_samples, self.joints,
-                                     self.feedforward)
+                                     self.feedforward, self.nominal_configuration)
 
 
 def _ss_to_dict(sys: control.StateSpace) -> dict:
@@ -94,6 +104,8 @@ def save_controllers(path, cf: ControllerFile) -> None:
         "version": VERSION,
         "sample_time": float(cf.sample_time),
         "anticipation_samples": int(cf.anticipation_samples),
+        **({} if cf.nominal_configuration is None
+           else {"nominal_configuration": list(cf.nominal_configuration)}),
         "law": LAW,
         "structure": cf.structure,
         "joints": [
@@ -113,8 +125,9 @@ def save_controllers(path, cf: ControllerFile) -> None:
     Path(path).write_text(text)
 
 
-def from_design(design) -> ControllerFile:
-    """The file contents of a :class:`design.control.pipeline.ControllerDesign`."""
+def from_design(design, nominal_configuration=None) -> ControllerFile:
+    """The file contents of a :class:`design.control.pipeline.ControllerDesign`;
+    ``nominal_configuration`` (rad) is where its G_0 was identified (None: not recorded)."""
     coupled = design.coupled is not None
     joints = tuple(
         JointControllers(
@@ -127,7 +140,7 @@ def from_design(design) -> ControllerFile:
         for j in design.joints
     )
     return ControllerFile(design.sample_time, design.anticipation_samples, joints,
-                          design.coupled.discrete if coupled else None)
+                          design.coupled.discrete if coupled else None, nominal_configuration)
 
 
 def _matrix(d: dict, key: str, where: str) -> np.ndarray:
@@ -186,7 +199,8 @@ def _check_doc(doc, source: str) -> None:
     missing = required - set(doc)
     if missing:
         raise ValueError(f"{source}: missing keys {sorted(missing)}")
-    unknown = set(doc) - required
+    optional = {"nominal_configuration"} if version >= 3 else set()
+    unknown = set(doc) - required - optional
     if unknown:
         raise ValueError(f"{source}: unknown keys {sorted(unknown)}")
     ts = doc["sample_time"]
@@ -229,7 +243,10 @@ def load_controllers(path) -> ControllerFile:
     ff = None
     if coupled:
         ff = _stable(_system(doc["feedforward"], f"{path}: feedforward", ts, n), f"{path}: feedforward")
-    return ControllerFile(ts, int(doc["anticipation_samples"]), tuple(joints), ff)
+    q0 = doc.get("nominal_configuration")
+    if q0 is not None:
+        q0 = check_configuration(q0, f"{path}: nominal_configuration", n)
+    return ControllerFile(ts, int(doc["anticipation_samples"]), tuple(joints), ff, q0)
 
 
 def _stable(ff: control.StateSpace, where: str) -> control.StateSpace:

@@ -42,6 +42,18 @@ def check_anticipation(value, name: str = "anticipation") -> int:
     return int(value)
 
 
+def check_configuration(value, name: str, n: int) -> tuple:
+    """A configuration as a tuple of ``n`` finite angles (rad), else ``ValueError`` naming
+    ``name``."""
+    try:
+        q = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{name} must be {n} finite angles (rad), got {value!r}") from err
+    if q.shape != (n,) or not np.all(np.isfinite(q)):
+        raise ValueError(f"{name} must be {n} finite angles (rad), got {value!r}")
+    return tuple(float(v) for v in q)
+
+
 def _discrete(system, name: str, ts: float, size: int) -> control.StateSpace:
     if not isinstance(system, control.StateSpace):
         raise TypeError(f"{name} must be a control.StateSpace, got {type(system).__name__}")
@@ -75,12 +87,16 @@ class PreviewLaw:
         H_fb,i per joint, discrete SISO.
     feedforward : tuple of control.StateSpace or control.StateSpace
         H_ff,i per joint (discrete SISO) or one n x n discrete H_ff.
+    nominal_configuration : tuple of float or None
+        q_0 (rad), the configuration of G_0 the H_ff inverts (row 0 of the identified
+        configurations); None when unknown, which the closed loops read as (0, ..., 0).
     """
 
     sample_time: float
     anticipation_samples: int
     feedback: tuple
     feedforward: object
+    nominal_configuration: tuple | None = None
 
     def __post_init__(self):
         ts = _sample_time(self.sample_time, "PreviewLaw.sample_time")
@@ -100,13 +116,18 @@ class PreviewLaw:
                 _discrete(h, f"PreviewLaw.feedforward[{i}]", ts, 1)
             object.__setattr__(self, "feedforward", ff)
         object.__setattr__(self, "feedback", fb)
+        if self.nominal_configuration is not None:
+            object.__setattr__(self, "nominal_configuration", check_configuration(
+                self.nominal_configuration, "PreviewLaw.nominal_configuration", len(fb)))
 
     @classmethod
-    def from_parts(cls, sample_time, anticipation_samples, joints, coupled=None) -> PreviewLaw:
+    def from_parts(cls, sample_time, anticipation_samples, joints, coupled=None,
+                   nominal_configuration=None) -> PreviewLaw:
         """The law of per-joint records with ``.feedback`` and ``.feedforward`` (a design's or a
         controller file's joints); ``coupled``, the n x n H_ff, replaces the per-joint ones."""
         ff = tuple(j.feedforward for j in joints) if coupled is None else coupled
-        return cls(sample_time, anticipation_samples, tuple(j.feedback for j in joints), ff)
+        return cls(sample_time, anticipation_samples, tuple(j.feedback for j in joints), ff,
+                   nominal_configuration)
 
     @property
     def law(self) -> PreviewLaw:
@@ -143,13 +164,14 @@ class PreviewLaw:
         ff, coupled = self.feedforward, self.structure == "coupled"
         fb = tuple(_arrays(h) for h in self.feedback)
         ff = _arrays(ff) if coupled else tuple(_arrays(h) for h in ff)
-        return (_rebuild, (self.sample_time, self.anticipation_samples, fb, ff, coupled))
+        return (_rebuild, (self.sample_time, self.anticipation_samples, fb, ff, coupled,
+                           self.nominal_configuration))
 
 
 def _arrays(system: control.StateSpace) -> tuple:
     return tuple(np.array(getattr(system, k), dtype=float) for k in "ABCD")
 
 
-def _rebuild(ts, na, feedback, feedforward, coupled) -> PreviewLaw:
+def _rebuild(ts, na, feedback, feedforward, coupled, nominal_configuration) -> PreviewLaw:
     ff = control.ss(*feedforward, ts) if coupled else tuple(control.ss(*m, ts) for m in feedforward)
-    return PreviewLaw(ts, na, tuple(control.ss(*m, ts) for m in feedback), ff)
+    return PreviewLaw(ts, na, tuple(control.ss(*m, ts) for m in feedback), ff, nominal_configuration)

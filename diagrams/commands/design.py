@@ -250,7 +250,7 @@ def run(args) -> int:
     _write_tracking(design, side["tracking.csv"])
     print_coupled_tracking(design, model.G0)
     with staged_file(args.out) as tmp:  # the controller file last: its side files are complete
-        save_controllers(tmp, from_design(design))
+        save_controllers(tmp, from_design(design, nominal_configuration=model.configurations[0]))
     print(f"wrote {args.out}, {side['margins.csv']}, {side['tracking.csv']}")
     v = verify_feedback([j.feedback for j in design.joints], models, spec)
     print_verification(v, spec, model.configurations)

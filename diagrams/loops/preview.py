@@ -75,7 +75,9 @@ def build_preview_loop(
     residual_feedforward : bool, optional
         Add the nonlinear remainder of the inverse (:mod:`systems.residual_feedforward`) to u.
         Default: on for the coupled n x n H_ff (the project's design), off for the paper's
-        per-joint H_ff, so that ``--structure decentralized`` stays Fig. 4 as published.
+        per-joint H_ff, so that ``--structure decentralized`` stays Fig. 4 as published. It is
+        linearized at the law's ``nominal_configuration`` (a controller file's q_0), (0, ..., 0)
+        when the law has none.
     arms : int
         Number of independent arms N simulated together (default 1).
     """
@@ -104,7 +106,8 @@ def build_preview_loop(
     builder.Connect(encoder, ctrl.GetInputPort("motor_angle"))
     builder.Connect(encoder, vel.GetInputPort("motor_angle"))
     remainder = law.structure == "coupled" if residual_feedforward is None else residual_feedforward
-    _connect_compensator(builder, ctrl, comp, vel, parts, remainder, motion, estimate, ts, arms)
+    _connect_compensator(builder, ctrl, comp, vel, parts, remainder, motion, estimate, ts, arms,
+                         law.nominal_configuration)
     loggers = _export_and_log(builder, parts, ahead, ctrl, comp, ref_port, ts)
     diagram = builder.Build()
     diagram.set_name("preview_hinf_loop")
@@ -132,13 +135,15 @@ def _add_preview_delay(builder, ahead, ctrl, parts: dict, na: int, ts: float, n:
 
 
 def _connect_compensator(builder, ctrl, comp, vel, parts: dict, remainder: bool, motion, estimate,
-                         ts: float, arms: int) -> None:
-    """u (plus the remainder feedforward if ``remainder``), the measured angle and the velocity
-    estimate into the compensator, its torque into the hold."""
+                         ts: float, arms: int, configuration) -> None:
+    """u (plus the remainder feedforward if ``remainder``, linearized at ``configuration``: the
+    law's q_0, None for (0, ..., 0)), the measured angle and the velocity estimate into the
+    compensator, its torque into the hold."""
     encoder = parts["measured"]
     if remainder:
         parts["residual_feedforward"] = _add_remainder(
-            builder, ctrl.GetOutputPort("u"), comp.GetInputPort("u"), motion, estimate, ts, arms)
+            builder, ctrl.GetOutputPort("u"), comp.GetInputPort("u"), motion, estimate, ts, arms,
+            configuration)
     else:
         builder.Connect(ctrl.GetOutputPort("u"), comp.GetInputPort("u"))
     builder.Connect(encoder, comp.GetInputPort("motor_angle"))
@@ -168,11 +173,13 @@ def _fan_out(builder, port, name: str, n: int, arms: int):
     return fan.get_output_port()
 
 
-def _add_remainder(builder, u_port, compensator_u, motion, estimate, ts: float, arms: int):
+def _add_remainder(builder, u_port, compensator_u, motion, estimate, ts: float, arms: int, configuration):
     """u_total = u + u_res into the compensator; u_res from one remainder system shared by the
-    batch (the motion and the estimate are). Returns the remainder system."""
+    batch (the motion and the estimate are), linearized at ``configuration``. Returns the
+    remainder system."""
     n = estimate.n
-    res = builder.AddNamedSystem("residual_feedforward", NonlinearResidualFeedforward(motion, estimate, ts))
+    res = builder.AddNamedSystem("residual_feedforward",
+                                 NonlinearResidualFeedforward(motion, estimate, ts, configuration))
     total = builder.AddNamedSystem("u_total", Adder(2, arms * n))
     builder.Connect(u_port, total.get_input_port(0))
     builder.Connect(_fan_out(builder, res.GetOutputPort("u_residual"), "u_residual", n, arms),
