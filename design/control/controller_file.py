@@ -4,6 +4,7 @@ Format (version 3)::
 
     {"format": "elastic-hinf/controller", "version": 3, "sample_time": 0.004,
      "anticipation_samples": 7, "nominal_configuration": [0.0, 0.0],   (optional)
+     "feedback_pole_frequencies_hz": [[...], ...],                     (optional)
      "law": "u = H_fb (theta_ref - theta) + H_ff theta_ahead; theta_ref = theta_ahead delayed by
              anticipation_samples",
      "structure": "decentralized" or "coupled",
@@ -18,7 +19,11 @@ order) to u of every joint. u is in the compensator's acceleration units (rad/s^
 written with ``repr`` precision so loading gives back the same systems exactly.
 ``nominal_configuration`` (rad) is q_0, the configuration of the G_0 the H_ff inverts (the
 identified model's first configuration); the coupled loop linearizes its remainder feedforward
-there (:mod:`systems.residual_feedforward`), and a file without it means (0, ..., 0). Version 2
+there (:mod:`systems.residual_feedforward`), and a file without it means (0, ..., 0).
+``feedback_pole_frequencies_hz`` (per joint, sorted) are |ln(p)| / (2 pi Ts) of H_fb's poles p
+at the sample time the matrices were designed for; :func:`load_controllers` recomputes them with
+the file's ``sample_time`` and refuses a file whose sample time was edited away from its
+matrices' (a 4 ms design read at 2 ms would run every controller frequency twice as fast). Version 2
 files (no ``nominal_configuration``) and version 1 files (no ``structure``, per-joint H_ff) still
 load. :func:`load_controllers` is strict: unknown format
 or version, missing keys, wrong shapes, non-finite entries or an unstable H_ff raise
@@ -106,6 +111,7 @@ def save_controllers(path, cf: ControllerFile) -> None:
         "anticipation_samples": int(cf.anticipation_samples),
         **({} if cf.nominal_configuration is None
            else {"nominal_configuration": list(cf.nominal_configuration)}),
+        "feedback_pole_frequencies_hz": [pole_frequencies_hz(j.feedback, cf.sample_time) for j in cf.joints],
         "law": LAW,
         "structure": cf.structure,
         "joints": [
@@ -199,7 +205,7 @@ def _check_doc(doc, source: str) -> None:
     missing = required - set(doc)
     if missing:
         raise ValueError(f"{source}: missing keys {sorted(missing)}")
-    optional = {"nominal_configuration"} if version >= 3 else set()
+    optional = {"nominal_configuration", "feedback_pole_frequencies_hz"} if version >= 3 else set()
     unknown = set(doc) - required - optional
     if unknown:
         raise ValueError(f"{source}: unknown keys {sorted(unknown)}")
@@ -243,6 +249,8 @@ def load_controllers(path) -> ControllerFile:
     ff = None
     if coupled:
         ff = _stable(_system(doc["feedforward"], f"{path}: feedforward", ts, n), f"{path}: feedforward")
+    if "feedback_pole_frequencies_hz" in doc:
+        _check_pole_frequencies(doc["feedback_pole_frequencies_hz"], joints, ts, str(path))
     q0 = doc.get("nominal_configuration")
     if q0 is not None:
         q0 = check_configuration(q0, f"{path}: nominal_configuration", n)
@@ -253,3 +261,35 @@ def _stable(ff: control.StateSpace, where: str) -> control.StateSpace:
     if ff.nstates and np.abs(np.linalg.eigvals(ff.A)).max() >= 1:
         raise ValueError(f"{where} is unstable (|pole| = {np.abs(np.linalg.eigvals(ff.A)).max():.6g} >= 1)")
     return ff
+
+
+POLE_FREQUENCY_TOLERANCE = 1e-6
+"""Relative agreement required between the recorded and the recomputed H_fb pole frequencies:
+the file stores ``repr`` floats, so an unedited file agrees to rounding (~1e-15)."""
+
+
+def pole_frequencies_hz(system: control.StateSpace, ts: float) -> list:
+    """|ln(p)| / (2 pi ts) of every pole p of the discrete ``system`` with |p| > 1e-9, sorted (Hz):
+    the continuous-time frequencies the poles stand for at the sample time ``ts`` (s)."""
+    p = np.linalg.eigvals(np.asarray(system.A, dtype=float)) if system.nstates else np.array([])
+    p = p[np.abs(p) > 1e-9].astype(complex)
+    return sorted(float(v) for v in np.abs(np.log(p)) / (2 * np.pi * ts))
+
+
+def _check_pole_frequencies(recorded, joints, ts: float, source: str) -> None:
+    where = f"{source}: feedback_pole_frequencies_hz"
+    if not isinstance(recorded, list) or len(recorded) != len(joints):
+        raise ValueError(f"{where} must be a list of {len(joints)} lists (one per joint)")
+    for i, (rec, j) in enumerate(zip(recorded, joints, strict=True)):
+        ours = pole_frequencies_hz(j.feedback, ts)
+        ok_type = isinstance(rec, list) and all(
+            not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v) for v in rec)
+        if not ok_type or len(rec) != len(ours):
+            raise ValueError(f"{where}[{i}] must list the {len(ours)} pole frequencies of joint {i}'s "
+                             "H_fb (Hz)")
+        if not np.allclose(ours, rec, rtol=POLE_FREQUENCY_TOLERANCE, atol=0.0):
+            k = int(np.argmax(np.abs(np.subtract(ours, rec)) / np.maximum(np.abs(rec), 1e-300)))
+            raise ValueError(
+                f"{source}: sample_time {ts:g} s disagrees with the matrices: joint {i}'s H_fb pole "
+                f"recorded at {rec[k]:.6g} Hz is at {ours[k]:.6g} Hz with this sample time (was the "
+                "sample time edited? the matrices were designed for another one)")

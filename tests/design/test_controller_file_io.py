@@ -43,7 +43,7 @@ def test_round_trip_is_exact(saved):
 def test_version_1_file_loads_as_before(saved, tmp_path):
     doc = json.loads(saved.read_text())
     doc["version"] = 1
-    del doc["structure"]
+    del doc["structure"], doc["feedback_pole_frequencies_hz"]
     p = tmp_path / "v1.json"
     p.write_text(json.dumps(doc))
     old, new = load_controllers(p), load_controllers(saved)
@@ -129,3 +129,22 @@ def test_not_json(tmp_path):
     p.write_text("{not json")
     with pytest.raises(ValueError, match="not valid JSON"):
         load_controllers(p)
+
+
+@pytest.mark.parametrize("ts", [0.002, 0.0041])
+def test_an_edited_sample_time_is_refused(saved, tmp_path, ts):
+    """The file records H_fb's pole frequencies at the design's Ts (4 ms); a sample time edited to
+    2 ms (every frequency x 2) or 4.1 ms (x 0.976) disagrees with them."""
+    with pytest.raises(ValueError, match=r"sample_time .* disagrees with the matrices: joint 0's H_fb pole"):
+        load_controllers(_mutated(saved, tmp_path, lambda d: d.update(sample_time=ts)))
+
+
+def test_recorded_pole_frequencies_are_those_of_the_poles(saved):
+    """|ln p| / (2 pi Ts) of each H_fb pole: recomputed here from the matrices of the file."""
+    doc = json.loads(saved.read_text())
+    ts = doc["sample_time"]
+    for rec, j in zip(doc["feedback_pole_frequencies_hz"], doc["joints"], strict=True):
+        p = np.linalg.eigvals(np.array(j["feedback"]["A"]))
+        ref = np.sort(np.abs(np.log(p[np.abs(p) > 1e-9].astype(complex))) / (2 * np.pi * ts))
+        np.testing.assert_allclose(rec, ref, rtol=1e-12)
+        assert max(rec) > 10.0  # a pole that moves with Ts (the check is not blind)
