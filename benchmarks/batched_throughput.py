@@ -33,10 +33,14 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from diagrams.experiments import TRACKING_DURATION, build_tracking_loop  # noqa: E402
+from diagrams.experiments import build_tracking_loop  # noqa: E402
 from diagrams.pid_tuning import tune_pid  # noqa: E402
+from diagrams.scenario import Experiments  # noqa: E402
 from systems.arm_parameters import assist_arm  # noqa: E402
 from systems.uncertain_parameters import sample_parameter_sets  # noqa: E402
+
+EXPERIMENT_1 = Experiments().tracking
+"""Experiment 1 of the default scenario (its duration is the simulated time)."""
 
 
 def preview_design(fixture: bool):
@@ -72,34 +76,35 @@ def main(argv=None) -> int:
     arm = assist_arm()
     design, label = preview_design(args.fixture)
     controllers = {"preview H-inf (Fig. 4)": design, "inversion-based (Fig. 10)": tune_pid(arm)}
-    print(f"experiment 1, {TRACKING_DURATION:g} s simulated, RK3 fixed step Ts = 4 ms; preview loop: "
+    print(f"experiment 1, {EXPERIMENT_1.duration:g} s simulated, RK3 fixed step Ts = 4 ms; preview "
+          "loop: "
           f"{label}; {os.cpu_count()} CPUs")
     print("single arm (ClosedLoop.run), median of 3:")
     print(f"  {'loop':<28} {'RTF wall':>9} {'RTF cpu':>8}")
     for name, ctl in controllers.items():
         loop = build_tracking_loop(ctl, arm)
-        runs = [timed(lambda loop=loop: loop.run(TRACKING_DURATION)) for _ in range(3)]
-        print(f"  {name:<28} {TRACKING_DURATION / statistics.median(r[0] for r in runs):9.1f} "
-              f"{TRACKING_DURATION / statistics.median(r[1] for r in runs):8.1f}   ({load()})")
+        runs = [timed(lambda loop=loop: loop.run(EXPERIMENT_1.duration)) for _ in range(3)]
+        print(f"  {name:<28} {EXPERIMENT_1.duration / statistics.median(r[0] for r in runs):9.1f} "
+              f"{EXPERIMENT_1.duration / statistics.median(r[1] for r in runs):8.1f}   ({load()})")
     from benchmarks.cpp_baseline import run_cpp_preview_loop
-    from diagrams.experiments import tracking_motion
 
-    runs = [run_cpp_preview_loop(design.law, tracking_motion(), arm, arm, TRACKING_DURATION)[:2]
+    runs = [run_cpp_preview_loop(design.law, Experiments().tracking_motion(), arm, arm,
+                                 EXPERIMENT_1.duration)[:2]
             for _ in range(3)]
-    cpp_wall = TRACKING_DURATION / statistics.median(r[0] for r in runs)
-    cpp_cpu = TRACKING_DURATION / statistics.median(r[1] for r in runs)
+    cpp_wall = EXPERIMENT_1.duration / statistics.median(r[0] for r in runs)
+    cpp_cpu = EXPERIMENT_1.duration / statistics.median(r[1] for r in runs)
     print(f"  {'all-C++ baseline (preview)':<28} {cpp_wall:9.1f} {cpp_cpu:8.1f}   ({load()}; "
           "benchmarks/cpp_baseline.py, same law and arm)")
     print("batched (ClosedLoop.run_batch), simulated arm-seconds per second:")
     print(f"  {'loop':<28} {'N':>5} {'wall':>8} {'cpu':>8} {'x single cpu':>13} {'x C++ cpu':>10}")
     for name, ctl in controllers.items():
         single = build_tracking_loop(ctl, arm)
-        base = TRACKING_DURATION / timed(lambda single=single: single.run(TRACKING_DURATION))[1]
+        base = EXPERIMENT_1.duration / timed(lambda single=single: single.run(EXPERIMENT_1.duration))[1]
         for n_arms in (int(v) for v in args.arms.split(",")):
             loop = build_tracking_loop(ctl, arm, arm, arms=n_arms)
             sets = sample_parameter_sets(arm, n_arms, seed=1)
-            wall, cpu = timed(lambda loop=loop, sets=sets: loop.run_batch(TRACKING_DURATION, sets))
-            rate = n_arms * TRACKING_DURATION
+            wall, cpu = timed(lambda loop=loop, sets=sets: loop.run_batch(EXPERIMENT_1.duration, sets))
+            rate = n_arms * EXPERIMENT_1.duration
             print(f"  {name:<28} {n_arms:5d} {rate / wall:8.0f} {rate / cpu:8.0f} {rate / cpu / base:13.1f} "
                   f"{rate / cpu / cpp_cpu:10.2f}   ({load()})")
     if args.sets > 0:

@@ -21,10 +21,14 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from diagrams.experiments import TRACKING_DURATION, build_tracking_loop  # noqa: E402
+from diagrams.experiments import build_tracking_loop  # noqa: E402
 from diagrams.loops.closed_loop import IntegratorConfig  # noqa: E402
 from diagrams.pid_tuning import tune_pid  # noqa: E402
+from diagrams.scenario import Experiments  # noqa: E402
 from systems.arm_parameters import assist_arm  # noqa: E402
+
+EXPERIMENT_1 = Experiments().tracking
+"""Experiment 1 of the default scenario (its duration is the simulated time)."""
 
 
 def preview_design(fixture: bool):
@@ -41,8 +45,9 @@ def preview_design(fixture: bool):
 
 def time_run(loop, integrator) -> tuple[float, float]:
     start, cpu = time.perf_counter(), time.process_time()
-    loop.run(TRACKING_DURATION, integrator=integrator)
-    return TRACKING_DURATION / (time.perf_counter() - start), TRACKING_DURATION / (time.process_time() - cpu)
+    loop.run(EXPERIMENT_1.duration, integrator=integrator)
+    d = EXPERIMENT_1.duration
+    return d / (time.perf_counter() - start), d / (time.process_time() - cpu)
 
 
 def main(argv=None) -> int:
@@ -53,7 +58,7 @@ def main(argv=None) -> int:
     design, label = preview_design(args.fixture)
     loops = {"preview H-inf (Fig. 4)": build_tracking_loop(design, arm),
              "inversion-based (Fig. 10)": build_tracking_loop(tune_pid(arm), arm)}
-    print(f"experiment 1, {TRACKING_DURATION:g} s simulated, Ts = 4 ms; preview loop: {label}")
+    print(f"experiment 1, {EXPERIMENT_1.duration:g} s simulated, Ts = 4 ms; preview loop: {label}")
     print(f"{'loop':<28} {'integrator':<26} {'RTF wall':>9} {'RTF cpu':>8}")
     for name, loop in loops.items():
         for frac in (1.0, 0.5):

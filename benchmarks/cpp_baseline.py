@@ -153,18 +153,22 @@ def run_cpp_preview_loop(law, motion, plant_params, estimate, duration):
 
 
 def main() -> int:
-    from diagrams.experiments import TRACKING_DURATION, build_tracking_loop, tracking_motion
+    from diagrams.experiments import build_tracking_loop
+    from diagrams.scenario import Experiments
+
+    experiment_1 = Experiments().tracking
     from systems.arm_parameters import assist_arm
     from tests.support.fixture_design import fixture_design
 
     arm = assist_arm()
     law = fixture_design().law
-    wall, cpu, times, theta = run_cpp_preview_loop(law, tracking_motion(), arm, arm, TRACKING_DURATION)
-    ref = build_tracking_loop(fixture_design(), arm).run(TRACKING_DURATION)
+    wall, cpu, times, theta = run_cpp_preview_loop(law, Experiments().tracking_motion(), arm, arm,
+                                                   experiment_1.duration)
+    ref = build_tracking_loop(fixture_design(), arm).run(experiment_1.duration)
     dev = np.max(np.abs(theta - ref["motor_angle"][:theta.shape[0]]))
     err = np.max(np.abs(ref.motor_error()))
-    print(f"all-C++ preview loop, experiment 1: RTF wall {TRACKING_DURATION / wall:.1f}, cpu "
-          f"{TRACKING_DURATION / cpu:.1f}; max |theta - theta_python| = {dev:.2e} rad "
+    print(f"all-C++ preview loop, experiment 1: RTF wall {experiment_1.duration / wall:.1f}, cpu "
+          f"{experiment_1.duration / cpu:.1f}; max |theta - theta_python| = {dev:.2e} rad "
           f"(the Python loop's max |e| = {err:.2e} rad)")
     return 0
 

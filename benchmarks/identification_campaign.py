@@ -35,11 +35,12 @@ def main() -> None:
     )
     from diagrams.identification.model import elastic_vector
     from diagrams.identification.pipeline import identify_from_folder
-    from systems.arm_parameters import assist_arm, seven_configurations
+    from diagrams.scenario import Scenario
+    from systems.arm_parameters import assist_arm
 
     arm = assist_arm()
     out = args.out or tempfile.mkdtemp(prefix="ident_campaign_")
-    campaign = Campaign(arm, seven_configurations(), ExcitationPlan(seed=args.seed), n_periods=2,
+    campaign = Campaign(arm, Scenario().configuration_array, ExcitationPlan(seed=args.seed), n_periods=2,
                         discard_periods=1, noise=MeasurementNoise(), seed=args.seed)
     n_exp = len(campaign.tasks())
     load = os.getloadavg()[0]

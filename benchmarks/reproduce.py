@@ -13,7 +13,8 @@ import os
 import tempfile
 import time
 
-from diagrams.reproduce import ReproduceSettings, run_all
+from diagrams.reproduce import run_all
+from diagrams.scenario import Scenario
 
 
 def _one(quick: bool) -> None:
@@ -21,7 +22,7 @@ def _one(quick: bool) -> None:
 
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
-        results = run_all(tmp, ReproduceSettings(quick=quick, progress=False))
+        results = run_all(tmp, Scenario(quick=quick), progress=False)
         write_report(tmp, results, time.perf_counter() - start)
         total = time.perf_counter() - start
     label = "quick" if quick else "full"

@@ -26,7 +26,8 @@ from design.analysis.modal import elastic_modes_hz
 from design.identification.uncertainty import spread_bound
 from diagrams.identification.model import elastic_vector, with_flexible
 from diagrams.loops.compensated_arm import linearize_compensated_arm
-from systems.arm_parameters import ArmParameters, assist_arm, seven_configurations
+from diagrams.scenario import Scenario
+from systems.arm_parameters import ArmParameters, assist_arm
 
 
 @dataclass(frozen=True)
@@ -83,7 +84,7 @@ def model_design_inputs(
     configuration, with ``arm`` as the compensator's estimate; by default ``arm`` everywhere.
     """
     arm = assist_arm() if arm is None else arm
-    cfgs = seven_configurations() if configurations is None else np.asarray(configurations, dtype=float)
+    cfgs = Scenario().configuration_array if configurations is None else np.asarray(configurations, float)
     models = _linearizations(arm, cfgs, arms)
     G0 = models[0]
     f = np.logspace(np.log10(f_min_hz), np.log10(f_max_hz), n_freq)
@@ -109,7 +110,7 @@ def exact_identified_model(arm: ArmParameters | None = None, ts: float = paper.S
 
     arm = assist_arm() if arm is None else arm
     di = model_design_inputs(arm)
-    cfgs = seven_configurations()
+    cfgs = Scenario().configuration_array
     w = 2 * np.pi * di.frequencies_hz
     frf = np.stack([np.moveaxis(freqresp(m, w), 2, 0) for m in di.models])
     n = di.G0.ninputs

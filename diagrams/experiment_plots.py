@@ -5,8 +5,8 @@ and, given ``path``, saves it as PNG."""
 from __future__ import annotations
 
 from diagrams.experiments import CONTROLLER_LABELS as LABELS
-from diagrams.experiments import SETTLING_BAND, TRACKING_PARTS
 from diagrams.plotting import plt, save_figure
+from diagrams.scenario import Experiments
 
 
 def plot_motor_references(result, path=None):
@@ -23,9 +23,11 @@ def plot_motor_references(result, path=None):
     return save_figure(fig, path)
 
 
-def plot_tracking_errors(results, path=None):
+def plot_tracking_errors(results, path=None, experiments: Experiments | None = None):
     """Fig. 8 / Fig. 11: motor tracking error e = theta_ref - theta per joint, one line per result
-    (labelled by controller and payload)."""
+    (labelled by controller and payload), the parts of ``experiments`` (default ``Experiments()``)
+    shaded."""
+    experiments = Experiments() if experiments is None else experiments
     fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
     for r in results:
         label = f"{LABELS.get(r.controller, r.controller)}, payload {r.payload:g} kg"
@@ -34,7 +36,7 @@ def plot_tracking_errors(results, path=None):
             ax.plot(r.log.times, e[:, i] * 1e3, lw=0.8, label=label)
     for i, ax in enumerate(axes):
         ax.set_ylabel(f"e_{i + 1} (mrad)")
-        for t0, t1 in TRACKING_PARTS.values():
+        for t0, t1 in experiments.tracking.parts.values():
             ax.axvspan(t0, t1, color="0.95", zorder=0)
     axes[-1].set_xlabel("t (s)")
     axes[0].legend(fontsize=7)
@@ -43,14 +45,16 @@ def plot_tracking_errors(results, path=None):
     return save_figure(fig, path)
 
 
-def plot_load_drop(results, path=None):
-    """Fig. 9: normalized tip vertical displacement after the load release, 5 % lines."""
+def plot_load_drop(results, path=None, experiments: Experiments | None = None):
+    """Fig. 9: normalized tip vertical displacement after the load release, the settling band of
+    ``experiments`` (default ``Experiments()``) dotted."""
+    band = (Experiments() if experiments is None else experiments).settling_band
     fig, ax = plt.subplots(figsize=(7, 3.5))
     for r in results:
         ax.plot(r.times, r.normalized_displacement,
                 label=f"{LABELS.get(r.controller, r.controller)}, payload {r.payload:g} kg "
                       f"(5 %: {r.settling_time:.3f} s)")
-    for y in (1 - SETTLING_BAND, 1 + SETTLING_BAND):
+    for y in (1 - band, 1 + band):
         ax.axhline(y, color="k", lw=0.6, ls=":")
     ax.set_xlabel("t - t_release (s)")
     ax.set_ylabel("normalized displacement")

@@ -6,8 +6,10 @@ controller: a preview design with ``joints`` (Fig. 4) or a :class:`~diagrams.pid
 result dataclass (logs + metrics). A Monte Carlo study builds once and runs per parameter set.
 ``*_experiment(...)`` does both for a single run. Plotting is in :mod:`diagrams.experiment_plots`.
 
-Signals (all from rest, the controller holding the arm at theta_d(0), Ts = 4 ms)
---------------------------------------------------------------------------------
+Signals (all from rest, the controller holding the arm at theta_d(0), Ts = 4 ms); the numbers are
+the defaults of :class:`diagrams.scenario.Experiments`, which every function here takes as
+``experiments`` (default ``Experiments()``)
+--------------------------------------------------------------------------------------------------
 1. Tracking (Figs 7-8): q_d(t) = q_0 + windowed sinusoids, q_0 = (0, 0) rad, both joints at once:
    * low-frequency part, t in [1, 11] s: (1.0, 0.5) rad at 0.2 Hz (2 periods; 1 rad on j1 moves
      the tip 1.35 m vertically), smooth 1.5 s window edges;
@@ -34,8 +36,9 @@ import numpy as np
 from diagrams.loops.closed_loop import ClosedLoop, IntegratorConfig, SimulationLog
 from diagrams.loops.inversion import build_inversion_loop
 from diagrams.loops.preview import build_preview_loop
+from diagrams.scenario import Experiments
 from systems.arm_parameters import ArmParameters, assist_arm
-from systems.references import LinkMotion, SinusoidSegment, hold
+from systems.references import LinkMotion
 
 CONTROLLER_LABELS = {
     "preview_hinf": "preview H-inf",
@@ -44,28 +47,10 @@ CONTROLLER_LABELS = {
 }
 """Names of the controllers in tables and figures (keys as in the results)."""
 
-TRACKING_PARTS = {"low": (1.0, 11.0), "high": (11.5, 14.5)}
-"""Time windows (s) of experiment 1's two parts."""
-TRACKING_DURATION = 15.0
-LOAD_MASS = 1.0
-LOAD_RELEASE_TIME = 1.0
-LOAD_DROP_DURATION = 5.0
-STEP_TIME = 0.5
-STEP_AMPLITUDE = 0.1
-STEP_JOINT = 1
-STEP_DURATION = 2.5
-SETTLING_BAND = 0.05
 
 
-def tracking_motion(q0=(0.0, 0.0)) -> LinkMotion:
-    """Experiment 1's desired link motion (module docstring)."""
-    return LinkMotion(
-        offset=tuple(q0),
-        segments=(
-            SinusoidSegment((1.0, 0.5), 0.2, start=1.0, duration=10.0, ramp=1.5),
-            SinusoidSegment((0.05, 0.05), 2.0, start=11.5, duration=3.0, ramp=0.5),
-        ),
-    )
+def _or_default(experiments: Experiments | None) -> Experiments:
+    return Experiments() if experiments is None else experiments
 
 
 def controller_kind(controller) -> str:
@@ -128,31 +113,37 @@ class TrackingResult:
     metrics: dict
 
 
-def build_tracking_loop(controller, plant_params=None, estimate=None, arms: int = 1) -> ClosedLoop:
-    return build_loop(controller, tracking_motion(), plant_params, estimate, arms=arms)
+def build_tracking_loop(controller, plant_params=None, estimate=None, arms: int = 1, *,
+                        experiments: Experiments | None = None) -> ClosedLoop:
+    motion = _or_default(experiments).tracking_motion()
+    return build_loop(controller, motion, plant_params, estimate, arms=arms)
 
 
 def run_tracking(loop: ClosedLoop, plant_params: ArmParameters | None = None, *,
-                 integrator: IntegratorConfig | None = None) -> TrackingResult:
+                 integrator: IntegratorConfig | None = None,
+                 experiments: Experiments | None = None) -> TrackingResult:
     """Experiment 1 on ``loop`` (from :func:`build_tracking_loop`) with the true arm ``plant_params``."""
-    return tracking_result(loop.kind, loop.run(TRACKING_DURATION, plant_params, integrator=integrator))
+    ex = _or_default(experiments)
+    log = loop.run(ex.tracking.duration, plant_params, integrator=integrator)
+    return tracking_result(loop.kind, log, experiments=ex)
 
 
-def tracking_result(kind: str, log: SimulationLog) -> TrackingResult:
+def tracking_result(kind: str, log: SimulationLog, *,
+                    experiments: Experiments | None = None) -> TrackingResult:
     """The experiment-1 metrics of a simulated log (of :meth:`ClosedLoop.run` or one arm of
     :meth:`ClosedLoop.run_batch`)."""
-    windows = dict(TRACKING_PARTS, all=(TRACKING_PARTS["low"][0], TRACKING_PARTS["high"][1]))
+    windows = _or_default(experiments).tracking.windows
     metrics = {name: joint_metrics(log, w) for name, w in windows.items()}
     return TrackingResult(kind, log.plant_params.payload, log, metrics)
 
 
-def tracking_experiment(controller, payload: float = 0.0, plant_params=None, estimate=None,
-                        **kw) -> TrackingResult:
+def tracking_experiment(controller, payload: float = 0.0, plant_params=None, estimate=None, *,
+                        experiments: Experiments | None = None, **kw) -> TrackingResult:
     """Experiment 1 with a tip payload (kg) unknown to the controllers (the estimate has none)."""
     plant_params = assist_arm() if plant_params is None else plant_params
     estimate = plant_params if estimate is None else estimate
-    loop = build_tracking_loop(controller, plant_params, estimate)
-    return run_tracking(loop, plant_params.with_payload(payload), **kw)
+    loop = build_tracking_loop(controller, plant_params, estimate, experiments=experiments)
+    return run_tracking(loop, plant_params.with_payload(payload), experiments=experiments, **kw)
 
 
 def settling_time(times, signal, final: float, band: float, start: float) -> float:
@@ -180,36 +171,41 @@ class LoadDropResult:
     settling_time: float
 
 
-def build_load_drop_loop(controller, plant_params=None, estimate=None) -> ClosedLoop:
-    return build_loop(controller, hold((0.0, 0.0)), plant_params, estimate, tip_load=True)
+def build_load_drop_loop(controller, plant_params=None, estimate=None, *,
+                         experiments: Experiments | None = None) -> ClosedLoop:
+    motion = _or_default(experiments).hold_motion()
+    return build_loop(controller, motion, plant_params, estimate, tip_load=True)
 
 
 def run_load_drop(loop: ClosedLoop, plant_params: ArmParameters | None = None, *,
-                  integrator: IntegratorConfig | None = None) -> LoadDropResult:
+                  integrator: IntegratorConfig | None = None,
+                  experiments: Experiments | None = None) -> LoadDropResult:
     """Experiment 2 on ``loop`` (from :func:`build_load_drop_loop`)."""
-    log = loop.run(LOAD_DROP_DURATION, plant_params, tip_load=(LOAD_MASS, LOAD_RELEASE_TIME),
+    ex = _or_default(experiments)
+    drop = ex.load_drop
+    log = loop.run(drop.duration, plant_params, tip_load=(drop.mass, drop.release_time),
                    integrator=integrator)
     t = log.times
     y = log["tip_position"][:, 1]
-    k0 = int(np.searchsorted(t, LOAD_RELEASE_TIME))
+    k0 = int(np.searchsorted(t, drop.release_time))
     dy = y - y[k0]
-    final = float(np.mean(dy[t >= t[-1] - 0.2]))
+    final = float(np.mean(dy[t >= t[-1] - drop.final_window]))
     if abs(final) < 1e-9:
         raise ValueError(f"the load drop moved the tip by only {final} m: no displacement to normalize")
     norm = dy / final
-    ts = settling_time(t, norm, 1.0, SETTLING_BAND, LOAD_RELEASE_TIME)
-    sel = t >= LOAD_RELEASE_TIME
-    return LoadDropResult(loop.kind, log.plant_params.payload, log, t[sel] - LOAD_RELEASE_TIME,
+    ts = settling_time(t, norm, 1.0, ex.settling_band, drop.release_time)
+    sel = t >= drop.release_time
+    return LoadDropResult(loop.kind, log.plant_params.payload, log, t[sel] - drop.release_time,
                           norm[sel], final, ts)
 
 
-def load_drop_experiment(controller, payload: float = 0.0, plant_params=None, estimate=None,
-                         **kw) -> LoadDropResult:
+def load_drop_experiment(controller, payload: float = 0.0, plant_params=None, estimate=None, *,
+                         experiments: Experiments | None = None, **kw) -> LoadDropResult:
     """Experiment 2; ``payload`` (kg) stays on the arm and is unknown to the controllers."""
     plant_params = assist_arm() if plant_params is None else plant_params
     estimate = plant_params if estimate is None else estimate
-    loop = build_load_drop_loop(controller, plant_params, estimate)
-    return run_load_drop(loop, plant_params.with_payload(payload), **kw)
+    loop = build_load_drop_loop(controller, plant_params, estimate, experiments=experiments)
+    return run_load_drop(loop, plant_params.with_payload(payload), experiments=experiments, **kw)
 
 
 @dataclass(frozen=True)
@@ -225,43 +221,45 @@ class OutputStepResult:
     peak_other_joint: float
 
 
-def build_output_step_loop(controller, plant_params=None, estimate=None, arms: int = 1) -> ClosedLoop:
-    return build_loop(controller, hold((0.0, 0.0)), plant_params, estimate, output_step=True, arms=arms)
-
-
-def output_step(n: int) -> tuple[float, np.ndarray]:
-    """(time s, amplitude rad) of the Section V-C output step for an n-joint arm."""
-    amp = np.zeros(n)
-    amp[STEP_JOINT] = STEP_AMPLITUDE
-    return STEP_TIME, amp
+def build_output_step_loop(controller, plant_params=None, estimate=None, arms: int = 1, *,
+                           experiments: Experiments | None = None) -> ClosedLoop:
+    return build_loop(controller, _or_default(experiments).hold_motion(), plant_params, estimate,
+                      output_step=True, arms=arms)
 
 
 def run_output_step(loop: ClosedLoop, plant_params: ArmParameters | None = None, *,
-                    integrator: IntegratorConfig | None = None) -> OutputStepResult:
+                    integrator: IntegratorConfig | None = None,
+                    experiments: Experiments | None = None) -> OutputStepResult:
     """Section V-C disturbance on ``loop`` (from :func:`build_output_step_loop`)."""
-    log = loop.run(STEP_DURATION, plant_params, output_step=output_step(loop.n), integrator=integrator)
-    return output_step_result(loop.kind, log)
+    ex = _or_default(experiments)
+    log = loop.run(ex.output_step.duration, plant_params, output_step=ex.output_step.step(loop.n),
+                   integrator=integrator)
+    return output_step_result(loop.kind, log, experiments=ex)
 
 
-def output_step_result(kind: str, log: SimulationLog) -> OutputStepResult:
+def output_step_result(kind: str, log: SimulationLog, *,
+                       experiments: Experiments | None = None) -> OutputStepResult:
     """The Section V-C metrics of a simulated log (one arm of a batch or a single run)."""
+    ex = _or_default(experiments)
+    step, j = ex.output_step, ex.output_step.joint
     n = log.signals["motor_angle"].shape[1]
     t = log.times
     dev = -log.motor_error()  # measured angle minus reference
-    sel = t >= STEP_TIME
-    y = dev[sel, STEP_JOINT] / STEP_AMPLITUDE
-    ts = settling_time(t, dev[:, STEP_JOINT], 0.0, SETTLING_BAND * STEP_AMPLITUDE, STEP_TIME)
+    sel = t >= step.time
+    y = dev[sel, j] / step.amplitude
+    ts = settling_time(t, dev[:, j], 0.0, ex.settling_band * step.amplitude, step.time)
     overshoot = float(max(0.0, -np.min(y)) * 100.0)
-    others = [i for i in range(n) if i != STEP_JOINT]
+    others = [i for i in range(n) if i != j]
     peak = float(np.max(np.abs(dev[sel][:, others]))) if others else 0.0
-    return OutputStepResult(kind, log, t[sel] - STEP_TIME, dev[sel], ts, overshoot, peak)
+    return OutputStepResult(kind, log, t[sel] - step.time, dev[sel], ts, overshoot, peak)
 
 
-def output_step_experiment(controller, plant_params=None, estimate=None, **kw) -> OutputStepResult:
+def output_step_experiment(controller, plant_params=None, estimate=None, *,
+                           experiments: Experiments | None = None, **kw) -> OutputStepResult:
     """Section V-C disturbance for one arm."""
     plant_params = assist_arm() if plant_params is None else plant_params
-    loop = build_output_step_loop(controller, plant_params, estimate)
-    return run_output_step(loop, plant_params, **kw)
+    loop = build_output_step_loop(controller, plant_params, estimate, experiments=experiments)
+    return run_output_step(loop, plant_params, experiments=experiments, **kw)
 
 
 @dataclass(frozen=True)
@@ -303,18 +301,21 @@ def payload_targets(preview_nominal: TrackingResult, preview_payload: TrackingRe
     return PayloadTargets(ratio, versus)
 
 
-COUPLING_TARGETS = (("nominal", 0.0, "low", 2.0), ("nominal", 0.0, "high", 2.0),
-                    ("1 kg payload", 1.0, "low", 1.0), ("1 kg payload", 1.0, "high", 0.7))
-"""(case, payload kg, part, bound) of preview max|e| / inversion-based max|e| per joint with the
-same payload: the coupling-aware design's targets on experiment 1."""
+COUPLING_TARGETS = ((False, "low", 2.0), (False, "high", 2.0), (True, "low", 1.0), (True, "high", 0.7))
+"""(with the payload, part, bound) of preview max|e| / inversion-based max|e| per joint with the
+same payload: the coupling-aware design's targets on experiment 1 (nominal arm and the
+experiments' payload, :attr:`diagrams.scenario.Experiments.payload`)."""
 
 
-def versus_inversion(tracking: dict, controller: str = "preview_hinf") -> list[tuple]:
+def versus_inversion(tracking: dict, controller: str = "preview_hinf", *,
+                     experiments: Experiments | None = None) -> list[tuple]:
     """Rows (case, payload, part, joint, ratio, bound, met) of :data:`COUPLING_TARGETS` from
     experiment-1 results keyed ``(controller, payload)`` (``tracking[("inversion_based", p)]``
     the baseline)."""
+    payload = _or_default(experiments).payload
     rows = []
-    for case, p, part, bound in COUPLING_TARGETS:
+    for with_payload, part, bound in COUPLING_TARGETS:
+        case, p = (f"{payload:g} kg payload", payload) if with_payload else ("nominal", 0.0)
         ours, base = tracking[(controller, p)].metrics[part], tracking[("inversion_based", p)].metrics[part]
         for i, (a, b) in enumerate(zip(ours, base, strict=True)):
             r = a.max_abs_error / b.max_abs_error

@@ -18,19 +18,16 @@ found for that bound, not an optimum: the table shows the load drop beside the p
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from design.analysis.spec import DesignSpec
+from diagrams.scenario import Experiments
 
 DECAY_BOUNDS = (2.0, 2.5, 3.0, 4.0, 5.0)
 """Bounds on the decay rate of every MIMO pole above 1 Hz (1/s) the study designs for: the
 default spec's 2 1/s, up to 5 1/s (ln 20 / 5 = 0.6 s for a single mode)."""
-
-PAYLOAD_KG = 1.0
-"""Payload kept on the arm in the second load drop (Fig. 9's "1 kg kept on"), kg."""
-
 
 @dataclass(frozen=True)
 class TradeoffPoint:
@@ -50,8 +47,7 @@ class TradeoffPoint:
     step_settling_s : tuple of float
         Step input-disturbance settling per joint (5 %), s.
     load_drop_s, load_drop_payload_s : float
-        Load-drop settling (5 %) on the nonlinear arm, nominal and with :data:`PAYLOAD_KG` kept
-        on, s.
+        Load-drop settling (5 %) on the nonlinear arm, nominal and with ``payload_kg`` kept on, s.
     misses : tuple of str
         The targets of the *base* spec (decay bound as given) this design misses.
     evaluations : int
@@ -60,6 +56,9 @@ class TradeoffPoint:
         Wall time of the design, s.
     feedback : tuple of control.StateSpace
         The discrete H_fb per joint the point was measured with.
+    payload_kg : float
+        Payload kept on in the second load drop, kg (default: the experiments', Fig. 9's 1 kg,
+        :attr:`diagrams.scenario.Experiments.payload`).
     """
 
     decay_bound: float
@@ -75,6 +74,7 @@ class TradeoffPoint:
     evaluations: int
     design_time_s: float
     feedback: tuple = ()
+    payload_kg: float = field(default_factory=lambda: Experiments().payload)
 
     @property
     def single_mode_settling_s(self) -> float:
@@ -94,7 +94,7 @@ class TradeoffPoint:
             "min_decay_rate_per_s": round(self.min_decay_rate, 3),
             "step_settling_s": j(self.step_settling_s, "{:.3f}"),
             "load_drop_s": round(self.load_drop_s, 3),
-            f"load_drop_{PAYLOAD_KG:g}kg_s": round(self.load_drop_payload_s, 3),
+            f"load_drop_{self.payload_kg:g}kg_s": round(self.load_drop_payload_s, 3),
             "ln20_over_decay_s": round(self.single_mode_settling_s, 3),
             "misses_of_spec": "; ".join(self.misses) if self.misses else "none",
             "candidates": self.evaluations,
@@ -113,7 +113,7 @@ def check_bounds(bounds, name: str = "bounds") -> tuple[float, ...]:
 
 def load_drop_tradeoff(G0, w_delta, resonance_ranges, models, plant_params, estimate, *,
                        spec: DesignSpec | None = None, bounds=DECAY_BOUNDS,
-                       progress=None) -> list[TradeoffPoint]:
+                       progress=None, experiments: Experiments | None = None) -> list[TradeoffPoint]:
     """Design, verify and load-drop test one structured H_fb per decay bound (module docstring).
 
     Parameters
@@ -130,12 +130,15 @@ def load_drop_tradeoff(G0, w_delta, resonance_ranges, models, plant_params, esti
         Decay bounds, 1/s (sorted, duplicates dropped).
     progress : callable, optional
         Called with each finished point.
+    experiments : Experiments, optional
+        The load drop and the payload kept on (default ``Experiments()``).
     """
     from design.analysis.verification import verify_feedback
     from design.control.structured_feedback import design_structured_controllers
     from diagrams.experiments import load_drop_experiment
 
     spec = DesignSpec() if spec is None else spec
+    experiments = Experiments() if experiments is None else experiments
     points = []
     for b in check_bounds(bounds):
         t0 = time.perf_counter()
@@ -144,8 +147,9 @@ def load_drop_tradeoff(G0, w_delta, resonance_ranges, models, plant_params, esti
         elapsed = time.perf_counter() - t0
         v = verify_feedback([j.feedback for j in design.joints], models, spec)
         nominal = v.margins[0]
-        drop = [load_drop_experiment(design, payload=p, plant_params=plant_params, estimate=estimate)
-                for p in (0.0, PAYLOAD_KG)]
+        drop = [load_drop_experiment(design, payload=p, plant_params=plant_params, estimate=estimate,
+                                     experiments=experiments)
+                for p in (0.0, experiments.payload)]
         point = TradeoffPoint(
             decay_bound=b,
             crossover_hz=tuple(float(m.crossover_hz) for m in nominal),
@@ -160,6 +164,7 @@ def load_drop_tradeoff(G0, w_delta, resonance_ranges, models, plant_params, esti
             evaluations=int(tuning.evaluations),
             design_time_s=float(elapsed),
             feedback=tuple(j.feedback for j in design.joints),
+            payload_kg=experiments.payload,
         )
         points.append(point)
         if progress is not None:
@@ -200,7 +205,8 @@ def plot_tradeoff(points, path) -> None:
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     d = np.array([p.min_decay_rate for p in points])
     ax.plot(d, [p.load_drop_s for p in points], "o-", label="load drop, nominal")
-    ax.plot(d, [p.load_drop_payload_s for p in points], "s--", label=f"load drop, {PAYLOAD_KG:g} kg kept on")
+    ax.plot(d, [p.load_drop_payload_s for p in points], "s--",
+            label=f"load drop, {points[0].payload_kg:g} kg kept on")
     grid = np.linspace(max(0.5, 0.8 * d.min()), 1.1 * d.max(), 100)
     ax.plot(grid, np.log(20.0) / grid, "k:", label="ln(20) / decay (one mode)")
     for p in points:

@@ -14,7 +14,8 @@ import numpy as np
 
 from design.analysis.modal import MAX_DAMPING, antiresonances_hz, resonances_hz
 from diagrams.loops.compensated_arm import linearize_compensated_arm
-from systems.arm_parameters import ArmParameters, seven_configurations
+from diagrams.scenario import Scenario
+from systems.arm_parameters import ArmParameters
 
 
 @dataclass(frozen=True)
@@ -43,7 +44,9 @@ class ModelResponse:
 
 def model_response(params: ArmParameters, configurations=None, frequencies_hz=None) -> ModelResponse:
     """Linearize Sigma (Drake ``Linearize``) at each configuration and evaluate G(j omega)."""
-    configurations = seven_configurations() if configurations is None else np.asarray(configurations, float)
+    if configurations is None:
+        configurations = Scenario().configuration_array
+    configurations = np.asarray(configurations, float)
     if frequencies_hz is None:
         frequencies_hz = np.logspace(np.log10(0.5), np.log10(50.0), 600)
     f = np.asarray(frequencies_hz, dtype=float)

@@ -14,9 +14,13 @@ Stages (each timed; the report prints the breakdown):
 4. Monte Carlo (Section V): Table II over the frequency-domain sets, Figs 11-12 over the
    time-domain sets, all seeded by ``seed``.
 
+Every size, seed, configuration and experiment comes from one :class:`~diagrams.scenario.Scenario`
+(default: the built-in one; ``elastic-hinf reproduce --scenario FILE``).
+
 The controllers know only the identified model: the rigid parameters of the default arm (taken as
 known from CAD and rigid identification, as in the paper) with the identified K, F_v, F_vm.
-``quick`` uses 3 configurations, 3 realizations, 20 + 4 Monte Carlo sets.
+``Scenario.quick`` runs its ``quick_sizes`` (by default 3 configurations, 3 realizations, 20 + 4
+Monte Carlo sets).
 """
 
 from __future__ import annotations
@@ -28,9 +32,6 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-import numpy as np
-
-from design import paper
 from design.analysis.spec import DesignSpec
 from design.analysis.verification import verify_feedback
 from design.control.controller_file import from_design, save_controllers
@@ -50,69 +51,9 @@ from diagrams.load_drop_tradeoff import load_drop_tradeoff
 from diagrams.monte_carlo.sensitivity import SensitivityStudy
 from diagrams.monte_carlo.studies import TimeDomainStudy, table_ii, time_domain_summary
 from diagrams.pid_tuning import pid_margins, tune_pid
-from systems.arm_parameters import ArmParameters, assist_arm, seven_configurations
+from diagrams.scenario import Scenario
+from systems.arm_parameters import ArmParameters, assist_arm
 from systems.uncertain_parameters import sample_parameter_sets
-
-
-@dataclass(frozen=True)
-class ReproduceSettings:
-    """Sizes and seeds of a run.
-
-    Attributes
-    ----------
-    quick : bool
-        Fewer configurations, realizations and sets (CI, first looks); the report says so.
-    seed : int
-        Seed of the measurement noise, the multisine phases and the Monte Carlo sets.
-    max_workers : int, optional
-        Worker processes (default: all cores).
-    progress : bool, optional
-        Progress bars (default: only on a terminal).
-    anticipation : int
-        Na, samples (the paper's 7).
-    structure : {"coupled", "decentralized"}
-        The preview H_ff of the design (``elastic-hinf design --structure``). With ``"coupled"``
-        experiment 1 also runs the paper's per-joint H_ff on the same H_fb, for comparison.
-    tradeoff : bool
-        Also run the load drop against the margins (:mod:`diagrams.load_drop_tradeoff`): one more
-        structured design per decay bound, 10-100 s each.
-    sets : int, optional
-        Time-domain Monte Carlo sets (default 20, 4 with ``quick``); simulated in batches, one
-        per worker (about 0.02 s of CPU per set and controller on the built-in arm, 2 cores).
-    """
-
-    quick: bool = False
-    seed: int = 0
-    max_workers: int | None = None
-    progress: bool | None = None
-    anticipation: int = paper.ANTICIPATION
-    structure: str = "coupled"
-    tradeoff: bool = False
-    sets: int | None = None
-
-    @property
-    def configurations(self) -> np.ndarray:
-        c = seven_configurations()
-        return c[[0, 3, 4]] if self.quick else c
-
-    @property
-    def realizations(self) -> int:
-        return 3 if self.quick else 6
-
-    @property
-    def periods(self) -> int:
-        """Simulated periods per experiment, the first discarded as transient (default 2)."""
-        return 2
-
-    @property
-    def frequency_sets(self) -> int:
-        return 20 if self.quick else 100
-
-    @property
-    def time_sets(self) -> int:
-        if self.sets is not None:
-            return self.sets
-        return 4 if self.quick else 20
 
 
 @dataclass
@@ -137,7 +78,7 @@ class Timer:
 class RunResults:
     """Everything the report needs (plain values and result objects)."""
 
-    settings: ReproduceSettings
+    scenario: Scenario
     truth: ArmParameters
     estimate: ArmParameters
     model: object
@@ -161,7 +102,7 @@ class RunResults:
     """Tip payload (kg) of each frequency-domain set, in ``sensitivity_results`` order."""
     tradeoff: list = field(default_factory=list)
     """:class:`~diagrams.load_drop_tradeoff.TradeoffPoint` per decay bound (empty unless
-    ``settings.tradeoff``)."""
+    ``scenario.tradeoff``)."""
 
 
 def estimated_arm(rigid: ArmParameters, model) -> ArmParameters:
@@ -191,30 +132,38 @@ class _Designs:
     w_delta: list
 
 
-def run_all(out_dir, settings: ReproduceSettings = ReproduceSettings()) -> RunResults:
-    """Run every stage, writing data, model and controller files into ``out_dir``."""
+def run_all(out_dir, scenario: Scenario | None = None, *, max_workers: int | None = None,
+            progress: bool | None = None) -> RunResults:
+    """Run every stage of ``scenario`` (default ``Scenario()``), writing data, model and controller
+    files into ``out_dir``; ``max_workers`` worker processes (default: all cores), progress bars
+    (default: only on a terminal). Neither changes a result."""
+    scenario = Scenario() if scenario is None else scenario
+    run = _Run(scenario, max_workers, progress)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    timer = Timer(echo=sys.stderr.isatty() if settings.progress is None else bool(settings.progress))
+    timer = Timer(echo=sys.stderr.isatty() if progress is None else bool(progress))
     truth = assist_arm()
+    if truth.n != scenario.n:
+        raise ValueError(f"the scenario has {scenario.n}-joint configurations, the built-in arm "
+                         f"{truth.n} joints")
     with timer.stage("identification"):
-        model = _identify(out, truth, settings)
+        model = _identify(out, truth, run)
     estimate = estimated_arm(truth, model)
     with timer.stage("design"):
-        d = _design(out, truth, estimate, model, settings)
+        d = _design(out, truth, estimate, model, scenario)
     with timer.stage("experiments"):
-        tracking, load_drop, output_step = _experiments(d.design, d.pid, truth, estimate)
+        tracking, load_drop, output_step = _experiments(d.design, d.pid, truth, estimate, scenario)
     tradeoff = []
-    if settings.tradeoff:
+    if scenario.tradeoff:
         with timer.stage("tradeoff"):
             tradeoff = load_drop_tradeoff(model.G0, d.w_delta, model.resonance_range_hz, d.models, truth,
-                                          estimate)
+                                          estimate, experiments=scenario.experiments)
     with timer.stage("monte_carlo_frequency"):
-        sets, freq, t2 = _frequency_study(d.design, d.pid, estimate, settings)
+        sets, freq, t2 = _frequency_study(d.design, d.pid, estimate, run)
     with timer.stage("monte_carlo_time"):
-        timed, summary = _time_study(d.design, d.pid, estimate, settings)
+        timed, summary = _time_study(d.design, d.pid, estimate, run)
     return RunResults(
-        settings,
+        scenario,
         truth,
         estimate,
         model,
@@ -239,26 +188,37 @@ def run_all(out_dir, settings: ReproduceSettings = ReproduceSettings()) -> RunRe
     )
 
 
-def _identify(out: Path, truth: ArmParameters, settings: ReproduceSettings):
+@dataclass(frozen=True)
+class _Run:
+    """The scenario and how to execute it (neither option changes a result)."""
+
+    scenario: Scenario
+    max_workers: int | None
+    progress: bool | None
+
+
+def _identify(out: Path, truth: ArmParameters, run: _Run):
     """Stage 1: the identification campaign into ``out/data``, the model into ``out/model.json``."""
-    plan = ExcitationPlan(n_joints=truth.n, n_realizations=settings.realizations, seed=settings.seed)
+    s = run.scenario
+    plan = ExcitationPlan(n_joints=truth.n, sample_time=s.sample_time, n_realizations=s.realizations,
+                          seed=s.seed)
     model = run_identification(
         out / "data",
         plant_params=truth,
         rigid=truth,
-        configurations=settings.configurations,
+        configurations=s.identification_configurations,
         plan=plan,
-        seed=settings.seed,
-        n_periods=settings.periods,
-        max_workers=settings.max_workers,
-        progress=settings.progress,
+        seed=s.seed,
+        n_periods=s.periods,
+        max_workers=run.max_workers,
+        progress=run.progress,
     )
     model.save(out / "model.json")
     return model
 
 
 def _design(out: Path, truth: ArmParameters, estimate: ArmParameters, model,
-            settings: ReproduceSettings) -> _Designs:
+            scenario: Scenario) -> _Designs:
     """Stage 2: the structured design (verified, saved to ``out/design.json``), the four-block
     designs on both bounds and the inversion-based PID."""
     # the model's W_Delta, as `elastic-hinf design model.json` uses it; the Section III-D
@@ -269,14 +229,14 @@ def _design(out: Path, truth: ArmParameters, estimate: ArmParameters, model,
     models = configuration_models(truth, model.configurations, model.configuration_parameters)
     design, _ = design_structured_controllers(
         model.G0, w_delta, model.resonance_range_hz, models, DesignSpec(),
-        anticipation=settings.anticipation, structure=settings.structure,
+        anticipation=scenario.anticipation, structure=scenario.structure,
     )
     verification = verify_feedback([j.feedback for j in design.joints], models, DesignSpec())
     design_four_block = design_controllers(
-        model.G0, w_delta, model.resonance_range_hz, anticipation=settings.anticipation
+        model.G0, w_delta, model.resonance_range_hz, anticipation=scenario.anticipation
     )
     design_frf = design_controllers(
-        model.G0, w_delta_frf, model.resonance_range_hz, anticipation=settings.anticipation
+        model.G0, w_delta_frf, model.resonance_range_hz, anticipation=scenario.anticipation
     )
     save_controllers(out / "design.json", from_design(design))
     pid = tune_pid(estimate, design.sample_time)
@@ -284,60 +244,66 @@ def _design(out: Path, truth: ArmParameters, estimate: ArmParameters, model,
     return _Designs(design, verification, design_four_block, design_frf, pid, margins_pid, models, w_delta)
 
 
-def _experiments(design, pid, truth: ArmParameters, estimate: ArmParameters) -> tuple[dict, dict, dict]:
-    """Stage 3: experiment 1 (tracking), experiment 2 (load drop) and the output step."""
+def _experiments(design, pid, truth: ArmParameters, estimate: ArmParameters,
+                 scenario: Scenario) -> tuple[dict, dict, dict]:
+    """Stage 3: experiment 1 (tracking), experiment 2 (load drop) and the output step, without and
+    with the experiments' payload."""
+    ex = scenario.experiments
+    payloads = (0.0, ex.payload)
     # the paper's per-joint H_ff on the same H_fb, beside the coupled one
     compared = (("preview_hinf", design), ("inversion_based", pid))
     if design.coupled is not None:
         compared += (("preview_decentralized", replace(design, coupled=None)),)
     tracking = {
-        (c, p): tracking_experiment(ctl, payload=p, plant_params=truth, estimate=estimate)
+        (c, p): tracking_experiment(ctl, payload=p, plant_params=truth, estimate=estimate, experiments=ex)
         for c, ctl in compared
-        for p in (0.0, 1.0)
+        for p in payloads
     }
     load_drop = {
-        (c, p): load_drop_experiment(ctl, payload=p, plant_params=truth, estimate=estimate)
+        (c, p): load_drop_experiment(ctl, payload=p, plant_params=truth, estimate=estimate, experiments=ex)
         for c, ctl in (("preview_hinf", design), ("inversion_based", pid))
-        for p in (0.0, 1.0)
+        for p in payloads
     }
     output_step = {
-        c: output_step_experiment(ctl, plant_params=truth, estimate=estimate)
+        c: output_step_experiment(ctl, plant_params=truth, estimate=estimate, experiments=ex)
         for c, ctl in (("preview_hinf", design), ("inversion_based", pid))
     }
     return tracking, load_drop, output_step
 
 
-def _frequency_study(design, pid, estimate: ArmParameters, settings: ReproduceSettings):
+def _frequency_study(design, pid, estimate: ArmParameters, run: _Run):
     """Stage 4a: Table II over the frequency-domain sets; returns (sets, campaign, Table II)."""
     study = SensitivityStudy(design, pid, estimate)
-    sets = sample_parameter_sets(estimate, settings.frequency_sets, seed=settings.seed)
+    sets = sample_parameter_sets(estimate, run.scenario.frequency_sets, seed=run.scenario.seed)
     with ThreadPoolExecutor(1) as ex:  # ~15 ms per set: worker start-up would cost more
         freq = run_campaign(
-            study.evaluate, sets, ex, progress=settings.progress, description="Table II sets"
+            study.evaluate, sets, ex, progress=run.progress, description="Table II sets"
         )
     t2 = table_ii(freq.succeeded, failed=len(freq.failures))
     return sets, freq, t2
 
 
-def _time_study(design, pid, estimate: ArmParameters, settings: ReproduceSettings):
+def _time_study(design, pid, estimate: ArmParameters, run: _Run):
     """Stage 4b: the nonlinear simulations over the time-domain sets; returns (campaign, summary)."""
-    tstudy = TimeDomainStudy(design, pid, estimate)
-    tsets = sample_parameter_sets(estimate, settings.time_sets, seed=settings.seed)
+    tstudy = TimeDomainStudy(design, pid, estimate, experiments=run.scenario.experiments)
+    tsets = sample_parameter_sets(estimate, run.scenario.time_sets, seed=run.scenario.seed)
     timed = run_batched_campaign(  # one batched simulation per worker
         tstudy.batch,
         tsets,
-        max_workers=settings.max_workers,
-        progress=settings.progress,
+        max_workers=run.max_workers,
+        progress=run.progress,
         description="time-domain set batches",
     )
     summary = time_domain_summary(timed.succeeded) if timed.succeeded else {}
     return timed, summary
 
 
-def reproduce(out_dir, settings: ReproduceSettings = ReproduceSettings()) -> Path:
-    """Run everything and write ``out_dir/report.md`` with figures, tables and artifacts."""
+def reproduce(out_dir, scenario: Scenario | None = None, *, max_workers: int | None = None,
+              progress: bool | None = None) -> Path:
+    """Run everything (:func:`run_all`) and write ``out_dir/report.md`` with figures, tables and
+    artifacts."""
     from diagrams.report import write_report
 
     start = time.perf_counter()
-    results = run_all(out_dir, settings)
+    results = run_all(out_dir, scenario, max_workers=max_workers, progress=progress)
     return write_report(out_dir, results, time.perf_counter() - start)

@@ -210,7 +210,8 @@ def assist_arm() -> ArmParameters:
       stays lightly damped only if the motor moves little in it, i.e. J1 is large against the link
       inertia about joint 1 (the paper mentions extra reduction gears on motor 1): J1 = 4.0 kg m^2
       against M_L11(0) = 0.65 kg m^2;
-    * the first resonance spreads over the seven configurations through the cos(q2) term of
+    * the first resonance spreads over the seven identification configurations (the default
+      ``Scenario.configurations`` of :mod:`diagrams.scenario`) through the cos(q2) term of
       M_L11, and the second (mostly j2) lies within 13-30 Hz with J2 = 0.2 kg m^2 and M_L22 = 0.057 kg m^2.
 
     The resulting frequencies are tabulated by ``elastic-hinf model`` (see README).
@@ -226,24 +227,4 @@ def assist_arm() -> ArmParameters:
         motor_friction=(41.44, 5.41),
         payload=0.0,
         gravity=9.81,
-    )
-
-
-def seven_configurations() -> np.ndarray:
-    """The seven identification configurations q_0 (rad), Section III-C-2; row 0 is nominal (0, 0).
-
-    Extremal and middle positions among -pi/2, 0, pi/2 for each joint: the nominal configuration,
-    the four single-joint extremes and the two both-extreme configurations with equal signs.
-    """
-    h = math.pi / 2
-    return np.array(
-        [
-            [0.0, 0.0],
-            [-h, 0.0],
-            [h, 0.0],
-            [0.0, -h],
-            [0.0, h],
-            [-h, -h],
-            [h, h],
-        ]
     )

@@ -23,9 +23,6 @@ from diagrams.experiment_plots import (
     plot_tracking_errors,
 )
 from diagrams.experiments import (
-    LOAD_DROP_DURATION,
-    STEP_DURATION,
-    TRACKING_DURATION,
     build_load_drop_loop,
     build_output_step_loop,
     build_tracking_loop,
@@ -37,6 +34,7 @@ from diagrams.experiments import (
 from diagrams.graphviz import write_diagram_graphviz
 from diagrams.outputs import add_force_option, check_output_folder, staged_folder
 from diagrams.pid_tuning import pid_margins, tune_pid
+from diagrams.scenario import Experiments
 from systems.arm_parameters import ArmParameters, assist_arm
 
 PAPER_TABLE_I = {f"Joint {i + 1}": tuple(row.values()) for i, row in enumerate(paper.TABLE_I)}
@@ -70,7 +68,7 @@ def run(args) -> int:
     check_output_folder(args.out, inputs=[args.design, args.arm], force=args.force)
     design = load_controllers(args.design)
     horizon = design.anticipation_samples * design.sample_time
-    shortest = min(STEP_DURATION, TRACKING_DURATION, LOAD_DROP_DURATION)
+    shortest = Experiments().shortest_duration
     if horizon >= shortest:
         raise ValueError(f"{args.design}: anticipation_samples {design.anticipation_samples} "
                          f"({horizon:g} s) is not shorter than the shortest experiment ({shortest:g} s)")
@@ -93,6 +91,7 @@ def _simulate(out: Path, design, arm, pid, experiments) -> None:
     """Experiments ``experiments`` into the folder ``out``: figures, diagrams, metrics.json."""
     (out / "figures").mkdir(parents=True, exist_ok=True)
     metrics: dict = {"pid_gains": [asdict(g) for g in pid.gains]}
+    payload_case = Experiments().payload
     print("inversion-based PID R(z) margins beside Table I (ours | paper's H_fb):")
     print(f"{'':8} {'PM deg':>8} {'wc Hz':>7} {'GM dB':>7} {'Mtau':>6} {'|S|dB':>6} {'|T|dB':>6}")
     margins = pid_margins(pid, arm)
@@ -110,7 +109,7 @@ def _simulate(out: Path, design, arm, pid, experiments) -> None:
         results = {}
         for kind, ctrl in controllers.items():
             loop = build_tracking_loop(ctrl, arm)
-            for payload in (0.0, 1.0):
+            for payload in (0.0, payload_case):
                 r = run_tracking(loop, arm.with_payload(payload))
                 results[(kind, payload)] = r
                 for part, rows in r.metrics.items():
@@ -121,19 +120,19 @@ def _simulate(out: Path, design, arm, pid, experiments) -> None:
         metrics["experiment_1"] = {f"{k}_{p:g}kg": {part: [asdict(m) for m in rows]
                                                     for part, rows in r.metrics.items()}
                                    for (k, p), r in results.items()}
-        targets = payload_targets(results[("preview_hinf", 0.0)], results[("preview_hinf", 1.0)],
-                                  results[("inversion_based", 1.0)])
+        targets = payload_targets(results[("preview_hinf", 0.0)], results[("preview_hinf", payload_case)],
+                                  results[("inversion_based", payload_case)])
         print("targets:", targets.summary())
         metrics["experiment_1_targets"] = {**asdict(targets), "met": targets.met}
         plot_motor_references(results[("preview_hinf", 0.0)], out / "figures" / "fig7_motor_references.png")
-        plot_tracking_errors([results[("preview_hinf", 0.0)], results[("preview_hinf", 1.0)]],
+        plot_tracking_errors([results[("preview_hinf", 0.0)], results[("preview_hinf", payload_case)]],
                              out / "figures" / "fig8_tracking_error_preview.png")
         plot_tracking_errors(list(results.values()), out / "figures" / "fig11_tracking_error_both.png")
     if 2 in experiments:
         drops = []
         for kind, ctrl in controllers.items():
             loop = build_load_drop_loop(ctrl, arm)
-            for payload in (0.0, 1.0):
+            for payload in (0.0, payload_case):
                 r = run_load_drop(loop, arm.with_payload(payload))
                 drops.append(r)
                 print(f"exp 2 {kind:16} payload {payload:g} kg: 5 % settling {r.settling_time:.3f} s, "

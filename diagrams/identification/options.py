@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 
-from design import paper
 from design.identification.excitation import ExcitationPlan
-from systems.arm_parameters import ArmParameters, assist_arm, seven_configurations
+from diagrams.scenario import Scenario
+from systems.arm_parameters import ArmParameters, assist_arm
 
 
 def add_plan_arguments(p) -> None:
@@ -16,18 +16,21 @@ def add_plan_arguments(p) -> None:
     p.add_argument("--arm", type=Path, default=None,
                    help="ArmParameters JSON (default: the built-in arm; see 'elastic-hinf arm')")
     p.add_argument("--configurations", choices=("seven", "nominal"), default="seven",
-                   help="the seven configurations of Section III-C-2 (n = 2 only) or q = 0 only")
-    p.add_argument("--realizations", type=int, default=6, help="realizations per joint (>= 2)")
+                   help="the seven configurations of Section III-C-2 (the default Scenario's; n = 2 "
+                        "only) or q = 0 only")
+    defaults = Scenario()
+    p.add_argument("--realizations", type=int, default=defaults.sizes.realizations,
+                   help=f"realizations per joint (>= 2; default {defaults.sizes.realizations})")
     p.add_argument("--period-samples", type=int, default=4096, help="N_p (even)")
-    p.add_argument("--sample-time", type=float, default=paper.SAMPLE_TIME, help="Ts, s")
+    p.add_argument("--sample-time", type=float, default=defaults.sample_time, help="Ts, s")
     p.add_argument("--f-min", type=float, default=0.5, help="lowest excited frequency, Hz")
     p.add_argument("--f-max", type=float, default=50.0, help="highest excited frequency, Hz")
     p.add_argument("--input-rms", type=float, default=4.0, help="target RMS of u per joint, rad/s^2")
     p.add_argument("--kp", type=float, default=40.0, help="PD gain K_p of F_ident, 1/s^2")
     p.add_argument("--kd", type=float, default=9.0, help="PD gain K_d of F_ident, 1/s")
-    p.add_argument("--periods", type=int, default=2, help="periods per experiment (whole)")
+    p.add_argument("--periods", type=int, default=defaults.periods, help="periods per experiment (whole)")
     p.add_argument("--discard-periods", type=int, default=1, help="leading transient periods")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random phases (and noise)")
+    p.add_argument("--seed", type=int, default=defaults.seed, help="seed of the random phases (and noise)")
 
 
 def arm_from_args(args) -> ArmParameters:
@@ -41,7 +44,7 @@ def configurations_from_args(args, n: int) -> np.ndarray:
         return np.zeros((1, n))
     if n != 2:
         raise ValueError(f"--configurations seven needs a 2-joint arm, this one has {n}; use nominal")
-    return seven_configurations()
+    return Scenario().configuration_array
 
 
 def plan_from_args(args, n: int) -> ExcitationPlan:

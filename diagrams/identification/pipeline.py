@@ -3,7 +3,7 @@
 :func:`identify_from_folder` reads only the files, so simulated and measured experiments take
 the same path; :func:`run_identification` simulates the campaign on the built-in (or any) arm,
 writes the data folder and then calls it. The configuration listed first in the manifest is the
-nominal one (G_0); with :func:`~systems.arm_parameters.seven_configurations` that is q = (0, 0).
+nominal one (G_0); with the default :attr:`diagrams.scenario.Scenario.configurations` that is q = (0, 0).
 
 The W_Delta written into the model is the one every design uses: the bound of the spread of the
 grey-box models fitted per configuration (:func:`diagrams.design_inputs.parametric_design_inputs`),
@@ -40,7 +40,8 @@ from design.identification.uncertainty import (
 from diagrams.design_inputs import parametric_design_inputs
 from diagrams.identification.experiments import Campaign, MeasurementNoise, record_campaign
 from diagrams.identification.model import CompensatedArmModel, elastic_vector
-from systems.arm_parameters import ArmParameters, assist_arm, seven_configurations
+from diagrams.scenario import Scenario
+from systems.arm_parameters import ArmParameters, assist_arm
 
 
 def identify_from_folder(folder, rigid: ArmParameters | None = None, *, initial_guess=None,
@@ -262,7 +263,7 @@ def run_identification(out_dir, *, plant_params: ArmParameters | None = None,
     """
     plant_params = assist_arm() if plant_params is None else plant_params
     rigid = plant_params if rigid is None else rigid
-    configurations = seven_configurations() if configurations is None else configurations
+    configurations = Scenario().configuration_array if configurations is None else configurations
     plan = ExcitationPlan(n_joints=plant_params.n) if plan is None else plan
     noise = MeasurementNoise() if noise is None else noise
     campaign = Campaign(plant_params, configurations, plan, n_periods, discard_periods, noise, seed)

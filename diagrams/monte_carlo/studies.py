@@ -24,17 +24,14 @@ import numpy as np
 
 from design import paper
 from diagrams.experiments import (
-    STEP_DURATION,
-    TRACKING_DURATION,
-    TRACKING_PARTS,
     build_output_step_loop,
     build_tracking_loop,
-    output_step,
     output_step_result,
     run_output_step,
     run_tracking,
     tracking_result,
 )
+from diagrams.scenario import Experiments
 from systems.arm_parameters import ArmParameters
 
 METHODS = ("inversion_based", "preview_hinf")
@@ -139,14 +136,18 @@ class TimeDomainStudy:
         The estimated arm (controllers, compensator, inverse model).
     decimate : int
         Keep every ``decimate``-th sample of the stored series (figures only; metrics use all).
+    experiments : Experiments, optional
+        The experiments' motions and output step (default ``Experiments()``).
     """
 
-    def __init__(self, design, pid, nominal: ArmParameters, decimate: int = 5):
+    def __init__(self, design, pid, nominal: ArmParameters, decimate: int = 5,
+                 experiments: Experiments | None = None):
         if int(decimate) < 1:
             raise ValueError(f"decimate must be >= 1, got {decimate}")
         # the PreviewLaw, which pickles (control.StateSpace does not): the study goes to workers
         self.design = design.law
         self.pid, self.nominal, self.decimate = pid, nominal, int(decimate)
+        self.experiments = Experiments() if experiments is None else experiments
         self.token = uuid.uuid4().hex
 
     def loops(self, arms: int = 1) -> dict:
@@ -154,9 +155,10 @@ class TimeDomainStudy:
         key = (self.token, arms)
         if key not in _LOOPS:
             ctl = {"inversion_based": self.pid, "preview_hinf": self.design}
+            ex = self.experiments
             _LOOPS[key] = {
-                m: (build_tracking_loop(ctl[m], self.nominal, self.nominal, arms=arms),
-                    build_output_step_loop(ctl[m], self.nominal, self.nominal, arms=arms))
+                m: (build_tracking_loop(ctl[m], self.nominal, self.nominal, arms=arms, experiments=ex),
+                    build_output_step_loop(ctl[m], self.nominal, self.nominal, arms=arms, experiments=ex))
                 for m in METHODS
             }
         return _LOOPS[key]
@@ -164,8 +166,8 @@ class TimeDomainStudy:
     def __call__(self, plant_params: ArmParameters) -> TimeDomainOutcome:
         results = {}
         for method, (track_loop, step_loop) in self.loops().items():
-            results[method] = (run_tracking(track_loop, plant_params),
-                               run_output_step(step_loop, plant_params))
+            results[method] = (run_tracking(track_loop, plant_params, experiments=self.experiments),
+                               run_output_step(step_loop, plant_params, experiments=self.experiments))
         return self._outcome(plant_params, results)
 
     def batch(self, sets) -> list:
@@ -184,14 +186,17 @@ class TimeDomainStudy:
             raise ValueError("batch needs at least one parameter set")
         runs: list[dict] = [{} for _ in sets]
         errors: list = [None] * len(sets)
+        ex = self.experiments
         for method, (track_loop, step_loop) in self.loops(len(sets)).items():
-            tracks = track_loop.run_batch(TRACKING_DURATION, sets)
-            steps = step_loop.run_batch(STEP_DURATION, sets, output_step=output_step(step_loop.n))
+            tracks = track_loop.run_batch(ex.tracking.duration, sets)
+            steps = step_loop.run_batch(ex.output_step.duration, sets,
+                                        output_step=ex.output_step.step(step_loop.n))
             for a, (tr, st) in enumerate(zip(tracks, steps, strict=True)):
                 if errors[a] is None:
                     errors[a] = next((r for r in (tr, st) if isinstance(r, Exception)), None)
                 if errors[a] is None:
-                    runs[a][method] = (tracking_result(method, tr), output_step_result(method, st))
+                    runs[a][method] = (tracking_result(method, tr, experiments=ex),
+                                       output_step_result(method, st, experiments=ex))
         return [errors[a] if errors[a] is not None else self._outcome(p, runs[a]) for a, p in enumerate(sets)]
 
     def _outcome(self, plant_params: ArmParameters, results: dict) -> TimeDomainOutcome:
@@ -201,7 +206,7 @@ class TimeDomainStudy:
         k = self.decimate
         for method, (tr, st) in results.items():
             tracking[method] = {part: [(m.max_abs_error, m.rms_error) for m in tr.metrics[part]]
-                                for part in (*TRACKING_PARTS, "all")}
+                                for part in self.experiments.tracking.windows}
             err[method] = tr.log.motor_error()[::k]
             t_track = tr.log.times[::k]
             settle[method] = st.settling_time

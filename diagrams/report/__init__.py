@@ -39,14 +39,14 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
     tabs = out / "tables"
     figs.mkdir(parents=True, exist_ok=True)
     tabs.mkdir(parents=True, exist_ok=True)
-    s = r.settings
+    s = r.scenario
     L = overview_section(r, tabs, wall_time_s)
     for section in SECTIONS:
         L += section(r, figs, tabs)
     (out / "settings.json").write_text(
         json.dumps(
             {"quick": s.quick, "seed": s.seed, "anticipation": s.anticipation, "structure": s.structure,
-             "stages_s": r.timer.stages},
+             "stages_s": r.timer.stages, "scenario": s.to_dict()},
             indent=2,
         )
     )

@@ -12,9 +12,9 @@ from diagrams.report.tables import markdown_table
 
 def arm_section(r, figs: Path, tabs: Path) -> list[str]:
     """Section II / III-C: the arm and G(s) at the identification configurations."""
-    s = r.settings
+    s = r.scenario
     L: list[str] = []
-    m = model_response(r.truth, s.configurations)
+    m = model_response(r.truth, s.identification_configurations)
     plot_model_bode(m, figs / "model_bode.png")
     rows = write_resonance_table(m, tabs / "resonances.csv")
     first = m.resonances_hz[:, 0]

@@ -50,7 +50,7 @@ def _table_i_margins(r) -> list[str]:
 def _load_drop_settling(r) -> list[str]:
     """Fig. 9: a load drop that does not settle within 1 s, and what a higher decay bound costs."""
     ld_p = r.load_drop[("preview_hinf", 0.0)].settling_time
-    ld_p1 = r.load_drop[("preview_hinf", 1.0)].settling_time
+    ld_p1 = r.load_drop[("preview_hinf", r.scenario.experiments.payload)].settling_time
     if not max(ld_p, ld_p1) > 1.0:  # "not >": a NaN adds no bullet
         return []
     return [
@@ -69,8 +69,9 @@ def _load_drop_settling(r) -> list[str]:
 def _payload_impact(r) -> list[str]:
     """Fig. 8: the 1 kg payload's effect on the preview controller's error, and its cause."""
     tr = r.tracking
-    targets = payload_targets(tr[("preview_hinf", 0.0)], tr[("preview_hinf", 1.0)],
-                              tr[("inversion_based", 1.0)])
+    p1 = r.scenario.experiments.payload
+    targets = payload_targets(tr[("preview_hinf", 0.0)], tr[("preview_hinf", p1)],
+                              tr[("inversion_based", p1)])
     if not max(targets.payload_ratio) > 1.3:
         return []
     ratios = " and ".join(f"{x:.1f}x (joint {i + 1})" for i, x in enumerate(targets.payload_ratio))
@@ -89,7 +90,9 @@ def _versus_inversion_misses(r) -> list[str]:
     """Experiment 1: the cases where the preview loop's error exceeds its bound relative to the
     inversion-based loop's."""
     tr = r.tracking
-    missed = [row for row in versus_inversion(tr) if not row[6]] if ("inversion_based", 0.0) in tr else []
+    ex = r.scenario.experiments
+    missed = ([row for row in versus_inversion(tr, experiments=ex) if not row[6]]
+              if ("inversion_based", 0.0) in tr else [])
     if not missed:
         return []
     return ["- Experiment 1 against the inversion-based loop (table above): "

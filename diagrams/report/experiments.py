@@ -26,14 +26,17 @@ def experiments_section(r, figs: Path, tabs: Path) -> list[str]:
 
 def _experiment_1(r, figs: Path, tabs: Path) -> list[str]:
     """The section's heading, Figs 7-8 and experiment 1's errors (``experiment1_metrics.csv``)."""
-    tr = r.tracking
+    tr, ex = r.tracking, r.scenario.experiments
+    p1 = ex.payload
     plot_motor_references(tr[("preview_hinf", 0.0)], figs / "fig7_references.png")
-    plot_tracking_errors([tr[("preview_hinf", 0.0)], tr[("preview_hinf", 1.0)]], figs / "fig8_tracking.png")
-    plot_tracking_errors([tr[(c, p)] for c in METHODS for p in (0.0, 1.0)], figs / "fig8_both.png")
+    plot_tracking_errors([tr[("preview_hinf", 0.0)], tr[("preview_hinf", p1)]], figs / "fig8_tracking.png",
+                         experiments=ex)
+    plot_tracking_errors([tr[(c, p)] for c in METHODS for p in (0.0, p1)], figs / "fig8_both.png",
+                         experiments=ex)
     plt.close("all")
     ex_rows = []
     for (c, p), res in tr.items():
-        for part in ("low", "high"):
+        for part in ex.tracking.parts:
             for i, jm in enumerate(res.metrics[part]):
                 ex_rows.append([LABEL[c], p, part, i + 1, jm.max_abs_error, jm.rms_error, jm.max_abs_torque])
     header = [
@@ -46,7 +49,7 @@ def _experiment_1(r, figs: Path, tabs: Path) -> list[str]:
         "max |tau| (N m)",
     ]
     targets = payload_targets(
-        tr[("preview_hinf", 0.0)], tr[("preview_hinf", 1.0)], tr[("inversion_based", 1.0)]
+        tr[("preview_hinf", 0.0)], tr[("preview_hinf", p1)], tr[("inversion_based", p1)]
     )
     L = [
         "## Section IV-B: experiments on the nonlinear arm",
@@ -73,7 +76,7 @@ def _versus_inversion(r, tabs: Path) -> list[str]:
     tr = r.tracking
     vs_rows = [[LABEL[c], *row[:5], f"<= {row[5]:g}", "yes" if row[6] else "NO"]
                for c in ("preview_hinf", "preview_decentralized") if (c, 0.0) in tr
-               for row in versus_inversion(tr, c)]
+               for row in versus_inversion(tr, c, experiments=r.scenario.experiments)]
     header = ["controller", "case", "payload (kg)", "part", "joint", "max |e| / inversion-based", "target",
               "met"]
     L = [
@@ -90,7 +93,7 @@ def _versus_inversion(r, tabs: Path) -> list[str]:
 def _load_drop(r, figs: Path, tabs: Path) -> list[str]:
     """Experiment 2, the load drop (Fig. 9, ``experiment2_load_drop.csv``)."""
     ld = r.load_drop
-    plot_load_drop([ld[k] for k in ld], figs / "fig9_load_drop.png")
+    plot_load_drop([ld[k] for k in ld], figs / "fig9_load_drop.png", experiments=r.scenario.experiments)
     plt.close("all")
     ld_rows = [[LABEL[c], p, res.final_displacement, res.settling_time] for (c, p), res in ld.items()]
     header = ["controller", "payload kept on (kg)", "final tip displacement (m)", "5 % settling time (s)"]

@@ -14,7 +14,7 @@ from diagrams.report.tables import markdown_table, write_csv
 
 def identification_section(r, figs: Path, tabs: Path) -> list[str]:
     """Section III: identification (Fig. 2, the grey-box fit, W_Delta)."""
-    s = r.settings
+    s = r.scenario
     L: list[str] = []
     model = r.model
     fig2 = fig2_plot(fig2_data(model))
@@ -25,8 +25,9 @@ def identification_section(r, figs: Path, tabs: Path) -> list[str]:
         "",
         f"{len(model.configurations)} configurations x {s.realizations} realizations x {r.truth.n} joints "
         f"({s.periods} periods each, the first discarded as transient) "
-        "of odd random-phase multisines (N_p = 4096, Ts = 4 ms, 0.5-50 Hz) in closed loop under the PD "
-        "F_ident, written to `data/` in the documented file format and read back from the files.",
+        f"of odd random-phase multisines (N_p = 4096, Ts = {s.sample_time * 1e3:g} ms, 0.5-50 Hz) in "
+        "closed loop under the PD F_ident, written to `data/` in the documented file format and read back "
+        "from the files.",
         "",
         "![Fig. 2: FRF, sigma and fitted G_0](figures/fig2_frf.png)",
         "",

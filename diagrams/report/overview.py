@@ -12,12 +12,13 @@ from diagrams.report.tables import markdown_table, write_csv
 def overview_section(r, tabs: Path, wall_time_s: float) -> list[str]:
     """The title, the run's command, date, Python version, wall time and seeds, and the time per
     stage (``stage_times.csv``)."""
-    s = r.settings
+    s = r.scenario
     L: list[str] = []
     L += ["# elastic-hinf: reproduction of Makarov et al. (2016) on the built-in ASSIST-like arm", ""]
     if s.quick:
         L += [
-            "> **Quick run** (`--quick`): 3 identification configurations, 3 realizations, "
+            f"> **Quick run** (`--quick`): {len(s.identification_configurations)} identification "
+            f"configurations, {s.realizations} realizations, "
             f"{s.frequency_sets} frequency-domain and {s.time_sets} time-domain Monte Carlo sets. "
             "Numbers are indicative; run without `--quick` for the full study.",
             "",

@@ -10,9 +10,10 @@ is asserted too.
 import numpy as np
 import pytest
 
-from diagrams.experiments import build_output_step_loop, build_tracking_loop, output_step
+from diagrams.experiments import build_output_step_loop, build_tracking_loop
 from diagrams.loops.closed_loop import SimulationDivergedError
 from diagrams.pid_tuning import tune_pid
+from diagrams.scenario import Experiments
 from systems.arm_parameters import assist_arm
 from systems.uncertain_parameters import sample_parameter_sets
 from tests.support.fixture_design import coupled_law, fixture_design
@@ -58,7 +59,7 @@ def test_a_diverging_arm_is_reported_and_its_batch_mates_finish(kind):
     sets = [NOMINAL, bad, NOMINAL.with_payload(0.5)]
     single = build_output_step_loop(CONTROLLERS[kind], NOMINAL, NOMINAL)
     batch = build_output_step_loop(CONTROLLERS[kind], NOMINAL, NOMINAL, arms=3)
-    step = output_step(2)
+    step = Experiments().output_step.step(2)
     logs = batch.run_batch(1.0, sets, output_step=step)
     for a in (0, 2):
         _assert_same_log(logs[a], single.run(1.0, sets[a], output_step=step))

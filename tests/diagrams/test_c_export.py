@@ -19,8 +19,9 @@ import numpy as np
 import pytest
 
 from diagrams.c_export import compile_library, export_c, state_bytes
-from diagrams.experiments import run_tracking, tracking_motion
+from diagrams.experiments import run_tracking
 from diagrams.loops.preview import build_preview_loop
+from diagrams.scenario import Experiments
 from systems.arm_parameters import assist_arm
 from systems.preview_hinf_controller import PreviewHinfController
 from systems.references import LinkMotion, SinusoidSegment
@@ -88,7 +89,8 @@ def test_step_reproduces_the_drake_controller_over_experiment_1(tmp_path, struct
     # the exported code is Fig. 4 (H_fb, H_ff, eq (4)); the remainder feedforward of the coupled
     # Drake loop is not exported (docs/export.md), so the reference loop runs without it
     arm = assist_arm()
-    log = run_tracking(build_preview_loop(law, tracking_motion(), arm, residual_feedforward=False), arm).log
+    loop = build_preview_loop(law, Experiments().tracking_motion(), arm, residual_feedforward=False)
+    log = run_tracking(loop, arm).log
     u_drake = log["u"]
     u_c, _ = replay(dll, size, "ctl", log["theta_ahead"], log["measured_motor_angle"], u_drake[0])
     assert np.abs(u_drake).max() > 1.0

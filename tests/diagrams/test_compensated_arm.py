@@ -6,10 +6,11 @@ import pytest
 
 from design.analysis.modal import antiresonances_hz, resonances_hz
 from diagrams.loops.compensated_arm import build_compensated_arm, equilibrium, linearize_compensated_arm
-from systems.arm_parameters import assist_arm, seven_configurations
+from diagrams.scenario import Scenario
+from systems.arm_parameters import assist_arm
 from systems.rigid_body import rigid_terms
 
-CONFIGS = seven_configurations()
+CONFIGS = Scenario().configuration_array
 
 
 @pytest.fixture(scope="module")

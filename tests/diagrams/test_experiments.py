@@ -14,9 +14,6 @@ from diagrams.experiment_plots import (
     plot_tracking_errors,
 )
 from diagrams.experiments import (
-    LOAD_MASS,
-    STEP_AMPLITUDE,
-    STEP_JOINT,
     build_tracking_loop,
     load_drop_experiment,
     output_step_experiment,
@@ -34,6 +31,7 @@ from diagrams.loops.linear_prediction import (
 )
 from diagrams.loops.preview import build_preview_loop
 from diagrams.pid_tuning import tune_pid
+from diagrams.scenario import Experiments
 from systems.arm_parameters import assist_arm
 from systems.references import LinkMotion, SinusoidSegment
 from tests.support.fixture_design import fixture_design
@@ -87,7 +85,7 @@ def test_load_drop_final_displacement_is_the_spring_deflection(arm, pid):
     relaxation: dy = m g sum_i (dy/dq_i)^2 / K_i at q = (0, 0) (within 3 %)."""
     r = load_drop_experiment(pid, 0.0)
     dydq = np.array([sum(arm.link_lengths), arm.link_lengths[1]])
-    expected = LOAD_MASS * arm.gravity * np.sum(dydq**2 / np.asarray(arm.stiffness))
+    expected = Experiments().load_drop.mass * arm.gravity * np.sum(dydq**2 / np.asarray(arm.stiffness))
     assert r.final_displacement == pytest.approx(expected, rel=0.03)
     assert r.normalized_displacement[-1] == pytest.approx(1.0, abs=0.02)
     assert np.isfinite(r.settling_time)
@@ -96,8 +94,9 @@ def test_load_drop_final_displacement_is_the_spring_deflection(arm, pid):
 def test_output_step_response(arm):
     r = output_step_experiment(fixture_design())
     # right after the step the measured angle of joint 2 is off by the full 0.1 rad
-    assert r.deviation[0, STEP_JOINT] == pytest.approx(STEP_AMPLITUDE, abs=1e-3)
-    assert abs(r.deviation[-1, STEP_JOINT]) < 0.05 * STEP_AMPLITUDE
+    step = Experiments().output_step
+    assert r.deviation[0, step.joint] == pytest.approx(step.amplitude, abs=1e-3)
+    assert abs(r.deviation[-1, step.joint]) < 0.05 * step.amplitude
     assert 0.0 < r.settling_time < 2.0
     assert r.overshoot_percent >= 0.0 and r.peak_other_joint > 0.0
 

@@ -20,7 +20,8 @@ from diagrams.identification.experiments import (
 )
 from diagrams.identification.model import CompensatedArmModel, elastic_vector
 from diagrams.loops.compensated_arm import equilibrium
-from systems.arm_parameters import assist_arm, seven_configurations
+from diagrams.scenario import Scenario
+from systems.arm_parameters import assist_arm
 
 ARM = assist_arm()
 TS = 0.004
@@ -100,7 +101,7 @@ def test_a_batch_of_experiments_equals_the_single_runs():
     RK5 at Ts the batch shares no step-size decision, and the samples are in fact equal bit for
     bit (asserted too: a difference would show that the batched expressions changed order)."""
     plan = ExcitationPlan(period_samples=256, n_realizations=3, seed=4)
-    cfg = seven_configurations()
+    cfg = Scenario().configuration_array
     tasks = [(0, 0, 0), (4, 1, 2), (6, 0, 1)]
     refs = [plan.reference_table(m, j, 2) for _, j, m in tasks]
     noise = MeasurementNoise()

@@ -4,7 +4,8 @@ import numpy as np
 
 from design.analysis.lti import freqresp
 from diagrams.design_inputs import identified_design_inputs, model_design_inputs
-from systems.arm_parameters import assist_arm, seven_configurations
+from diagrams.scenario import Scenario
+from systems.arm_parameters import assist_arm
 
 
 class FakeIdentified:
@@ -18,7 +19,7 @@ class FakeIdentified:
 
 def test_exact_fits_give_the_model_based_inputs():
     arm = assist_arm()
-    cfgs = seven_configurations()[[0, 3, 4]]
+    cfgs = Scenario().configuration_array[[0, 3, 4]]
     exact = [(arm.stiffness, arm.link_friction, arm.motor_friction)] * 3
     got = identified_design_inputs(FakeIdentified(cfgs, exact), arm)
     ref = model_design_inputs(arm, cfgs)
@@ -30,7 +31,7 @@ def test_exact_fits_give_the_model_based_inputs():
 
 def test_per_configuration_fits_enter_the_spread():
     arm = assist_arm()
-    cfgs = seven_configurations()[[0, 3]]
+    cfgs = Scenario().configuration_array[[0, 3]]
     exact = [(arm.stiffness, arm.link_friction, arm.motor_friction)] * 2
     soft = [exact[0], (tuple(0.8 * k for k in arm.stiffness), arm.link_friction, arm.motor_friction)]
     a = identified_design_inputs(FakeIdentified(cfgs, exact), arm)

@@ -45,7 +45,8 @@ import numpy as np
 import pytest
 
 from diagrams.loops.compensated_arm import linearize_compensated_arm
-from systems.arm_parameters import assist_arm, seven_configurations
+from diagrams.scenario import Scenario
+from systems.arm_parameters import assist_arm
 from systems.uncertain_parameters import FLEXIBLE_FIELDS, RIGID_FIELDS
 from tests.support.sampled_arms import N_ARMS, RANGES, SEED, declared_arm, draw_arm
 
@@ -75,7 +76,7 @@ def test_experiment_compensator_is_the_declared_rigid_model():
     robot compensating with the declared rigid model would have."""
     arm = draw_arm(SEED, 0)
     dec = declared_arm(arm)
-    for q in seven_configurations()[[0, 6]]:
+    for q in Scenario().configuration_array[[0, 6]]:
         own = linearize_compensated_arm(arm, q)
         declared = linearize_compensated_arm(arm, q, estimate=dec)
         for a, b in ((own.A, declared.A), (own.B, declared.B), (own.C, declared.C)):

@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from systems.arm_parameters import ArmParameters, assist_arm, seven_configurations
+from diagrams.scenario import Scenario
+from systems.arm_parameters import ArmParameters, assist_arm
 
 
 def test_default_arm_uses_the_papers_identified_elastic_parameters():
@@ -75,8 +76,8 @@ def test_loading_a_bad_arm_file_names_the_file(tmp_path):
         ArmParameters.load(path)
 
 
-def test_seven_configurations_are_extremal_and_middle_positions():
-    c = seven_configurations()
+def test_default_configurations_are_extremal_and_middle_positions():
+    c = Scenario().configuration_array
     assert c.shape == (7, 2)
     np.testing.assert_array_equal(c[0], [0.0, 0.0])
     assert set(np.round(c.ravel() / (math.pi / 2)).astype(int)) == {-1, 0, 1}

@@ -5,7 +5,8 @@ import pytest
 from pydrake.autodiffutils import AutoDiffXd, ExtractValue, InitializeAutoDiff
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 
-from systems.arm_parameters import ArmParameters, assist_arm, seven_configurations
+from diagrams.scenario import Scenario
+from systems.arm_parameters import ArmParameters, assist_arm
 from systems.elastic_joint_plant import ElasticJointPlant
 from systems.rigid_body import potential_energy, rigid_terms, rigid_terms_2link
 from systems.rigid_compensator import RigidCompensator
@@ -76,7 +77,7 @@ def test_energy_never_increases_with_friction():
     assert e[-1] < e[0] - 1.0  # and friction dissipates for real
 
 
-@pytest.mark.parametrize("q0", list(seven_configurations()))
+@pytest.mark.parametrize("q0", list(Scenario().configuration_array))
 def test_gravity_holding_torque_is_an_equilibrium(q0):
     p = assist_arm()
     plant = ElasticJointPlant(p)
