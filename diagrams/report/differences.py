@@ -50,12 +50,13 @@ def _table_i_margins(r) -> list[str]:
 def _load_drop_settling(r) -> list[str]:
     """Fig. 9: a load drop that does not settle within 1 s, and what a higher decay bound costs."""
     ld_p = r.load_drop[("preview_hinf", 0.0)].settling_time
-    ld_p1 = r.load_drop[("preview_hinf", r.scenario.experiments.payload)].settling_time
+    p1 = r.scenario.experiments.payload
+    ld_p1 = r.load_drop[("preview_hinf", p1)].settling_time
     if not max(ld_p, ld_p1) > 1.0:  # "not >": a NaN adds no bullet
         return []
     return [
         f"- Fig. 9: the load drop settles (5 %) in {ld_p:.2f} s (nominal) and {ld_p1:.2f} s "
-        "(1 kg kept on), not within 1 s, although the motor-side step rejection of the nominal "
+        f"({p1:g} kg kept on), not within 1 s, although the motor-side step rejection of the nominal "
         "loop settles in " + ", ".join(f"{t:.2f}" for t in r.verification.settling_time_s) + " s: the "
         "tip's link mode, the transmission zero of the 2x2 G that a stiff motor loop pins the "
         "pole to, decays at about 1.25 1/s nominal and 0.57 1/s with 1 kg (docs/design.md). The "
@@ -82,7 +83,7 @@ def _payload_impact(r) -> list[str]:
            "the nominal error is small); the payload's model error reaches e through S_y of the "
            "feedback, which no feedforward changes, and it is as large with the per-joint H_ff "
            "(docs/design.md, 'Coupled preview H_ff').")
-    return [f"- Fig. 8: the 1 kg payload raises the preview controller's max |e| by {ratios}, where the "
+    return [f"- Fig. 8: the {p1:g} kg payload raises the preview controller's max |e| by {ratios}, where the "
             f"paper reports a very limited impact. {why}"]
 
 

@@ -24,6 +24,17 @@ def experiments_section(r, figs: Path, tabs: Path) -> list[str]:
             + tradeoff_section(r.tradeoff, figs, tabs) + _output_step(r, figs, tabs))
 
 
+def _angles(q) -> str:
+    """``(0, 0)``: a configuration, rad, in the report's prose."""
+    return "(" + ", ".join(f"{x:g}" for x in q) + ")"
+
+
+def _segments(segments) -> str:
+    """Experiment 1's sinusoids in the report's prose."""
+    return ", then ".join(f"{tuple(s.amplitudes)} rad at {s.frequency_hz:g} Hz on [{s.start:g}, {s.end:g}] s"
+                          for s in segments)
+
+
 def _experiment_1(r, figs: Path, tabs: Path) -> list[str]:
     """The section's heading, Figs 7-8 and experiment 1's errors (``experiment1_metrics.csv``)."""
     tr, ex = r.tracking, r.scenario.experiments
@@ -54,13 +65,12 @@ def _experiment_1(r, figs: Path, tabs: Path) -> list[str]:
     L = [
         "## Section IV-B: experiments on the nonlinear arm",
         "",
-        "Experiment 1 (Figs 7-8): desired link motion q_d = (1.0, 0.5) rad at 0.2 Hz on [1, 11] s, then "
-        "(0.05, 0.05) rad at 2 Hz on [11.5, 14.5] s; theta_d from eq (1). The 1 kg payload is unknown to "
-        "the controllers and the compensator.",
+        f"Experiment 1 (Figs 7-8): desired link motion q_d = {_segments(ex.tracking.segments)}; theta_d "
+        f"from eq (1). The {p1:g} kg payload is unknown to the controllers and the compensator.",
         "",
         "![Fig. 7: motor references](figures/fig7_references.png)",
         "",
-        "![Fig. 8: preview H-inf tracking error, without and with 1 kg](figures/fig8_tracking.png)",
+        f"![Fig. 8: preview H-inf tracking error, without and with {p1:g} kg](figures/fig8_tracking.png)",
         "",
         "![Fig. 8 with the inversion-based controller](figures/fig8_both.png)",
         "",
@@ -97,9 +107,10 @@ def _load_drop(r, figs: Path, tabs: Path) -> list[str]:
     plt.close("all")
     ld_rows = [[LABEL[c], p, res.final_displacement, res.settling_time] for (c, p), res in ld.items()]
     header = ["controller", "payload kept on (kg)", "final tip displacement (m)", "5 % settling time (s)"]
+    ex = r.scenario.experiments
     L = [
-        "Experiment 2 (Fig. 9): 1 kg released from the tip at rest at (0, 0); paper: vibrations damped "
-        "within 1 s, with and without payload.",
+        f"Experiment 2 (Fig. 9): {ex.load_drop.mass:g} kg released from the tip at rest at "
+        f"{_angles(ex.configuration)}; paper: vibrations damped within 1 s, with and without payload.",
         "",
         "![Fig. 9](figures/fig9_load_drop.png)",
         "",
@@ -119,8 +130,9 @@ def _output_step(r, figs: Path, tabs: Path) -> list[str]:
     ]
     header = ["controller", "5 % settling (s)", "overshoot (%)", "peak |theta_1 - ref| (rad)"]
     write_csv(tabs / "output_step_nominal.csv", header, st_rows)
+    step = r.scenario.experiments.output_step
     return [
-        "Section V-C output step (0.1 rad on joint 2, nominal arm):",
+        f"Section V-C output step ({step.amplitude:g} rad on joint {step.joint + 1}, nominal arm):",
         "",
         "![output step, nominal](figures/output_step_nominal.png)",
         "",
