@@ -139,11 +139,13 @@ def tracking_result(kind: str, log: SimulationLog, *,
 
 def tracking_experiment(controller, payload: float = 0.0, plant_params=None, estimate=None, *,
                         experiments: Experiments | None = None, **kw) -> TrackingResult:
-    """Experiment 1 with a tip payload (kg) unknown to the controllers (the estimate has none)."""
+    """Experiment 1 with ``payload`` (kg) added at the tip of ``plant_params`` (to the payload it
+    already carries) and unknown to the controllers (the estimate does not have it)."""
     plant_params = assist_arm() if plant_params is None else plant_params
     estimate = plant_params if estimate is None else estimate
     loop = build_tracking_loop(controller, plant_params, estimate, experiments=experiments)
-    return run_tracking(loop, plant_params.with_payload(payload), experiments=experiments, **kw)
+    plant = plant_params.with_payload(plant_params.payload + payload)
+    return run_tracking(loop, plant, experiments=experiments, **kw)
 
 
 def settling_time(times, signal, final: float, band: float, start: float) -> float:
@@ -201,11 +203,13 @@ def run_load_drop(loop: ClosedLoop, plant_params: ArmParameters | None = None, *
 
 def load_drop_experiment(controller, payload: float = 0.0, plant_params=None, estimate=None, *,
                          experiments: Experiments | None = None, **kw) -> LoadDropResult:
-    """Experiment 2; ``payload`` (kg) stays on the arm and is unknown to the controllers."""
+    """Experiment 2; ``payload`` (kg), added to the payload ``plant_params`` already carries, stays
+    on the arm and is unknown to the controllers."""
     plant_params = assist_arm() if plant_params is None else plant_params
     estimate = plant_params if estimate is None else estimate
     loop = build_load_drop_loop(controller, plant_params, estimate, experiments=experiments)
-    return run_load_drop(loop, plant_params.with_payload(payload), experiments=experiments, **kw)
+    plant = plant_params.with_payload(plant_params.payload + payload)
+    return run_load_drop(loop, plant, experiments=experiments, **kw)
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,8 @@ Checks a controller file on the nonlinear arm before it touches hardware: experi
 and with a 1 kg payload that stays on) and 3 (Section V-C 0.1 rad output step on joint 2), with
 the preview H-infinity controller of the file and, for comparison, the inversion-based controller
 (PID tuned on the arm as :mod:`diagrams.pid_tuning` says; its margins are printed beside
-Table I). Writes DIR/metrics.json, DIR/figures/*.png and DIR/diagrams/*.dot (Graphviz; PNG too
+Table I). The 1 kg is added to the payload the ``--arm`` file declares mounted (which the
+controllers know): the nominal case keeps it. Writes DIR/metrics.json, DIR/figures/*.png and DIR/diagrams/*.dot (Graphviz; PNG too
 when ``dot`` is installed).
 """
 
@@ -110,11 +111,12 @@ def _simulate(out: Path, design, arm, pid, experiments) -> None:
         for kind, ctrl in controllers.items():
             loop = build_tracking_loop(ctrl, arm)
             for payload in (0.0, payload_case):
-                r = run_tracking(loop, arm.with_payload(payload))
+                # the experiment's payload is added to the one the arm carries (mounted, known)
+                r = run_tracking(loop, arm.with_payload(arm.payload + payload))
                 results[(kind, payload)] = r
                 for part, rows in r.metrics.items():
                     for i, m in enumerate(rows):
-                        print(f"exp 1 {kind:16} payload {payload:g} kg {part:4} j{i + 1}: max|e| "
+                        print(f"exp 1 {kind:16} extra payload {payload:g} kg {part:4} j{i + 1}: max|e| "
                               f"{m.max_abs_error:.3e} rad, RMS {m.rms_error:.3e} rad, max|tau| "
                               f"{m.max_abs_torque:.1f} N m")
         metrics["experiment_1"] = {f"{k}_{p:g}kg": {part: [asdict(m) for m in rows]
@@ -133,9 +135,9 @@ def _simulate(out: Path, design, arm, pid, experiments) -> None:
         for kind, ctrl in controllers.items():
             loop = build_load_drop_loop(ctrl, arm)
             for payload in (0.0, payload_case):
-                r = run_load_drop(loop, arm.with_payload(payload))
+                r = run_load_drop(loop, arm.with_payload(arm.payload + payload))
                 drops.append(r)
-                print(f"exp 2 {kind:16} payload {payload:g} kg: 5 % settling {r.settling_time:.3f} s, "
+                print(f"exp 2 {kind:16} extra payload {payload:g} kg: 5 % settling {r.settling_time:.3f} s, "
                       f"final tip displacement {r.final_displacement * 1e3:.2f} mm")
         metrics["experiment_2"] = [{"controller": r.controller, "payload": r.payload,
                                     "settling_time": r.settling_time,

@@ -86,3 +86,27 @@ def test_issue12_simulate_refuses_an_arm_with_another_joint_count(tmp_path, caps
     assert main(["simulate", str(design), "--out", str(tmp_path / "out"), "--arm", str(arm)]) == 2
     assert "arm3.json has 3 joints, the controller file" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+def test_simulate_keeps_the_payload_the_arm_carries(tmp_path):
+    """An ``--arm`` with 0.5 kg mounted: the nominal case of experiment 1 runs that arm as it is
+    and the payload case adds 1 kg (1.5 kg in all). It once replaced the arm's payload (0 kg, then
+    1 kg), a plausible wrong answer for every arm with a mounted payload. Reference: the same loop
+    run here on the arm with 0.5 kg and 1.5 kg (max |e| equal to rounding)."""
+    from diagrams.experiments import build_tracking_loop, run_tracking
+    from systems.arm_parameters import assist_arm
+
+    design = tmp_path / "design.json"
+    _write_controller_file(design)
+    arm = assist_arm().with_payload(0.5)
+    arm_path = tmp_path / "arm.json"
+    arm.save(arm_path)
+    out = tmp_path / "out"
+    assert main(["simulate", str(design), "--arm", str(arm_path), "--out", str(out), "--experiments", "1"]) == 0
+    got = json.loads((out / "metrics.json").read_text())["experiment_1"]
+    law = fixture_design()
+    for total, key in ((0.5, "preview_hinf_0kg"), (1.5, "preview_hinf_1kg")):
+        ref = run_tracking(build_tracking_loop(law, arm), arm.with_payload(total))
+        for part, rows in ref.metrics.items():
+            for mine, theirs in zip(got[key][part], rows, strict=True):
+                np.testing.assert_allclose(mine["max_abs_error"], theirs.max_abs_error, rtol=1e-9)
