@@ -14,7 +14,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import control
 import numpy as np
 
 from design.analysis.lti import freqresp
@@ -73,27 +72,6 @@ def tracking_errors(Gd, h_fb, h_ff, anticipation: int, G_cont, components=EXPERI
     fb = tuple(preview_error(Gd, h_fb, None, 0, f, a) for a, f in components)
     zi = tuple(zoh_inverse_error(Gd, h_fb, G_cont, f, a) for a, f in components)
     return TrackingErrors(tuple(tuple(c) for c in components), pv, fb, zi)
-
-
-def simulate_error(
-    Gd, h_fb, h_ff, anticipation: int, f_hz: float, amplitude: float, periods: int = 30
-) -> float:
-    """Time-domain check: steady-state max |e| over the last period of a simulated sampled loop."""
-    ts = float(Gd.dt)
-    n = int(round(periods / f_hz / ts))
-    k = np.arange(n + anticipation)
-    ahead = amplitude * np.sin(2 * np.pi * f_hz * (k * ts))
-    # loop: u = Hfb (ref - y) + Hff ahead ; y = Gd u ; ref = ahead delayed
-    from design.control.discretize import discrete_delay
-
-    Dz = discrete_delay(anticipation, ts)
-    sys_ff = h_ff if h_ff is not None else control.ss([], [], [], [[0.0]], ts)
-    # e = S (D - G Hff) ahead
-    S = control.feedback(control.ss([], [], [], [[1.0]], ts), Gd * h_fb)
-    E = S * (Dz - Gd * sys_ff)
-    _, e = control.forced_response(E, T=k * ts, U=ahead)
-    last = int(round(1 / f_hz / ts))
-    return float(np.abs(e[-last:]).max())
 
 
 def coupled_errors(Gd, law, components=EXPERIMENT_1) -> tuple:

@@ -6,8 +6,8 @@ and with a 1 kg payload that stays on) and 3 (Section V-C 0.1 rad output step on
 the preview H-infinity controller of the file and, for comparison, the inversion-based controller
 (PID tuned on the arm as :mod:`diagrams.pid_tuning` says; its margins are printed beside
 Table I). The 1 kg is added to the payload the ``--arm`` file declares mounted (which the
-controllers know): the nominal case keeps it. Writes DIR/metrics.json, DIR/figures/*.png and DIR/diagrams/*.dot (Graphviz; PNG too
-when ``dot`` is installed).
+controllers know): the nominal case keeps it. Writes DIR/metrics.json, DIR/figures/*.png and
+DIR/diagrams/*.dot (Graphviz; PNG too when ``dot`` is installed).
 """
 
 from __future__ import annotations

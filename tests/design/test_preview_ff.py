@@ -5,10 +5,11 @@ import numpy as np
 import pytest
 
 from design.analysis.lti import minimal_balanced
-from design.analysis.tracking import TARGET_ERRORS, simulate_error
+from design.analysis.tracking import TARGET_ERRORS
 from design.control.discretize import discretize_controller, zoh
 from design.control.pipeline import anticipation_sweep
 from tests.design.hinf_common import default_design
+from tests.support.time_domain_error import simulate_error
 
 
 def _total(errors):

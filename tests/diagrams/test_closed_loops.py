@@ -14,13 +14,13 @@ import pytest
 from diagrams.graphviz import write_diagram_graphviz
 from diagrams.loops.closed_loop import IntegratorConfig, SimulationDivergedError
 from diagrams.loops.inversion import build_inversion_loop
-from diagrams.loops.linear_prediction import predicted_error, sampled_compensated_arm
 from diagrams.loops.preview import build_preview_loop
 from diagrams.pid_tuning import PidDesign, tune_pid
 from systems.arm_parameters import assist_arm
 from systems.pid import PidGains
 from systems.references import LinkMotion, SinusoidSegment, hold
 from tests.support.fixture_design import fixture_design
+from tests.support.linear_prediction import predicted_error, sampled_compensated_arm
 
 ACCURATE = IntegratorConfig(fixed_step=False, accuracy=1e-10, step_fraction=1.0)
 SMOOTH = LinkMotion((0.0, 0.0), (

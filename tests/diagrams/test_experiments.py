@@ -24,17 +24,17 @@ from diagrams.experiments import (
 )
 from diagrams.loops.closed_loop import IntegratorConfig
 from diagrams.loops.compensated_arm import equilibrium
-from diagrams.loops.linear_prediction import (
-    input_disturbance_residual,
-    predicted_error,
-    sampled_compensated_arm,
-)
 from diagrams.loops.preview import build_preview_loop
 from diagrams.pid_tuning import tune_pid
 from diagrams.scenario import Experiments
 from systems.arm_parameters import assist_arm
 from systems.references import LinkMotion, SinusoidSegment
 from tests.support.fixture_design import fixture_design
+from tests.support.linear_prediction import (
+    input_disturbance_residual,
+    predicted_error,
+    sampled_compensated_arm,
+)
 
 
 @pytest.fixture(scope="module")

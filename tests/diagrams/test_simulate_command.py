@@ -102,7 +102,8 @@ def test_simulate_keeps_the_payload_the_arm_carries(tmp_path):
     arm_path = tmp_path / "arm.json"
     arm.save(arm_path)
     out = tmp_path / "out"
-    assert main(["simulate", str(design), "--arm", str(arm_path), "--out", str(out), "--experiments", "1"]) == 0
+    args = ["simulate", str(design), "--arm", str(arm_path), "--out", str(out), "--experiments", "1"]
+    assert main(args) == 0
     got = json.loads((out / "metrics.json").read_text())["experiment_1"]
     law = fixture_design()
     for total, key in ((0.5, "preview_hinf_0kg"), (1.5, "preview_hinf_1kg")):
