@@ -1,0 +1,48 @@
+"""Experiment 1 on a sampled arm the project never saw, through the user's commands: the default
+``elastic-hinf design`` (structured H_fb, coupled H_ff with each joint's weights divided by its
+per-joint gamma) of acceptance arm 0 (seed 2016, 0.91 kg mounted and declared), simulated on the
+true arm beside the inversion-based loop tuned on it (the nominal target of the coupling-aware
+design: preview max |e| at most 2x the inversion-based loop's, per joint and part).
+
+| max \\|e\\| preview / inversion-based, joint 1 / 2 | low part | high part | source |
+|---|---|---|---|
+| weights divided (the default) | 0.47 / 1.54 | 0.11 / 0.10 | measured (docs/design.md) |
+| weights undivided (before) | 5.99 / 0.91 | 1.41 / 0.10 | measured |
+| asserted | <= 2 | <= 2 | the coupling-aware design's nominal target |
+
+The arm's feedback misses some spec targets (docs/design.md, acceptance arms), so the design runs
+with ``--allow-missed-targets``; the tracking target is the feedforward's.
+"""
+
+import subprocess
+
+import numpy as np
+import pytest
+
+from design.control.controller_file import load_controllers
+from diagrams.experiments import build_tracking_loop, run_tracking
+from diagrams.pid_tuning import tune_pid
+from tests.support.sampled_arms import _cli_env, cli_command
+
+pytestmark = pytest.mark.slow
+
+RATIO_BOUND = 2.0
+
+
+def test_coupled_preview_tracks_within_2x_of_the_inversion_based_loop(sampled_arm_runs, tmp_path):
+    run = sampled_arm_runs[0]
+    out = tmp_path / "design.json"
+    cmd = [*cli_command(), "design", str(run.model_path), "--arm", str(run.declared_path),
+           "--out", str(out), "--allow-missed-targets"]
+    proc = subprocess.run(cmd, cwd=tmp_path, env=_cli_env(), capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    design = load_controllers(out)
+    assert design.structure == "coupled" and design.nominal_configuration == (0.0, 0.0)
+    arm = run.true_arm
+    pid = tune_pid(arm, sample_time=design.sample_time)
+    errors = {}
+    for kind, ctrl in (("preview", design), ("pid", pid)):
+        r = run_tracking(build_tracking_loop(ctrl, arm), arm)
+        errors[kind] = np.array([[m.max_abs_error for m in r.metrics[p]] for p in ("low", "high")])
+    ratio = errors["preview"] / errors["pid"]
+    assert np.all(ratio <= RATIO_BOUND), ratio
