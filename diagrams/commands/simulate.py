@@ -1,4 +1,4 @@
-"""``elastic-hinf simulate DESIGN.json --out DIR [--arm ARM.json] [--experiments 1,2,3]``.
+"""``elastic-hinf simulate DESIGN.json --out DIR [--arm ARM.json] [--experiments 1,2,3] [--scenario FILE]``.
 
 Checks a controller file on the nonlinear arm before it touches hardware: experiments
 1 (tracking, with and without a 1 kg payload unknown to the controllers), 2 (load drop, nominal
@@ -35,7 +35,7 @@ from diagrams.experiments import (
 from diagrams.graphviz import write_diagram_graphviz
 from diagrams.outputs import add_force_option, check_output_folder, staged_folder
 from diagrams.pid_tuning import pid_margins, tune_pid
-from diagrams.scenario import Experiments
+from diagrams.scenario import Experiments, Scenario
 from systems.arm_parameters import ArmParameters, assist_arm
 
 PAPER_TABLE_I = {f"Joint {i + 1}": tuple(row.values()) for i, row in enumerate(paper.TABLE_I)}
@@ -48,6 +48,9 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, type=Path, help="output folder")
     p.add_argument("--arm", type=Path, help="ArmParameters JSON (default: the built-in arm)")
     p.add_argument("--experiments", default="1,2,3", help="comma-separated subset of 1,2,3 (default all)")
+    p.add_argument("--scenario", type=Path, default=None,
+                   help="scenario JSON whose experiments 1-3 are run (default: the built-in one; see "
+                        "'elastic-hinf scenario'); its sample time must be the controller file's")
     add_force_option(p)
     p.set_defaults(func=run)
 
@@ -65,11 +68,12 @@ def _parse_experiments(text: str) -> list[int]:
 def run(args) -> int:
     from design.control.controller_file import load_controllers
 
-    experiments = _parse_experiments(args.experiments)
-    check_output_folder(args.out, inputs=[args.design, args.arm], force=args.force)
+    chosen = _parse_experiments(args.experiments)
+    check_output_folder(args.out, inputs=[args.design, args.arm, args.scenario], force=args.force)
     design = load_controllers(args.design)
+    experiments = _scenario_experiments(args.scenario, design.sample_time)
     horizon = design.anticipation_samples * design.sample_time
-    shortest = Experiments().shortest_duration
+    shortest = experiments.shortest_duration
     if horizon >= shortest:
         raise ValueError(f"{args.design}: anticipation_samples {design.anticipation_samples} "
                          f"({horizon:g} s) is not shorter than the shortest experiment ({shortest:g} s)")
@@ -82,17 +86,31 @@ def run(args) -> int:
         print("preview loop: coupled H_ff plus the nonlinear remainder feedforward "
               "(systems/residual_feedforward.py; not in the C export)")
     with staged_folder(args.out, last=("metrics.json",)) as out:
-        _simulate(out, design, arm, pid, experiments)
+        _simulate(out, design, arm, pid, chosen, experiments)
     out = args.out
     print(f"wrote {out / 'metrics.json'}, {out / 'figures'}, {out / 'diagrams'}")
     return 0
 
 
-def _simulate(out: Path, design, arm, pid, experiments) -> None:
-    """Experiments ``experiments`` into the folder ``out``: figures, diagrams, metrics.json."""
+def _scenario_experiments(path, sample_time: float) -> Experiments:
+    """The experiments of the ``--scenario`` file (the built-in ones without it); ``ValueError``
+    when the file's sample time is not the controller file's ``sample_time`` (s)."""
+    if path is None:
+        return Experiments()
+    scenario = Scenario.load(path)
+    if abs(scenario.sample_time - sample_time) > 1e-12 * sample_time:
+        raise ValueError(f"--scenario {path}: sample_time {scenario.sample_time:g} s differs from the "
+                         f"controller file's {sample_time:g} s")
+    return scenario.experiments
+
+
+def _simulate(out: Path, design, arm, pid, chosen, experiments: Experiments) -> None:
+    """Experiments ``chosen`` (of 1, 2, 3) as ``experiments`` defines them into the folder ``out``:
+    figures, diagrams, metrics.json."""
     (out / "figures").mkdir(parents=True, exist_ok=True)
     metrics: dict = {"pid_gains": [asdict(g) for g in pid.gains]}
-    payload_case = Experiments().payload
+    payload_case = experiments.payload
+    ex = {"experiments": experiments}
     print("inversion-based PID R(z) margins beside Table I (ours | paper's H_fb):")
     print(f"{'':8} {'PM deg':>8} {'wc Hz':>7} {'GM dB':>7} {'Mtau':>6} {'|S|dB':>6} {'|T|dB':>6}")
     margins = pid_margins(pid, arm)
@@ -105,14 +123,15 @@ def _simulate(out: Path, design, arm, pid, experiments) -> None:
     metrics["pid_margins"] = [m.to_dict() for m in margins]
     controllers = {"preview_hinf": design, "inversion_based": pid}
     for kind, ctrl in controllers.items():
-        write_diagram_graphviz(build_tracking_loop(ctrl, arm).diagram, out / "diagrams" / f"{kind}_loop")
-    if 1 in experiments:
+        loop = build_tracking_loop(ctrl, arm, **ex)
+        write_diagram_graphviz(loop.diagram, out / "diagrams" / f"{kind}_loop")
+    if 1 in chosen:
         results = {}
         for kind, ctrl in controllers.items():
-            loop = build_tracking_loop(ctrl, arm)
+            loop = build_tracking_loop(ctrl, arm, **ex)
             for payload in (0.0, payload_case):
                 # the experiment's payload is added to the one the arm carries (mounted, known)
-                r = run_tracking(loop, arm.with_payload(arm.payload + payload))
+                r = run_tracking(loop, arm.with_payload(arm.payload + payload), **ex)
                 results[(kind, payload)] = r
                 for part, rows in r.metrics.items():
                     for i, m in enumerate(rows):
@@ -128,25 +147,25 @@ def _simulate(out: Path, design, arm, pid, experiments) -> None:
         metrics["experiment_1_targets"] = {**asdict(targets), "met": targets.met}
         plot_motor_references(results[("preview_hinf", 0.0)], out / "figures" / "fig7_motor_references.png")
         plot_tracking_errors([results[("preview_hinf", 0.0)], results[("preview_hinf", payload_case)]],
-                             out / "figures" / "fig8_tracking_error_preview.png")
-        plot_tracking_errors(list(results.values()), out / "figures" / "fig11_tracking_error_both.png")
-    if 2 in experiments:
+                             out / "figures" / "fig8_tracking_error_preview.png", **ex)
+        plot_tracking_errors(list(results.values()), out / "figures" / "fig11_tracking_error_both.png", **ex)
+    if 2 in chosen:
         drops = []
         for kind, ctrl in controllers.items():
-            loop = build_load_drop_loop(ctrl, arm)
+            loop = build_load_drop_loop(ctrl, arm, **ex)
             for payload in (0.0, payload_case):
-                r = run_load_drop(loop, arm.with_payload(arm.payload + payload))
+                r = run_load_drop(loop, arm.with_payload(arm.payload + payload), **ex)
                 drops.append(r)
                 print(f"exp 2 {kind:16} extra payload {payload:g} kg: 5 % settling {r.settling_time:.3f} s, "
                       f"final tip displacement {r.final_displacement * 1e3:.2f} mm")
         metrics["experiment_2"] = [{"controller": r.controller, "payload": r.payload,
                                     "settling_time": r.settling_time,
                                     "final_displacement": r.final_displacement} for r in drops]
-        plot_load_drop(drops, out / "figures" / "fig9_load_drop.png")
-    if 3 in experiments:
+        plot_load_drop(drops, out / "figures" / "fig9_load_drop.png", **ex)
+    if 3 in chosen:
         steps = []
         for kind, ctrl in controllers.items():
-            r = run_output_step(build_output_step_loop(ctrl, arm), arm)
+            r = run_output_step(build_output_step_loop(ctrl, arm, **ex), arm, **ex)
             steps.append(r)
             print(f"exp 3 {kind:16}: 5 % settling {r.settling_time:.3f} s, overshoot "
                   f"{r.overshoot_percent:.1f} %, peak on joint 1 {r.peak_other_joint:.2e} rad")

@@ -111,3 +111,32 @@ def test_simulate_keeps_the_payload_the_arm_carries(tmp_path):
         for part, rows in ref.metrics.items():
             for mine, theirs in zip(got[key][part], rows, strict=True):
                 np.testing.assert_allclose(mine["max_abs_error"], theirs.max_abs_error, rtol=1e-9)
+
+
+def test_simulate_runs_the_experiments_of_a_scenario_file(tmp_path, capsys):
+    """``--scenario`` with the output step halved (0.05 rad): experiment 3's peak on the other
+    joint halves too, to first order (measured ratios 0.488 preview, 0.500 inversion-based;
+    asserted 0.5 within 5 %), against the built-in scenario's run. A scenario at another sample
+    time is refused."""
+    from diagrams.scenario import Scenario
+
+    design = tmp_path / "design.json"
+    _write_controller_file(design)
+    doc = Scenario().to_dict()
+    doc["experiments"]["output_step"]["amplitude"] = 0.05
+    half = tmp_path / "half.json"
+    half.write_text(json.dumps(doc))
+    peaks = []
+    for k, extra in enumerate(([], ["--scenario", str(half)])):
+        out = tmp_path / f"out{k}"
+        assert main(["simulate", str(design), "--out", str(out), "--experiments", "3", *extra]) == 0
+        rows = json.loads((out / "metrics.json").read_text())["experiment_3"]
+        peaks.append({r["controller"]: r["peak_other_joint"] for r in rows})
+    for kind in ("preview_hinf", "inversion_based"):
+        np.testing.assert_allclose(peaks[1][kind] / peaks[0][kind], 0.5, rtol=0.05)
+    doc["sample_time"] = 0.002
+    other = tmp_path / "other.json"
+    other.write_text(json.dumps(doc))
+    capsys.readouterr()
+    assert main(["simulate", str(design), "--out", str(tmp_path / "o3"), "--scenario", str(other)]) == 2
+    assert "sample_time 0.002 s differs from the controller file's 0.004 s" in capsys.readouterr().err
