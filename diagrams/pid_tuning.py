@@ -10,7 +10,8 @@ ZOH-discretize it at Ts, and choose a PID with a lead-type derivative,
 
 whose derivative zero and filter pole sit a factor sqrt(b) below and above the target crossover
 w_c, with k_p scaled so that |L(e^{j w_c Ts})| = 1 exactly. The lead ratio b and the integral
-ratio r_i are picked on a grid to maximize the phase margin with a gain margin of at least 6 dB.
+ratio r_i are picked on a grid to maximize the phase margin with a gain margin of at least 6 dB,
+each candidate screened from its sampled L by :func:`design.analysis.margins.grid_margins`.
 :func:`pid_margins` reports Table I's quantities with :func:`design.analysis.margins.loop_margins`, the
 calculator of the H_fb rows (the *last* 0 dB crossing, as the loop can cross 0 dB several times
 around the antiresonance).
@@ -26,7 +27,7 @@ import numpy as np
 from pydrake.systems.primitives import Linearize
 
 from design import paper
-from design.analysis.margins import Margins, loop_margins
+from design.analysis.margins import Margins, grid_margins, loop_margins
 from diagrams.loops.compensated_arm import equilibrium
 from systems.arm_parameters import ArmParameters
 from systems.elastic_joint_plant import ElasticJointPlant
@@ -71,28 +72,6 @@ def frequency_grid(sample_time: float, points: int = 6000) -> np.ndarray:
 def discrete_response(sys_d, omega, sample_time: float) -> np.ndarray:
     """SISO frequency response of a discrete system at e^{j omega Ts}."""
     return np.asarray(control.frequency_response(sys_d, omega).complex).ravel()
-
-
-def _grid_margins(L, omega) -> tuple[float, float]:
-    """(phase margin in deg at the last 0 dB crossing, smallest gain margin above it in dB) of a
-    discrete SISO loop from its response ``L`` on ``omega``: the tuner's fast screen. The reported
-    margins come from :func:`design.analysis.margins.loop_margins`, Table I's own calculator."""
-    mag = np.abs(L)
-    cross = np.nonzero((mag[:-1] >= 1.0) & (mag[1:] < 1.0))[0]
-    if cross.size == 0:
-        raise ValueError("the loop never crosses 0 dB downwards on the grid; no crossover")
-    k = cross[-1]
-    f = (0.0 - np.log(mag[k])) / (np.log(mag[k + 1]) - np.log(mag[k]))
-    wc = omega[k] * (omega[k + 1] / omega[k]) ** f
-    phase = np.unwrap(np.angle(L))
-    pm = math.degrees((phase[k] + f * (phase[k + 1] - phase[k]) + np.pi) % (2 * np.pi))
-    pm = pm if pm <= 180.0 else pm - 360.0
-    wrapped = (phase + np.pi) % (2 * np.pi) - np.pi
-    above = omega > wc
-    idx = np.nonzero(above[:-1] & (np.sign(np.sin(wrapped[:-1])) != np.sign(np.sin(wrapped[1:])))
-                     & (np.cos(wrapped[:-1]) < 0))[0]
-    gm = min((-20 * math.log10(max(mag[j], mag[j + 1])) for j in idx), default=math.inf)
-    return pm, gm
 
 
 def _gains(kp, wc, b, ri, scale):
@@ -144,7 +123,7 @@ def tune_pid(
                 g = _gains(1.0, wc, b, ri, scale)
                 L = Gi * g.frequency_response(omega, sample_time)
                 try:
-                    pm, gm = _grid_margins(L, omega)
+                    pm, gm = grid_margins(L, omega)
                 except ValueError:
                     continue
                 if gm < min_gain_margin_db:

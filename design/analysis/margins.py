@@ -25,10 +25,14 @@ Definitions (unity negative feedback, e = r - y, L(e^{j w Ts}) the open loop, Ts
   alpha >= 2) and ``2 atan(alpha/2)`` deg;
 - the closed loop's stability by its eigenvalues (a margin of an unstable loop is meaningless;
   its disk margin is reported as 0).
+
+:func:`grid_margins` is the fast screen of a search: phase and gain margin from a loop response
+already sampled on a grid, without refinement (its own definitions in its docstring).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
 import control
@@ -328,6 +332,48 @@ def loop_margins(L: control.StateSpace, f_min_hz: float = 1e-4, n_grid: int = 20
         disk_gain_margin_db=dgm,
         disk_phase_margin_deg=dpm,
     )
+
+
+def grid_margins(L, omega) -> tuple[float, float]:
+    """(phase margin, gain margin) of a discrete SISO loop from its sampled response alone: a fast
+    screen for a search over many loops on one grid (the PID tuner,
+    :func:`diagrams.pid_tuning.tune_pid`). Reported margins come from :func:`loop_margins`.
+
+    Parameters
+    ----------
+    L : array_like of complex
+        L(e^{j w Ts}) at ``omega``.
+    omega : array_like of float
+        Ascending angular frequencies, rad/s (below the Nyquist frequency).
+
+    Returns
+    -------
+    (float, float)
+        Phase margin in deg at the *last* downward 0 dB crossing of the grid (log |L| interpolated
+        linearly in log w between the two grid points, the unwrapped phase linearly in the same
+        fraction), as (arg L + 180 deg) wrapped to (-180, 180] deg: 180 deg - |arg L| for a lagging
+        crossing, negative for a leading one (:func:`loop_margins` counts every crossing and gives
+        180 deg - |arg L| for both); and the smallest gain margin in dB over the phase crossovers
+        (sin(arg L) changes sign with cos(arg L) < 0) above that crossover, each taken at the larger
+        |L| of its two grid points (inf if none). ``ValueError`` if |L| never crosses 0 dB downwards
+        on the grid.
+    """
+    mag = np.abs(L)
+    cross = np.nonzero((mag[:-1] >= 1.0) & (mag[1:] < 1.0))[0]
+    if cross.size == 0:
+        raise ValueError("the loop never crosses 0 dB downwards on the grid; no crossover")
+    k = cross[-1]
+    f = (0.0 - np.log(mag[k])) / (np.log(mag[k + 1]) - np.log(mag[k]))
+    wc = omega[k] * (omega[k + 1] / omega[k]) ** f
+    phase = np.unwrap(np.angle(L))
+    pm = math.degrees((phase[k] + f * (phase[k + 1] - phase[k]) + np.pi) % (2 * np.pi))
+    pm = pm if pm <= 180.0 else pm - 360.0
+    wrapped = (phase + np.pi) % (2 * np.pi) - np.pi
+    above = omega > wc
+    idx = np.nonzero(above[:-1] & (np.sign(np.sin(wrapped[:-1])) != np.sign(np.sin(wrapped[1:])))
+                     & (np.cos(wrapped[:-1]) < 0))[0]
+    gm = min((-20 * math.log10(max(mag[j], mag[j + 1])) for j in idx), default=math.inf)
+    return pm, gm
 
 
 PAPER_TABLE_I = tuple(Margins(**row, n_gain_crossovers=1, stable=True) for row in paper.TABLE_I)

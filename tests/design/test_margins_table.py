@@ -13,6 +13,7 @@ from design.analysis.margins import (
     Margins,
     balanced_disk_margin,
     disk_gain_phase_margins,
+    grid_margins,
     loop_margins,
     meets_targets,
 )
@@ -130,6 +131,29 @@ PYTHON_CONTROL_DISCRETE = [
         1e-5,
     ),
 ]
+
+
+def test_grid_screen_agrees_with_the_refined_calculator():
+    # L(z) = a / ((z - 1)(z - 0.5)): one downward gain crossover, one phase crossover below
+    # Nyquist. The screen (PID tuner's) on the tuner's 6000-point grid against loop_margins: the
+    # phase margin is interpolated (measured 1.1e-5 deg off), the gain margin is taken at the larger
+    # |L| of the two grid points, so it is low by at most |d log|L| / d log w| times the grid's
+    # log spacing (measured 0.0134 dB; bound 0.04 dB for a slope of two decades per decade)
+    w = np.logspace(np.log10(2 * np.pi * 1e-4), np.log10(0.999 * np.pi / TS), 6000)
+    for a in (0.05, 0.1, 0.2):
+        L = control.ss(control.tf([a], [1.0, -1.5, 0.5], TS))
+        ref = loop_margins(L)
+        pm, gm = grid_margins(freqresp(L, w)[0, 0], w)
+        assert pm == pytest.approx(ref.phase_margin_deg, abs=1e-3)
+        assert ref.gain_margin_db - 0.04 <= gm <= ref.gain_margin_db
+
+
+def test_grid_screen_needs_a_downward_crossover():
+    # the differentiator's |L| rises through 1: no crossover for the screen
+    L, _ = _leading_loop()
+    w = np.logspace(-2, np.log10(0.999 * np.pi / TS), 500)
+    with pytest.raises(ValueError, match="never crosses 0 dB downwards"):
+        grid_margins(freqresp(L, w)[0, 0], w)
 
 
 @pytest.mark.parametrize(
