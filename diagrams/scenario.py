@@ -26,6 +26,7 @@ import numpy as np
 
 from design import paper
 from design.control.law import STRUCTURES, check_anticipation
+from design.identification.excitation import ExcitationPlan
 from systems.references import LinkMotion, SinusoidSegment, hold
 
 FORMAT = "elastic-hinf/scenario"
@@ -436,8 +437,9 @@ class Scenario:
     quick : bool
         Run :attr:`quick_sizes` instead of :attr:`sizes` (CI, first looks); the report says so.
     sizes : Sizes
-        The full study: every configuration, 6 realizations, 100 frequency-domain and 20
-        time-domain Monte Carlo sets.
+        The full study: every configuration, 6 realizations (the default ``n_realizations`` of
+        :class:`~design.identification.excitation.ExcitationPlan`, read from there: its one home),
+        100 frequency-domain and 20 time-domain Monte Carlo sets.
     quick_sizes : Sizes
         The quick study: configurations 0, 3, 4; 3 realizations; 20 + 4 sets.
     structure : {"coupled", "decentralized"}
@@ -456,7 +458,7 @@ class Scenario:
     periods: int = 2
     seed: int = 0
     quick: bool = False
-    sizes: Sizes = field(default_factory=lambda: Sizes(None, 6, 100, 20))
+    sizes: Sizes = field(default_factory=lambda: Sizes(None, ExcitationPlan.n_realizations, 100, 20))
     quick_sizes: Sizes = field(default_factory=lambda: Sizes((0, 3, 4), 3, 20, 4))
     structure: str = "coupled"
     tradeoff: bool = False
@@ -520,6 +522,14 @@ class Scenario:
     @property
     def time_sets(self) -> int:
         return self.active_sizes.time_sets
+
+    def excitation_plan(self) -> ExcitationPlan:
+        """The identification's multisine plan: Ts, the :attr:`active_sizes` realizations and the
+        seed of this scenario, the rest (N_p, the band, the input RMS, F_ident, the priors)
+        :class:`~design.identification.excitation.ExcitationPlan`'s defaults. ``reproduce`` runs it
+        and its report describes it."""
+        return ExcitationPlan(n_joints=self.n, sample_time=self.sample_time, n_realizations=self.realizations,
+                              seed=self.seed)
 
     def with_time_sets(self, sets: int) -> Scenario:
         """The scenario with ``sets`` time-domain Monte Carlo sets in :attr:`active_sizes`."""

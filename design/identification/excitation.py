@@ -44,7 +44,9 @@ class ExcitationPlan:
     f_min, f_max : float
         Excited band, Hz (default 0.5-50).
     n_realizations : int
-        Realizations per joint (>= 2 so that eq (14) exists; default 6).
+        Realizations per joint (>= 2 so that eq (14) exists; default 6). This default is the home
+        of the full study's count: the default scenario (``diagrams.scenario.Scenario.sizes``)
+        reads it, its quick sizes set their own.
     input_rms : tuple of float
         Target RMS of u_j over the band, rad/s^2, per joint (flat Phi_u).
     kp, kd : tuple of float

@@ -47,6 +47,7 @@ import numpy as np
 import pytest
 
 from design import paper
+from design.identification.excitation import ExcitationPlan
 from diagrams.cli import EXIT_BAD_INPUT, build_parser, main
 from diagrams.commands.reproduce import scenario_from_args
 from diagrams.experiments import output_step_experiment
@@ -88,6 +89,17 @@ def test_defaults_are_the_values_used_before():
     assert e.payload == 1.0 and e.settling_band == 0.05
     assert e.tracking_motion().offset == (0.0, 0.0) and e.shortest_duration == 2.5
 
+
+
+def test_the_identification_plan_is_the_scenarios():
+    # the full study's realization count has one home, ExcitationPlan's default; the scenario's
+    # plan (what reproduce runs and its report describes) takes Ts, realizations and seed from the
+    # scenario, everything else from the plan's defaults
+    assert Scenario().sizes.realizations == ExcitationPlan().n_realizations == 6
+    assert Scenario().excitation_plan() == ExcitationPlan(n_joints=2, sample_time=0.004, n_realizations=6,
+                                                          seed=0)
+    s = replace(Scenario(), quick=True, seed=3, sample_time=0.002)
+    assert s.excitation_plan() == ExcitationPlan(n_joints=2, sample_time=0.002, n_realizations=3, seed=3)
 
 def test_json_round_trip(tmp_path):
     s = Scenario()
@@ -232,3 +244,4 @@ def test_reproduce_refuses_a_bad_scenario_before_any_work(tmp_path, capsys):
     assert "sample_time must be > 0" in capsys.readouterr().err
     # the scenario file is an input: the output folder may not hold it
     assert main(["reproduce", "--out", str(tmp_path), "--scenario", str(path), "--force"]) == EXIT_BAD_INPUT
+
