@@ -37,7 +37,6 @@ from design.analysis.verification import verify_feedback
 from design.control.controller_file import from_design, save_controllers
 from design.control.pipeline import design_controllers
 from design.control.structured_feedback import design_structured_controllers
-from design.identification.excitation import ExcitationPlan
 from diagrams.campaign import run_batched_campaign, run_campaign
 from diagrams.design_inputs import configuration_models
 from diagrams.experiments import (
@@ -200,8 +199,7 @@ class _Run:
 def _identify(out: Path, truth: ArmParameters, run: _Run):
     """Stage 1: the identification campaign into ``out/data``, the model into ``out/model.json``."""
     s = run.scenario
-    plan = ExcitationPlan(n_joints=truth.n, sample_time=s.sample_time, n_realizations=s.realizations,
-                          seed=s.seed)
+    plan = s.excitation_plan()
     model = run_identification(
         out / "data",
         plant_params=truth,

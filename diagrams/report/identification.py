@@ -15,6 +15,7 @@ from diagrams.report.tables import markdown_table, write_csv
 def identification_section(r, figs: Path, tabs: Path) -> list[str]:
     """Section III: identification (Fig. 2, the grey-box fit, W_Delta)."""
     s = r.scenario
+    plan = s.excitation_plan()  # the plan reproduce ran
     L: list[str] = []
     model = r.model
     fig2 = fig2_plot(fig2_data(model))
@@ -23,9 +24,10 @@ def identification_section(r, figs: Path, tabs: Path) -> list[str]:
     L += [
         "## Section III: frequency-domain identification",
         "",
-        f"{len(model.configurations)} configurations x {s.realizations} realizations x {r.truth.n} joints "
-        f"({s.periods} periods each, the first discarded as transient) "
-        f"of odd random-phase multisines (N_p = 4096, Ts = {s.sample_time * 1e3:g} ms, 0.5-50 Hz) in "
+        f"{len(model.configurations)} configurations x {plan.n_realizations} realizations x {plan.n_joints} "
+        f"joints ({s.periods} periods each, the first discarded as transient) of odd random-phase "
+        f"multisines (N_p = {plan.period_samples}, Ts = {plan.sample_time * 1e3:g} ms, "
+        f"{plan.f_min:g}-{plan.f_max:g} Hz) in "
         "closed loop under the PD F_ident, written to `data/` in the documented file format and read back "
         "from the files.",
         "",
