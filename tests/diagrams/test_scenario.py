@@ -245,3 +245,22 @@ def test_reproduce_refuses_a_bad_scenario_before_any_work(tmp_path, capsys):
     # the scenario file is an input: the output folder may not hold it
     assert main(["reproduce", "--out", str(tmp_path), "--scenario", str(path), "--force"]) == EXIT_BAD_INPUT
 
+
+def test_reproduce_refuses_a_scenario_for_another_joint_count(tmp_path, capsys):
+    # the built-in arm has 2 joints: a valid 3-joint scenario is refused before any work, in one
+    # line naming both joint counts (exit 2, no traceback, no output folder)
+    d = Scenario().to_dict()
+    d["configurations"] = [[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.1, 0.0], [0.0, 0.0, 0.1],
+                           [0.2, 0.0, 0.0]]
+    d["experiments"]["configuration"] = [0.0, 0.0, 0.0]
+    for seg in d["experiments"]["tracking"]["segments"]:
+        seg["amplitudes"] = seg["amplitudes"] + [0.1]
+    path = tmp_path / "three_joints.json"
+    path.write_text(json.dumps(d))
+    assert Scenario.load(path).n == 3
+    out = tmp_path / "run"
+    assert main(["reproduce", "--out", str(out), "--scenario", str(path), "--quick"]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert "3-joint configurations" in err and "2 joints" in err
+    assert not out.exists()
