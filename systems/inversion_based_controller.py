@@ -24,14 +24,12 @@ nominal arm and the reference: [theta_d, tau_d] (2 n) is evaluated once per samp
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from systems.arm_batch import arm_count, per_arm_product
 from systems.arm_parameters import ArmParameters
-from systems.discrete_lti import stack_siso
+from systems.discrete_lti import check_period, stack_siso
 from systems.elastic_joint_plant import _as_float_parameters
 from systems.inverse_elastic_model import check_two_link, nominal_torque
 from systems.pid import PidGains
@@ -68,12 +66,7 @@ class InversionBasedController(LeafSystem):
         n = estimate.n
         if len(gains) != n or not all(isinstance(g, PidGains) for g in gains):
             raise ValueError(f"gains must be {n} PidGains (one per joint), got {gains!r}")
-        try:
-            ts = float(sample_time)
-        except (TypeError, ValueError) as err:
-            raise TypeError(f"sample_time must be a number, got {sample_time!r}") from err
-        if not math.isfinite(ts) or ts <= 0.0:
-            raise ValueError(f"sample_time must be finite and > 0 s, got {sample_time!r}")
+        ts = check_period("sample_time", sample_time)
         self._n = n
         self._ts = ts
         self._gains = tuple(gains)

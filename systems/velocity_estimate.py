@@ -18,13 +18,12 @@ products and sum, so each arm's estimate is the single arm's). A dense (N n) x (
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Adder, Gain, LinearSystem, ZeroOrderHold
 
 from systems.arm_batch import arm_count
+from systems.discrete_lti import check_period
 
 
 class BackwardDifferenceVelocity(Diagram):
@@ -45,12 +44,7 @@ class BackwardDifferenceVelocity(Diagram):
         arms = arm_count("arms", arms)
         if not isinstance(n, int | np.integer) or n < 1:
             raise ValueError(f"n must be an integer >= 1, got {n!r}")
-        try:
-            ts = float(sample_time)
-        except (TypeError, ValueError) as err:
-            raise TypeError(f"sample_time must be a number, got {sample_time!r}") from err
-        if not math.isfinite(ts) or ts <= 0.0:
-            raise ValueError(f"sample_time must be finite and > 0 s, got {sample_time!r}")
+        ts = check_period("sample_time", sample_time)
         n = int(n)
         builder = DiagramBuilder()
         if arms == 1:

@@ -57,3 +57,5 @@ def test_backward_difference_uses_the_current_and_previous_samples():
     np.testing.assert_allclose(v.GetOutputPort("motor_velocity").Eval(ctx), [1.0, -2.5], rtol=1e-12)
     with pytest.raises(ValueError, match="sample_time"):
         BackwardDifferenceVelocity(2, 0.0)
+    with pytest.raises(TypeError, match="sample_time must be a number"):  # systems.discrete_lti.check_period
+        BackwardDifferenceVelocity(2, True)

@@ -74,3 +74,7 @@ def test_bad_arguments_raise():
             GAINS[:1], TS)
     with pytest.raises(TypeError, match="estimate"):
         InversionBasedController("arm", GAINS, TS)
+    with pytest.raises(ValueError, match="sample_time must be finite and > 0 s"):
+        InversionBasedController(assist_arm(), GAINS, float("nan"))
+    with pytest.raises(TypeError, match="sample_time must be a number"):
+        InversionBasedController(assist_arm(), GAINS, "4 ms")
