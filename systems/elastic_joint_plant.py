@@ -41,6 +41,20 @@ def _as_float_parameters(vector, n: int) -> ArmParameters:
     return ArmParameters.from_vector(values, n)
 
 
+def stored_estimate(context, n: int) -> ArmParameters:
+    """The n-joint arm a single-arm system keeps as numeric parameter 0 of its own ``context``
+    (the estimate of a reference source, a feedforward or a controller)."""
+    return _as_float_parameters(context.get_numeric_parameter(0).get_value(), n)
+
+
+def store_estimate(context, estimate: ArmParameters, n: int) -> None:
+    """Write ``estimate`` as numeric parameter 0 of a system's own ``context``; ``ValueError``
+    unless it is :class:`ArmParameters` with ``n`` joints."""
+    if not isinstance(estimate, ArmParameters) or estimate.n != n:
+        raise ValueError(f"estimate must be ArmParameters with n={n}, got {estimate!r}")
+    context.get_mutable_numeric_parameter(0).SetFromVector(estimate.to_vector())
+
+
 @TemplateSystem.define("ElasticJointPlant_", T_list=(float, AutoDiffXd))
 def ElasticJointPlant_(T):
     """Scalar-type template of :class:`ElasticJointPlant` (float and AutoDiffXd)."""

@@ -30,7 +30,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from systems.arm_batch import arm_count, per_arm_product
 from systems.arm_parameters import ArmParameters
 from systems.discrete_lti import check_period, stack_siso
-from systems.elastic_joint_plant import _as_float_parameters
+from systems.elastic_joint_plant import store_estimate, stored_estimate
 from systems.inverse_elastic_model import check_two_link, nominal_torque
 from systems.pid import PidGains
 from systems.references import ORDERS
@@ -162,15 +162,11 @@ class InversionBasedController(LeafSystem):
 
     def get_estimate(self, context) -> ArmParameters:
         """The nominal parameters held in the root ``context``."""
-        sub = self.GetMyContextFromRoot(context)
-        return _as_float_parameters(sub.get_numeric_parameter(0).get_value(), self._n)
+        return stored_estimate(self.GetMyContextFromRoot(context), self._n)
 
     def set_estimate(self, context, estimate: ArmParameters) -> None:
         """Store a different nominal arm in the root ``context``."""
-        if not isinstance(estimate, ArmParameters) or estimate.n != self._n:
-            raise ValueError(f"estimate must be ArmParameters with n={self._n}, got {estimate!r}")
-        sub = self.GetMyMutableContextFromRoot(context)
-        sub.get_mutable_numeric_parameter(0).SetFromVector(estimate.to_vector())
+        store_estimate(self.GetMyMutableContextFromRoot(context), estimate, self._n)
 
     def rest_state(self, error, output=None) -> np.ndarray:
         """PID state at rest for a constant error (rad): x = A x + B e and, when ``output`` (the

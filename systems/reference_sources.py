@@ -18,7 +18,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from systems.arm_parameters import ArmParameters
-from systems.elastic_joint_plant import _as_float_parameters
+from systems.elastic_joint_plant import store_estimate, stored_estimate
 from systems.inverse_elastic_model import check_two_link, link_angles_to_motor_angles
 from systems.references import ORDERS, LinkMotion
 
@@ -102,12 +102,10 @@ class MotorReferenceSource(LeafSystem):
 
     def set_estimate(self, context, estimate: ArmParameters) -> None:
         """Store a different nominal arm in ``context``."""
-        if not isinstance(estimate, ArmParameters) or estimate.n != self._n:
-            raise ValueError(f"estimate must be ArmParameters with n={self._n}, got {estimate!r}")
-        context.get_mutable_numeric_parameter(0).SetFromVector(estimate.to_vector())
+        store_estimate(context, estimate, self._n)
 
     def get_estimate(self, context) -> ArmParameters:
-        return _as_float_parameters(context.get_numeric_parameter(0).get_value(), self._n)
+        return stored_estimate(context, self._n)
 
     def _calc(self, context, output):
         v = context.get_numeric_parameter(0).get_value().tolist()

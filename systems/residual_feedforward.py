@@ -42,7 +42,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from systems.arm_parameters import ArmParameters
 from systems.discrete_lti import check_period
-from systems.elastic_joint_plant import _as_float_parameters
+from systems.elastic_joint_plant import store_estimate, stored_estimate
 from systems.inverse_elastic_model import check_two_link, link_angles_to_motor_angles, motor_reference
 from systems.references import LinkMotion
 from systems.rigid_body import rigid_terms_2link
@@ -144,12 +144,10 @@ class NonlinearResidualFeedforward(LeafSystem):
 
     def set_estimate(self, context, estimate: ArmParameters) -> None:
         """Store a different estimated arm in ``context`` (this system's own context)."""
-        if not isinstance(estimate, ArmParameters) or estimate.n != self._n:
-            raise ValueError(f"estimate must be ArmParameters with n={self._n}, got {estimate!r}")
-        context.get_mutable_numeric_parameter(0).SetFromVector(estimate.to_vector())
+        store_estimate(context, estimate, self._n)
 
     def get_estimate(self, context) -> ArmParameters:
-        return _as_float_parameters(context.get_numeric_parameter(0).get_value(), self._n)
+        return stored_estimate(context, self._n)
 
     def _derive(self, context, value) -> None:
         """Rest point and Jacobians of the estimate in ``context`` (the cache entry's value)."""
