@@ -229,7 +229,8 @@ def _design(out: Path, truth: ArmParameters, estimate: ArmParameters, model,
         model.G0, w_delta, model.resonance_range_hz, models, DesignSpec(),
         anticipation=scenario.anticipation, structure=scenario.structure,
     )
-    verification = verify_feedback([j.feedback for j in design.joints], models, DesignSpec())
+    verification = verify_feedback([j.feedback for j in design.joints], models, DesignSpec(),
+                                   cross=design.law.cross_feedback)
     design_four_block = design_controllers(
         model.G0, w_delta, model.resonance_range_hz, anticipation=scenario.anticipation
     )

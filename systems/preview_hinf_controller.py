@@ -69,6 +69,10 @@ class PreviewHinfController(LeafSystem):
         Ts, s (> 0).
     arms : int
         Number of independent arms N the law runs for (default 1).
+    cross_feedback : system, optional
+        One n x n discrete system from e = theta_ref - theta of every joint to u of every joint,
+        in parallel with the diagonal H_fb (the link-mode cross terms of a coupled feedback); its
+        states come after the H_ff states.
 
     Ports
     -----
@@ -77,7 +81,7 @@ class PreviewHinfController(LeafSystem):
     for a batch.
     """
 
-    def __init__(self, feedback, feedforward, sample_time: float, arms: int = 1):
+    def __init__(self, feedback, feedforward, sample_time: float, arms: int = 1, cross_feedback=None):
         super().__init__()
         arms = arm_count("arms", arms)
         ts = check_period("sample_time", sample_time)
@@ -111,6 +115,16 @@ class PreviewHinfController(LeafSystem):
         # w = [e; theta_ahead] = W [theta_ahead; theta_ref; theta]; u = [I I] y
         W = np.block([[zero, eye, -eye], [eye, zero, zero]])
         S = np.hstack([eye, eye])
+        if cross_feedback is not None:  # reads e (the first n entries of w), adds to u
+            check_sample_time("cross_feedback", cross_feedback, ts)
+            a, b, c, d = mimo_matrices("cross_feedback", cross_feedback, n)
+            a, b, c = balance(a, b, c)
+            A = scipy.linalg.block_diag(A, a)
+            B = np.vstack([B, np.hstack([b, np.zeros((a.shape[0], n))])])
+            C = scipy.linalg.block_diag(C, c)
+            D = np.vstack([D, np.hstack([d, zero])])
+            S = np.hstack([eye, eye, eye])
+            orders.append(a.shape[0])
         self._n = n
         self._arms = arms
         self._ts = ts
@@ -158,11 +172,13 @@ class PreviewHinfController(LeafSystem):
     @classmethod
     def from_law(cls, law, arms: int = 1) -> PreviewHinfController:
         """Build from a preview law (``design.control.law.PreviewLaw``: ``sample_time``,
-        ``feedback`` per joint, ``feedforward`` per joint or n x n), for ``arms`` arms."""
-        for attr in ("sample_time", "feedback", "feedforward"):
+        ``feedback`` per joint, ``feedforward`` per joint or n x n, ``cross_feedback`` n x n or
+        None), for ``arms`` arms."""
+        for attr in ("sample_time", "feedback", "feedforward", "cross_feedback"):
             if not hasattr(law, attr):
                 raise TypeError(f"law must have a '{attr}' attribute, got {type(law).__name__}")
-        return cls(law.feedback, law.feedforward, law.sample_time, arms=arms)
+        return cls(law.feedback, law.feedforward, law.sample_time, arms=arms,
+                   cross_feedback=law.cross_feedback)
 
     @property
     def arms(self) -> int:

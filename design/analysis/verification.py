@@ -84,6 +84,12 @@ class Verification:
         Step input-disturbance settling time per joint on the nominal loop, s (inf if it does not
         settle within the horizon).
     misses : tuple of Miss
+    loop_disk_margin : tuple of tuple of float
+        ``loop_disk_margin[i][j]``: balanced disk margin of the MIMO loop broken at plant input j,
+        the other loops closed, at configuration i (0 if the MIMO loop is unstable). Reported,
+        a target (``disk_margin``, miss ``loop_disk_margin``) only with a cross feedback: the
+        spec's per-joint disk margin is the SISO loop's, as Table I, and a coupled K must keep it
+        with the other loops closed too.
     """
 
     margins: tuple
@@ -93,6 +99,7 @@ class Verification:
     min_decay_rate: tuple
     settling_time_s: tuple
     misses: tuple
+    loop_disk_margin: tuple = ()
 
     @property
     def met(self) -> bool:
@@ -112,7 +119,8 @@ class Verification:
         used to rank candidate designs."""
         scale = {"phase_margin_deg": 10.0, "crossover_hz": 5.0, "gain_margin_db": 2.0,
                  "delay_margin_samples": 0.3, "max_sensitivity_db": 1.0, "max_complementary_db": 0.5,
-                 "disk_margin": 0.1, "min_decay_rate": 1.0, "settling_time_s": 0.2, "stability": 0.01}
+                 "disk_margin": 0.1, "loop_disk_margin": 0.1, "min_decay_rate": 1.0, "settling_time_s": 0.2,
+                 "stability": 0.01}
         return max((m.shortfall / scale[m.name] if np.isfinite(m.shortfall) else 1e3 for m in self.misses),
                    default=0.0)
 
@@ -214,23 +222,51 @@ def _siso_disk_margins(row, gr: np.ndarray, hresp: np.ndarray) -> tuple:
 
 
 def _mimo_checks(gd, hdiag, gr: np.ndarray, hresp: np.ndarray, ts: float,
-                 decay_above_hz: float) -> tuple[bool, float, float]:
-    """Decentralized MIMO loop G_i,d diag(H_fb,j): stability, slowest decay rate (1/s) of the
+                 decay_above_hz: float, cresp=None) -> tuple[bool, float, float]:
+    """MIMO loop G_i,d K, K = diag(H_fb,j) (+ the cross feedback, response ``cresp`` (n_freq, n,
+    n), when given; ``hdiag`` is then the whole K): stability, slowest decay rate (1/s) of the
     closed-loop poles above ``decay_above_hz`` (inf if none) and unstructured balanced disk margin
-    of S = (I + G diag(H))^-1 on the grid (0 if unstable)."""
+    of S = (I + G K)^-1 on the grid (0 if unstable)."""
     n = hresp.shape[0]
     cl = control.feedback(gd * hdiag, np.eye(n))
     ev = np.linalg.eigvals(cl.A)
     st = bool(np.abs(ev).max() < 1.0)
     rates = _decay_rates(ev, ts, decay_above_hz)
     decay = float(rates.min()) if rates.size else float("inf")
-    s = np.linalg.inv(np.eye(n)[None] + gr * hresp.T[:, None, :])
+    if cresp is None:
+        s = np.linalg.inv(np.eye(n)[None] + gr * hresp.T[:, None, :])
+    else:
+        s = np.linalg.inv(np.eye(n)[None] + gr @ _controller_response(hresp, cresp))
     return st, decay, balanced_disk_margin(s) if st else 0.0
+
+
+def _controller_response(hresp: np.ndarray, cresp) -> np.ndarray:
+    """K(e^{jwTs}) on the grid, (n_freq, n, n): diag(H_fb,j) plus the cross feedback's ``cresp``."""
+    k = np.zeros((hresp.shape[1], hresp.shape[0], hresp.shape[0]), dtype=complex)
+    idx = np.arange(hresp.shape[0])
+    k[:, idx, idx] = hresp.T
+    return k if cresp is None else k + cresp
+
+
+def loop_at_a_time_disk_margins(gr: np.ndarray, kresp: np.ndarray) -> tuple:
+    """Balanced disk margin of the loop broken at each plant input j, every other loop closed:
+    L_j = L_jj - L_j,o (I + L_oo)^-1 L_o,j with L = K G on the grid (``gr`` G's and ``kresp`` K's
+    responses, (n_freq, n, n))."""
+    L = kresp @ gr
+    n = L.shape[1]
+    out = []
+    for j in range(n):
+        o = [k for k in range(n) if k != j]
+        Loo = L[:, o][:, :, o]
+        inner = np.linalg.solve(np.eye(n - 1)[None] + Loo, L[:, o, j][:, :, None])[:, :, 0]
+        lj = L[:, j, j] - np.einsum("fk,fk->f", L[:, j, o], inner)
+        out.append(balanced_disk_margin(1.0 / (1.0 + lj)))
+    return tuple(out)
 
 
 def _step_settling(gd, hdiag, n: int, ts: float, horizon_s: float, band: float) -> tuple:
     """Each joint's settling time (s) after a unit step at its own plant input on the MIMO loop
-    with ``n`` joints."""
+    with ``n`` joints (``hdiag`` the whole feedback K)."""
     # theta = G (d - H theta): every input's step at once, outputs[j, j] is joint j's own
     t = np.arange(int(round(horizon_s / ts))) * ts
     y = np.asarray(control.step_response(control.feedback(gd, hdiag), t, squeeze=False).outputs)
@@ -267,7 +303,7 @@ def _nominal_misses(nominal, settle, spec: DesignSpec) -> list:
 
 
 def verify_feedback(feedback, models, spec: DesignSpec | None = None, *, n_grid: int = 20000,
-                    horizon_s: float = SETTLING_HORIZON_S) -> Verification:
+                    horizon_s: float = SETTLING_HORIZON_S, cross=None) -> Verification:
     """Check discrete per-joint feedback controllers on every configuration's sampled loop.
 
     Parameters
@@ -282,6 +318,11 @@ def verify_feedback(feedback, models, spec: DesignSpec | None = None, *, n_grid:
         Frequency grid of the margins (a search screens with a coarser one).
     horizon_s : float
         Simulated time of the step-rejection test, s.
+    cross : control.StateSpace, optional
+        The discrete n x n cross feedback (zero diagonal, :mod:`design.control.cross_feedback`)
+        in parallel with diag(H_fb,j): the MIMO checks (stability, decay, MIMO disk margin, step
+        settling) and the loop-at-a-time disk margins run on the whole K. The SISO loops of
+        Table I and the per-joint disk margins are the diagonal's, as in the paper.
     """
     spec = DesignSpec() if spec is None else spec
     feedback = [control.ss(h) for h in feedback]
@@ -291,9 +332,14 @@ def verify_feedback(feedback, models, spec: DesignSpec | None = None, *, n_grid:
     # closed-loop poles of every SISO and MIMO loop
     sampled = [zoh(g, ts) for g in models]
     hdiag = control.append(*feedback)
+    if cross is not None:
+        cross = _check_cross(cross, len(feedback), ts)
+        hdiag = control.parallel(hdiag, cross)
     w = _verification_grid(sampled, feedback, hdiag, ts)
     hresp = np.array([freqresp(h, w)[0, 0] for h in feedback])
-    margins, disks, stable, disk, decay = [], [], [], [], []
+    cresp = None if cross is None else np.moveaxis(freqresp(cross, w), 2, 0)
+    kresp = _controller_response(hresp, cresp)
+    margins, disks, stable, disk, decay, lat = [], [], [], [], [], []
     misses: list[Miss] = []
     settle = ()
     for i, gd in enumerate(sampled):
@@ -301,13 +347,17 @@ def verify_feedback(feedback, models, spec: DesignSpec | None = None, *, n_grid:
         margins.append(row)
         gr = np.moveaxis(freqresp(gd, w), 2, 0)
         disks.append(_siso_disk_margins(row, gr, hresp))
-        st, dec, dsk = _mimo_checks(gd, hdiag, gr, hresp, ts, spec.decay_above_hz)
+        st, dec, dsk = _mimo_checks(gd, hdiag, gr, hresp, ts, spec.decay_above_hz, cresp)
+        lat.append(loop_at_a_time_disk_margins(gr, kresp) if st else (0.0,) * len(feedback))
         stable.append(st)
         decay.append(dec)
         disk.append(dsk)
         if i == 0:
             settle = _step_settling(gd, hdiag, len(feedback), ts, horizon_s, spec.settling_band)
         misses += _configuration_misses(i, st, dec, disks[-1], spec)
+        if cross is not None:  # a coupled K: each input's loop with the others closed as well
+            misses += [Miss("loop_disk_margin", j + 1, i, float(d), spec.disk_margin, ">=")
+                       for j, d in enumerate(lat[-1]) if not d >= spec.disk_margin]
     misses += _nominal_misses(margins[0], settle, spec)
     return Verification(
         margins=tuple(margins),
@@ -317,4 +367,15 @@ def verify_feedback(feedback, models, spec: DesignSpec | None = None, *, n_grid:
         min_decay_rate=tuple(decay),
         settling_time_s=settle,
         misses=tuple(misses),
+        loop_disk_margin=tuple(lat),
     )
+
+
+def _check_cross(cross, n: int, ts: float) -> control.StateSpace:
+    """``cross`` as a discrete n x n system at ``ts`` with a zero diagonal, or ValueError."""
+    c = control.ss(cross)
+    if c.ninputs != n or c.noutputs != n:
+        raise ValueError(f"verify_feedback: cross feedback must be {n}x{n}, got {c.noutputs}x{c.ninputs}")
+    if not c.dt or float(c.dt) != ts:
+        raise ValueError(f"verify_feedback: cross feedback must be discrete with dt = {ts} s, got {c.dt!r}")
+    return c

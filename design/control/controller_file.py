@@ -1,8 +1,8 @@
 """The controller file: the discrete law of Fig. 4 as JSON a real-time target can load.
 
-Format (version 3)::
+Format (version 4)::
 
-    {"format": "elastic-hinf/controller", "version": 3, "sample_time": 0.004,
+    {"format": "elastic-hinf/controller", "version": 4, "sample_time": 0.004,
      "anticipation_samples": 7, "nominal_configuration": [0.0, 0.0],   (optional)
      "feedback_pole_frequencies_hz": [[...], ...],                     (optional)
      "law": "u = H_fb (theta_ref - theta) + H_ff theta_ahead; theta_ref = theta_ahead delayed by
@@ -11,7 +11,8 @@ Format (version 3)::
      "joints": [{"feedback": {"A": [[...]], "B": [[...]], "C": [[...]], "D": [[...]]},
                  "feedforward": {"A": ..., "B": ..., "C": ..., "D": ...},   (decentralized only)
                  "margins": {...}, "gamma": {...}, "weights": {...}}, ...],
-     "feedforward": {"A": ..., "B": ..., "C": ..., "D": ...}}              (coupled only)
+     "feedforward": {"A": ..., "B": ..., "C": ..., "D": ...},             (coupled only)
+     "cross_feedback": {"A": ..., "B": ..., "C": ..., "D": ...}}          (optional)
 
 Per joint, matrices are SISO discrete state space (x[k+1] = A x[k] + B e[k], u[k] = C x[k] +
 D e[k]); the coupled H_ff is one n x n system from theta_ahead of every joint (inputs in joint
@@ -23,8 +24,11 @@ there (:mod:`systems.residual_feedforward`), and a file without it means (0, ...
 ``feedback_pole_frequencies_hz`` (per joint, sorted) are |ln(p)| / (2 pi Ts) of H_fb's poles p
 at the sample time the matrices were designed for; :func:`load_controllers` recomputes them with
 the file's ``sample_time`` and refuses a file whose sample time was edited away from its
-matrices' (a 4 ms design read at 2 ms would run every controller frequency twice as fast). Version 2
-files (no ``nominal_configuration``) and version 1 files (no ``structure``, per-joint H_ff) still
+matrices' (a 4 ms design read at 2 ms would run every controller frequency twice as fast).
+``cross_feedback`` is the n x n discrete system from e of every joint to u of every joint in
+parallel with the per-joint H_fb (the link-mode terms of :mod:`design.control.cross_feedback`);
+without it H_fb is diagonal. Version 3 files (no ``cross_feedback``), version 2 files (no
+``nominal_configuration``) and version 1 files (no ``structure``, per-joint H_ff) still
 load. :func:`load_controllers` is strict: unknown format
 or version, missing keys, wrong shapes, non-finite entries or an unstable H_ff raise
 ``ValueError`` (H_fb may be unstable: only the closed loop must be stable).
@@ -43,8 +47,8 @@ import numpy as np
 from design.control.law import STRUCTURES, PreviewLaw, check_anticipation, check_configuration
 
 FORMAT = "elastic-hinf/controller"
-VERSION = 3
-READABLE_VERSIONS = (1, 2, 3)
+VERSION = 4
+READABLE_VERSIONS = (1, 2, 3, 4)
 LAW = (
     "u = H_fb (theta_ref - theta) + H_ff theta_ahead; theta_ref = theta_ahead delayed by anticipation_samples"
 )
@@ -71,6 +75,7 @@ class ControllerFile:
     joints: tuple
     feedforward: control.StateSpace | None = None
     nominal_configuration: tuple | None = None
+    cross_feedback: control.StateSpace | None = None
 
     def __post_init__(self):
         if self.nominal_configuration is not None:
@@ -85,7 +90,7 @@ class ControllerFile:
     def law(self) -> PreviewLaw:
         """The discrete Fig. 4 law the closed loops run."""
         return PreviewLaw.from_parts(self.sample_time, self.anticipation_samples, self.joints,
-                                     self.feedforward, self.nominal_configuration)
+                                     self.feedforward, self.nominal_configuration, self.cross_feedback)
 
 
 def _ss_to_dict(sys: control.StateSpace) -> dict:
@@ -125,6 +130,7 @@ def save_controllers(path, cf: ControllerFile) -> None:
             for i, j in enumerate(cf.joints)
         ],
         **({"feedforward": _ss_to_dict(cf.feedforward)} if coupled else {}),
+        **({} if cf.cross_feedback is None else {"cross_feedback": _ss_to_dict(cf.cross_feedback)}),
     }
     _check_doc(doc, "controllers being saved")
     text = json.dumps(doc, indent=1, allow_nan=False)
@@ -146,7 +152,8 @@ def from_design(design, nominal_configuration=None) -> ControllerFile:
         for j in design.joints
     )
     return ControllerFile(design.sample_time, design.anticipation_samples, joints,
-                          design.coupled.discrete if coupled else None, nominal_configuration)
+                          design.coupled.discrete if coupled else None, nominal_configuration,
+                          design.law.cross_feedback)
 
 
 def _matrix(d: dict, key: str, where: str) -> np.ndarray:
@@ -206,6 +213,8 @@ def _check_doc(doc, source: str) -> None:
     if missing:
         raise ValueError(f"{source}: missing keys {sorted(missing)}")
     optional = {"nominal_configuration", "feedback_pole_frequencies_hz"} if version >= 3 else set()
+    if version >= 4:
+        optional.add("cross_feedback")
     unknown = set(doc) - required - optional
     if unknown:
         raise ValueError(f"{source}: unknown keys {sorted(unknown)}")
@@ -254,7 +263,11 @@ def load_controllers(path) -> ControllerFile:
     q0 = doc.get("nominal_configuration")
     if q0 is not None:
         q0 = check_configuration(q0, f"{path}: nominal_configuration", n)
-    return ControllerFile(ts, int(doc["anticipation_samples"]), tuple(joints), ff, q0)
+    # the cross feedback may be unstable on its own, as H_fb: only the closed loop must be stable
+    cross = None
+    if "cross_feedback" in doc:
+        cross = _system(doc["cross_feedback"], f"{path}: cross_feedback", ts, n)
+    return ControllerFile(ts, int(doc["anticipation_samples"]), tuple(joints), ff, q0, cross)
 
 
 def _stable(ff: control.StateSpace, where: str) -> control.StateSpace:

@@ -86,7 +86,7 @@ def _append(systems) -> control.StateSpace:
 
 
 def design_coupled_feedforward(G0, joints, ts: float, anticipation: int, order: int | None = None,
-                               normalize_joints: bool = True) -> CoupledFeedforwardDesign:
+                               normalize_joints: bool = True, cross=None) -> CoupledFeedforwardDesign:
     """The n x n H_ff of the module docstring.
 
     Parameters
@@ -107,6 +107,9 @@ def design_coupled_feedforward(G0, joints, ts: float, anticipation: int, order: 
     normalize_joints : bool
         Divide joint j's W1 and W2 by its per-joint gamma_j (module docstring); False keeps the
         per-joint weights as they are.
+    cross : design.control.cross_feedback.CrossFeedback, optional
+        A cross feedback in parallel with the per-joint H_fb: Fig. 6's H_fb is then the whole
+        coupled feedback (its continuous form), and the order choice runs its discrete form.
     """
     G0 = control.ss(G0)
     n = G0.ninputs
@@ -118,6 +121,8 @@ def design_coupled_feedforward(G0, joints, ts: float, anticipation: int, order: 
     hold = _append([hold_delay(j.config.feedforward_delay_samples * ts) for j in joints])
     G = G0 * hold
     H = _append([j.feedback_design.full for j in joints])
+    if cross is not None:
+        H = control.parallel(H, cross.system())
     Dly = _append([delay_allpass(anticipation, ts)] * n)
     levels = tuple(float(j.feedforward_design.synthesis.gamma) if normalize_joints else 1.0
                    for j in joints)
@@ -142,7 +147,8 @@ def design_coupled_feedforward(G0, joints, ts: float, anticipation: int, order: 
     if ev.size and ev.real.max() >= 0:
         raise ValueError(f"coupled H_ff is unstable (pole {ev[ev.real.argmax()]:.4g})")
     if order is None:
-        red, Hd = choose_order(Hff, G0, joints, ts, anticipation, base)
+        red, Hd = choose_order(Hff, G0, joints, ts, anticipation, base,
+                               None if cross is None else cross.discrete(ts))
     else:
         red = reduce_balanced(Hff, int(order))
         Hd = discretize_controller(red.system, ts)
@@ -151,17 +157,18 @@ def design_coupled_feedforward(G0, joints, ts: float, anticipation: int, order: 
 
 
 def choose_order(Hff: control.StateSpace, G0: control.StateSpace, joints, ts: float, anticipation: int,
-                 base: int):
+                 base: int, cross_feedback=None):
     """(reduction, discrete H_ff) of the smallest adequate order (ORDER_STEP, ORDER_HEADROOM,
     ORDER_TOLERANCE): the errors are those of :func:`design.analysis.tracking.coupled_errors` on
-    the ZOH-sampled ``G0`` with the joints' discrete H_fb."""
+    the ZOH-sampled ``G0`` with the joints' discrete H_fb (and the discrete ``cross_feedback``)."""
     Gd = zoh(G0, ts)
     fb = tuple(j.feedback for j in joints)
 
     def candidate(k):
         red = reduce_balanced(Hff, k)
         Hd = discretize_controller(red.system, ts)
-        errors = np.array(coupled_errors(Gd, PreviewLaw(ts, int(anticipation), fb, Hd)))
+        errors = np.array(coupled_errors(Gd, PreviewLaw(ts, int(anticipation), fb, Hd,
+                                                        cross_feedback=cross_feedback)))
         return red, Hd, errors
 
     top = candidate(min(base + ORDER_HEADROOM, Hff.nstates - 1))

@@ -2,9 +2,11 @@
 
     u = H_fb (theta_ref - theta) + H_ff theta_ahead,   theta_ref = z^-Na theta_ahead,
 
-with H_fb = diag(H_fb,1, ..., H_fb,n) (decentralized feedback, as in the paper) and H_ff either
-diagonal (the paper's per-joint preview feedforward, structure ``"decentralized"``) or one n x n
-system reading theta_ahead of every joint (the coupling-aware design, structure ``"coupled"``).
+with H_fb = diag(H_fb,1, ..., H_fb,n) (decentralized feedback, as in the paper), plus, when the
+law has one, an n x n cross feedback with a zero diagonal in parallel (the link-mode terms of
+:mod:`design.control.cross_feedback`), and H_ff either diagonal (the paper's per-joint preview
+feedforward, structure ``"decentralized"``) or one n x n system reading theta_ahead of every
+joint (the coupling-aware design, structure ``"coupled"``).
 All systems are discrete with dt = Ts (s); u is in the compensator's units (rad/s^2), theta in rad.
 The closed loops (:mod:`diagrams.loops.preview`), the linear predictions and the controller file
 read this object, and nothing else.
@@ -90,6 +92,9 @@ class PreviewLaw:
     nominal_configuration : tuple of float or None
         q_0 (rad), the configuration of G_0 the H_ff inverts (row 0 of the identified
         configurations); None when unknown, which the closed loops read as (0, ..., 0).
+    cross_feedback : control.StateSpace or None
+        The discrete n x n cross feedback from e to u (rad to rad/s^2) in parallel with the
+        diagonal H_fb, or None (H_fb diagonal).
     """
 
     sample_time: float
@@ -97,6 +102,7 @@ class PreviewLaw:
     feedback: tuple
     feedforward: object
     nominal_configuration: tuple | None = None
+    cross_feedback: control.StateSpace | None = None
 
     def __post_init__(self):
         ts = _sample_time(self.sample_time, "PreviewLaw.sample_time")
@@ -119,15 +125,18 @@ class PreviewLaw:
         if self.nominal_configuration is not None:
             object.__setattr__(self, "nominal_configuration", check_configuration(
                 self.nominal_configuration, "PreviewLaw.nominal_configuration", len(fb)))
+        if self.cross_feedback is not None:
+            _discrete(self.cross_feedback, "PreviewLaw.cross_feedback", ts, len(fb))
 
     @classmethod
     def from_parts(cls, sample_time, anticipation_samples, joints, coupled=None,
-                   nominal_configuration=None) -> PreviewLaw:
+                   nominal_configuration=None, cross_feedback=None) -> PreviewLaw:
         """The law of per-joint records with ``.feedback`` and ``.feedforward`` (a design's or a
-        controller file's joints); ``coupled``, the n x n H_ff, replaces the per-joint ones."""
+        controller file's joints); ``coupled``, the n x n H_ff, replaces the per-joint ones;
+        ``cross_feedback`` is the discrete n x n cross feedback or None."""
         ff = tuple(j.feedforward for j in joints) if coupled is None else coupled
         return cls(sample_time, anticipation_samples, tuple(j.feedback for j in joints), ff,
-                   nominal_configuration)
+                   nominal_configuration, cross_feedback)
 
     @property
     def law(self) -> PreviewLaw:
@@ -145,8 +154,9 @@ class PreviewLaw:
         return "coupled" if isinstance(self.feedforward, control.StateSpace) else "decentralized"
 
     def feedback_system(self) -> control.StateSpace:
-        """diag(H_fb,1, ..., H_fb,n), n x n."""
-        return block_diagonal(self.feedback, self.sample_time)
+        """diag(H_fb,1, ..., H_fb,n), n x n, plus the cross feedback in parallel when there is one."""
+        diag = block_diagonal(self.feedback, self.sample_time)
+        return diag if self.cross_feedback is None else control.parallel(diag, self.cross_feedback)
 
     def feedforward_system(self) -> control.StateSpace:
         """H_ff as one n x n system (block diagonal for the decentralized structure)."""
@@ -164,14 +174,16 @@ class PreviewLaw:
         ff, coupled = self.feedforward, self.structure == "coupled"
         fb = tuple(_arrays(h) for h in self.feedback)
         ff = _arrays(ff) if coupled else tuple(_arrays(h) for h in ff)
+        cross = None if self.cross_feedback is None else _arrays(self.cross_feedback)
         return (_rebuild, (self.sample_time, self.anticipation_samples, fb, ff, coupled,
-                           self.nominal_configuration))
+                           self.nominal_configuration, cross))
 
 
 def _arrays(system: control.StateSpace) -> tuple:
     return tuple(np.array(getattr(system, k), dtype=float) for k in "ABCD")
 
 
-def _rebuild(ts, na, feedback, feedforward, coupled, nominal_configuration) -> PreviewLaw:
+def _rebuild(ts, na, feedback, feedforward, coupled, nominal_configuration, cross=None) -> PreviewLaw:
     ff = control.ss(*feedforward, ts) if coupled else tuple(control.ss(*m, ts) for m in feedforward)
-    return PreviewLaw(ts, na, tuple(control.ss(*m, ts) for m in feedback), ff, nominal_configuration)
+    cross = None if cross is None else control.ss(*cross, ts)
+    return PreviewLaw(ts, na, tuple(control.ss(*m, ts) for m in feedback), ff, nominal_configuration, cross)

@@ -23,6 +23,7 @@ from design.analysis.margins import Margins
 from design.analysis.tracking import TrackingErrors, tracking_errors
 from design.blas import single_threaded_blas
 from design.control.coupled_preview import CoupledFeedforwardDesign, design_coupled_feedforward
+from design.control.cross_feedback import CrossFeedback
 from design.control.discretize import zoh
 from design.control.feedback import FeedbackDesign, design_feedback
 from design.control.law import STRUCTURES, PreviewLaw, check_anticipation
@@ -53,7 +54,9 @@ class ControllerDesign:
     """Per-joint preview H-infinity controllers, sample time Ts (s) and anticipation Na.
 
     ``coupled`` holds the n x n preview H_ff of :mod:`design.control.coupled_preview` when the design's
-    structure is ``"coupled"``; it then replaces the per-joint H_ff in :attr:`law`.
+    structure is ``"coupled"``; it then replaces the per-joint H_ff in :attr:`law`. ``cross`` holds
+    the link-mode cross feedback (:mod:`design.control.cross_feedback`) of a coupled H_fb, in
+    parallel with the per-joint H_fb, or None.
     """
 
     sample_time: float
@@ -61,6 +64,7 @@ class ControllerDesign:
     joints: tuple
     config: DesignConfig
     coupled: CoupledFeedforwardDesign | None = None
+    cross: CrossFeedback | None = None
 
     @property
     def structure(self) -> str:
@@ -71,7 +75,9 @@ class ControllerDesign:
     def law(self) -> PreviewLaw:
         """The discrete Fig. 4 law the closed loops run."""
         coupled = None if self.coupled is None else self.coupled.discrete
-        return PreviewLaw.from_parts(self.sample_time, self.anticipation_samples, self.joints, coupled)
+        cross = None if self.cross is None else self.cross.discrete(self.sample_time)
+        return PreviewLaw.from_parts(self.sample_time, self.anticipation_samples, self.joints, coupled,
+                                     cross_feedback=cross)
 
 
 def _resonance_for(resonance_ranges, cfg: JointDesignConfig, joint: int) -> tuple:
@@ -125,7 +131,7 @@ def design_joint(
 
 def design_controllers(
     G0, w_delta, resonance_ranges, config: DesignConfig | None = None, anticipation: int = paper.ANTICIPATION,
-    feedback=None, structure: str = "decentralized",
+    feedback=None, structure: str = "decentralized", cross: CrossFeedback | None = None,
 ) -> ControllerDesign:
     """Design H_fb and H_ff for every joint of the continuous n x n nominal model ``G0``.
 
@@ -147,6 +153,9 @@ def design_controllers(
     structure : {"decentralized", "coupled"}
         The paper's per-joint H_ff, or one n x n H_ff on the full ``G0``
         (:mod:`design.control.coupled_preview`), designed after the per-joint ones.
+    cross : CrossFeedback, optional
+        The link-mode cross feedback in parallel with the per-joint H_fb (only with the coupled
+        structure: the n x n H_ff is designed on the loop it closes).
     """
     G0 = control.ss(G0)
     n = G0.ninputs
@@ -160,6 +169,8 @@ def design_controllers(
     check_anticipation(anticipation)
     if structure not in STRUCTURES:
         raise ValueError(f"structure must be one of {STRUCTURES}, got {structure!r}")
+    if cross is not None and structure != "coupled":
+        raise ValueError("a cross feedback needs structure 'coupled' (the per-joint H_ff cannot see it)")
     with single_threaded_blas():
         joints = tuple(
             design_joint(
@@ -175,10 +186,10 @@ def design_controllers(
             for i in range(n)
         )
         coupled = None if structure == "decentralized" else design_coupled_feedforward(
-            G0, joints, config.sample_time, int(anticipation))
+            G0, joints, config.sample_time, int(anticipation), cross=cross)
     return ControllerDesign(
         sample_time=config.sample_time, anticipation_samples=int(anticipation), joints=joints, config=config,
-        coupled=coupled,
+        coupled=coupled, cross=cross,
     )
 
 

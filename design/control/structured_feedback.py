@@ -23,6 +23,9 @@ minimizes its largest normalized goal. Where SLSQP stalls at a kink, Nelder-Mead
 score (largest violation plus a tenth of their sum) restarts it. The search runs joint by joint
 first (the nominal SISO loop's poles and step response stand in for the MIMO ones), then on all
 joints together with the MIMO goals, and stops at the first candidate that meets every goal.
+When the MIMO stage of the diagonal H_fb misses, and the caller allows it (``cross_feedback``),
+the MIMO stage runs again with the link-mode cross terms of :mod:`design.control.cross_feedback`
+as further variables and the loop-at-a-time disk margins as further goals.
 
 Starting points come from the identified model and the spec only: the crossover at 1.1 times the
 spec's, the lead and roll-off around it, the first biquad at the lowest antiresonance of
@@ -265,19 +268,32 @@ def _margins_on_grid(L: np.ndarray, w: np.ndarray, ts: float) -> dict:
             "disk_margin": float(1.0 / np.abs(S - 0.5).max())}
 
 
-def _closed_loop(gd: control.StateSpace, ctrls, ts: float, decay_above_hz: float, settle_steps: int,
-                 band: float, responses: bool = False):
-    """Spectral radius, slowest decay above ``decay_above_hz`` (1/s) and, if ``settle_steps``,
-    each joint's step-rejection settling time (s) of u = -diag(H) theta + d."""
-    A, B, C = (np.asarray(m, dtype=float) for m in (gd.A, gd.B, gd.C))
-    n, m = A.shape[0], sum(c[0].shape[0] for c in ctrls)
-    nin = len(ctrls)
+def _controller_matrices(ctrls, cross=None) -> tuple:
+    """(A, B, C, D) of diag(H_1, ..., H_n) from per-joint discrete (A, B, C, D), plus the discrete
+    n x n ``cross`` feedback's (A, B, C, D) in parallel when given."""
+    m, nin = sum(c[0].shape[0] for c in ctrls), len(ctrls)
     Ac, Bc, Cc, Dc = np.zeros((m, m)), np.zeros((m, nin)), np.zeros((nin, m)), np.zeros((nin, nin))
     o = 0
     for j, (a, b, c, d) in enumerate(ctrls):
         k = a.shape[0]
         Ac[o:o + k, o:o + k], Bc[o:o + k, j], Cc[j, o:o + k], Dc[j, j] = a, b[:, 0], c[0], d[0, 0]
         o += k
+    if cross is not None:
+        a, b, c, d = (np.asarray(v, dtype=float) for v in cross)
+        Ac = np.block([[Ac, np.zeros((m, a.shape[0]))], [np.zeros((a.shape[0], m)), a]])
+        Bc, Cc, Dc = np.vstack([Bc, b]), np.hstack([Cc, c]), Dc + d
+    return Ac, Bc, Cc, Dc
+
+
+def _closed_loop(gd: control.StateSpace, ctrls, ts: float, decay_above_hz: float, settle_steps: int,
+                 band: float, responses: bool = False, cross=None):
+    """Spectral radius, slowest decay above ``decay_above_hz`` (1/s) and, if ``settle_steps``,
+    each joint's step-rejection settling time (s) of u = -(diag(H) + C_x) theta + d, ``cross``
+    the discrete cross feedback C_x's (A, B, C, D) or None."""
+    A, B, C = (np.asarray(m, dtype=float) for m in (gd.A, gd.B, gd.C))
+    nin = len(ctrls)
+    Ac, Bc, Cc, Dc = _controller_matrices(ctrls, cross)
+    n, m = A.shape[0], Ac.shape[0]
     Acl = np.block([[A - B @ Dc @ C, B @ Cc], [-Bc @ C, Ac]])
     ev = np.linalg.eigvals(Acl)
     s = np.log(ev.astype(complex)) / ts
@@ -365,13 +381,37 @@ class _Problem:
             report.update(min_decay_rate=decay, settling_time_s=settle[0])
         return v, report
 
-    def mimo_violations(self, shapes) -> tuple[list, dict]:
+    def cross_matrices(self, cross) -> tuple | None:
+        """Discrete (A, B, C, D) of a :class:`~design.control.cross_feedback.CrossFeedback`, or None."""
+        if cross is None:
+            return None
+        c = cross.discrete(self.ts)
+        return tuple(np.asarray(getattr(c, k), dtype=float) for k in "ABCD")
+
+    def loop_disk_margins(self, shapes, cross) -> np.ndarray:
+        """(configurations, n) balanced disk margins of the loop broken at each plant input, the
+        others closed, with K = diag(H_j) + the cross feedback, on the search grid."""
+        from design.analysis.verification import loop_at_a_time_disk_margins
+
+        n, nf = self.n, self.w.size
+        k = np.zeros((nf, n, n), dtype=complex)
+        for j, s in enumerate(shapes):
+            k[:, j, j] = _zpk_response(*self.controller(s, j), self.zgrid)
+        A, B, C, D = self.cross_matrices(cross)
+        x = np.linalg.solve(self.zgrid[:, None, None] * np.eye(A.shape[0])[None] - A[None], B[None])
+        k += C[None] @ x + D[None]
+        return np.array([loop_at_a_time_disk_margins(g, k) for g in self.g])
+
+    def mimo_violations(self, shapes, cross=None) -> tuple[list, dict]:
         spec = self.spec
         ctrls = [sig.zpk2ss(*self.controller(s, j)) for j, s in enumerate(shapes)]
+        cx = self.cross_matrices(cross)
         v, decays, settle = [], [], None
+        if cross is not None:
+            v += [_shortfall("disk_margin", d, spec) for d in self.loop_disk_margins(shapes, cross).ravel()]
         for i, gd in enumerate(self.models):
             rho, decay, st = _closed_loop(gd, ctrls, self.ts, spec.decay_above_hz,
-                                          self.settle_steps if i == 0 else 0, spec.settling_band)
+                                          self.settle_steps if i == 0 else 0, spec.settling_band, cross=cx)
             v += [_instability(rho), _shortfall("min_decay_rate", decay, spec)]
             decays.append(decay)
             if i == 0:
@@ -414,10 +454,11 @@ class _Problem:
             g += self._pole_goals(gjj, [sig.zpk2ss(zd, pd, kd)], True)
         return np.asarray(g, dtype=float)
 
-    def _pole_goals(self, gd, ctrls, settle: bool) -> list:
+    def _pole_goals(self, gd, ctrls, settle: bool, cross=None) -> list:
         spec = self.spec
         rho, decay, y = _closed_loop(gd, ctrls, self.ts, spec.decay_above_hz,
-                                     self.settle_steps if settle else 0, spec.settling_band, responses=True)
+                                     self.settle_steps if settle else 0, spec.settling_band, responses=True,
+                                     cross=cross)
         g = [(rho - 0.999) * 100.0, _signed("min_decay_rate", decay, spec)]
         if settle:
             k = int(round((spec.settling_time_s - SLACK["settling_time_s"]) / self.ts))
@@ -427,11 +468,14 @@ class _Problem:
                 g.append((a[k:].max() / peak - spec.settling_band) / spec.settling_band if peak > 0 else 1e3)
         return g
 
-    def mimo_goals(self, shapes) -> np.ndarray:
+    def mimo_goals(self, shapes, cross=None) -> np.ndarray:
         ctrls = [sig.zpk2ss(*self.controller(s, j)) for j, s in enumerate(shapes)]
+        cx = self.cross_matrices(cross)
         g = []
+        if cross is not None:  # the cross terms must not buy decay with the loop-at-a-time margins
+            g += [_signed("disk_margin", d, self.spec) for d in self.loop_disk_margins(shapes, cross).ravel()]
         for i, gd in enumerate(self.models):
-            g += self._pole_goals(gd, ctrls, i == 0)
+            g += self._pole_goals(gd, ctrls, i == 0, cx)
         return np.asarray(g, dtype=float)
 
 
@@ -605,17 +649,23 @@ def initial_shape(model, resonance_ranges, spec: DesignSpec) -> FeedbackShape:
 @dataclass(frozen=True)
 class StructuredTuning:
     """Result of :func:`tune_structured`: the shapes, the discrete controllers, the score left
-    (0 when every goal is met with :data:`SLACK` on the search grid) and the evaluations."""
+    (0 when every goal is met with :data:`SLACK` on the search grid), the evaluations and the
+    cross feedback (:class:`~design.control.cross_feedback.CrossFeedback`, None for a diagonal
+    H_fb)."""
 
     shapes: tuple
     controllers: tuple
     score: float
     evaluations: int
     report: dict
+    cross: object = None
 
     def to_dict(self) -> dict:
-        return {"shapes": [s.to_dict() for s in self.shapes], "score": self.score,
-                "evaluations": self.evaluations}
+        out = {"shapes": [s.to_dict() for s in self.shapes], "score": self.score,
+               "evaluations": self.evaluations}
+        if self.cross is not None:
+            out["cross_feedback"] = self.cross.to_dict()
+        return out
 
 
 def _tune_joint(prob: _Problem, j: int, start: FeedbackShape, evaluations: int, restarts: int) -> np.ndarray:
@@ -638,44 +688,71 @@ def _tune_joint(prob: _Problem, j: int, start: FeedbackShape, evaluations: int, 
     return _search(goals, joint_cost, x, evaluations, restarts, SLSQP_ITERATIONS["joint"])
 
 
-def _tune_mimo(prob: _Problem, joint_vectors, evaluations: int) -> tuple[list, float]:
+def _tune_mimo(prob: _Problem, joint_vectors, evaluations: int, cross=None,
+               restarts: int = 1) -> tuple[list, object, float]:
     """The MIMO stage of :func:`tune_structured`: :func:`_search` (one restart) on every joint's
-    goals and the MIMO goals together, from the joint stage's vectors ``joint_vectors``. Returns
-    the shapes and the largest goal left (0 when every goal is met with :data:`SLACK`)."""
+    goals and the MIMO goals together, from the joint stage's vectors ``joint_vectors`` and, when
+    ``cross`` (a :class:`~design.control.cross_feedback.CrossFeedback`) is given, with its gains
+    as further variables. Returns the shapes, the cross feedback (or None) and the largest goal
+    left (0 when every goal is met with :data:`SLACK`)."""
     n = prob.n
     sizes = [len(x) for x in joint_vectors]
     cuts = np.cumsum([0] + sizes)
 
     def split(xall):
-        return [FeedbackShape.from_vector(xall[cuts[j]:cuts[j + 1]]) for j in range(n)]
+        shapes = [FeedbackShape.from_vector(xall[cuts[j]:cuts[j + 1]]) for j in range(n)]
+        return shapes, (None if cross is None else cross.with_vector(xall[cuts[-1]:]))
 
     def full_cost(xall):
         prob.evaluations += 1
         try:
-            sh = split(xall)
+            sh, cx = split(xall)
             v = []
             for j, s in enumerate(sh):
                 v += prob.joint_violations(s, j, False)[0]
-            v += prob.mimo_violations(sh)[0]
+            v += prob.mimo_violations(sh, cx)[0]
             return _score(v)
         except (ValueError, np.linalg.LinAlgError):
             return 1e3
 
     def all_goals(xv):
         prob.evaluations += 1
-        sh = split(xv)
+        sh, cx = split(xv)
         per_joint = [prob.joint_goals(s_, j, False) for j, s_ in enumerate(sh)]
-        return np.concatenate(per_joint + [prob.mimo_goals(sh)])
+        return np.concatenate(per_joint + [prob.mimo_goals(sh, cx)])
 
-    xall = _search(all_goals, full_cost, np.concatenate(joint_vectors), evaluations, 1,
-                   SLSQP_ITERATIONS["mimo"])
+    x0 = np.concatenate(list(joint_vectors) + ([] if cross is None else [cross.vector()]))
+    xall = _search(all_goals, full_cost, x0, evaluations, restarts, SLSQP_ITERATIONS["mimo"])
     score = max(0.0, float(np.max(all_goals(xall))))
-    return split(xall), score
+    shapes, cx = split(xall)
+    return shapes, cx, score
+
+
+def _verified(shapes, sampled, models, spec: DesignSpec, ts: float) -> bool:
+    """The diagonal H_fb of ``shapes`` meets ``spec`` in the dense verification (a search score
+    above 0 is measured with :data:`SLACK` on the coarser grid)."""
+    from design.analysis.verification import verify_feedback
+
+    ctrls = [discrete_controller(s, sampled[0], j, ts) for j, s in enumerate(shapes)]
+    return verify_feedback(ctrls, models, spec).met
+
+
+def _cross_start(prob: _Problem, models, joint_vectors):
+    """The cross feedback's start: every pair at zero gain, w_0 the nominal link-mode zero, g_i
+    joint i's |H_i| there after the joint stage."""
+    from design.control.cross_feedback import CrossFeedback, link_mode_frequency_hz
+
+    f0 = link_mode_frequency_hz(models[0])
+    z1 = np.array([np.exp(1j * 2 * np.pi * f0 * prob.ts)])
+    scales = [abs(_zpk_response(*prob.controller(FeedbackShape.from_vector(x), j), z1)[0])
+              for j, x in enumerate(joint_vectors)]
+    return CrossFeedback.zero(prob.n, f0, scales)
 
 
 def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | None = None,
                     ts: float = paper.SAMPLE_TIME, *, n_freq: int = 1000, joint_evaluations: int = 1500,
-                    mimo_evaluations: int = 2000, restarts: int = 1) -> StructuredTuning:
+                    mimo_evaluations: int = 2000, restarts: int = 1,
+                    cross_feedback: bool = False) -> StructuredTuning:
     """Tune every joint's :class:`FeedbackShape` against ``spec`` (module docstring).
 
     Parameters
@@ -694,6 +771,15 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
         Search grid (log-spaced from 0.01 Hz to Nyquist).
     joint_evaluations, mimo_evaluations, restarts : int
         Budgets: per joint and restart, and for the joint MIMO stage.
+    cross_feedback : bool
+        When the diagonal H_fb misses a goal after the MIMO stage (and the dense verification of
+        :func:`design.analysis.verification.verify_feedback` confirms a miss), run that stage
+        again from the joint stage's shapes with the link-mode cross terms of
+        :mod:`design.control.cross_feedback` as further variables (a coupled H_fb), and keep it
+        if its largest goal is smaller. The
+        cross terms are a last resort: they couple the joints' disturbance responses below the
+        link mode, which the spec does not see (docs/design.md, 'Link-mode cross feedback').
+        False keeps H_fb diagonal (the paper's structure).
     """
     from design.control.discretize import zoh
 
@@ -707,12 +793,19 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
     for j in range(n):
         start = initial_shape(joint_models[j], resonance_ranges, spec)
         shapes.append(_tune_joint(prob, j, start, joint_evaluations, restarts))
-    final, score = _tune_mimo(prob, shapes, mimo_evaluations)
+    # with the cross terms to fall back on, the diagonal stage gets SLSQP only, no Nelder-Mead
+    # restart (on sampled arm 2016/0 the diagonal stage with its restart took 75 s and missed)
+    final, cross, score = _tune_mimo(prob, shapes, mimo_evaluations, restarts=0 if cross_feedback else 1)
+    if cross_feedback and score > 0.0 and not _verified(final, sampled, models, spec, ts):
+        # the decentralized H_fb misses the spec: the link-mode cross terms, from the joint stage
+        coupled = _tune_mimo(prob, shapes, mimo_evaluations, _cross_start(prob, models, shapes))
+        if coupled[2] < score:
+            final, cross, score = coupled
     report = {"joints": [prob.joint_violations(s, j, False)[1] for j, s in enumerate(final)],
-              "mimo": prob.mimo_violations(final)[1]}
+              "mimo": prob.mimo_violations(final, cross)[1]}
     controllers = tuple(discrete_controller(s, sampled[0], j, ts) for j, s in enumerate(final))
     return StructuredTuning(shapes=tuple(final), controllers=controllers, score=float(score),
-                            evaluations=prob.evaluations, report=report)
+                            evaluations=prob.evaluations, report=report, cross=cross)
 
 
 SLOW_POLE_RATIO = 100.0
@@ -758,8 +851,10 @@ def design_structured_controllers(G0, w_delta, resonance_ranges, models, spec: D
     then the paper's preview H_ff (Fig. 6) on each, as :func:`design.control.pipeline.design_controllers`.
 
     Returns ``(ControllerDesign, StructuredTuning)``. ``models`` are the continuous n x n models of
-    the identified configurations (nominal first); ``structure`` selects the per-joint or the
-    n x n preview H_ff (:func:`design.control.pipeline.design_controllers`); ``budgets`` go to
+    the identified configurations (nominal first); ``structure`` selects the paper's decentralized
+    law (diagonal H_fb, per-joint H_ff) or the coupled one (the link-mode cross feedback of
+    :mod:`design.control.cross_feedback` tuned with the diagonal, and the n x n preview H_ff of
+    :func:`design.control.pipeline.design_controllers` on that loop); ``budgets`` go to
     :func:`tune_structured`.
     """
     from design.blas import single_threaded_blas
@@ -777,7 +872,8 @@ def design_structured_controllers(G0, w_delta, resonance_ranges, models, spec: D
     ts = config.sample_time
     with single_threaded_blas():
         joint_models = [siso_approximation(G0, j) for j in range(n)]
-        tuning = tune_structured(models, joint_models, resonance_ranges, spec, ts, **budgets)
+        tuning = tune_structured(models, joint_models, resonance_ranges, spec, ts,
+                                 cross_feedback=structure == "coupled", **budgets)
     nominal = zoh(control.ss(models[0]), ts)
 
     def make(j):
@@ -786,5 +882,5 @@ def design_structured_controllers(G0, w_delta, resonance_ranges, models, spec: D
         return fb
 
     design = design_controllers(G0, w_delta, resonance_ranges, config, anticipation,
-                                feedback=[make(j) for j in range(n)], structure=structure)
+                                feedback=[make(j) for j in range(n)], structure=structure, cross=tuning.cross)
     return design, tuning

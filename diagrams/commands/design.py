@@ -162,6 +162,8 @@ def print_verification(v, spec: DesignSpec, configurations) -> None:
           + "; disk margin " + ", ".join(f"{d:.3g}" for d in v.mimo_disk_margin)
           + "; slowest decay above " + f"{spec.decay_above_hz:g} Hz (1/s) "
           + ", ".join(f"{d:.3g}" for d in v.min_decay_rate))
+    print("loop at a time (broken at each plant input, the other loops closed), worst disk margin per joint: "
+          + ", ".join(f"{min(d[j] for d in v.loop_disk_margin):.3g}" for j in range(len(v.margins[0]))))
     print("step input-disturbance settling (s): " + ", ".join(f"{t:.3g}" for t in v.settling_time_s))
     targets = ", ".join(f"{k} {DesignSpec.goal(k)[1]} {getattr(spec, k):g}" for k in DesignSpec.bound_names())
     print(f"targets: {targets}")
@@ -252,7 +254,7 @@ def run(args) -> int:
     with staged_file(args.out) as tmp:  # the controller file last: its side files are complete
         save_controllers(tmp, from_design(design, nominal_configuration=model.configurations[0]))
     print(f"wrote {args.out}, {side['margins.csv']}, {side['tracking.csv']}")
-    v = verify_feedback([j.feedback for j in design.joints], models, spec)
+    v = verify_feedback([j.feedback for j in design.joints], models, spec, cross=design.law.cross_feedback)
     print_verification(v, spec, model.configurations)
     if not v.met and not args.allow_missed_targets:
         print(f"design: {len(v.misses)} target(s) of the spec missed; the controller file was written but "
@@ -282,6 +284,14 @@ def _write_tuning(tuning, path: Path) -> None:
     for j, shape in enumerate(tuning.shapes):
         print(f"  joint {j + 1}: " + ", ".join(f"{k} {_fmt(v) if not isinstance(v, list) else v}"
                                                 for k, v in shape.to_dict().items()))
+    if tuning.cross is None:
+        print("  H_fb diagonal (the decentralized H_fb met the spec, or the cross terms did no better)")
+    else:
+        c = tuning.cross
+        terms = [f"u{i + 1} <- e{j + 1}: in-phase {a:.3g}, quadrature {b:.3g} (x {c.scales[i]:.4g})"
+                 for i, j, a, b in c.terms]
+        print(f"  link-mode cross feedback at {c.frequency_hz:.3g} Hz (the decentralized H_fb missed the "
+              "spec): " + ", ".join(terms))
     with staged_file(path) as tmp:
         tmp.write_text(json.dumps(tuning.to_dict(), indent=2))
 

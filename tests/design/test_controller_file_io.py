@@ -9,6 +9,7 @@ import pytest
 
 from design.control.controller_file import (
     FORMAT,
+    VERSION,
     ControllerFile,
     JointControllers,
     load_controllers,
@@ -36,7 +37,7 @@ def test_round_trip_is_exact(saved):
             assert b.dt == d.sample_time
         assert lj.margins["phase_margin_deg"] == j.margins.phase_margin_deg
     doc = json.loads(saved.read_text())
-    assert doc["format"] == FORMAT and doc["version"] == 3 and "theta_ahead delayed" in doc["law"]
+    assert doc["format"] == FORMAT and doc["version"] == VERSION and "theta_ahead delayed" in doc["law"]
     assert doc["structure"] == "decentralized" and cf.law.structure == "decentralized"
 
 
@@ -99,7 +100,7 @@ def _mutated(saved, tmp_path, fn):
     "fn, match",
     [
         (lambda d: d.update(format="other"), "unknown format"),
-        (lambda d: d.update(version=4), "unsupported version"),
+        (lambda d: d.update(version=5), "unsupported version"),
         (lambda d: d.update(structure="mimo"), "structure must be one of"),
         (lambda d: d["joints"][0]["feedback"].update(B=[[1.0]]), "SISO shapes"),
         (lambda d: d["joints"][0]["feedforward"]["A"][0].__setitem__(0, "nan"), "non-finite or non-numeric"),

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from design.control.controller_file import (
+    VERSION,
     ControllerFile,
     JointControllers,
     load_controllers,
@@ -42,7 +43,7 @@ def test_recorded_configuration_round_trips_and_reaches_the_remainder(tmp_path):
     path = tmp_path / "design.json"
     save_controllers(path, _file(coupled_law(), Q))
     doc = json.loads(path.read_text())
-    assert doc["version"] == 3 and doc["nominal_configuration"] == list(Q)
+    assert doc["version"] == VERSION and doc["nominal_configuration"] == list(Q)
     cf = load_controllers(path)
     assert cf.nominal_configuration == Q and cf.law.nominal_configuration == Q
     np.testing.assert_allclose(_remainder_at_rest(cf), 0.0, atol=1e-12)
