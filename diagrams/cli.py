@@ -10,15 +10,25 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
+import warnings
 
 import diagrams.commands
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (the option and the problem), like every other
+    refused input, instead of the usage block and the error."""
+
+    def error(self, message):
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} ({self.prog} --help lists the options)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Parser with every sub-command of :mod:`diagrams.commands`."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="elastic-hinf",
         description="Identification and preview H-infinity control of elastic-joint arms.",
     )
@@ -29,31 +39,78 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+EXIT_INTERNAL_ERROR = 1
+"""Exit status of an error the command did not foresee (a bug): one line names it; with the
+environment variable ``ELASTIC_HINF_TRACEBACK=1`` the traceback is shown instead."""
+
 EXIT_BAD_INPUT = 2
 """Exit status of a refused input: a bad option, file, field or value, or a path that cannot be
 read or written (the message names it)."""
 
 EXIT_RUN_FAILED = 4
 """Exit status of a run that failed on valid input: a simulation diverged, an identification
-experiment failed, or memory ran out (the message names the experiment, time and state).
-``elastic-hinf design`` uses 3 for missed spec targets (:mod:`diagrams.commands.design`)."""
+experiment failed, a replayed controller diverged, or memory ran out (the message names the
+experiment, time and state). ``elastic-hinf design`` uses 3 for missed spec targets
+(:mod:`diagrams.commands.design`)."""
+
+FLOATING_POINT_WARNINGS = ("overflow encountered", "invalid value encountered", "divide by zero encountered")
+"""numpy's RuntimeWarnings of a computation that left the finite numbers. A diverging run prints
+them before its one-line error (``experiment`` on an arm with a stiffness of 1e300: six lines of
+``rigid_body.py:149: RuntimeWarning: overflow encountered in multiply``); the worker processes of
+a command ignore them (the divergence itself is reported), the main process shows them only when
+the command succeeds."""
+
+
+def _one_line(err: BaseException) -> str:
+    """The message of ``err`` on one line (numpy prints long state vectors over several)."""
+    if isinstance(err, OSError) and err.strerror and err.filename:
+        return f"{err.filename}: {err.strerror}"
+    return " ".join(str(err).split()) or type(err).__name__
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script: one line on standard error and a documented exit status
-    (:data:`EXIT_BAD_INPUT`, :data:`EXIT_RUN_FAILED`) instead of a traceback."""
+    (:data:`EXIT_BAD_INPUT`, :data:`EXIT_RUN_FAILED`, :data:`EXIT_INTERNAL_ERROR`) instead of a
+    traceback. Warnings raised while a command runs are shown after it succeeds and dropped when it
+    fails (the one line says what failed)."""
     from diagrams.identification.experiments import CampaignError
     from diagrams.loops.closed_loop import SimulationDivergedError
+    from diagrams.replay import ReplayDivergedError
 
-    args = build_parser().parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        args = build_parser().parse_args(argv)
+    except SystemExit as done:  # --help, or a refused option (one line printed by _Parser.error)
+        return int(done.code or 0)
+    who = f"elastic-hinf {args.command}"
+    saved = os.environ.get("PYTHONWARNINGS")
+    os.environ["PYTHONWARNINGS"] = ",".join(([saved] if saved else [])
+                                            + [f"ignore:{m}:RuntimeWarning" for m in FLOATING_POINT_WARNINGS])
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            status = int(args.func(args) or 0)
+        for w in caught:
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno, w.file, w.line)
+        return status
     except (ValueError, TypeError, OSError) as err:
-        print(f"elastic-hinf {args.command}: error: {err}", file=sys.stderr)
+        print(f"{who}: error: {_one_line(err)}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except (SimulationDivergedError, CampaignError, MemoryError) as err:
-        print(f"elastic-hinf {args.command}: failed: {type(err).__name__}: {err}", file=sys.stderr)
+    except (SimulationDivergedError, CampaignError, ReplayDivergedError, MemoryError) as err:
+        print(f"{who}: failed: {type(err).__name__}: {_one_line(err)}", file=sys.stderr)
         return EXIT_RUN_FAILED
+    except KeyboardInterrupt:
+        print(f"{who}: interrupted (no output was written or replaced)", file=sys.stderr)
+        return 130
+    except Exception as err:
+        if os.environ.get("ELASTIC_HINF_TRACEBACK"):
+            raise
+        print(f"{who}: internal error (a bug; ELASTIC_HINF_TRACEBACK=1 shows the traceback): "
+              f"{type(err).__name__}: {_one_line(err)}", file=sys.stderr)
+        return EXIT_INTERNAL_ERROR
+    finally:
+        if saved is None:
+            os.environ.pop("PYTHONWARNINGS", None)
+        else:
+            os.environ["PYTHONWARNINGS"] = saved
 
 
 if __name__ == "__main__":

@@ -62,7 +62,15 @@ def model_response(params: ArmParameters, configurations=None, frequencies_hz=No
                              f"{params.stiffness} N m/rad and the frictions")
         res.append(r)
         damp.append(z)
-        anti.append([antiresonances_hz(G[i, i])[0][: r.size] for i in range(params.n)])
+        zeros = [antiresonances_hz(G[i, i])[0] for i in range(params.n)]
+        for i, z in enumerate(zeros):
+            if z.size < r.size:  # the table needs one antiresonance per resonance of each G_ii
+                raise ValueError(f"G_{i + 1}{i + 1} has {z.size} lightly damped antiresonances at q0 = "
+                                 f"{np.asarray(q0).tolist()} rad but the arm {r.size} resonances (damping "
+                                 f"below {MAX_DAMPING}): an elastic mode is lost; check the inertias "
+                                 f"{params.inertias} kg m^2, rotor_inertias {params.rotor_inertias} kg m^2 "
+                                 "and the frictions")
+        anti.append([z[: r.size] for z in zeros])
     return ModelResponse(configurations, f, np.array(resp), np.array(res), np.array(damp), np.array(anti))
 
 

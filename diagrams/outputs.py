@@ -42,17 +42,38 @@ def _inputs(inputs) -> list[Path]:
     return [_resolved(i) for i in inputs if i is not None]
 
 
+def _check_writable(path: Path, folder: Path, option: str) -> None:
+    """``ValueError`` naming ``option`` unless files can be created in ``folder`` (made if
+    missing): its nearest existing ancestor must be a folder this process can write in. Checked
+    by creating and deleting a file there, before the command's work (a read-only or missing
+    location once failed after the whole design, naming a temporary file)."""
+    folder = Path(os.path.abspath(folder))
+    existing = next(p for p in (folder, *folder.parents) if os.path.lexists(p))
+    if not existing.is_dir():
+        raise ValueError(f"{option} {path}: {existing} is a file, not a folder")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".elastic-hinf-write-test.", dir=existing)
+    except OSError as err:
+        raise ValueError(f"{option} {path}: cannot write in {existing} ({err.strerror or err})") from None
+    os.close(fd)
+    os.unlink(probe)
+
+
 def check_output_file(path, inputs=(), force: bool = False, option: str = "--out") -> Path:
-    """``path`` as a Path; ``ValueError`` naming ``option`` if it is an input, a folder, or an
-    existing file without ``force``."""
+    """``path`` as a Path; ``ValueError`` naming ``option`` if it is an input, a folder, an existing
+    file without ``force``, something else than a regular file (a device such as /dev/null, a
+    pipe: never replaced), or in a place this process cannot write in."""
     path = Path(path)
     target = _resolved(path)
     if target in _inputs(inputs):
         raise ValueError(f"{option} {path} is one of this command's inputs; write to another file")
     if target.is_dir():
         raise ValueError(f"{option} {path} is a folder; give a file name")
+    if target.exists() and not target.is_file():
+        raise ValueError(f"{option} {path} is not a regular file (a device, pipe or socket); name a file")
     if target.exists() and not force:
         raise ValueError(f"{option} {path} exists; --force replaces it")
+    _check_writable(path, path.parent, option)
     return path
 
 
@@ -68,7 +89,21 @@ def check_output_folder(path, inputs=(), force: bool = False, option: str = "--o
             raise ValueError(f"{option} {path} holds the input {i}; write to another folder")
     if target.is_dir() and any(target.iterdir()) and not force:
         raise ValueError(f"{option} {path} is not empty; --force replaces the files this command writes")
+    _check_writable(path, path.parent, option)  # the staging folder is made next to it
+    if target.is_dir():
+        _check_writable(path, target, option)
     return path
+
+
+def _default_mode(path: Path) -> int:
+    """Permission bits of a new file at ``path``: those of the file it replaces, else 0o666 less
+    the umask (``mkstemp`` makes its file 0o600)."""
+    try:
+        return path.stat().st_mode & 0o7777
+    except OSError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
 
 
 @contextmanager
@@ -81,6 +116,7 @@ def staged_file(path):
     tmp = Path(tmp)
     try:
         yield tmp
+        os.chmod(tmp, _default_mode(path))
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)

@@ -23,6 +23,20 @@ from design.identification.data import read_samples
 from systems.preview_hinf_controller import PreviewHinfController
 
 
+class ReplayDivergedError(RuntimeError):
+    """The controller's u on a log is not finite (an unstable or overflowing controller file)."""
+
+
+def check_finite_u(t, u, where: str) -> None:
+    """:class:`ReplayDivergedError` naming the first log line (header = line 1) where ``u`` is not
+    finite: a u.csv of inf / nan would look like a result."""
+    bad = np.flatnonzero(~np.all(np.isfinite(u), axis=1))
+    if bad.size:
+        k = int(bad[0])
+        raise ReplayDivergedError(f"{where}: u is not finite from line {k + 2} (t = {float(t[k]):g} s) on; "
+                                  "the controller diverges on this log")
+
+
 def log_header(n: int) -> list[str]:
     """Column names of a replay log for n joints."""
     return ["t"] + [f"theta_ahead_{i + 1}" for i in range(n)] + [f"theta_{i + 1}" for i in range(n)]

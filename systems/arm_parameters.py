@@ -162,7 +162,8 @@ class ArmParameters:
         """Build from :meth:`to_dict` output; raises ``ValueError`` naming ``source`` on bad input."""
         if not isinstance(d, dict):
             raise ValueError(f"{source}: expected a JSON object, got {type(d).__name__}")
-        if d.get("format") != ARM_FORMAT or d.get("version") != ARM_VERSION:
+        version = d.get("version")
+        if d.get("format") != ARM_FORMAT or version != ARM_VERSION or isinstance(version, bool):
             raise ValueError(
                 f"{source}: unknown format/version {d.get('format')!r}/{d.get('version')!r}, "
                 f"expected {ARM_FORMAT!r}/{ARM_VERSION}"
@@ -191,6 +192,8 @@ class ArmParameters:
             d = json.loads(path.read_text())
         except json.JSONDecodeError as err:
             raise ValueError(f"{path}: not valid JSON ({err})") from err
+        except UnicodeDecodeError:
+            raise ValueError(f"{path}: not a text/JSON file (not UTF-8)") from None
         return cls.from_dict(d, source=str(path))
 
 

@@ -151,10 +151,15 @@ def read_manifest(folder) -> Manifest:
     path = Path(folder) / MANIFEST
     if not path.is_file():
         raise _err(path, "file not found (a data folder needs manifest.json)")
+    if Path(folder).resolve() not in path.resolve().parents:
+        # a symlink out of the folder: never read (or echo a field of) a file outside it
+        raise _err(path, "points outside the data folder (a symbolic link?); copy the file into the folder")
     try:
         d = json.loads(path.read_text())
     except json.JSONDecodeError as err:
         raise _err(path, f"line {err.lineno}: not valid JSON ({err.msg})") from err
+    except UnicodeDecodeError:
+        raise _err(path, "not a text/JSON file (not UTF-8)") from None
     if not isinstance(d, dict):
         raise _err(path, "expected a JSON object")
     if d.get("format") != DATA_FORMAT or d.get("version") != DATA_VERSION:
@@ -226,6 +231,8 @@ def _scan(path, lines, ncols, names):
 def read_csv(path, manifest: Manifest) -> np.ndarray:
     """Read one experiment CSV against the manifest; returns the (N, columns) array."""
     path = Path(path)
+    if path.is_dir():
+        raise _err(path, "is a folder, expected a CSV file (listed in manifest.json)")
     if not path.is_file():
         raise _err(path, "file not found (listed in manifest.json)")
     names = header(manifest.n_joints, manifest.content)

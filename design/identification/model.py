@@ -32,7 +32,25 @@ W_DELTA_SOURCE = "parametric spread + noise-subtracted FRF deviation"
 LEGACY_W_DELTA_SOURCE = "FRF-based Delta_G of Section III-D (model file version 1)"
 
 
+def _not_a_number(value):
+    """The first entry of the nested lists ``value`` that is not a JSON number (a bool, a string,
+    null, an object), else None; ``np.array(.., dtype=float)`` would turn ``true`` and ``"1"`` into
+    1.0."""
+    stack = [value]
+    while stack:
+        v = stack.pop()
+        if isinstance(v, (list, tuple)):
+            stack.extend(v)
+        elif isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
+            return v
+    return None
+
+
 def _real_array(name, value, shape=None, ndim=None) -> np.ndarray:
+    if isinstance(value, (list, tuple)):
+        bad = _not_a_number(value)
+        if bad is not None:
+            raise TypeError(f"IdentifiedModel.{name} must hold numbers only, got {bad!r}")
     try:
         a = np.array(value, dtype=float)
     except (TypeError, ValueError) as err:
@@ -47,9 +65,29 @@ def _real_array(name, value, shape=None, ndim=None) -> np.ndarray:
     return a
 
 
-def _tfs_from(rows) -> list:
-    # dt = 0: a static gain (order 0) is continuous too; without it python-control leaves dt unset
-    return [[control.tf(e["num"], e["den"], 0) for e in row] for row in rows]
+def _tfs_from(rows, name: str = "w_delta") -> list:
+    """n x n continuous SISO transfer functions from ``[[{"num": [..], "den": [..]}, ..], ..]``;
+    ``ValueError`` naming the entry (``w_delta[0][1].den``) otherwise."""
+    if not isinstance(rows, list) or not all(isinstance(row, list) for row in rows):
+        raise ValueError(f"{name} must be a list of rows of {{\"num\": [...], \"den\": [...]}} objects")
+    out = []
+    for a, row in enumerate(rows):
+        out.append([])
+        for b, e in enumerate(row):
+            where = f"{name}[{a}][{b}]"
+            if not isinstance(e, dict) or set(e) != {"num", "den"}:
+                raise ValueError(f"{where} must be an object with the keys num and den, got {repr(e)[:200]}")
+            for key in ("num", "den"):
+                v = e[key]
+                if (not isinstance(v, list) or not v or _not_a_number(v) is not None
+                        or any(isinstance(x, list) for x in v) or not all(math.isfinite(x) for x in v)):
+                    got = repr(v)[:200]
+                    raise ValueError(f"{where}.{key} must be a non-empty list of finite numbers, got {got}")
+            if not any(e["den"]):
+                raise ValueError(f"{where}.den is zero")
+            # dt = 0: a static gain (order 0) is continuous too; without it python-control leaves dt unset
+            out[-1].append(control.tf(e["num"], e["den"], 0))
+    return out
 
 
 SE_WARNING_FRACTION = 0.5
@@ -139,7 +177,7 @@ class IdentifiedModel:
 
     def __post_init__(self):
         ts = self.sample_time
-        if not isinstance(ts, (int, float)) or not math.isfinite(ts) or ts <= 0:
+        if isinstance(ts, bool) or not isinstance(ts, (int, float)) or not math.isfinite(ts) or ts <= 0:
             raise ValueError(f"IdentifiedModel.sample_time must be a finite float > 0 s, got {ts!r}")
         object.__setattr__(self, "sample_time", float(ts))
         cfg = _real_array("configurations", self.configurations, ndim=2)
@@ -152,6 +190,11 @@ class IdentifiedModel:
         for name in ("stiffness", "link_friction", "motor_friction",
                      "stiffness_se", "link_friction_se", "motor_friction_se"):
             object.__setattr__(self, name, _real_array(name, getattr(self, name), shape=(n,)))
+            a = getattr(self, name)
+            if name == "stiffness" and np.any(a <= 0):
+                raise ValueError(f"IdentifiedModel.stiffness must be > 0 (N m/rad), got {a.tolist()}")
+            if np.any(a < 0):
+                raise ValueError(f"IdentifiedModel.{name} must be >= 0, got {a.tolist()}")
         freqs = _real_array("frequencies", self.frequencies, ndim=1)
         if freqs.size < 1 or np.any(freqs <= 0) or np.any(np.diff(freqs) <= 0):
             raise ValueError("IdentifiedModel.frequencies must be positive and strictly increasing (Hz)")
@@ -189,6 +232,13 @@ class IdentifiedModel:
                            _real_array("resonance_range_hz", self.resonance_range_hz, shape=(n, 2)))
         for name in ("configuration_parameters", "configuration_standard_errors"):
             object.__setattr__(self, name, _real_array(name, getattr(self, name), shape=(n_config, 3, n)))
+        p = self.configuration_parameters
+        for c, row in enumerate(p):
+            if np.any(row[0] <= 0) or np.any(row[1:] < 0):
+                raise ValueError(f"IdentifiedModel.configuration_parameters[{c}] = [K, F_v, F_vm] "
+                                 f"{row.tolist()} must have K > 0 and frictions >= 0")
+        if np.any(self.configuration_standard_errors < 0):
+            raise ValueError("IdentifiedModel.configuration_standard_errors must be >= 0")
         if not isinstance(self.G0, control.StateSpace):
             raise TypeError(f"IdentifiedModel.G0 must be a control.StateSpace, got {type(self.G0).__name__}")
         if self.G0.ninputs != n or self.G0.noutputs != n or not self.G0.isctime(strict=True):
@@ -204,6 +254,10 @@ class IdentifiedModel:
                         raise TypeError(
                             f"IdentifiedModel.{name} entries must be continuous SISO TransferFunctions"
                         )
+                    poles = np.roots(np.atleast_1d(np.asarray(tf.den[0][0], dtype=float)))
+                    if np.any(poles.real >= 0):
+                        raise ValueError(f"IdentifiedModel.{name} must be stable (a bound of Delta_G), an "
+                                         f"entry has the poles {np.round(poles, 6).tolist()}")
             object.__setattr__(self, name, [list(row) for row in w])
         if not isinstance(self.metadata, dict):
             raise TypeError(f"IdentifiedModel.metadata must be a dict, got {type(self.metadata).__name__}")
@@ -285,15 +339,20 @@ class IdentifiedModel:
         if not isinstance(d, dict):
             raise ValueError(f"{source}: expected a JSON object, got {type(d).__name__}")
         version = d.get("version")
-        if d.get("format") != MODEL_FORMAT or version not in (1, MODEL_VERSION):
+        if d.get("format") != MODEL_FORMAT or isinstance(version, bool) or version not in (1, MODEL_VERSION):
             raise ValueError(
                 f"{source}: unknown format/version {d.get('format')!r}/{version!r}, "
                 f"expected {MODEL_FORMAT!r}/{MODEL_VERSION} (or the older 1)"
             )
         try:
             g = d["G0"]
-            G0 = control.ss(np.array(g["A"], dtype=float), np.array(g["B"], dtype=float),
-                            np.array(g["C"], dtype=float), np.array(g["D"], dtype=float))
+            if not isinstance(g, dict) or set(g) != set("ABCD"):
+                raise ValueError(f"G0 must be an object with the matrices A, B, C, D, got {type(g).__name__}")
+            abcd = [_real_array(f"G0.{k}", g[k], ndim=2) for k in "ABCD"]
+            try:
+                G0 = control.ss(*abcd)
+            except ValueError as err:
+                raise ValueError(f"G0: {err}") from None
             w = _tfs_from(d["w_delta"])
             metadata = dict(d.get("metadata", {}))
             if version == 1:
@@ -307,7 +366,7 @@ class IdentifiedModel:
             else:
                 extra = {
                     "delta_g_frf": d["delta_g_frf"],
-                    "w_delta_frf": _tfs_from(d["w_delta_frf"]),
+                    "w_delta_frf": _tfs_from(d["w_delta_frf"], "w_delta_frf"),
                     "spread_frequencies": d["spread_frequencies_hz"],
                     "delta_g_spread": d["delta_g_spread"],
                     "delta_g_frf_noise_subtracted": d["delta_g_frf_noise_subtracted"],
@@ -322,7 +381,7 @@ class IdentifiedModel:
                 link_friction_se=d["link_friction_se"],
                 motor_friction_se=d["motor_friction_se"],
                 frequencies=d["frequencies_hz"],
-                frf=np.array(d["frf_real"], dtype=float) + 1j * np.array(d["frf_imag"], dtype=float),
+                frf=_real_array("frf_real", d["frf_real"]) + 1j * _real_array("frf_imag", d["frf_imag"]),
                 sigma=d["sigma"],
                 G0=G0,
                 w_delta=w,
@@ -349,4 +408,6 @@ class IdentifiedModel:
             d = json.loads(path.read_text())
         except json.JSONDecodeError as err:
             raise ValueError(f"{path}: not valid JSON ({err})") from err
+        except UnicodeDecodeError:
+            raise ValueError(f"{path}: not a text/JSON file (not UTF-8)") from None
         return cls.from_dict(d, source=str(path))

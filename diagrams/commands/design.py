@@ -47,6 +47,7 @@ from design.control.controller_file import from_design, save_controllers
 from design.control.law import STRUCTURES
 from design.control.pipeline import design_controllers
 from design.control.weights import DesignConfig
+from diagrams.inputs import load_input, read_json
 from diagrams.outputs import add_force_option, check_output_file, staged_file
 
 EXIT_TARGETS_MISSED = 3
@@ -173,16 +174,17 @@ def print_verification(v, spec: DesignSpec, configurations) -> None:
             print("  " + miss.describe(configurations))
 
 
-def rigid_model(model, arm_path=None):
+def rigid_model(model, arm_path=None, model_source="the model file"):
     """The rigid model the verification linearizes with: ``--arm`` if given, else the one
-    ``identify`` held fixed (``metadata["rigid_model"]``), else the built-in arm."""
+    ``identify`` held fixed (``metadata["rigid_model"]`` of ``model_source``), else the built-in
+    arm."""
     from systems.arm_parameters import ArmParameters, assist_arm
 
     if arm_path is not None:
-        return ArmParameters.load(arm_path)
+        return load_input(ArmParameters.load, arm_path, "--arm")
     recorded = model.metadata.get("rigid_model")
     if recorded is not None:
-        return ArmParameters.from_dict(recorded, source="the model file's metadata.rigid_model")
+        return ArmParameters.from_dict(recorded, source=f"{model_source}: metadata.rigid_model")
     return assist_arm()
 
 
@@ -199,8 +201,11 @@ def design_config(model, config_path=None) -> DesignConfig:
 
     if config_path is None:
         return replace(default_config(model.n), sample_time=model.sample_time)
-    config = DesignConfig.load(config_path, n=model.n)
-    asked = json.loads(Path(config_path).read_text()).get("sample_time")
+    doc = load_input(read_json, config_path, "--config")
+    asked = doc.get("sample_time") if isinstance(doc, dict) else None
+    if asked is not None and (isinstance(asked, bool) or not isinstance(asked, (int, float))):
+        raise ValueError(f"--config {config_path}: sample_time must be a number (s), got {asked!r}")
+    config = load_input(lambda p: DesignConfig.from_dict(doc, n=model.n), config_path, "--config")
     if asked is not None and float(asked) != model.sample_time:
         raise ValueError(f"--config {config_path}: sample_time {float(asked):g} s differs from the model's "
                          f"sample time {model.sample_time:g} s (the controllers run at the rate the "
@@ -220,11 +225,45 @@ def check_designable(model, source) -> None:
     if k < 2:
         raise ValueError(f"{source}: {k} identified configuration; the design needs at least 2 (the notch, "
                          "W_Delta and the verification come from the spread over configurations)")
+    from design.analysis.verification import SETTLING_HORIZON_S
+
+    shortest = SETTLING_HORIZON_S / MAX_STEP_TEST_SAMPLES
+    if model.sample_time < shortest:
+        raise ValueError(f"{source}: sample_time {model.sample_time:g} s is below the shortest the design "
+                         f"accepts, {shortest:g} s (its step-rejection test simulates "
+                         f"{SETTLING_HORIZON_S:g} s in at most {MAX_STEP_TEST_SAMPLES} samples)")
     nyquist = 0.5 / model.sample_time
     lo, hi = model.resonance_range_hz[0]
     if not 0.0 < lo <= hi < nyquist:
         raise ValueError(f"{source}: resonance range 1 ({lo:g}, {hi:g}) Hz must lie in (0, {nyquist:g}) Hz, "
                          f"below the Nyquist frequency of the sample time {model.sample_time:g} s")
+
+
+MAX_STEP_TEST_SAMPLES = 100_000
+"""Most samples of the step-rejection test the design simulates for every candidate H_fb
+(max(``SETTLING_HORIZON_S``, 4 x the spec's ``settling_time_s``) / Ts; 750 at the default 3 s and
+4 ms): more makes a design of hours (a settling_time_s of 1e300 s once failed after 19 s of work
+with "Maximum allowed dimension exceeded", a model sample_time of 1e-300 s ran without end)."""
+
+
+def check_spec_for_model(spec: DesignSpec, model, spec_source) -> None:
+    """Refuse (``ValueError`` naming ``spec_source`` and the field) a spec the design cannot
+    pursue at the model's sample time: a ``crossover_hz`` that is not in (0, Nyquist) (0 once gave
+    "FeedbackShape.crossover_hz must be finite and > 0", 1e300 "Array must not contain infs or
+    NaNs"), or a step-rejection test longer than :data:`MAX_STEP_TEST_SAMPLES` samples."""
+    from design.analysis.verification import SETTLING_HORIZON_S
+
+    ts = model.sample_time
+    nyquist = 0.5 / ts
+    if not 0.0 < spec.crossover_hz < nyquist:
+        raise ValueError(f"{spec_source}: crossover_hz {spec.crossover_hz:g} Hz must lie in (0, {nyquist:g}) "
+                         f"Hz, below the Nyquist frequency of the model's sample time {ts:g} s")
+    horizon = max(SETTLING_HORIZON_S, 4 * spec.settling_time_s)
+    if horizon / ts > MAX_STEP_TEST_SAMPLES:
+        raise ValueError(f"{spec_source}: the step-rejection test of settling_time_s "
+                         f"{spec.settling_time_s:g} s simulates {horizon:g} s = {horizon / ts:.3g} samples "
+                         f"of {ts:g} s, more than the {MAX_STEP_TEST_SAMPLES} the design accepts "
+                         f"(max({SETTLING_HORIZON_S:g} s, 4 x settling_time_s) / sample_time)")
 
 
 def run(args) -> int:
@@ -235,10 +274,11 @@ def run(args) -> int:
     side = {k: Path(f"{stem}_{k}") for k in ("margins.csv", "tracking.csv", "tuning.json")}
     for path in (args.out, *side.values()):
         check_output_file(path, inputs=[args.model, args.arm, args.config, args.spec], force=args.force)
-    spec = DesignSpec() if args.spec is None else DesignSpec.load(args.spec)
-    model = IdentifiedModel.load(args.model)
+    spec = DesignSpec() if args.spec is None else load_input(DesignSpec.load, args.spec, "--spec")
+    model = load_input(IdentifiedModel.load, args.model)
     check_designable(model, args.model)
-    rigid = rigid_model(model, args.arm)
+    check_spec_for_model(spec, model, f"--spec {args.spec}" if args.spec else "the default spec")
+    rigid = rigid_model(model, args.arm, args.model)
     config = design_config(model, args.config)
     models = configuration_models(rigid, model.configurations, model.configuration_parameters)
     t0 = time.perf_counter()
@@ -251,6 +291,8 @@ def run(args) -> int:
     print_coupled_tracking(design, model.G0)
     with staged_file(args.out) as tmp:  # the controller file last: its side files are complete
         save_controllers(tmp, from_design(design, nominal_configuration=model.configurations[0]))
+    if tuning is None:  # --feedback four-block: the tuning file of an earlier structured run is stale
+        side["tuning.json"].unlink(missing_ok=True)  # (it exists only with --force: checked above)
     print(f"wrote {args.out}, {side['margins.csv']}, {side['tracking.csv']}")
     v = verify_feedback([j.feedback for j in design.joints], models, spec)
     print_verification(v, spec, model.configurations)

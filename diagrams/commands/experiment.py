@@ -18,11 +18,12 @@ from diagrams.identification.experiments import (
 )
 from diagrams.identification.options import (
     add_plan_arguments,
-    arm_from_args,
     configurations_from_args,
     plan_from_args,
 )
+from diagrams.inputs import load_input
 from diagrams.outputs import add_force_option, check_output_folder, staged_folder
+from systems.arm_parameters import ArmParameters, assist_arm
 
 
 def register(sub) -> None:
@@ -39,8 +40,13 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    from diagrams.commands.excite import check_experiment_size
+
     check_output_folder(args.out, inputs=[args.arm], force=args.force)
-    arm = arm_from_args(args)
+    check_experiment_size(args)
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    arm = assist_arm() if args.arm is None else load_input(ArmParameters.load, args.arm, "--arm")
     plan = plan_from_args(args, arm.n)
     noise = MeasurementNoise(args.counts_per_rev, args.noise_std)
     campaign = Campaign(arm, configurations_from_args(args, arm.n), plan, args.periods,

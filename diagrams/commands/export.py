@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from diagrams.inputs import load_input
 from diagrams.outputs import add_force_option, check_output_folder, staged_folder
 
 
@@ -31,8 +32,8 @@ def run(args) -> int:
     from systems.arm_parameters import ArmParameters, assist_arm
 
     check_output_folder(args.out, inputs=[args.design, args.arm], force=args.force)
-    law = load_controllers(args.design).law
-    arm = ArmParameters.load(args.arm) if args.arm else assist_arm()
+    law = load_input(load_controllers, args.design).law
+    arm = load_input(ArmParameters.load, args.arm, "--arm") if args.arm else assist_arm()
     with staged_folder(args.out) as out:
         h, c = (args.out / p.name for p in export_c(law, arm, out, args.name))
     print(f"wrote {h} and {c}: {law.n} joints, Na = {law.anticipation_samples}, structure {law.structure}, "

@@ -18,6 +18,7 @@ from design.identification.greybox import WEIGHTINGS
 from design.identification.model import SE_WARNING_FRACTION
 from diagrams.identification.model import elastic_vector
 from diagrams.identification.pipeline import identify_from_folder
+from diagrams.inputs import load_input
 from diagrams.outputs import add_force_option, check_output_file, staged_file
 from systems.arm_parameters import ArmParameters, assist_arm
 
@@ -32,18 +33,29 @@ def register(sub) -> None:
     p.add_argument("--max-order", type=int, default=4,
                    help="largest order of the FRF-based W_Delta (diagnostic) and of the FRF raise factor")
     p.add_argument("--start-scale", type=float, default=1.0,
-                   help="starting point of the fit = this x the arm's K, F_v, F_vm")
+                   help="starting point of the fit = this x the arm's K, F_v, F_vm (in [1e-3, 1e3])")
     add_force_option(p)
     p.set_defaults(func=run)
 
 
+START_SCALE_RANGE = (1e-3, 1e3)
+"""Accepted ``--start-scale`` (the fit searches log(p) within a bounded span around the start):
+inf once failed with "p0 must be 3n = 6 positive values", 1e300 with scipy's "Residuals are not
+finite in the initial point", 1e-300 in the written model's standard errors."""
+
+
 def run(args) -> int:
     folder = Path(args.folder)
+    if not folder.exists():
+        raise ValueError(f"{folder}: folder not found (give the data folder: manifest.json and the CSVs)")
+    if not folder.is_dir():
+        raise ValueError(f"{folder} is a file; give the data folder (manifest.json and the CSVs)")
+    lo, hi = START_SCALE_RANGE
+    if not lo <= args.start_scale <= hi:
+        raise ValueError(f"--start-scale must lie in [{lo:g}, {hi:g}], got {args.start_scale}")
     inputs = [args.arm] + (list(folder.iterdir()) if folder.is_dir() else [])
     check_output_file(args.out, inputs=inputs, force=args.force)
-    rigid = assist_arm() if args.arm is None else ArmParameters.load(args.arm)
-    if not args.start_scale > 0:
-        raise ValueError(f"--start-scale must be > 0, got {args.start_scale}")
+    rigid = assist_arm() if args.arm is None else load_input(ArmParameters.load, args.arm, "--arm")
     model = identify_from_folder(args.folder, rigid, initial_guess=args.start_scale * elastic_vector(rigid),
                                  max_order=args.max_order, weighting=args.weighting)
     with staged_file(args.out) as tmp:

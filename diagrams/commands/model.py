@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from diagrams.inputs import load_input
 from diagrams.outputs import add_force_option, check_output_folder, staged_folder
 from systems.arm_parameters import ArmParameters, assist_arm
 
@@ -20,8 +21,11 @@ def run(args) -> int:
     from diagrams.model_report import write_model_report
 
     check_output_folder(args.out, inputs=[args.arm], force=args.force)
-    params = ArmParameters.load(args.arm) if args.arm else assist_arm()
-    with staged_folder(args.out) as out:
-        text = write_model_report(params, out).read_text()
+    params = load_input(ArmParameters.load, args.arm, "--arm") if args.arm else assist_arm()
+    try:
+        with staged_folder(args.out) as out:
+            text = write_model_report(params, out).read_text()
+    except ValueError as err:  # the arm's physics (a lost mode, no equilibrium): name its file
+        raise ValueError(f"--arm {args.arm}: {err}" if args.arm else str(err)) from err
     print(text)
     return 0

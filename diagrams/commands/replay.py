@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from diagrams.inputs import check_input_file, load_input
 from diagrams.outputs import add_force_option, check_output_folder, staged_folder
 
 
@@ -31,10 +32,11 @@ def run(args) -> int:
     import shutil
 
     from design.control.controller_file import load_controllers
-    from diagrams.replay import read_log, replay_c, replay_python, write_u
+    from diagrams.replay import check_finite_u, read_log, replay_c, replay_python, write_u
 
     check_output_folder(args.out, inputs=[args.design, args.log], force=args.force)
-    law = load_controllers(args.design).law
+    law = load_input(load_controllers, args.design).law
+    check_input_file(args.log)
     t, ahead, theta = read_log(args.log, law.n, law.sample_time)
     u0 = None
     if args.u0 is not None:
@@ -46,6 +48,7 @@ def run(args) -> int:
             raise ValueError(f"--u0 must be {law.n} finite numbers, got {args.u0!r}")
     use_c = not args.python and shutil.which("cc") is not None
     u = replay_c(law, ahead, theta, u0) if use_c else replay_python(law, ahead, theta, u0)
+    check_finite_u(t, u, f"{args.design} on {args.log}")  # no u.csv of inf / nan
     with staged_folder(args.out) as out:
         write_u(out / "u.csv", t, u)
     print(f"wrote {args.out / 'u.csv'}: {len(t)} samples, {'C' if use_c else 'numpy'} step function")

@@ -11,6 +11,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from design.control.law import STRUCTURES
+from diagrams.inputs import load_input
 from diagrams.outputs import add_force_option, check_output_folder, staged_folder
 
 
@@ -46,7 +47,7 @@ def scenario_from_args(args):
         raise ValueError(f"--seed must be >= 0, got {args.seed}")
     if args.sets is not None and args.sets < 1:
         raise ValueError(f"--sets must be >= 1, got {args.sets}")
-    scenario = Scenario() if args.scenario is None else Scenario.load(args.scenario)
+    scenario = Scenario() if args.scenario is None else load_input(Scenario.load, args.scenario, "--scenario")
     given = {"quick": True if args.quick else None, "seed": args.seed, "structure": args.structure,
              "tradeoff": True if args.tradeoff else None}
     scenario = replace(scenario, **{k: v for k, v in given.items() if v is not None})

@@ -33,6 +33,7 @@ from diagrams.experiments import (
     run_tracking,
 )
 from diagrams.graphviz import write_diagram_graphviz
+from diagrams.inputs import load_input
 from diagrams.outputs import add_force_option, check_output_folder, staged_folder
 from diagrams.pid_tuning import pid_margins, tune_pid
 from diagrams.scenario import Experiments, Scenario
@@ -70,14 +71,14 @@ def run(args) -> int:
 
     chosen = _parse_experiments(args.experiments)
     check_output_folder(args.out, inputs=[args.design, args.arm, args.scenario], force=args.force)
-    design = load_controllers(args.design)
+    design = load_input(load_controllers, args.design)
     experiments = _scenario_experiments(args.scenario, design.sample_time)
     horizon = design.anticipation_samples * design.sample_time
     shortest = experiments.shortest_duration
     if horizon >= shortest:
         raise ValueError(f"{args.design}: anticipation_samples {design.anticipation_samples} "
                          f"({horizon:g} s) is not shorter than the shortest experiment ({shortest:g} s)")
-    arm = ArmParameters.load(args.arm) if args.arm else assist_arm()
+    arm = load_input(ArmParameters.load, args.arm, "--arm") if args.arm else assist_arm()
     if arm.n != design.law.n:
         raise ValueError(f"{args.arm or 'the built-in arm'} has {arm.n} joints, the controller file "
                          f"{args.design} {design.law.n}")
@@ -95,13 +96,19 @@ def run(args) -> int:
 def _scenario_experiments(path, sample_time: float) -> Experiments:
     """The experiments of the ``--scenario`` file (the built-in ones without it); ``ValueError``
     when the file's sample time is not the controller file's ``sample_time`` (s)."""
+    from diagrams.loops.closed_loop import check_duration
+
     if path is None:
         return Experiments()
-    scenario = Scenario.load(path)
+    scenario = load_input(Scenario.load, path, "--scenario")
     if abs(scenario.sample_time - sample_time) > 1e-12 * sample_time:
         raise ValueError(f"--scenario {path}: sample_time {scenario.sample_time:g} s differs from the "
                          f"controller file's {sample_time:g} s")
-    return scenario.experiments
+    ex = scenario.experiments
+    for name in ("tracking", "load_drop", "output_step"):  # before any work, naming the field
+        check_duration(getattr(ex, name).duration, sample_time,
+                       f"--scenario {path}: experiments.{name}.duration")
+    return ex
 
 
 def _simulate(out: Path, design, arm, pid, chosen, experiments: Experiments) -> None:

@@ -13,6 +13,7 @@ import csv
 from pathlib import Path
 
 from design.analysis.spec import DesignSpec
+from diagrams.inputs import load_input
 from diagrams.outputs import add_force_option, check_output_folder, staged_folder
 
 
@@ -43,17 +44,18 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from design.identification.model import IdentifiedModel
-    from diagrams.commands.design import check_designable, rigid_model
+    from diagrams.commands.design import check_designable, check_spec_for_model, rigid_model
     from diagrams.design_inputs import configuration_models
     from diagrams.load_drop_tradeoff import load_drop_tradeoff, plot_tradeoff, summary
     from diagrams.reproduce import estimated_arm
 
     bounds = _bounds(args.bounds)
     check_output_folder(args.out, inputs=[args.model, args.arm, args.spec], force=args.force)
-    spec = DesignSpec() if args.spec is None else DesignSpec.load(args.spec)
-    model = IdentifiedModel.load(args.model)
+    spec = DesignSpec() if args.spec is None else load_input(DesignSpec.load, args.spec, "--spec")
+    model = load_input(IdentifiedModel.load, args.model)
     check_designable(model, args.model)
-    rigid = rigid_model(model, args.arm)
+    check_spec_for_model(spec, model, f"--spec {args.spec}" if args.spec else "the default spec")
+    rigid = rigid_model(model, args.arm, args.model)
     models = configuration_models(rigid, model.configurations, model.configuration_parameters)
     arm = estimated_arm(rigid, model)
 

@@ -53,6 +53,23 @@ class SimulationDivergedError(RuntimeError):
         )
 
 
+MAX_RUN_SAMPLES = 1_000_000
+"""Longest run, in sample periods Ts (4000 s at 4 ms; experiment 1 is 3750): a scenario duration of
+1e300 s would run without end while the logs grow."""
+
+
+def check_duration(duration, sample_time: float, name: str = "duration") -> float:
+    """``duration`` (s) as a float; ``ValueError`` naming ``name`` unless it is finite, > 0 and at
+    most :data:`MAX_RUN_SAMPLES` samples of ``sample_time``."""
+    duration = float(duration)
+    if not math.isfinite(duration) or duration <= 0.0:
+        raise ValueError(f"{name} must be finite and > 0 s, got {duration!r}")
+    if duration / sample_time > MAX_RUN_SAMPLES:
+        raise ValueError(f"{name} {duration:g} s is {duration / sample_time:.3g} samples of "
+                         f"{sample_time:g} s, more than the {MAX_RUN_SAMPLES} a simulation accepts")
+    return duration
+
+
 MAX_STEPS_PER_SAMPLE = 2000
 """Step budget of an error-controlled simulation, per sample period Ts: a run that needs more stops
 with :class:`SimulationDivergedError` instead of running for hours (Drake's own floor, a step of
@@ -203,9 +220,7 @@ class ClosedLoop:
             Python monitor at every step would cost ~10 % of the run time); on a violation the
             logs locate the first sample that left the bounds.
         """
-        duration = float(duration)
-        if not math.isfinite(duration) or duration <= 0.0:
-            raise ValueError(f"duration must be finite and > 0 s, got {duration!r}")
+        duration = check_duration(duration, self.sample_time)
         integrator = IntegratorConfig() if integrator is None else integrator
         if not isinstance(check_every, int) or check_every < 1:
             raise ValueError(f"check_every must be an integer >= 1 samples, got {check_every!r}")
@@ -311,9 +326,7 @@ class ClosedLoop:
             raised) of an arm that left its bounds; such an arm is restarted from rest, its
             samples discarded, and the others are not disturbed.
         """
-        duration = float(duration)
-        if not math.isfinite(duration) or duration <= 0.0:
-            raise ValueError(f"duration must be finite and > 0 s, got {duration!r}")
+        duration = check_duration(duration, self.sample_time)
         if not isinstance(check_every, int) or check_every < 1:
             raise ValueError(f"check_every must be an integer >= 1 samples, got {check_every!r}")
         params = list(plant_params)

@@ -140,6 +140,7 @@ def test_design_command_and_reproduce_use_the_same_w_delta(identified, tmp_path,
         raise Stop
 
     monkeypatch.setattr(design_command, "design_controllers", capture)
+    monkeypatch.setenv("ELASTIC_HINF_TRACEBACK", "1")  # Stop propagates (not a one-line internal error)
     with pytest.raises(Stop):
         main(["design", str(path), "--out", str(tmp_path / "design.json"), "--feedback", "four-block"])
     w_repro, w_frf = design_bounds(IdentifiedModel.load(path))

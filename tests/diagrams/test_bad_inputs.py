@@ -1,0 +1,466 @@
+"""Bad inputs through the real command line: one line on standard error, the documented exit
+status, the option / file / field / value named, nothing written (docs/bad_inputs.md).
+
+Every case here was tried through ``elastic-hinf`` and, before its fix, ended in a Python
+message that named no file (``'utf-8' codec can't decode byte 0x89``), a wrong file
+(``.../arm.json/manifest.json: file not found``), numpy's "inhomogeneous shape", scipy's "Residuals
+are not finite in the initial point", a run of minutes or without end, several lines of
+RuntimeWarnings before the error, a u.csv of inf, a replaced /dev/null, or a result that looked
+valid. The cases are tables, so their number is what ``pytest --collect-only`` counts
+(:func:`test_docs_state_the_number_of_bad_inputs`).
+"""
+
+import json
+import os
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from diagrams.cli import EXIT_BAD_INPUT, EXIT_INTERNAL_ERROR, EXIT_RUN_FAILED, main
+
+SMALL_PLAN = ["--period-samples", "256", "--configurations", "nominal", "--realizations", "2",
+              "--periods", "2"]
+
+
+# ----- the work folder: one valid file of each kind, and files that are not what they claim ------
+
+def _controller_doc() -> dict:
+    """The TEST-ONLY fixture design as a version-1 controller file (loads without a design run)."""
+    from tests.support.fixture_design import fixture_design
+
+    des = fixture_design()
+
+    def mats(s):
+        return {k: np.asarray(getattr(s, k), dtype=float).tolist() for k in "ABCD"}
+
+    return {"format": "elastic-hinf/controller", "version": 1, "sample_time": des.sample_time,
+            "anticipation_samples": des.anticipation_samples,
+            "law": "u = H_fb (theta_ref - theta) + H_ff theta_ahead; theta_ref = theta_ahead delayed by "
+                   "anticipation_samples",
+            "joints": [{"feedback": mats(fb), "feedforward": mats(ff), "margins": {}, "gamma": {},
+                        "weights": {}} for fb, ff in zip(des.feedback, des.feedforward, strict=True)]}
+
+
+@pytest.fixture(scope="module")
+def originals(tmp_path_factory):
+    """Valid inputs, made once: arm, spec, scenario, identified model (exact linearizations),
+    controller file, a replay log."""
+    from design.analysis.spec import DesignSpec
+    from diagrams.design_inputs import exact_identified_model
+    from diagrams.scenario import Scenario
+    from systems.arm_parameters import assist_arm
+
+    d = tmp_path_factory.mktemp("originals")
+    assist_arm().save(d / "arm.json")
+    DesignSpec().save(d / "spec.json")
+    Scenario().save(d / "scenario.json")
+    exact_identified_model().save(d / "model.json")
+    (d / "design.json").write_text(json.dumps(_controller_doc()))
+    t = np.arange(50) * 0.004
+    rows = "".join(f"{float(k)!r},{0.01 * float(k)!r},0.0,0.0,0.0\n" for k in t)
+    (d / "log.csv").write_text("t,theta_ahead_1,theta_ahead_2,theta_1,theta_2\n" + rows)
+    return {p.name: p.read_bytes() for p in d.iterdir()}
+
+
+@pytest.fixture
+def work(tmp_path, originals):
+    for name, data in originals.items():
+        (tmp_path / name).write_bytes(data)
+    (tmp_path / "binary.json").write_bytes(b"\x89PNG\r\n\x1a\n\x00\x00\xff\xfe")
+    (tmp_path / "latin1.json").write_bytes('{"format": "caf\xe9"}'.encode("latin-1"))
+    (tmp_path / "folder.json").mkdir()
+    return tmp_path
+
+
+def _run(argv, work, capfd):
+    """Exit status and the standard-error lines (file-descriptor level: worker processes too)."""
+    status = main([str(a).format(d=work) for a in argv])
+    err = [line for line in capfd.readouterr().err.splitlines() if line.strip()]
+    return status, err
+
+
+# ----- every option that reads a file, given a file that is not one ------------------------------
+
+FILE_OPTIONS = {
+    "model --arm": ["model", "--out", "{d}/out", "--arm", "{x}"],
+    "excite --arm": ["excite", "--out", "{d}/out", "--arm", "{x}", *SMALL_PLAN],
+    "experiment --arm": ["experiment", "--out", "{d}/out", "--arm", "{x}", *SMALL_PLAN, "--workers", "1"],
+    "identify --arm": ["identify", "{d}", "--out", "{d}/out.json", "--arm", "{x}"],
+    "identify DATA": ["identify", "{x}", "--out", "{d}/out.json"],
+    "design MODEL": ["design", "{x}", "--out", "{d}/out.json"],
+    "design --arm": ["design", "{d}/model.json", "--out", "{d}/out.json", "--arm", "{x}"],
+    "design --spec": ["design", "{d}/model.json", "--out", "{d}/out.json", "--spec", "{x}"],
+    "design --config": ["design", "{d}/model.json", "--out", "{d}/out.json", "--config", "{x}"],
+    "simulate DESIGN": ["simulate", "{x}", "--out", "{d}/out"],
+    "simulate --arm": ["simulate", "{d}/design.json", "--out", "{d}/out", "--arm", "{x}"],
+    "simulate --scenario": ["simulate", "{d}/design.json", "--out", "{d}/out", "--scenario", "{x}"],
+    "export DESIGN": ["export", "{x}", "--out", "{d}/out"],
+    "export --arm": ["export", "{d}/design.json", "--out", "{d}/out", "--arm", "{x}"],
+    "replay DESIGN": ["replay", "{x}", "{d}/log.csv", "--out", "{d}/out"],
+    "replay LOG": ["replay", "{d}/design.json", "{x}", "--out", "{d}/out"],
+    "reproduce --scenario": ["reproduce", "--out", "{d}/out", "--scenario", "{x}"],
+    "tradeoff MODEL": ["tradeoff", "{x}", "--out", "{d}/out"],
+    "tradeoff --arm": ["tradeoff", "{d}/model.json", "--out", "{d}/out", "--arm", "{x}"],
+    "tradeoff --spec": ["tradeoff", "{d}/model.json", "--out", "{d}/out", "--spec", "{x}"],
+}
+
+FILE_KINDS = {  # file given, message (identify DATA wants a folder: its own messages)
+    "binary": ("binary.json", "not a text/JSON file", "is a file; give the data folder"),
+    "not UTF-8": ("latin1.json", "not a text/JSON file", "is a file; give the data folder"),
+    "a folder": ("folder.json", "is a folder, expected a file", "manifest.json: file not found"),
+    "missing": ("missing.json", "file not found", "folder not found"),
+}
+
+FILE_CASES = [(option, kind) for option in FILE_OPTIONS for kind in FILE_KINDS]
+
+
+@pytest.mark.parametrize("option, kind", FILE_CASES, ids=[f"{o} {k}" for o, k in FILE_CASES])
+def test_a_file_that_is_not_one_is_refused_naming_it(work, capfd, option, kind):
+    name, message, folder_message = FILE_KINDS[kind]
+    argv = [a.replace("{x}", str(work / name)) for a in FILE_OPTIONS[option]]
+    status, err = _run(argv, work, capfd)
+    assert status == EXIT_BAD_INPUT and len(err) == 1, err
+    assert (folder_message if option == "identify DATA" else message) in err[0], err
+    assert name in err[0], err  # the file is named
+    if option.split()[-1].startswith("--"):
+        assert f"{option.split()[-1]} {work / name}" in err[0], err  # and the option
+    assert not (work / "out").exists() and not (work / "out.json").exists()
+
+
+# ----- bad values: (command line, files to write {name: (original, key path, value)}, status, message) -----
+
+def _edited(work, original, path, value) -> str:
+    doc = json.loads((work / original).read_text())
+    d = doc
+    for k in path[:-1]:
+        d = d[k]
+    d[path[-1]] = value
+    return json.dumps(doc)  # NaN / Infinity as Python's json writes them
+
+
+NAN, BIG = float("nan"), 1e300
+ENTRY = {"num": [1.0], "den": [1.0, 1.0]}  # a valid W_Delta entry
+STIFF = [BIG, 645.0]  # an arm whose identification experiments diverge
+H_FB_1E308 = [[1e308, 1e308], [1e308, 1e308]]
+MODEL_ARM = ["model", "--out", "{d}/out", "--arm", "{d}/x.json"]
+DESIGN_X = ["design", "{d}/x.json", "--out", "{d}/out.json"]  # x.json: an edited model file
+SPEC_X = ["design", "{d}/model.json", "--out", "{d}/out.json", "--spec", "{d}/x.json"]
+CONFIG_C = ["design", "{d}/model.json", "--out", "{d}/out.json", "--config", "{d}/c.json"]
+IDENTIFY = ["identify", "{d}", "--out", "{d}/out.json"]
+SIMULATE = ["simulate", "{d}/design.json", "--out", "{d}/out"]
+EXPERIMENT = ["experiment", "--out", "{d}/out", *SMALL_PLAN]
+BAD, FAILED = EXIT_BAD_INPUT, EXIT_RUN_FAILED
+
+BAD_VALUES = [  # id, command line, files {name: (original, key path, value) or (text,)}, status, message
+    # the arm: physics the tables cannot show, and coercions
+    ("model: inertia 1e300 (was numpy 'inhomogeneous shape')", MODEL_ARM,
+     {"x.json": ("arm.json", ["inertias"], [BIG, 0.03])}, BAD,
+     "x.json: G_11 has 0 lightly damped antiresonances"),
+    ("model: link friction 1e9 (was 'inhomogeneous shape')", MODEL_ARM,
+     {"x.json": ("arm.json", ["link_friction"], [1e9, 0.42])}, BAD, "an elastic mode is lost"),
+    ("model: masses 1e300 name the arm file", MODEL_ARM,
+     {"x.json": ("arm.json", ["masses"], [BIG, 1.4])}, BAD,
+     "--arm {d}/x.json: cannot linearize the compensated arm"),
+    ("arm: version true", MODEL_ARM, {"x.json": ("arm.json", ["version"], True)}, BAD,
+     "unknown format/version"),
+    # options
+    ("identify --start-scale inf", [*IDENTIFY, "--start-scale", "inf"], {}, BAD,
+     "--start-scale must lie in [0.001, 1000], got inf"),
+    ("identify --start-scale 1e300 (was scipy 'Residuals are not finite')",
+     [*IDENTIFY, "--start-scale", "1e300"], {}, BAD, "--start-scale must lie in"),
+    ("identify --start-scale 1e-300", [*IDENTIFY, "--start-scale", "1e-300"], {}, BAD,
+     "--start-scale must lie in"),
+    ("experiment --workers 0 (was taken as 'all cores')", [*EXPERIMENT, "--workers", "0"], {}, BAD,
+     "--workers must be >= 1, got 0"),
+    ("excite --period-samples 1e12 (was MemoryError 1.44 TiB)",
+     ["excite", "--out", "{d}/out", "--period-samples", "1000000000000", "--configurations", "nominal"], {},
+     BAD,
+     "samples per experiment, more than the 4194304 accepted"),
+    ("excite --seed 1.9: one line, not the usage block", ["excite", "--out", "{d}/out", "--seed", "1.9"],
+     {}, BAD, "argument --seed: invalid int value: '1.9'"),
+    # the identified model file
+    ("model file: sample_time true", DESIGN_X, {"x.json": ("model.json", ["sample_time"], True)}, BAD,
+     "x.json: IdentifiedModel.sample_time must be a finite float > 0 s, got True"),
+    ("model file: sample_time 1e-300 (ran without end)", DESIGN_X,
+     {"x.json": ("model.json", ["sample_time"], 1e-300)}, BAD,
+     "x.json: sample_time 1e-300 s is below the shortest the design accepts"),
+    ("model file: stiffness '1' (was taken as 1.0)", DESIGN_X,
+     {"x.json": ("model.json", ["stiffness"], ["1", 645.0])}, BAD,
+     "IdentifiedModel.stiffness must hold numbers only, got '1'"),
+    ("model file: stiffness -1 (a design was written)", DESIGN_X,
+     {"x.json": ("model.json", ["stiffness"], [-1.0, 645.0])}, BAD, "IdentifiedModel.stiffness must be > 0"),
+    ("model file: a configuration's K < 0 (named no file)", DESIGN_X,
+     {"x.json": ("model.json", ["configuration_parameters", 1, 0], [-699.7, 645.0])}, BAD,
+     "x.json: IdentifiedModel.configuration_parameters[1]"),
+    ("model file: unstable W_Delta (failed after 12 s)", DESIGN_X,
+     {"x.json": ("model.json", ["w_delta"], [[{"num": [1.0], "den": [1.0, -1.0]}, ENTRY], [ENTRY, ENTRY]])},
+     BAD, "IdentifiedModel.w_delta must be stable"),
+    ("model file: W_Delta entries numbers ('int' object is not subscriptable)", DESIGN_X,
+     {"x.json": ("model.json", ["w_delta"], [[1, 2], [3, 4]])}, BAD,
+     "w_delta[0][0] must be an object with the keys num and den"),
+    ("model file: W_Delta num ['a'] (python-control's message over 2 lines)", DESIGN_X,
+     {"x.json": ("model.json", ["w_delta"], [[{"num": ["a"], "den": [1.0]}, ENTRY], [ENTRY, ENTRY]])}, BAD,
+     "w_delta[0][0].num must be a non-empty list of finite numbers"),
+    ("model file: G0.A 1 x 1", DESIGN_X, {"x.json": ("model.json", ["G0", "A"], [[1.0]])}, BAD,
+     "x.json: G0: Incompatible dimensions"),
+    ("model file: version true", DESIGN_X, {"x.json": ("model.json", ["version"], True)}, BAD,
+     "unknown format/version"),
+    ("model file: a bad metadata.rigid_model names the file", DESIGN_X,
+     {"x.json": ("model.json", ["metadata"], {"rigid_model": 3})}, BAD,
+     "x.json: metadata.rigid_model: expected a JSON object"),
+    # the design spec against the model (0 and 1e300 reached the search's own messages)
+    ("spec: crossover_hz 0", SPEC_X, {"x.json": ("spec.json", ["crossover_hz"], 0)}, BAD,
+     "--spec {d}/x.json: crossover_hz 0 Hz must lie in (0, 125) Hz"),
+    ("spec: crossover_hz 1e300 (was 'Array must not contain infs or NaNs')", SPEC_X,
+     {"x.json": ("spec.json", ["crossover_hz"], BIG)}, BAD, "must lie in (0, 125) Hz"),
+    ("spec: settling_time_s 1e300 (was 'Maximum allowed dimension exceeded' after 19 s)", SPEC_X,
+     {"x.json": ("spec.json", ["settling_time_s"], BIG)}, BAD,
+     "the step-rejection test of settling_time_s 1e+300 s"),
+    ("tradeoff: spec settling_time_s 1e300",
+     ["tradeoff", "{d}/model.json", "--out", "{d}/out", "--spec", "{d}/x.json"],
+     {"x.json": ("spec.json", ["settling_time_s"], BIG)}, BAD, "the step-rejection test"),
+    ("spec: NaN names the file", SPEC_X, {"x.json": ("spec.json", ["phase_margin_deg"], NAN)}, BAD,
+     "--spec {d}/x.json: design spec: phase_margin_deg must be finite"),
+    # --config (its messages named no file; "x" reached float())
+    ("config: sample_time 'x'", CONFIG_C, {"c.json": ('{"sample_time": "x"}',)}, BAD,
+     "--config {d}/c.json: sample_time must be a number"),
+    ("config: sample_time true (was read as 1 s)", CONFIG_C, {"c.json": ('{"sample_time": true}',)}, BAD,
+     "sample_time must be a number (s), got True"),
+    ("config: empty file", CONFIG_C, {"c.json": ("",)}, BAD, "--config {d}/c.json: not valid JSON"),
+    ("config: joints 3", CONFIG_C, {"c.json": ('{"joints": 3}',)}, BAD,
+     "--config {d}/c.json: design config: 'joints'"),
+    # scenario and controller files on the nonlinear arm
+    ("scenario: tracking duration 1e300 s (would run without end)",
+     [*SIMULATE, "--experiments", "1", "--scenario", "{d}/x.json"],
+     {"x.json": ("scenario.json", ["experiments", "tracking", "duration"], BIG)}, BAD,
+     "experiments.tracking.duration 1e+300 s is 2.5e+302 samples"),
+    ("scenario: output step of 1e300 rad diverges (message over 2 lines)",
+     [*SIMULATE, "--experiments", "3", "--scenario", "{d}/x.json"],
+     {"x.json": ("scenario.json", ["experiments", "output_step", "amplitude"], BIG)}, FAILED,
+     "SimulationDivergedError: simulation diverged at t ="),
+    ("controller: H_fb of 1e308 diverges (RuntimeWarnings before the error)",
+     ["simulate", "{d}/x.json", "--out", "{d}/out", "--experiments", "3"],
+     {"x.json": ("design.json", ["joints", 0, "feedback", "A"], H_FB_1E308)}, FAILED,
+     "SimulationDivergedError"),
+    ("replay: H_fb of 1e308 (wrote a u.csv of inf)",
+     ["replay", "{d}/x.json", "{d}/log.csv", "--out", "{d}/out", "--python"],
+     {"x.json": ("design.json", ["joints", 0, "feedback", "A"], H_FB_1E308)}, FAILED,
+     "ReplayDivergedError: {d}/x.json on {d}/log.csv: u is not finite from line 13"),
+    ("experiment: a diverging arm, one process (6 lines of RuntimeWarning before)",
+     [*EXPERIMENT, "--arm", "{d}/x.json", "--workers", "1"], {"x.json": ("arm.json", ["stiffness"], STIFF)},
+     FAILED, "CampaignError: identification experiment configuration 0"),
+    ("experiment: a diverging arm, two worker processes (their warnings too)",
+     [*EXPERIMENT, "--arm", "{d}/x.json", "--workers", "2"], {"x.json": ("arm.json", ["stiffness"], STIFF)},
+     FAILED, "identification experiment diverged"),
+    # outputs
+    ("--out under a file ('[Errno 17] File exists')", ["arm", "--out", "{d}/arm.json/x.json"], {}, BAD,
+     "--out {d}/arm.json/x.json: {d}/arm.json is a file, not a folder"),
+    ("--out under a file, a folder output", ["excite", "--out", "{d}/arm.json/x", *SMALL_PLAN], {}, BAD,
+     "{d}/arm.json is a file, not a folder"),
+]
+
+
+@pytest.mark.parametrize("argv, files, status, message", [c[1:] for c in BAD_VALUES],
+                         ids=[c[0] for c in BAD_VALUES])
+def test_a_bad_value_gets_one_line_and_its_exit_status(work, capfd, argv, files, status, message):
+    for name, edit in files.items():
+        (work / name).write_text(edit[0] if len(edit) == 1 else _edited(work, *edit))
+    got, err = _run(argv, work, capfd)
+    assert got == status and len(err) == 1, err
+    assert message.format(d=work) in err[0], err
+    assert not (work / "out").exists() and not (work / "out.json").exists()
+    assert not list(work.glob(".out*"))  # no staging file or folder left
+
+
+# ----- a data folder whose files are not what the manifest says ------------------------------------
+
+@pytest.fixture(scope="module")
+def data_files(tmp_path_factory):
+    """A small simulated data folder (one configuration, two realizations), made once."""
+    d = tmp_path_factory.mktemp("data")
+    assert main(["experiment", "--out", str(d / "data"), *SMALL_PLAN, "--workers", "1"]) == 0
+    return {p.name: p.read_bytes() for p in (d / "data").iterdir() if p.is_file()}
+
+
+def _csv_a_folder(data):
+    (data / "c0_j0_r1.csv").unlink()
+    (data / "c0_j0_r1.csv").mkdir()
+
+
+DATA_CASES = [  # id, change to the folder, message
+    ("a listed CSV is a folder (was 'file not found')", _csv_a_folder,
+     "c0_j0_r1.csv: is a folder, expected a CSV file"),
+    ("manifest.json not UTF-8 (was 'utf-8' codec can't decode)",
+     lambda data: (data / "manifest.json").write_bytes(b'{"format": "\xe9"}'),
+     "manifest.json: not a text/JSON file"),
+    ("manifest.json binary", lambda data: (data / "manifest.json").write_bytes(b"\x89PNG\x00\xff"),
+     "manifest.json: not a text/JSON file"),
+]
+
+
+@pytest.mark.parametrize("change, message", [c[1:] for c in DATA_CASES], ids=[c[0] for c in DATA_CASES])
+def test_a_bad_data_folder_is_refused_naming_the_file(work, capfd, data_files, change, message):
+    data = work / "data"
+    data.mkdir()
+    for name, content in data_files.items():
+        (data / name).write_bytes(content)
+    change(data)
+    status, err = _run(["identify", data, "--out", "{d}/out.json"], work, capfd)
+    assert status == EXIT_BAD_INPUT and len(err) == 1 and message in err[0], err
+    assert not (work / "out.json").exists()
+
+
+# ----- cases a table row cannot set up ----------------------------------------------------------------
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs named pipes")
+def test_a_device_or_pipe_is_never_replaced_even_with_force(work, capfd):
+    # `arm --out /dev/null --force` replaced /dev/null with a regular file (os.replace, as root)
+    fifo = work / "pipe"
+    os.mkfifo(fifo)
+    status, err = _run(["arm", "--out", fifo, "--force"], work, capfd)
+    assert status == EXIT_BAD_INPUT and len(err) == 1 and "is not a regular file" in err[0], err
+    assert fifo.is_fifo()
+
+
+def test_an_unwritable_output_folder_is_refused_before_any_work(work, capfd, monkeypatch):
+    # `design --out /proc/x.json` failed after the whole design (19 s), naming a temporary file
+    ro = work / "ro"
+    ro.mkdir()
+    if os.geteuid() == 0:  # root writes anywhere: make the folder refuse files the way a read-only mount does
+        import tempfile
+
+        real = tempfile.mkstemp
+
+        def mkstemp(*a, dir=None, **k):
+            if dir is not None and Path(dir) == ro:
+                raise OSError(30, "Read-only file system")
+            return real(*a, dir=dir, **k)
+
+        monkeypatch.setattr(tempfile, "mkstemp", mkstemp)
+    else:
+        ro.chmod(0o555)
+    try:
+        for argv in (["design", "{d}/model.json", "--out", "{d}/ro/d.json"], ["model", "--out", "{d}/ro/m"],
+                     ["arm", "--out", "{d}/ro/new/arm.json"]):
+            status, err = _run(argv, work, capfd)
+            assert status == EXIT_BAD_INPUT and len(err) == 1, err
+            assert f"cannot write in {ro}" in err[0], err
+    finally:
+        ro.chmod(0o755)
+    assert not any(ro.iterdir())
+
+
+def test_written_files_get_the_usual_permissions(work, capfd):
+    # files went through mkstemp, which makes them 0o600: a model file others could not read
+    umask = os.umask(0o022)
+    try:
+        assert main(["arm", "--out", str(work / "new.json")]) == 0
+    finally:
+        os.umask(umask)
+    assert (work / "new.json").stat().st_mode & 0o777 == 0o644
+    (work / "new.json").chmod(0o640)
+    assert main(["spec", "--out", str(work / "new.json"), "--force"]) == 0
+    assert (work / "new.json").stat().st_mode & 0o777 == 0o640  # a replaced file keeps its mode
+    capfd.readouterr()
+
+
+def test_a_manifest_linked_out_of_the_data_folder_is_never_read(work, capfd):
+    secret = work / "secret.json"
+    secret.write_text(json.dumps({"format": "TOP-SECRET-CONTENT"}))
+    data = work / "data"
+    data.mkdir()
+    (data / "manifest.json").symlink_to(secret)
+    status, err = _run(["identify", data, "--out", "{d}/out.json"], work, capfd)
+    assert status == EXIT_BAD_INPUT and len(err) == 1 and "points outside the data folder" in err[0], err
+    assert "TOP-SECRET" not in err[0]
+
+
+def test_an_error_nobody_foresaw_is_one_line_too(work, capfd, monkeypatch):
+    import diagrams.commands.arm as arm_command
+
+    def broken(args):
+        raise KeyError("some internal key")
+
+    monkeypatch.setattr(arm_command, "run", broken)
+    monkeypatch.delenv("ELASTIC_HINF_TRACEBACK", raising=False)
+    status, err = _run(["arm", "--out", "{d}/a.json"], work, capfd)
+    assert status == EXIT_INTERNAL_ERROR and len(err) == 1, err
+    assert "internal error" in err[0] and "KeyError: 'some internal key'" in err[0], err
+    monkeypatch.setenv("ELASTIC_HINF_TRACEBACK", "1")
+    with pytest.raises(KeyError):
+        main(["arm", "--out", str(work / "a.json")])
+
+
+def test_warnings_show_after_success_and_are_dropped_on_failure(work, capfd, monkeypatch):
+    import warnings
+
+    import diagrams.commands.arm as arm_command
+
+    def warns(fail):
+        def run(args):
+            warnings.warn("a note for the user", UserWarning, stacklevel=1)
+            if fail:
+                raise ValueError("the one line")
+            return 0
+        return run
+
+    before = os.environ.get("PYTHONWARNINGS")
+    monkeypatch.setattr(arm_command, "run", warns(False))
+    with pytest.warns(UserWarning, match="a note for the user"):  # shown again after the command
+        assert main(["arm", "--out", str(work / "a.json")]) == 0
+    monkeypatch.setattr(arm_command, "run", warns(True))
+    with warnings.catch_warnings(record=True) as shown:
+        warnings.simplefilter("always")
+        status, err = _run(["arm", "--out", "{d}/a.json"], work, capfd)
+    assert status == EXIT_BAD_INPUT and err == ["elastic-hinf arm: error: the one line"], err
+    assert not shown  # dropped: the one line says what failed
+    assert os.environ.get("PYTHONWARNINGS") == before  # the workers' filter is not left behind
+
+
+# ----- the count docs/bad_inputs.md states --------------------------------------------------------
+
+SET_UP_BY_HAND = (
+    "a named pipe as --out, with --force",
+    "a read-only output folder: design --out, model --out, arm --out in a folder to make",
+    "a manifest.json linked to a file outside the data folder",
+)
+"""The bad inputs of the tests above that a table row cannot set up (one per argv)."""
+
+
+def bad_input_count() -> int:
+    """Bad inputs the table-driven tests cover: this file's cases and the refused outputs of
+    tests/diagrams/test_safe_outputs.py (``REFUSED``)."""
+    from tests.diagrams.test_safe_outputs import REFUSED
+
+    return (len(FILE_CASES) + len(BAD_VALUES) + len(DATA_CASES) + len(REFUSED)
+            + 1 + 3 + 1)  # SET_UP_BY_HAND: 1 + 3 + 1 command lines
+
+
+def test_docs_state_the_number_of_bad_inputs():
+    text = (Path(__file__).resolve().parents[2] / "docs" / "bad_inputs.md").read_text()
+    stated = re.search(r"\*\*(\d+) bad inputs\*\*", text)
+    assert stated and int(stated.group(1)) == bad_input_count(), (stated, bad_input_count())
+
+
+def test_design_force_removes_its_stale_tuning_file(work, capfd, monkeypatch):
+    # a four-block design over a structured one left the old <out>_tuning.json next to the new file
+    from types import SimpleNamespace
+
+    import diagrams.commands.design as design_command
+
+    stub = SimpleNamespace(joints=[], sample_time=0.004, anticipation_samples=7, coupled=None)
+    monkeypatch.setattr(design_command, "_design", lambda *a: (stub, None))  # the synthesis: not the point
+    for name in ("_write_table_one", "_write_tracking", "print_coupled_tracking", "print_verification"):
+        monkeypatch.setattr(design_command, name, lambda *a: None)
+    monkeypatch.setattr(design_command, "from_design", lambda *a, **k: None)
+    monkeypatch.setattr(design_command, "save_controllers", lambda path, cf: Path(path).write_text("{}"))
+    monkeypatch.setattr(design_command, "verify_feedback", lambda *a: SimpleNamespace(met=True))
+    for name in ("d.json", "d_tuning.json", "d_margins.csv", "d_tracking.csv"):
+        (work / name).write_text("old")
+    argv = ["design", "{d}/model.json", "--out", "{d}/d.json", "--feedback", "four-block"]
+    assert _run(argv, work, capfd)[0] == EXIT_BAD_INPUT  # without --force: refused, all kept
+    assert (work / "d_tuning.json").read_text() == "old"
+    assert _run([*argv, "--force"], work, capfd)[0] == 0
+    assert (work / "d.json").read_text() == "{}" and not (work / "d_tuning.json").exists()
