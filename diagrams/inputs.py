@@ -9,11 +9,11 @@ counterpart of :mod:`diagrams.outputs`.
 
 from __future__ import annotations
 
+import stat
 from pathlib import Path
 
 MAX_INPUT_BYTES = 256 * 2**20
-"""Largest input file read (bytes): a model file of the default campaign is ~1 MB; a device such
-as /dev/zero given as a file would otherwise be read until memory runs out."""
+"""Largest input file read (bytes): a model file of the default campaign is ~1 MB."""
 
 
 def _where(path, option: str | None) -> str:
@@ -22,9 +22,9 @@ def _where(path, option: str | None) -> str:
 
 def check_input_file(path, option: str | None = None) -> Path:
     """``path`` as a Path; ``ValueError`` ("OPTION FILE: ...") if it does not exist, is a folder,
-    is larger than :data:`MAX_INPUT_BYTES`, or (a regular file) holds a NUL byte or is not UTF-8:
-    "not a text/JSON file". A pipe (``--arm <(...)``) is let through unread, so its loader still
-    gets the content."""
+    a device or a socket (``/dev/zero`` would be read until memory runs out), is larger than
+    :data:`MAX_INPUT_BYTES`, or holds a NUL byte or is not UTF-8: "not a text/JSON file". A pipe
+    (``--arm <(...)``) is let through unread, so its loader still gets the content."""
     path = Path(path)
     where = _where(path, option)
     if not path.exists():
@@ -32,7 +32,9 @@ def check_input_file(path, option: str | None = None) -> Path:
     if path.is_dir():
         raise ValueError(f"{where}: is a folder, expected a file")
     if not path.is_file():
-        return path
+        if stat.S_ISFIFO(path.stat().st_mode):
+            return path
+        raise ValueError(f"{where}: is not a regular file (a device or socket)")
     try:
         with path.open("rb") as fh:
             data = fh.read(MAX_INPUT_BYTES + 1)

@@ -181,11 +181,16 @@ def rigid_model(model, arm_path=None, model_source="the model file"):
     from systems.arm_parameters import ArmParameters, assist_arm
 
     if arm_path is not None:
-        return load_input(ArmParameters.load, arm_path, "--arm")
-    recorded = model.metadata.get("rigid_model")
-    if recorded is not None:
-        return ArmParameters.from_dict(recorded, source=f"{model_source}: metadata.rigid_model")
-    return assist_arm()
+        rigid = load_input(ArmParameters.load, arm_path, "--arm")
+        where = f"--arm {arm_path}"
+    elif model.metadata.get("rigid_model") is not None:
+        where = f"{model_source}: metadata.rigid_model"
+        rigid = ArmParameters.from_dict(model.metadata["rigid_model"], source=where)
+    else:
+        rigid, where = assist_arm(), "the built-in arm"
+    if rigid.n != model.n:  # was "p_flex must be 3n = 9 finite values" from the fit's parameter vector
+        raise ValueError(f"{where} has {rigid.n} joints, the model {model_source} {model.n}")
+    return rigid
 
 
 def design_config(model, config_path=None) -> DesignConfig:

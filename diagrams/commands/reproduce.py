@@ -39,6 +39,45 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+MAX_SIZES = {"realizations": 100, "frequency_sets": 100_000, "time_sets": 10_000}
+"""Largest sizes a run accepts (the default study: 6 realizations, 100 + 20 sets; a time set is a
+few seconds of nonlinear simulation): ``--sets 1000000000`` or a scenario's ``realizations`` of 1e9
+ran without end."""
+
+
+def check_scenario_budget(scenario, source: str) -> None:
+    """``ValueError`` naming ``source`` and the field when the run of ``scenario`` would not end:
+    sizes above :data:`MAX_SIZES`, identification experiments of more than
+    :data:`diagrams.commands.excite.MAX_EXPERIMENT_SAMPLES` samples (``periods`` 1e9 once ended in
+    "MemoryError: Unable to allocate 59.6 TiB"), experiments 1-3 longer than a simulation
+    accepts. Checked before any work."""
+    from dataclasses import fields
+
+    from design.identification.excitation import ExcitationPlan
+    from diagrams.commands.excite import MAX_EXPERIMENT_SAMPLES
+    from diagrams.loops.closed_loop import check_duration
+
+    key = "quick_sizes" if scenario.quick else "sizes"
+    for name, cap in MAX_SIZES.items():
+        if getattr(scenario, name) > cap:
+            raise ValueError(f"{source}: {key}.{name} {getattr(scenario, name)} is more than the {cap} a run "
+                             "accepts")
+    try:  # the plan reproduce's identification builds (its message names no file)
+        ExcitationPlan(n_joints=scenario.n, sample_time=scenario.sample_time,
+                       n_realizations=scenario.realizations, seed=scenario.seed)
+    except ValueError as err:
+        raise ValueError(f"{source}: sample_time {scenario.sample_time:g} s: the identification "
+                         f"multisine: {err}") from None
+    period = next(f.default for f in fields(ExcitationPlan) if f.name == "period_samples")
+    if scenario.periods * period > MAX_EXPERIMENT_SAMPLES:
+        raise ValueError(f"{source}: periods {scenario.periods} x {period} samples is more than the "
+                         f"{MAX_EXPERIMENT_SAMPLES} samples an identification experiment accepts")
+    ex = scenario.experiments
+    for name in ("tracking", "load_drop", "output_step"):
+        check_duration(getattr(ex, name).duration, scenario.sample_time,
+                       f"{source}: experiments.{name}.duration")
+
+
 def scenario_from_args(args):
     """The scenario of ``--scenario`` (or the default) with the options given on the command line."""
     from diagrams.scenario import Scenario
@@ -47,11 +86,15 @@ def scenario_from_args(args):
         raise ValueError(f"--seed must be >= 0, got {args.seed}")
     if args.sets is not None and args.sets < 1:
         raise ValueError(f"--sets must be >= 1, got {args.sets}")
+    if args.sets is not None and args.sets > MAX_SIZES["time_sets"]:
+        raise ValueError(f"--sets {args.sets} is more than the {MAX_SIZES['time_sets']} a run accepts")
     scenario = Scenario() if args.scenario is None else load_input(Scenario.load, args.scenario, "--scenario")
     given = {"quick": True if args.quick else None, "seed": args.seed, "structure": args.structure,
              "tradeoff": True if args.tradeoff else None}
     scenario = replace(scenario, **{k: v for k, v in given.items() if v is not None})
-    return scenario if args.sets is None else scenario.with_time_sets(args.sets)
+    scenario = scenario if args.sets is None else scenario.with_time_sets(args.sets)
+    check_scenario_budget(scenario, f"--scenario {args.scenario}" if args.scenario else "the scenario")
+    return scenario
 
 
 def run(args) -> int:

@@ -53,7 +53,12 @@ def originals(tmp_path_factory):
     from systems.arm_parameters import assist_arm
 
     d = tmp_path_factory.mktemp("originals")
-    assist_arm().save(d / "arm.json")
+    arm = assist_arm()
+    arm.save(d / "arm.json")
+    vectors = ("link_lengths", "masses", "centers_of_mass", "inertias", "rotor_inertias", "stiffness",
+               "link_friction", "motor_friction")
+    three = {f: getattr(arm, f) + getattr(arm, f)[-1:] for f in vectors}
+    arm.replace(**three).save(d / "arm3.json")  # a 3-joint arm
     DesignSpec().save(d / "spec.json")
     Scenario().save(d / "scenario.json")
     exact_identified_model().save(d / "model.json")
@@ -151,6 +156,7 @@ CONFIG_C = ["design", "{d}/model.json", "--out", "{d}/out.json", "--config", "{d
 IDENTIFY = ["identify", "{d}", "--out", "{d}/out.json"]
 SIMULATE = ["simulate", "{d}/design.json", "--out", "{d}/out"]
 EXPERIMENT = ["experiment", "--out", "{d}/out", *SMALL_PLAN]
+REPRODUCE_X = ["reproduce", "--out", "{d}/out", "--scenario", "{d}/x.json"]
 BAD, FAILED = EXIT_BAD_INPUT, EXIT_RUN_FAILED
 
 BAD_VALUES = [  # id, command line, files {name: (original, key path, value) or (text,)}, status, message
@@ -254,6 +260,25 @@ BAD_VALUES = [  # id, command line, files {name: (original, key path, value) or 
     ("experiment: a diverging arm, two worker processes (their warnings too)",
      [*EXPERIMENT, "--arm", "{d}/x.json", "--workers", "2"], {"x.json": ("arm.json", ["stiffness"], STIFF)},
      FAILED, "identification experiment diverged"),
+    ("--arm /dev/zero (was read until memory ran out)", ["model", "--out", "{d}/out", "--arm", "/dev/zero"],
+     {}, BAD, "--arm /dev/zero: is not a regular file"),
+    # joint counts and run sizes
+    ("design --arm with 3 joints (was 'p_flex must be 3n = 9 finite values')",
+     ["design", "{d}/model.json", "--out", "{d}/out.json", "--arm", "{d}/arm3.json"], {}, BAD,
+     "--arm {d}/arm3.json has 3 joints, the model {d}/model.json 2"),
+    ("tradeoff --arm with 3 joints",
+     ["tradeoff", "{d}/model.json", "--out", "{d}/out", "--arm", "{d}/arm3.json"], {}, BAD,
+     "has 3 joints, the model"),
+    ("reproduce: scenario realizations 1e9 (ran without end)", REPRODUCE_X,
+     {"x.json": ("scenario.json", ["sizes", "realizations"], 10**9)}, BAD,
+     "x.json: sizes.realizations 1000000000 is more than the 100 a run accepts"),
+    ("reproduce: scenario periods 1e9 (was MemoryError 59.6 TiB)", REPRODUCE_X,
+     {"x.json": ("scenario.json", ["periods"], 10**9)}, BAD, "samples an identification experiment accepts"),
+    ("reproduce: scenario sample_time 1 s (named no file)", REPRODUCE_X,
+     {"x.json": ("scenario.json", ["sample_time"], 1.0)}, BAD,
+     "x.json: sample_time 1 s: the identification multisine: need 0 < f_min < f_max < Nyquist"),
+    ("reproduce --sets 1e9 (ran without end)", ["reproduce", "--out", "{d}/out", "--sets", "1000000000"], {},
+     BAD, "--sets 1000000000 is more than the 10000 a run accepts"),
     # outputs
     ("--out under a file ('[Errno 17] File exists')", ["arm", "--out", "{d}/arm.json/x.json"], {}, BAD,
      "--out {d}/arm.json/x.json: {d}/arm.json is a file, not a folder"),
