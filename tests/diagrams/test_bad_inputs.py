@@ -475,13 +475,14 @@ def test_design_force_removes_its_stale_tuning_file(work, capfd, monkeypatch):
 
     import diagrams.commands.design as design_command
 
-    stub = SimpleNamespace(joints=[], sample_time=0.004, anticipation_samples=7, coupled=None)
+    stub = SimpleNamespace(joints=[], sample_time=0.004, anticipation_samples=7, coupled=None,
+                           law=SimpleNamespace(cross_feedback=None))
     monkeypatch.setattr(design_command, "_design", lambda *a: (stub, None))  # the synthesis: not the point
     for name in ("_write_table_one", "_write_tracking", "print_coupled_tracking", "print_verification"):
         monkeypatch.setattr(design_command, name, lambda *a: None)
     monkeypatch.setattr(design_command, "from_design", lambda *a, **k: None)
     monkeypatch.setattr(design_command, "save_controllers", lambda path, cf: Path(path).write_text("{}"))
-    monkeypatch.setattr(design_command, "verify_feedback", lambda *a: SimpleNamespace(met=True))
+    monkeypatch.setattr(design_command, "verify_feedback", lambda *a, **k: SimpleNamespace(met=True))
     for name in ("d.json", "d_tuning.json", "d_margins.csv", "d_tracking.csv"):
         (work / name).write_text("old")
     argv = ["design", "{d}/model.json", "--out", "{d}/d.json", "--feedback", "four-block"]
