@@ -131,7 +131,7 @@ class DesignSpec:
         d = dict(d)
         fmt = d.pop("format", FORMAT)
         version = d.pop("version", 1)
-        if fmt != FORMAT or version != 1:
+        if fmt != FORMAT or isinstance(version, bool) or version != 1:
             raise ValueError(f"{source}: expected format {FORMAT!r} version 1, "
                              f"got {fmt!r} version {version!r}")
         names = {f.name for f in fields(cls)}
