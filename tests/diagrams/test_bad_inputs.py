@@ -228,7 +228,8 @@ BAD_VALUES = [  # id, command line, files {name: (original, key path, value) or 
      ["tradeoff", "{d}/model.json", "--out", "{d}/out", "--spec", "{d}/x.json"],
      {"x.json": ("spec.json", ["settling_time_s"], BIG)}, BAD, "the step-rejection test"),
     ("spec: \"version\": true (was accepted as version 1)", SPEC_X,
-     {"x.json": ("spec.json", ["version"], True)}, BAD, "expected format 'elastic-hinf/design-spec' version 1"),
+     {"x.json": ("spec.json", ["version"], True)}, BAD,
+     "expected format 'elastic-hinf/design-spec' version 1"),
     ("spec: NaN names the file", SPEC_X, {"x.json": ("spec.json", ["phase_margin_deg"], NAN)}, BAD,
      "--spec {d}/x.json: design spec: phase_margin_deg must be finite"),
     # --config (its messages named no file; "x" reached float())
