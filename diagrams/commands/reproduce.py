@@ -89,6 +89,11 @@ def scenario_from_args(args):
     if args.sets is not None and args.sets > MAX_SIZES["time_sets"]:
         raise ValueError(f"--sets {args.sets} is more than the {MAX_SIZES['time_sets']} a run accepts")
     scenario = Scenario() if args.scenario is None else load_input(Scenario.load, args.scenario, "--scenario")
+    from systems.arm_parameters import assist_arm
+
+    if scenario.n != assist_arm().n:  # before the budget check, which would trip on a plan's sizes
+        raise ValueError(f"--scenario {args.scenario}: {scenario.n}-joint configurations; reproduce runs "
+                         f"the built-in arm, {assist_arm().n} joints")
     given = {"quick": True if args.quick else None, "seed": args.seed, "structure": args.structure,
              "tradeoff": True if args.tradeoff else None}
     scenario = replace(scenario, **{k: v for k, v in given.items() if v is not None})

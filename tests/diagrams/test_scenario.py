@@ -262,5 +262,5 @@ def test_reproduce_refuses_a_scenario_for_another_joint_count(tmp_path, capsys):
     assert main(["reproduce", "--out", str(out), "--scenario", str(path), "--quick"]) == EXIT_BAD_INPUT
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err
-    assert "3-joint configurations" in err and "2 joints" in err
+    assert "3-joint configurations" in err and "2 joints" in err and str(path) in err
     assert not out.exists()
