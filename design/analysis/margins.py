@@ -395,3 +395,37 @@ def meets_targets(m: Margins) -> dict:
         x = getattr(m, k)
         out[k] = bool(x >= v) if op == ">=" else bool(x <= v)
     return out
+
+
+def sampled_loop_margins(L: np.ndarray, w: np.ndarray, ts: float) -> dict:
+    """Table I and the balanced disk margin of a sampled SISO loop response on a grid: the
+    structured search's screen (:mod:`design.control.structured_feedback`).
+
+    The definitions of :func:`loop_margins`, without its refinement: every sign change of log|L|
+    between grid points is a crossing, its PM 180 deg - |arg L| and its delay margin
+    (pi + lag)/(w Ts) at the grid point (no interpolation); GM over the sign changes of Im L
+    with Re L < 0 and |L| < 1; the crossover is the last crossing (0 if none); |S|, |T| peaks
+    and 1/max|S - 1/2| on the grid. :func:`grid_margins` (the PID screen) differs: the last
+    downward crossing only, interpolated, with a signed PM. ``L`` (complex) at ``w`` (rad/s,
+    ascending), ``ts`` (s); returns a dict keyed as :data:`TABLE_I_FIELDS` plus
+    ``disk_margin``."""
+    mag = np.abs(L)
+    lg = np.log(mag)
+    cross = np.nonzero(np.sign(lg[:-1]) != np.sign(lg[1:]))[0]
+    pm, dm = 180.0, np.inf
+    for k in cross:
+        phi = float(np.angle(L[k]))
+        pm = min(pm, 180.0 - abs(np.degrees(phi)))
+        lag = phi if phi <= 0 else phi - 2 * np.pi
+        dm = min(dm, (np.pi + lag) / (w[k] * ts))
+    im = L.imag
+    gm = np.inf
+    for k in np.nonzero(np.sign(im[:-1]) != np.sign(im[1:]))[0]:
+        if L[k].real < 0 and mag[k] < 1:
+            gm = min(gm, -20 * np.log10(mag[k]))
+    S = 1.0 / (1.0 + L)
+    return {"phase_margin_deg": pm, "crossover_hz": float(w[cross[-1]] / (2 * np.pi)) if cross.size else 0.0,
+            "gain_margin_db": gm, "delay_margin_samples": dm,
+            "max_sensitivity_db": float(20 * np.log10(np.abs(S).max())),
+            "max_complementary_db": float(20 * np.log10(np.abs(L * S).max())),
+            "disk_margin": float(1.0 / np.abs(S - 0.5).max())}

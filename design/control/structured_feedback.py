@@ -48,6 +48,7 @@ import scipy.optimize as so
 import scipy.signal as sig
 
 from design import paper
+from design.analysis.margins import sampled_loop_margins
 from design.analysis.spec import DesignSpec
 
 SLACK = {
@@ -243,31 +244,6 @@ def _loop_gain(shape: FeedbackShape, nominal_sampled, joint: int, ts: float, zpk
     return 1.0 / abs(g * h)
 
 
-def _margins_on_grid(L: np.ndarray, w: np.ndarray, ts: float) -> dict:
-    """Table I and the balanced disk margin of a sampled SISO loop response on a grid (the
-    definitions of :func:`design.analysis.margins.loop_margins`, without the refinement)."""
-    mag = np.abs(L)
-    lg = np.log(mag)
-    cross = np.nonzero(np.sign(lg[:-1]) != np.sign(lg[1:]))[0]
-    pm, dm = 180.0, np.inf
-    for k in cross:
-        phi = float(np.angle(L[k]))
-        pm = min(pm, 180.0 - abs(np.degrees(phi)))
-        lag = phi if phi <= 0 else phi - 2 * np.pi
-        dm = min(dm, (np.pi + lag) / (w[k] * ts))
-    im = L.imag
-    gm = np.inf
-    for k in np.nonzero(np.sign(im[:-1]) != np.sign(im[1:]))[0]:
-        if L[k].real < 0 and mag[k] < 1:
-            gm = min(gm, -20 * np.log10(mag[k]))
-    S = 1.0 / (1.0 + L)
-    return {"phase_margin_deg": pm, "crossover_hz": float(w[cross[-1]] / (2 * np.pi)) if cross.size else 0.0,
-            "gain_margin_db": gm, "delay_margin_samples": dm,
-            "max_sensitivity_db": float(20 * np.log10(np.abs(S).max())),
-            "max_complementary_db": float(20 * np.log10(np.abs(L * S).max())),
-            "disk_margin": float(1.0 / np.abs(S - 0.5).max())}
-
-
 def _controller_matrices(ctrls, cross=None) -> tuple:
     """(A, B, C, D) of diag(H_1, ..., H_n) from per-joint discrete (A, B, C, D), plus the discrete
     n x n ``cross`` feedback's (A, B, C, D) in parallel when given."""
@@ -362,7 +338,7 @@ class _Problem:
         h = _zpk_response(zd, pd, kd, self.zgrid)
         v, report = [], {}
         for i, g in enumerate(self.g):
-            m = _margins_on_grid(g[:, joint, joint] * h, self.w, self.ts)
+            m = sampled_loop_margins(g[:, joint, joint] * h, self.w, self.ts)
             v.append(_shortfall("disk_margin", m["disk_margin"], spec))
             if i == 0:
                 report.update(m)

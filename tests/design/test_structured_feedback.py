@@ -6,7 +6,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from design.analysis.lti import freqresp
-from design.analysis.margins import loop_margins
+from design.analysis.margins import loop_margins, sampled_loop_margins
 from design.analysis.spec import DesignSpec
 from design.analysis.verification import settling_time, verify_feedback
 from design.control.discretize import zoh
@@ -15,7 +15,6 @@ from design.control.structured_feedback import (
     DAMPING_FLOOR,
     FeedbackShape,
     _closed_loop,
-    _margins_on_grid,
     _Problem,
     _zpk_response,
     continuous_zpk,
@@ -101,7 +100,7 @@ def test_grid_margins_agree_with_the_refined_calculator(inputs):
         H = discrete_controller(s, gd, j, TS)
         gjj = control.ss(gd.A, gd.B[:, [j]], gd.C[[j], :], gd.D[[j]][:, [j]], TS)
         ref = loop_margins(gjj * H)
-        got = _margins_on_grid(p.g[0][:, j, j] * _zpk_response(*p.controller(s, j), p.zgrid), p.w, TS)
+        got = sampled_loop_margins(p.g[0][:, j, j] * _zpk_response(*p.controller(s, j), p.zgrid), p.w, TS)
         assert got["crossover_hz"] == pytest.approx(ref.crossover_hz, rel=0.012)
         assert got["phase_margin_deg"] == pytest.approx(ref.phase_margin_deg, abs=1.0)
         assert got["max_sensitivity_db"] == pytest.approx(ref.max_sensitivity_db, abs=0.1)
