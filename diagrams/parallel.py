@@ -1,0 +1,143 @@
+"""One process pool shared by the stages of a run, so that independent work uses every core.
+
+``elastic-hinf reproduce`` runs its stages on one timeline; :class:`Jobs` lets a stage hand
+independent pieces (the four-block designs beside the structured one, the inversion-based
+controller's experiments, the identification batches and fits) to worker processes and collect
+them later. The pool is created on first use, reused by every stage (the workers' imports are
+paid once) and shut down at the end. With one worker (``workers=1``, or one CPU) there is no
+pool: :meth:`Jobs.submit` runs the function in this process at once and returns a finished
+future, so the results are the same either way (every function handed over is deterministic).
+
+Worker processes start with the "spawn" method (pydrake is not fork-safe once threads exist).
+python-control 0.10's ``StateSpace`` holds two lambdas and does not pickle; this module registers
+a reducer with multiprocessing's pickler only (not with :mod:`copyreg`, so ``pickle``, ``copy``
+and ``deepcopy`` are unchanged) that sends the matrices, names and sample time and rebuilds the
+same object on the other side.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
+from multiprocessing.reduction import ForkingPickler
+
+import numpy as np
+
+
+def _rebuild_statespace(cls, state: dict):
+    """A StateSpace with ``state`` as its attributes and the two update/output lambdas that
+    ``StateSpace.__init__`` creates (they only read the matrices)."""
+    sys = cls.__new__(cls)
+    sys.__dict__.update(state)
+    sys.updfcn = lambda t, x, u, params: sys.A @ np.atleast_1d(x) + sys.B @ np.atleast_1d(u)
+    sys.outfcn = lambda t, x, u, params: sys.C @ np.atleast_1d(x) + sys.D @ np.atleast_1d(u)
+    return sys
+
+
+def _reduce_statespace(sys):
+    state = {k: v for k, v in vars(sys).items() if k not in ("updfcn", "outfcn")}
+    return _rebuild_statespace, (type(sys), state)
+
+
+def register_pickling() -> None:
+    """Let multiprocessing send ``control.StateSpace`` objects (idempotent)."""
+    import control
+
+    ForkingPickler.register(control.StateSpace, _reduce_statespace)
+
+
+register_pickling()
+
+
+def _call(fn, args, kwargs):
+    # the task every submission sends: unpickling it imports this module in the worker, so the
+    # worker can send StateSpace results back
+    return fn(*args, **kwargs)
+
+
+def submit(executor: Executor | None, fn, /, *args, **kwargs) -> Future:
+    """``fn(*args, **kwargs)`` on ``executor`` (picklable module-level ``fn`` for a process pool),
+    or, without one, here and now: a finished future holding the result or the exception."""
+    if executor is not None:
+        return executor.submit(_call, fn, args, kwargs)
+    done: Future = Future()
+    try:
+        done.set_result(fn(*args, **kwargs))
+    except Exception as err:  # noqa: BLE001 - re-raised by done.result()
+        done.set_exception(err)
+    return done
+
+
+def available_workers(max_workers: int | None = None) -> int:
+    """``max_workers`` (>= 1), default: the CPUs this process may use."""
+    if max_workers is not None:
+        if int(max_workers) < 1:
+            raise ValueError(f"max_workers must be >= 1, got {max_workers!r}")
+        return int(max_workers)
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+class Jobs:
+    """Worker processes for the independent work of a run (module docstring).
+
+    Parameters
+    ----------
+    max_workers : int, optional
+        Worker processes (default: the CPUs available). 1: no pool, every function runs in this
+        process when submitted.
+    """
+
+    def __init__(self, max_workers: int | None = None):
+        self.workers = available_workers(max_workers)
+        self._pool: ProcessPoolExecutor | None = None
+        self._threads: ThreadPoolExecutor | None = None
+
+    @property
+    def parallel(self) -> bool:
+        """True when work runs in worker processes."""
+        return self.workers > 1
+
+    @property
+    def executor(self) -> Executor | None:
+        """The process pool (created on first use), or None with one worker."""
+        if not self.parallel:
+            return None
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(max_workers=self.workers,
+                                             mp_context=multiprocessing.get_context("spawn"))
+        return self._pool
+
+    def submit(self, fn, /, *args, **kwargs) -> Future:
+        """``fn(*args, **kwargs)`` in a worker (picklable module-level ``fn``), or here and now."""
+        return submit(self.executor, fn, *args, **kwargs)
+
+    def background(self, fn, /, *args, **kwargs) -> Future:
+        """``fn(*args, **kwargs)`` on a thread of this process while the caller goes on (``fn``
+        submits its work to :attr:`executor` and waits for it); with one worker, here and now."""
+        if not self.parallel:
+            return submit(None, fn, *args, **kwargs)
+        if self._threads is None:
+            self._threads = ThreadPoolExecutor(4, thread_name_prefix="jobs")
+        return self._threads.submit(fn, *args, **kwargs)
+
+    def map(self, fn, items) -> list:
+        """``[fn(item) for item in items]``, the items spread over the workers; in item order."""
+        return [f.result() for f in [self.submit(fn, item) for item in items]]
+
+    def close(self) -> None:
+        if self._threads is not None:
+            self._threads.shutdown(cancel_futures=True)
+            self._threads = None
+        if self._pool is not None:
+            self._pool.shutdown(cancel_futures=True)
+            self._pool = None
+
+    def __enter__(self) -> Jobs:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,61 @@
+"""The process pool shared by a run's stages: StateSpace through multiprocessing, the one-worker
+fallback, and the same results in a worker as here."""
+
+import pickle
+from multiprocessing.reduction import ForkingPickler
+
+import control
+import numpy as np
+import pytest
+
+from diagrams.parallel import Jobs, available_workers, submit
+
+
+def _system():
+    return control.ss([[-1.0, 2.0], [0.0, -3.0]], [[1.0], [0.5]], [[1.0, 0.0]], [[0.25]], 0.004,
+                      inputs=["u"], outputs=["y"], name="plant")
+
+
+def _steady_state_gain(sys) -> float:
+    return float(np.real(control.dcgain(sys)))
+
+
+def test_a_statespace_crosses_the_multiprocessing_pickler_as_the_same_system():
+    sys = _system()
+    # plain pickle is left alone (python-control 0.10's StateSpace holds lambdas)
+    with pytest.raises((AttributeError, pickle.PicklingError)):
+        pickle.dumps(sys)
+    back = pickle.loads(ForkingPickler.dumps(sys))
+    assert type(back) is type(sys) and back.name == "plant" and back.dt == sys.dt
+    assert back.input_labels == ["u"] and back.output_labels == ["y"]
+    for k in "ABCD":
+        np.testing.assert_array_equal(getattr(back, k), getattr(sys, k))
+    # the rebuilt update and output functions read the rebuilt system's matrices
+    x, u = np.array([1.0, -2.0]), np.array([3.0])
+    np.testing.assert_array_equal(back.updfcn(0, x, u, {}), sys.A @ x + sys.B @ u)
+    np.testing.assert_array_equal(back.outfcn(0, x, u, {}), sys.C @ x + sys.D @ u)
+    assert _steady_state_gain(back) == _steady_state_gain(sys)
+
+
+def test_one_worker_runs_here_and_keeps_the_exception_for_result():
+    jobs = Jobs(1)
+    assert not jobs.parallel and jobs.executor is None
+    assert jobs.map(_steady_state_gain, [_system()]) == [_steady_state_gain(_system())]
+    failed = submit(None, int, "not a number")
+    assert failed.done() and isinstance(failed.exception(), ValueError)
+    with pytest.raises(ValueError, match="max_workers"):
+        available_workers(0)
+
+
+@pytest.mark.slow
+def test_a_worker_process_returns_what_this_process_computes():
+    with Jobs(2) as jobs:
+        assert jobs.parallel
+        # a StateSpace goes to the worker and one comes back
+        back = jobs.submit(control.feedback, _system(), 1).result()
+        gains = jobs.map(_steady_state_gain, [_system(), back])
+        done = jobs.background(lambda: 7).result()
+    here = control.feedback(_system(), 1)
+    for k in "ABCD":
+        np.testing.assert_array_equal(getattr(back, k), getattr(here, k))
+    assert gains == [_steady_state_gain(_system()), _steady_state_gain(here)] and done == 7
