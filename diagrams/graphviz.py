@@ -7,6 +7,7 @@ renders it to PNG next to it.
 
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -22,10 +23,23 @@ def graphviz_executable() -> str | None:
     return shutil.which("dot") or shutil.which("graphviz-pure") or (str(local) if local.exists() else None)
 
 
+_SYSTEM_ID = re.compile(r"(?<![\w])(s|cluster|clusters|_)(\d+)"
+                        r"(?=in\b|out\b|diagram\b|subsystems\b|[\s:;\[{]|$)", re.MULTILINE)
+
+
 def canonical_dot(text: str) -> str:
-    """``text`` with every run of consecutive edge lines (``a -> b``) sorted: Drake lists a
-    diagram's edges in an order that changes from process to process (measured: 3 of the 17 edges of
-    the inversion-based loop moved), so the files would differ between identical runs."""
+    """``text`` with Drake's system ids numbered 0, 1, ... in their order and every run of
+    consecutive edge lines (``a -> b``) sorted.
+
+    Drake names each system's nodes and clusters by the system's id, a count of the systems built
+    so far in the process (``digraph _714``, ``s694:y0:e -> s704:u0:w``): the same diagram built after
+    other work (in a worker process, or after other diagrams) would get other numbers. Drake also
+    lists a diagram's edges in an order that changes from process to process (measured: 3 of the
+    17 edges of the inversion-based loop moved). Either way the files would differ between
+    identical runs."""
+    ids = sorted({int(m.group(2)) for m in _SYSTEM_ID.finditer(text)})
+    number = {i: str(k) for k, i in enumerate(ids)}
+    text = _SYSTEM_ID.sub(lambda m: m.group(1) + number[int(m.group(2))], text)
     out, run = [], []
     for line in text.splitlines():
         if " -> " in line:

@@ -29,6 +29,24 @@ def test_two_processes_write_the_same_source():
     assert outs[0] == outs[1] and outs[0].count(" -> ") == 17
 
 
+def test_system_ids_are_numbered_in_order_so_a_later_build_writes_the_same_source():
+    # Drake names nodes and clusters by the system's id, a count of the systems built so far in the
+    # process: reproduce builds some loops in worker processes, which shifts every id
+    from diagrams.experiments import build_tracking_loop
+    from diagrams.pid_tuning import tune_pid
+    from systems.arm_parameters import assist_arm
+
+    arm = assist_arm()
+    pid = tune_pid(arm)
+    first, second = (build_tracking_loop(pid, arm).diagram.GetGraphvizString(max_depth=1) for _ in range(2))
+    assert first != second  # other ids
+    assert canonical_dot(first) == canonical_dot(second)
+    text = canonical_dot(first)
+    assert text.startswith("digraph _") and " -> " in text and "PORT=" in text
+    assert canonical_dot("digraph _41 {\nsubgraph cluster41diagram {\ns7 -> s41out:0:w\n}\n}\n") == \
+        "digraph _1 {\nsubgraph cluster1diagram {\ns0 -> s1out:0:w\n}\n}\n"
+
+
 def test_a_path_that_looks_like_an_option_is_a_file(tmp_path, monkeypatch):
     # "--out=-Tfoo" once reached Graphviz as the option -Tfoo
     from pydrake.systems.framework import DiagramBuilder
