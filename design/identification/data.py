@@ -130,7 +130,12 @@ def write_csv(path, t, r, u=None, theta=None) -> None:
     data = np.hstack(cols)
     if not np.all(np.isfinite(data)):
         raise ValueError(f"{path}: refusing to write non-finite values")
-    np.savetxt(path, data, delimiter=",", fmt="%.17g", header=",".join(header(n, content)), comments="")
+    # the text of np.savetxt(path, data, delimiter=",", fmt="%.17g", header=..., comments=""), built
+    # with one formatting operation (savetxt formats row by row: ~30 % slower)
+    row = ",".join(["%.17g"] * data.shape[1]) + "\n"
+    text = ",".join(header(n, content)) + "\n" + (row * data.shape[0]) % tuple(data.ravel().tolist())
+    with open(path, "w", encoding="latin1", newline="\n") as fh:
+        fh.write(text)
 
 
 # ----- reading -------------------------------------------------------------------------------------

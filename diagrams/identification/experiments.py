@@ -279,7 +279,7 @@ class CampaignError(RuntimeError):
 
 
 def record_campaign(campaign: Campaign, out_dir, max_workers: int | None = None,
-                    progress: bool | None = None) -> Manifest:
+                    progress: bool | None = None, executor=None) -> Manifest:
     """Simulate every experiment (configuration, joint, realization) and write the data folder,
     the manifest last. The experiments run as one batch per worker of
     :func:`diagrams.campaign.run_campaign` (:func:`run_experiments`).
@@ -289,9 +289,13 @@ def record_campaign(campaign: Campaign, out_dir, max_workers: int | None = None,
     out_dir : path
         Data folder to write (manifest.json + one CSV per experiment).
     max_workers : int, optional
-        Processes (default: the CPU count). 1 runs in this process.
+        Processes (default: the CPU count). 1 runs in this process. With ``executor``: the number
+        of batches.
     progress : bool, optional
         Progress bar (default: only when standard error is a terminal).
+    executor : concurrent.futures.Executor, optional
+        Where the batches run (a pool shared with other work, e.g. :class:`diagrams.parallel.Jobs`'s);
+        default: a process pool of ``max_workers`` created for the campaign.
 
     Returns
     -------
@@ -314,10 +318,10 @@ def record_campaign(campaign: Campaign, out_dir, max_workers: int | None = None,
     tasks = campaign.tasks()
     workers = max_workers or os.cpu_count() or 1
     batches = campaign_batches(len(tasks), workers)
-    local = ThreadPoolExecutor(1) if workers == 1 else None
+    local = ThreadPoolExecutor(1) if workers == 1 and executor is None else None
     try:
         done = run_campaign(partial(_run_batch, campaign, out_dir=str(out)),
-                            [[tasks[i] for i in b] for b in batches], local,
+                            [[tasks[i] for i in b] for b in batches], executor or local,
                             max_workers=min(workers, len(batches)), progress=progress,
                             description="identification experiment batches")
     finally:

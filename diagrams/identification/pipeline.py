@@ -24,7 +24,7 @@ from design.analysis.modal import elastic_modes_hz
 from design.identification.data import read_data_folder
 from design.identification.excitation import ExcitationPlan
 from design.identification.frf import frf_from_experiments
-from design.identification.greybox import fit_configurations
+from design.identification.greybox import fit_configurations, fit_flexible
 from design.identification.model import W_DELTA_SOURCE, IdentifiedModel
 from design.identification.uncertainty import (
     FALSE_ALARM,
@@ -40,13 +40,15 @@ from design.identification.uncertainty import (
 from diagrams.design_inputs import parametric_design_inputs
 from diagrams.identification.experiments import Campaign, MeasurementNoise, record_campaign
 from diagrams.identification.model import CompensatedArmModel, elastic_vector
+from diagrams.parallel import submit
 from diagrams.scenario import Scenario
 from systems.arm_parameters import ArmParameters, assist_arm
 
 
 def identify_from_folder(folder, rigid: ArmParameters | None = None, *, initial_guess=None,
                          weighting: str = "inverse-sigma", max_order: int = 4,
-                         min_realizations: int = 2, noise_coverage: float | None = None) -> IdentifiedModel:
+                         min_realizations: int = 2, noise_coverage: float | None = None,
+                         executor=None) -> IdentifiedModel:
     """Identify the model from a data folder (see :mod:`design.identification.data`).
 
     Parameters
@@ -68,6 +70,9 @@ def identify_from_folder(folder, rigid: ArmParameters | None = None, *, initial_
     noise_coverage : float, optional
         c of Delta_FRF = max_i max(0, |G_0 - G_hat_i| - c sigma_i) (default:
         :func:`design.identification.uncertainty.coverage_factor` of each configuration's N_e, 3.07 for 6).
+    executor : concurrent.futures.Executor, optional
+        Runs the independent fits (one grey-box fit per configuration, one W_Delta fit or raise per
+        element) side by side, e.g. a process pool; the model is the same as without it.
 
     Returns
     -------
@@ -87,19 +92,25 @@ def identify_from_folder(folder, rigid: ArmParameters | None = None, *, initial_
     freqs = estimates[0].frequencies
     p0 = elastic_vector(rigid) if initial_guess is None else np.asarray(initial_guess, dtype=float)
     model = CompensatedArmModel(rigid, freqs, man.sample_time)
-    fits = fit_configurations(model, [(e.G, e.sigma) for e in estimates], configs, p0, weighting=weighting)
+    fits = _fit_configurations(executor, model, estimates, configs, p0, weighting)
     nominal = fits[0]
     G0_lines = model(nominal.parameters, configs[0])
     frf = np.stack([e.G for e in estimates])
     sigma = np.stack([e.sigma for e in estimates])
     # Section III-D, kept as a diagnostic
     delta = additive_uncertainty(G0_lines, frf)
-    w_fits = [[fit_w_delta(freqs, delta[:, a, b], max_order=max_order) for b in range(n)] for a in range(n)]
     resonances = np.array([elastic_modes_hz(model.continuous(f.parameters, f.configuration), n)
                            for f in fits])
     config_params = np.stack([np.stack(f.split()) for f in fits])
+    w_fits: list = []
+
+    def diagnostic():  # queued behind the design bound's raises, the longer fits
+        w_fits.extend([submit(executor, _fit_w_delta_element, freqs, delta, a, b, max_order)
+                       for b in range(n)] for a in range(n))
+
     bound = _design_bound(rigid, configs, config_params, G0_lines, frf, sigma, estimates, man.sample_time,
-                          noise_coverage, max_order)
+                          noise_coverage, max_order, executor, meanwhile=diagnostic)
+    w_fits = [[w.result() for w in row] for row in w_fits]
     K, Fv, Fvm = nominal.split()
     sK, sFv, sFvm = nominal.split_errors()
     return IdentifiedModel(
@@ -120,6 +131,32 @@ def identify_from_folder(folder, rigid: ArmParameters | None = None, *, initial_
         metadata=_metadata(folder, weighting, p0, rigid, fits, bound, noise_coverage, w_fits,
                            len(estimates[0].blocks)),
     )
+
+
+def _fit_configurations(executor, model, estimates, configs, p0, weighting: str) -> list:
+    """:func:`design.identification.greybox.fit_configurations`, one fit per task on ``executor``."""
+    pairs = [(e.G, e.sigma) for e in estimates]
+    if executor is None:
+        return fit_configurations(model, pairs, configs, p0, weighting=weighting)
+    configurations = np.atleast_2d(np.asarray(configs, dtype=float))  # as fit_configurations has it
+    if len(pairs) != configurations.shape[0]:
+        raise ValueError(f"{len(pairs)} estimates for {configurations.shape[0]} configurations")
+    futures = [submit(executor, fit_flexible, model, G, s, q, p0, weighting=weighting)
+               for (G, s), q in zip(pairs, configurations, strict=True)]
+    return [f.result() for f in futures]
+
+
+def _imported() -> None:
+    """Nothing: a task whose unpickling imports this module (and python-control) in a worker."""
+
+
+def _fit_w_delta_element(freqs, delta, a: int, b: int, max_order: int):
+    # the element is sliced here, so that a worker process sees the same strided view
+    return fit_w_delta(freqs, delta[:, a, b], max_order=max_order)
+
+
+def _raise_element(w, grid_hz, freqs, delta_net_c, a: int, b: int, max_order: int):
+    return raise_bound(w, grid_hz, freqs, delta_net_c[:, a, b], max_order=max_order)
 
 
 def _read_measurements(folder, rigid: ArmParameters, min_realizations: int):
@@ -167,8 +204,11 @@ class _DesignBound:
 
 
 def _design_bound(rigid, configs, config_params, G0_lines, frf, sigma, estimates, sample_time: float,
-                  noise_coverage, max_order: int) -> _DesignBound:
-    """The design's W_Delta: parametric spread, raised where the noise-subtracted FRF deviation needs it."""
+                  noise_coverage, max_order: int, executor=None, meanwhile=None) -> _DesignBound:
+    """The design's W_Delta: parametric spread, raised where the noise-subtracted FRF deviation needs it.
+
+    The raises run on ``executor`` (default: here); ``meanwhile()``, if given, is called once they
+    are submitted, before waiting for them."""
     n = rigid.n
     freqs = estimates[0].frequencies
     spread = parametric_design_inputs(rigid, configs, config_params)
@@ -176,10 +216,13 @@ def _design_bound(rigid, configs, config_params, G0_lines, frf, sigma, estimates
                 else [float(noise_coverage)] * len(estimates))
     delta_net = noise_subtracted_deviation(G0_lines, frf, sigma, coverage)
     delta_net_c = delta_net / hold_gain(freqs, sample_time)[:, None, None]
-    raised = [[raise_bound(spread.w_delta[a][b], spread.frequencies_hz, freqs, delta_net_c[:, a, b],
-                           max_order=max_order) for b in range(n)] for a in range(n)]
-    w_design = [[w for w, _ in row] for row in raised]
+    raised = [[submit(executor, _raise_element, spread.w_delta[a][b], spread.frequencies_hz, freqs,
+                      delta_net_c, a, b, max_order) for b in range(n)] for a in range(n)]
+    if meanwhile is not None:
+        meanwhile()
     ratios = _frf_to_parametric(freqs, delta_net_c, spread)
+    raised = [[r.result() for r in row] for row in raised]
+    w_design = [[w for w, _ in row] for row in raised]
     return _DesignBound(spread, coverage, delta_net, raised, w_design, ratios)
 
 
@@ -241,7 +284,7 @@ def run_identification(out_dir, *, plant_params: ArmParameters | None = None,
                        n_periods: int = 2, discard_periods: int = 1, seed: int = 0,
                        max_workers: int | None = None, initial_guess=None,
                        weighting: str = "inverse-sigma", max_order: int = 4,
-                       progress: bool | None = None) -> IdentifiedModel:
+                       progress: bool | None = None, executor=None) -> IdentifiedModel:
     """Simulate the campaign, write the data folder ``out_dir``, read it back and identify.
 
     Parameters
@@ -260,6 +303,10 @@ def run_identification(out_dir, *, plant_params: ArmParameters | None = None,
         Seed of the measurement noise (the phases have the plan's seed).
     progress : bool, optional
         Progress bar of the experiments (default: only when standard error is a terminal).
+    executor : concurrent.futures.Executor, optional
+        Where the experiment batches (``max_workers`` of them) and the independent fits run, e.g.
+        a pool shared with the rest of a run; default: a process pool for the campaign, the fits
+        in this process.
     """
     plant_params = assist_arm() if plant_params is None else plant_params
     rigid = plant_params if rigid is None else rigid
@@ -267,9 +314,12 @@ def run_identification(out_dir, *, plant_params: ArmParameters | None = None,
     plan = ExcitationPlan(n_joints=plant_params.n) if plan is None else plan
     noise = MeasurementNoise() if noise is None else noise
     campaign = Campaign(plant_params, configurations, plan, n_periods, discard_periods, noise, seed)
-    record_campaign(campaign, out_dir, max_workers=max_workers, progress=progress)
+    record_campaign(campaign, out_dir, max_workers=max_workers, progress=progress, executor=executor)
+    if executor is not None:  # the workers import the fits' modules while this process reads the files
+        for _ in range(max_workers or 1):
+            submit(executor, _imported)
     model = identify_from_folder(out_dir, rigid, initial_guess=initial_guess, weighting=weighting,
-                                 max_order=max_order)
+                                 max_order=max_order, executor=executor)
     meta = dict(model.metadata, noise_seed=seed, phase_seed=plan.seed,
                 counts_per_revolution=noise.counts_per_revolution, noise_std_rad=noise.noise_std,
                 input_rms=list(plan.input_rms), kp=list(plan.kp), kd=list(plan.kd))
