@@ -167,6 +167,18 @@ class SensitivityStudy:
         Gp = control.c2d(torque_to_motor_angle(plant_params, self.q0), ts, method="zoh")
         return G, Gp
 
+    def batch(self, sets) -> list:
+        """:meth:`evaluate` for each of ``sets``, for :func:`diagrams.campaign.run_batched_campaign`
+        (one unpickling of the study per batch): per set its result, or the exception (not raised)
+        that :meth:`evaluate` raised."""
+        out = []
+        for p in sets:
+            try:
+                out.append(self.evaluate(p))
+            except Exception as err:  # noqa: BLE001 - a campaign reports every failed set and goes on
+                out.append(err)
+        return out
+
     def evaluate(self, plant_params: ArmParameters) -> SensitivityResult:
         """sigma_max of S1, T1, S2, T2 for one parameter set."""
         G_sys, Gp_sys = self.plants(plant_params)

@@ -138,20 +138,29 @@ class TimeDomainStudy:
         Keep every ``decimate``-th sample of the stored series (figures only; metrics use all).
     experiments : Experiments, optional
         The experiments' motions and output step (default ``Experiments()``).
+    methods : sequence of str, optional
+        The controllers simulated, a subset of :data:`METHODS` (default: both); the other
+        controller's argument may then be None. :func:`join_outcomes` puts the outcomes of
+        studies over complementary methods together, equal to those of one study over both.
     """
 
     def __init__(self, design, pid, nominal: ArmParameters, decimate: int = 5,
-                 experiments: Experiments | None = None):
+                 experiments: Experiments | None = None, methods=METHODS):
         if int(decimate) < 1:
             raise ValueError(f"decimate must be >= 1, got {decimate}")
+        methods = tuple(methods)
+        if not methods or len(set(methods)) != len(methods) or any(m not in METHODS for m in methods):
+            raise ValueError(f"methods must be distinct entries of {METHODS}, got {methods!r}")
+        self.methods = tuple(m for m in METHODS if m in methods)
         # the PreviewLaw, which pickles (control.StateSpace does not): the study goes to workers
-        self.design = design.law
-        self.pid, self.nominal, self.decimate = pid, nominal, int(decimate)
+        self.design = design.law if "preview_hinf" in self.methods else None
+        self.pid = pid if "inversion_based" in self.methods else None
+        self.nominal, self.decimate = nominal, int(decimate)
         self.experiments = Experiments() if experiments is None else experiments
         self.token = uuid.uuid4().hex
 
     def loops(self, arms: int = 1) -> dict:
-        """The four closed loops for ``arms`` arms, built once per process."""
+        """The closed loops (two per method) for ``arms`` arms, built once per process."""
         key = (self.token, arms)
         if key not in _LOOPS:
             ctl = {"inversion_based": self.pid, "preview_hinf": self.design}
@@ -159,7 +168,7 @@ class TimeDomainStudy:
             _LOOPS[key] = {
                 m: (build_tracking_loop(ctl[m], self.nominal, self.nominal, arms=arms, experiments=ex),
                     build_output_step_loop(ctl[m], self.nominal, self.nominal, arms=arms, experiments=ex))
-                for m in METHODS
+                for m in self.methods
             }
         return _LOOPS[key]
 
@@ -214,6 +223,26 @@ class TimeDomainStudy:
             dev[method] = st.deviation[::k]
             t_step = st.times[::k]
         return TimeDomainOutcome(plant_params.payload, tracking, settle, over, t_track, t_step, err, dev)
+
+
+def join_outcomes(parts) -> TimeDomainOutcome:
+    """One set's :class:`TimeDomainOutcome` from the outcomes of studies over complementary
+    methods (``methods`` of :class:`TimeDomainStudy`), in :data:`METHODS` order: what one study over
+    all of them returns (per method, the same runs; the series' times are the last method's)."""
+    parts = list(parts)
+    if not parts:
+        raise ValueError("join_outcomes needs at least one outcome")
+    first, last = parts[0], parts[-1]
+
+    def joined(name):
+        out = {}
+        for p in parts:
+            out.update(getattr(p, name))
+        return out
+
+    return TimeDomainOutcome(first.payload, joined("tracking"), joined("step_settling_s"),
+                             joined("step_overshoot_percent"), last.tracking_times, last.step_times,
+                             joined("tracking_error"), joined("step_motor_deviation"))
 
 
 def time_domain_summary(outcomes) -> dict:

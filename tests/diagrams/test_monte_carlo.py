@@ -66,3 +66,31 @@ def test_time_domain_study_in_batches_on_a_process_pool_equals_single_sets_in_pr
         worst = summary[method]["tracking"]["all"]["max_abs_error_worst"]
         assert len(worst) == 2 and all(0 < w < 0.5 for w in worst)  # tracked, not diverged
         assert summary[method]["step_settling_s"]["sets"] == 4
+
+
+@pytest.mark.slow
+def test_studies_over_one_method_each_join_to_the_study_over_both():
+    """reproduce runs the inversion-based sets beside the design and the preview sets after it:
+    joined per set they are the outcome of one study over both methods, bit for bit (dict order
+    and the series' times included)."""
+    from diagrams.monte_carlo.studies import join_outcomes
+
+    nominal = assist_arm()
+    design, pid = fixture_design(), tune_pid(nominal)
+    sets = sample_parameter_sets(nominal, 2, seed=5)
+    both = TimeDomainStudy(design, pid, nominal, decimate=10).batch(sets)
+    inv = TimeDomainStudy(None, pid, nominal, decimate=10, methods=("inversion_based",)).batch(sets)
+    pre = TimeDomainStudy(design, None, nominal, decimate=10, methods=("preview_hinf",)).batch(sets)
+    for whole, a, b in zip(both, inv, pre, strict=True):
+        joined = join_outcomes([a, b])
+        assert list(joined.tracking) == list(whole.tracking) == ["inversion_based", "preview_hinf"]
+        assert joined.tracking == whole.tracking and joined.step_settling_s == whole.step_settling_s
+        assert joined.step_overshoot_percent == whole.step_overshoot_percent
+        np.testing.assert_array_equal(joined.tracking_times, whole.tracking_times)
+        np.testing.assert_array_equal(joined.step_times, whole.step_times)
+        for method in whole.tracking:
+            np.testing.assert_array_equal(joined.tracking_error[method], whole.tracking_error[method])
+            np.testing.assert_array_equal(joined.step_motor_deviation[method],
+                                          whole.step_motor_deviation[method])
+    with pytest.raises(ValueError, match="distinct entries"):
+        TimeDomainStudy(design, pid, nominal, methods=("pid",))
