@@ -14,6 +14,10 @@ Stages (each timed; the report prints the breakdown):
 4. Monte Carlo (Section V): Table II over the frequency-domain sets, Figs 11-12 over the
    time-domain sets, all seeded by ``seed``.
 
+Independent work of these stages runs side by side on one pool of worker processes
+(:class:`diagrams.parallel.Jobs`, see :func:`run_all`): the results are those of one process
+running everything in order, bit for bit (``--workers 1`` does that).
+
 Every size, seed, configuration and experiment comes from one :class:`~diagrams.scenario.Scenario`
 (default: the built-in one; ``elastic-hinf reproduce --scenario FILE``).
 
@@ -37,8 +41,9 @@ from design.analysis.verification import verify_feedback
 from design.control.controller_file import from_design, save_controllers
 from design.control.pipeline import design_controllers
 from design.control.structured_feedback import design_structured_controllers
+from design.control.weights import default_config
 from design.identification.excitation import ExcitationPlan
-from diagrams.campaign import run_batched_campaign, run_campaign
+from diagrams.campaign import CampaignResult, run_batched_campaign, run_campaign
 from diagrams.design_inputs import configuration_models
 from diagrams.experiments import (
     load_drop_experiment,
@@ -49,7 +54,8 @@ from diagrams.identification.model import with_flexible
 from diagrams.identification.pipeline import run_identification
 from diagrams.load_drop_tradeoff import load_drop_tradeoff
 from diagrams.monte_carlo.sensitivity import SensitivityStudy
-from diagrams.monte_carlo.studies import TimeDomainStudy, table_ii, time_domain_summary
+from diagrams.monte_carlo.studies import TimeDomainStudy, join_outcomes, table_ii, time_domain_summary
+from diagrams.parallel import Jobs
 from diagrams.pid_tuning import pid_margins, tune_pid
 from diagrams.scenario import Scenario
 from systems.arm_parameters import ArmParameters, assist_arm
@@ -69,9 +75,20 @@ class Timer:
         try:
             yield
         finally:
-            self.stages[name] = time.perf_counter() - start
-            if self.echo:
-                print(f"reproduce: {name} done in {self.stages[name]:.1f} s", file=sys.stderr, flush=True)
+            self.record(name, time.perf_counter() - start)
+
+    def record(self, name: str, seconds: float) -> None:
+        """A stage timed elsewhere (one that ran beside others)."""
+        self.stages[name] = seconds
+        if self.echo:
+            print(f"reproduce: {name} done in {seconds:.1f} s", file=sys.stderr, flush=True)
+
+
+def _timed(fn, /, *args):
+    """``(fn(*args), its wall time in s)``."""
+    start = time.perf_counter()
+    out = fn(*args)
+    return out, time.perf_counter() - start
 
 
 @dataclass
@@ -103,6 +120,9 @@ class RunResults:
     tradeoff: list = field(default_factory=list)
     """:class:`~diagrams.load_drop_tradeoff.TradeoffPoint` per decay bound (empty unless
     ``scenario.tradeoff``)."""
+    report_lines: dict = field(default_factory=dict)
+    """Report sections already written (their figures and tables are in the output folder):
+    section function name -> its lines (:data:`EARLY_SECTIONS`, rendered beside the design)."""
 
 
 def estimated_arm(rigid: ArmParameters, model) -> ArmParameters:
@@ -118,25 +138,20 @@ def design_bounds(model) -> tuple[list, list]:
     return model.w_delta, model.w_delta_frf
 
 
-@dataclass(frozen=True)
-class _Designs:
-    """The controllers of the design stage and what the later stages reuse."""
-
-    design: object
-    verification: object
-    four_block: object
-    frf: object
-    pid: object
-    pid_margins: list
-    models: list
-    w_delta: list
-
-
 def run_all(out_dir, scenario: Scenario | None = None, *, max_workers: int | None = None,
             progress: bool | None = None) -> RunResults:
     """Run every stage of ``scenario`` (default ``Scenario()``), writing data, model and controller
     files into ``out_dir``; ``max_workers`` worker processes (default: all cores), progress bars
-    (default: only on a terminal). Neither changes a result."""
+    (default: only on a terminal). Neither changes a result.
+
+    Independent work runs side by side on one pool of worker processes (:class:`Jobs`): the
+    identification batches and fits; beside the structured design, the four-block designs and the
+    whole inversion-based route (PID tuning, its experiments and its time-domain sets) and the
+    report sections that need only the model; beside the preview experiments, Table II and the
+    preview time-domain sets. The identification, design and experiments stage times are this
+    process's; the Monte Carlo stages' are their own spans, which overlap the experiments. With
+    one worker (``max_workers=1`` or one CPU) everything runs in this process, one piece after the
+    other."""
     scenario = Scenario() if scenario is None else scenario
     run = _Run(scenario, max_workers, progress)
     out = Path(out_dir)
@@ -146,22 +161,31 @@ def run_all(out_dir, scenario: Scenario | None = None, *, max_workers: int | Non
     if truth.n != scenario.n:
         raise ValueError(f"the scenario has {scenario.n}-joint configurations, the built-in arm "
                          f"{truth.n} joints")
-    with timer.stage("identification"):
-        model = _identify(out, truth, run)
-    estimate = estimated_arm(truth, model)
-    with timer.stage("design"):
-        d = _design(out, truth, estimate, model, scenario)
-    with timer.stage("experiments"):
-        tracking, load_drop, output_step = _experiments(d.design, d.pid, truth, estimate, scenario)
-    tradeoff = []
-    if scenario.tradeoff:
-        with timer.stage("tradeoff"):
-            tradeoff = load_drop_tradeoff(model.G0, d.w_delta, model.resonance_range_hz, d.models, truth,
-                                          estimate, experiments=scenario.experiments)
-    with timer.stage("monte_carlo_frequency"):
-        sets, freq, t2 = _frequency_study(d.design, d.pid, estimate, run)
-    with timer.stage("monte_carlo_time"):
-        timed, summary = _time_study(d.design, d.pid, estimate, run)
+    with Jobs(max_workers) as jobs:
+        with timer.stage("identification"):
+            model = _identify(out, truth, run, jobs)
+        estimate = estimated_arm(truth, model)
+        tsets = sample_parameter_sets(estimate, scenario.time_sets, seed=scenario.seed)
+        with timer.stage("design"):
+            d = _design(out, truth, estimate, model, scenario, jobs, tsets)
+        # Table II's sets and the preview half of the time-domain sets run in the workers while
+        # this process runs the preview experiments; their stage times are their own spans
+        timed_preview = jobs.background(_timed, _time_study, d.design, None, estimate, tsets,
+                                        scenario.experiments, ("preview_hinf",), jobs, progress)
+        frequency = jobs.background(_timed, _frequency_study, d.design, d.pid, estimate, run, jobs)
+        with timer.stage("experiments"):
+            tracking, load_drop, output_step = _experiments(d.design, d.inversion, truth, estimate, scenario)
+        tradeoff = []
+        if scenario.tradeoff:
+            with timer.stage("tradeoff"):
+                tradeoff = load_drop_tradeoff(model.G0, d.w_delta, model.resonance_range_hz, d.models, truth,
+                                              estimate, experiments=scenario.experiments)
+        (sets, freq, t2), seconds = frequency.result()
+        timer.record("monte_carlo_frequency", seconds)
+        timed, seconds = timed_preview.result()
+        timed = _join_campaigns(d.inversion.timed, timed)
+        summary = time_domain_summary(timed.succeeded) if timed.succeeded else {}
+        timer.record("monte_carlo_time", seconds)
     return RunResults(
         scenario,
         truth,
@@ -185,6 +209,7 @@ def run_all(out_dir, scenario: Scenario | None = None, *, max_workers: int | Non
         timer,
         frequency_payloads=[p.payload for p in sets],
         tradeoff=tradeoff,
+        report_lines=d.report_lines,
     )
 
 
@@ -197,7 +222,7 @@ class _Run:
     progress: bool | None
 
 
-def _identify(out: Path, truth: ArmParameters, run: _Run):
+def _identify(out: Path, truth: ArmParameters, run: _Run, jobs: Jobs):
     """Stage 1: the identification campaign into ``out/data``, the model into ``out/model.json``."""
     s = run.scenario
     plan = ExcitationPlan(n_joints=truth.n, sample_time=s.sample_time, n_realizations=s.realizations,
@@ -210,20 +235,113 @@ def _identify(out: Path, truth: ArmParameters, run: _Run):
         plan=plan,
         seed=s.seed,
         n_periods=s.periods,
-        max_workers=run.max_workers,
+        max_workers=jobs.workers,
         progress=run.progress,
+        executor=jobs.executor,
     )
     model.save(out / "model.json")
     return model
 
 
-def _design(out: Path, truth: ArmParameters, estimate: ArmParameters, model,
-            scenario: Scenario) -> _Designs:
-    """Stage 2: the structured design (verified, saved to ``out/design.json``), the four-block
-    designs on both bounds and the inversion-based PID."""
+@dataclass(frozen=True)
+class _Inversion:
+    """The inversion-based route, computed beside the preview design: R(z), its Table I margins,
+    its experiments (keyed as in :func:`_experiments`) and its half of the time-domain sets."""
+
+    pid: object
+    margins: list
+    tracking: dict
+    load_drop: dict
+    output_step: dict
+    timed: object
+
+
+def _inversion_route(estimate: ArmParameters, sample_time: float, truth: ArmParameters, scenario: Scenario,
+                     tsets) -> _Inversion:
+    """The inversion-based PID R(z) tuned on the nominal model (Section V-A), its margins, its
+    experiments and its time-domain sets (one batch): everything that does not need H_fb."""
+    ex = scenario.experiments
+    pid = tune_pid(estimate, sample_time)
+    margins = pid_margins(pid, estimate)
+    payloads = (0.0, ex.payload)
+    c = "inversion_based"
+    tracking = {(c, p): tracking_experiment(pid, payload=p, plant_params=truth, estimate=estimate,
+                                            experiments=ex)
+                for p in payloads}
+    load_drop = {(c, p): load_drop_experiment(pid, payload=p, plant_params=truth, estimate=estimate,
+                                              experiments=ex)
+                 for p in payloads}
+    output_step = {c: output_step_experiment(pid, plant_params=truth, estimate=estimate, experiments=ex)}
+    timed = _time_study(None, pid, estimate, tsets, ex, (c,))
+    return _Inversion(pid, margins, tracking, load_drop, output_step, timed)
+
+
+def _four_block_designs(G0, w_delta, w_delta_frf, resonance_range_hz, anticipation: int) -> tuple:
+    """The paper's four-block H_fb (and H_ff) on the design's W_Delta and on the FRF-based one."""
+    return (design_controllers(G0, w_delta, resonance_range_hz, anticipation=anticipation),
+            design_controllers(G0, w_delta_frf, resonance_range_hz, anticipation=anticipation))
+
+
+EARLY_SECTIONS = ("arm_section", "identification_section")
+"""The report sections (of :data:`diagrams.report.SECTIONS`) that need only the scenario, the arms
+and the identified model: written beside the design."""
+
+
+def _early_report(out: Path, scenario: Scenario, truth: ArmParameters, estimate: ArmParameters,
+                  model) -> dict:
+    """The :data:`EARLY_SECTIONS` of the report, their figures and tables written into ``out``;
+    the results they do not read are None."""
+    from diagrams.report import SECTIONS
+
+    r = RunResults(scenario, truth, estimate, model, *[None] * 15, timer=None)
+    figs, tabs = out / "figures", out / "tables"
+    figs.mkdir(parents=True, exist_ok=True)
+    tabs.mkdir(parents=True, exist_ok=True)
+    return {f.__name__: f(r, figs, tabs) for f in SECTIONS if f.__name__ in EARLY_SECTIONS}
+
+
+def _side_of_design(G0, w_delta, w_delta_frf, resonance_range_hz, estimate, sample_time, truth, scenario,
+                    tsets, out: Path, model) -> tuple:
+    """What the design stage hands to one worker, one after the other (so the structured design
+    keeps a core): :func:`_four_block_designs`, :func:`_inversion_route`, :func:`_early_report`."""
+    four_block = _four_block_designs(G0, w_delta, w_delta_frf, resonance_range_hz, scenario.anticipation)
+    inversion = _inversion_route(estimate, sample_time, truth, scenario, tsets)
+    return four_block, inversion, _early_report(out, scenario, truth, estimate, model)
+
+
+@dataclass(frozen=True)
+class _Designs:
+    """The controllers of the design stage and what the later stages reuse."""
+
+    design: object
+    verification: object
+    four_block: object
+    frf: object
+    inversion: _Inversion
+    models: list
+    w_delta: list
+    report_lines: dict
+
+    @property
+    def pid(self):
+        return self.inversion.pid
+
+    @property
+    def pid_margins(self) -> list:
+        return self.inversion.margins
+
+
+def _design(out: Path, truth: ArmParameters, estimate: ArmParameters, model, scenario: Scenario,
+            jobs: Jobs, tsets) -> _Designs:
+    """Stage 2: the structured design (verified, saved to ``out/design.json``); beside it, the
+    four-block designs on both bounds and the inversion-based route (:func:`_side_of_design`)."""
     # the model's W_Delta, as `elastic-hinf design model.json` uses it; the Section III-D
     # diagnostic bound is designed too, for the report (docs/identification.md)
     w_delta, w_delta_frf = design_bounds(model)
+    # the sample time design_structured_controllers gives the design (its default config's)
+    ts = default_config(model.G0.ninputs).sample_time
+    side = jobs.submit(_side_of_design, model.G0, w_delta, w_delta_frf, model.resonance_range_hz, estimate,
+                       ts, truth, scenario, tsets, out, model)
     # the default route of `elastic-hinf design`: the structured H_fb tuned against the default
     # spec on the identified configurations (rigid model: the one identify held fixed)
     models = configuration_models(truth, model.configurations, model.configuration_parameters)
@@ -231,71 +349,88 @@ def _design(out: Path, truth: ArmParameters, estimate: ArmParameters, model,
         model.G0, w_delta, model.resonance_range_hz, models, DesignSpec(),
         anticipation=scenario.anticipation, structure=scenario.structure,
     )
+    if design.sample_time != ts:  # pragma: no cover - the default config's Ts by construction
+        raise RuntimeError(f"the design's Ts {design.sample_time} s is not the PID's {ts} s")
     verification = verify_feedback([j.feedback for j in design.joints], models, DesignSpec())
-    design_four_block = design_controllers(
-        model.G0, w_delta, model.resonance_range_hz, anticipation=scenario.anticipation
-    )
-    design_frf = design_controllers(
-        model.G0, w_delta_frf, model.resonance_range_hz, anticipation=scenario.anticipation
-    )
     save_controllers(out / "design.json", from_design(design, nominal_configuration=model.configurations[0]))
-    pid = tune_pid(estimate, design.sample_time)
-    margins_pid = pid_margins(pid, estimate)
-    return _Designs(design, verification, design_four_block, design_frf, pid, margins_pid, models, w_delta)
+    (design_four_block, design_frf), inversion, report_lines = side.result()
+    return _Designs(design, verification, design_four_block, design_frf, inversion, models, w_delta,
+                    report_lines)
 
 
-def _experiments(design, pid, truth: ArmParameters, estimate: ArmParameters,
+def _experiments(design, inversion: _Inversion, truth: ArmParameters, estimate: ArmParameters,
                  scenario: Scenario) -> tuple[dict, dict, dict]:
     """Stage 3: experiment 1 (tracking), experiment 2 (load drop) and the output step, without and
-    with the experiments' payload."""
+    with the experiments' payload; the inversion-based loop's runs come from ``inversion``."""
     ex = scenario.experiments
     payloads = (0.0, ex.payload)
     # the paper's per-joint H_ff on the same H_fb, beside the coupled one
-    compared = (("preview_hinf", design), ("inversion_based", pid))
+    compared = (("preview_hinf", design), ("inversion_based", None))
     if design.coupled is not None:
         compared += (("preview_decentralized", replace(design, coupled=None)),)
-    tracking = {
-        (c, p): tracking_experiment(ctl, payload=p, plant_params=truth, estimate=estimate, experiments=ex)
-        for c, ctl in compared
-        for p in payloads
-    }
+
+    def track(c, ctl, p):
+        if c == "inversion_based":
+            return inversion.tracking[(c, p)]
+        return tracking_experiment(ctl, payload=p, plant_params=truth, estimate=estimate, experiments=ex)
+
+    tracking = {(c, p): track(c, ctl, p) for c, ctl in compared for p in payloads}
     load_drop = {
-        (c, p): load_drop_experiment(ctl, payload=p, plant_params=truth, estimate=estimate, experiments=ex)
-        for c, ctl in (("preview_hinf", design), ("inversion_based", pid))
+        ("preview_hinf", p): load_drop_experiment(design, payload=p, plant_params=truth, estimate=estimate,
+                                                  experiments=ex)
         for p in payloads
     }
-    output_step = {
-        c: output_step_experiment(ctl, plant_params=truth, estimate=estimate, experiments=ex)
-        for c, ctl in (("preview_hinf", design), ("inversion_based", pid))
-    }
+    load_drop |= inversion.load_drop
+    output_step = {"preview_hinf": output_step_experiment(design, plant_params=truth, estimate=estimate,
+                                                          experiments=ex)}
+    output_step |= inversion.output_step
     return tracking, load_drop, output_step
 
 
-def _frequency_study(design, pid, estimate: ArmParameters, run: _Run):
-    """Stage 4a: Table II over the frequency-domain sets; returns (sets, campaign, Table II)."""
+def _frequency_study(design, pid, estimate: ArmParameters, run: _Run, jobs: Jobs):
+    """Stage 4a: Table II over the frequency-domain sets, one batch per worker of ``jobs`` (with
+    one worker: set by set here); returns (sets, campaign, Table II)."""
     study = SensitivityStudy(design, pid, estimate)
     sets = sample_parameter_sets(estimate, run.scenario.frequency_sets, seed=run.scenario.seed)
-    with ThreadPoolExecutor(1) as ex:  # ~15 ms per set: worker start-up would cost more
-        freq = run_campaign(
-            study.evaluate, sets, ex, progress=run.progress, description="Table II sets"
-        )
+    if jobs.parallel:  # ~15-40 ms per set: one task per set would unpickle the study per set
+        freq = run_batched_campaign(study.batch, sets, jobs.executor, max_workers=jobs.workers,
+                                    progress=run.progress, description="Table II set batches")
+    else:
+        with ThreadPoolExecutor(1) as ex:
+            freq = run_campaign(
+                study.evaluate, sets, ex, progress=run.progress, description="Table II sets"
+            )
     t2 = table_ii(freq.succeeded, failed=len(freq.failures))
     return sets, freq, t2
 
 
-def _time_study(design, pid, estimate: ArmParameters, run: _Run):
-    """Stage 4b: the nonlinear simulations over the time-domain sets; returns (campaign, summary)."""
-    tstudy = TimeDomainStudy(design, pid, estimate, experiments=run.scenario.experiments)
-    tsets = sample_parameter_sets(estimate, run.scenario.time_sets, seed=run.scenario.seed)
-    timed = run_batched_campaign(  # one batched simulation per worker
+def _time_study(design, pid, estimate: ArmParameters, tsets, experiments, methods, jobs: Jobs | None = None,
+                progress: bool | None = False):
+    """Stage 4b: the nonlinear simulations of ``methods`` over the time-domain sets ``tsets``, one
+    batched simulation per worker of ``jobs`` (None or one worker: one batch here); returns the
+    campaign."""
+    tstudy = TimeDomainStudy(design, pid, estimate, experiments=experiments, methods=methods)
+    if jobs is None or not jobs.parallel:
+        with ThreadPoolExecutor(1) as local:
+            return run_batched_campaign(tstudy.batch, tsets, local, batch_size=len(tsets), progress=False)
+    return run_batched_campaign(  # one batched simulation per worker
         tstudy.batch,
         tsets,
-        max_workers=run.max_workers,
-        progress=run.progress,
+        jobs.executor,
+        max_workers=jobs.workers,
+        progress=progress,
         description="time-domain set batches",
     )
-    summary = time_domain_summary(timed.succeeded) if timed.succeeded else {}
-    return timed, summary
+
+
+def _join_campaigns(first: CampaignResult, second: CampaignResult) -> CampaignResult:
+    """The time-domain campaign over both methods from the campaigns of the inversion-based
+    (``first``) and the preview (``second``) loops: per set, the first failure in method order or
+    the joined outcome (:func:`~diagrams.monte_carlo.studies.join_outcomes`)."""
+    failed = {f.index: f for f in second.failures} | {f.index: f for f in first.failures}
+    results = [None if k in failed else join_outcomes([a, b])
+               for k, (a, b) in enumerate(zip(first.results, second.results, strict=True))]
+    return CampaignResult(results, sorted(failed.values(), key=lambda f: f.index))
 
 
 def reproduce(out_dir, scenario: Scenario | None = None, *, max_workers: int | None = None,

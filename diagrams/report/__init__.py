@@ -41,8 +41,9 @@ def write_report(out_dir, r, wall_time_s: float) -> Path:
     tabs.mkdir(parents=True, exist_ok=True)
     s = r.scenario
     L = overview_section(r, tabs, wall_time_s)
+    done = getattr(r, "report_lines", {})  # sections already written, e.g. beside other stages
     for section in SECTIONS:
-        L += section(r, figs, tabs)
+        L += done[section.__name__] if section.__name__ in done else section(r, figs, tabs)
     (out / "settings.json").write_text(
         json.dumps(
             {"quick": s.quick, "seed": s.seed, "anticipation": s.anticipation, "structure": s.structure,
