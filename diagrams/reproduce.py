@@ -43,7 +43,7 @@ from design.control.pipeline import design_controllers
 from design.control.structured_feedback import design_structured_controllers
 from design.control.weights import default_config
 from design.identification.excitation import ExcitationPlan
-from diagrams.campaign import CampaignResult, run_batched_campaign, run_campaign
+from diagrams.campaign import CampaignResult, run_batched_campaign
 from diagrams.design_inputs import configuration_models
 from diagrams.experiments import (
     load_drop_experiment,
@@ -165,14 +165,16 @@ def run_all(out_dir, scenario: Scenario | None = None, *, max_workers: int | Non
         with timer.stage("identification"):
             model = _identify(out, truth, run, jobs)
         estimate = estimated_arm(truth, model)
+        fsets = sample_parameter_sets(estimate, scenario.frequency_sets, seed=scenario.seed)
         tsets = sample_parameter_sets(estimate, scenario.time_sets, seed=scenario.seed)
         with timer.stage("design"):
-            d = _design(out, truth, estimate, model, scenario, jobs, tsets)
+            d = _design(out, truth, estimate, model, scenario, jobs, fsets, tsets)
         # Table II's sets and the preview half of the time-domain sets run in the workers while
         # this process runs the preview experiments; their stage times are their own spans
         timed_preview = jobs.background(_timed, _time_study, d.design, None, estimate, tsets,
                                         scenario.experiments, ("preview_hinf",), jobs, progress)
-        frequency = jobs.background(_timed, _frequency_study, d.design, d.pid, estimate, run, jobs)
+        frequency = jobs.background(_timed, _frequency_study, d.design, d.pid, estimate, fsets,
+                                    d.inversion.plant_sides, run, jobs)
         with timer.stage("experiments"):
             tracking, load_drop, output_step = _experiments(d.design, d.inversion, truth, estimate, scenario)
         tradeoff = []
@@ -180,7 +182,7 @@ def run_all(out_dir, scenario: Scenario | None = None, *, max_workers: int | Non
             with timer.stage("tradeoff"):
                 tradeoff = load_drop_tradeoff(model.G0, d.w_delta, model.resonance_range_hz, d.models, truth,
                                               estimate, experiments=scenario.experiments)
-        (sets, freq, t2), seconds = frequency.result()
+        (freq, t2), seconds = frequency.result()
         timer.record("monte_carlo_frequency", seconds)
         timed, seconds = timed_preview.result()
         timed = _join_campaigns(d.inversion.timed, timed)
@@ -207,7 +209,7 @@ def run_all(out_dir, scenario: Scenario | None = None, *, max_workers: int | Non
         timed.failures,
         summary,
         timer,
-        frequency_payloads=[p.payload for p in sets],
+        frequency_payloads=[p.payload for p in fsets],
         tradeoff=tradeoff,
         report_lines=d.report_lines,
     )
@@ -246,7 +248,8 @@ def _identify(out: Path, truth: ArmParameters, run: _Run, jobs: Jobs):
 @dataclass(frozen=True)
 class _Inversion:
     """The inversion-based route, computed beside the preview design: R(z), its Table I margins,
-    its experiments (keyed as in :func:`_experiments`) and its half of the time-domain sets."""
+    its experiments (keyed as in :func:`_experiments`), its half of the time-domain sets and the
+    plant side of each frequency-domain set (:meth:`SensitivityStudy.plant_side`)."""
 
     pid: object
     margins: list
@@ -254,12 +257,14 @@ class _Inversion:
     load_drop: dict
     output_step: dict
     timed: object
+    plant_sides: list
 
 
 def _inversion_route(estimate: ArmParameters, sample_time: float, truth: ArmParameters, scenario: Scenario,
-                     tsets) -> _Inversion:
+                     fsets, tsets) -> _Inversion:
     """The inversion-based PID R(z) tuned on the nominal model (Section V-A), its margins, its
-    experiments and its time-domain sets (one batch): everything that does not need H_fb."""
+    experiments, its time-domain sets (one batch) and the frequency-domain sets' plant sides:
+    everything that does not need H_fb."""
     ex = scenario.experiments
     pid = tune_pid(estimate, sample_time)
     margins = pid_margins(pid, estimate)
@@ -273,7 +278,8 @@ def _inversion_route(estimate: ArmParameters, sample_time: float, truth: ArmPara
                  for p in payloads}
     output_step = {c: output_step_experiment(pid, plant_params=truth, estimate=estimate, experiments=ex)}
     timed = _time_study(None, pid, estimate, tsets, ex, (c,))
-    return _Inversion(pid, margins, tracking, load_drop, output_step, timed)
+    plant_sides = SensitivityStudy(None, pid, estimate).plant_batch(fsets)
+    return _Inversion(pid, margins, tracking, load_drop, output_step, timed, plant_sides)
 
 
 def _four_block_designs(G0, w_delta, w_delta_frf, resonance_range_hz, anticipation: int) -> tuple:
@@ -301,11 +307,11 @@ def _early_report(out: Path, scenario: Scenario, truth: ArmParameters, estimate:
 
 
 def _side_of_design(G0, w_delta, w_delta_frf, resonance_range_hz, estimate, sample_time, truth, scenario,
-                    tsets, out: Path, model) -> tuple:
+                    fsets, tsets, out: Path, model) -> tuple:
     """What the design stage hands to one worker, one after the other (so the structured design
     keeps a core): :func:`_four_block_designs`, :func:`_inversion_route`, :func:`_early_report`."""
     four_block = _four_block_designs(G0, w_delta, w_delta_frf, resonance_range_hz, scenario.anticipation)
-    inversion = _inversion_route(estimate, sample_time, truth, scenario, tsets)
+    inversion = _inversion_route(estimate, sample_time, truth, scenario, fsets, tsets)
     return four_block, inversion, _early_report(out, scenario, truth, estimate, model)
 
 
@@ -332,7 +338,7 @@ class _Designs:
 
 
 def _design(out: Path, truth: ArmParameters, estimate: ArmParameters, model, scenario: Scenario,
-            jobs: Jobs, tsets) -> _Designs:
+            jobs: Jobs, fsets, tsets) -> _Designs:
     """Stage 2: the structured design (verified, saved to ``out/design.json``); beside it, the
     four-block designs on both bounds and the inversion-based route (:func:`_side_of_design`)."""
     # the model's W_Delta, as `elastic-hinf design model.json` uses it; the Section III-D
@@ -341,7 +347,7 @@ def _design(out: Path, truth: ArmParameters, estimate: ArmParameters, model, sce
     # the sample time design_structured_controllers gives the design (its default config's)
     ts = default_config(model.G0.ninputs).sample_time
     side = jobs.submit(_side_of_design, model.G0, w_delta, w_delta_frf, model.resonance_range_hz, estimate,
-                       ts, truth, scenario, tsets, out, model)
+                       ts, truth, scenario, fsets, tsets, out, model)
     # the default route of `elastic-hinf design`: the structured H_fb tuned against the default
     # spec on the identified configurations (rigid model: the one identify held fixed)
     models = configuration_models(truth, model.configurations, model.configuration_parameters)
@@ -387,21 +393,21 @@ def _experiments(design, inversion: _Inversion, truth: ArmParameters, estimate: 
     return tracking, load_drop, output_step
 
 
-def _frequency_study(design, pid, estimate: ArmParameters, run: _Run, jobs: Jobs):
-    """Stage 4a: Table II over the frequency-domain sets, one batch per worker of ``jobs`` (with
-    one worker: set by set here); returns (sets, campaign, Table II)."""
+def _frequency_study(design, pid, estimate: ArmParameters, fsets, plant_sides, run: _Run, jobs: Jobs):
+    """Stage 4a: Table II over the frequency-domain sets ``fsets`` from their plant sides (computed
+    beside the design), one batch per worker of ``jobs`` (one worker: one batch here); returns
+    (campaign, Table II), each failure naming its set."""
     study = SensitivityStudy(design, pid, estimate)
-    sets = sample_parameter_sets(estimate, run.scenario.frequency_sets, seed=run.scenario.seed)
-    if jobs.parallel:  # ~15-40 ms per set: one task per set would unpickle the study per set
-        freq = run_batched_campaign(study.batch, sets, jobs.executor, max_workers=jobs.workers,
+    if jobs.parallel:  # a few ms per set: one task per set would unpickle the study per set
+        done = run_batched_campaign(study.combine_batch, plant_sides, jobs.executor, max_workers=jobs.workers,
                                     progress=run.progress, description="Table II set batches")
     else:
-        with ThreadPoolExecutor(1) as ex:
-            freq = run_campaign(
-                study.evaluate, sets, ex, progress=run.progress, description="Table II sets"
-            )
+        with ThreadPoolExecutor(1) as local:
+            done = run_batched_campaign(study.combine_batch, plant_sides, local, batch_size=len(plant_sides),
+                                        progress=False)
+    freq = CampaignResult(done.results, [replace(f, item=repr(fsets[f.index])) for f in done.failures])
     t2 = table_ii(freq.succeeded, failed=len(freq.failures))
-    return sets, freq, t2
+    return freq, t2
 
 
 def _time_study(design, pid, estimate: ArmParameters, tsets, experiments, methods, jobs: Jobs | None = None,

@@ -113,6 +113,30 @@ class SensitivityResult:
         return self._peak(self.sigma_t2, self.preview_stable)
 
 
+@dataclass(frozen=True)
+class PlantSide:
+    """What :meth:`SensitivityStudy.plant_side` keeps of one set for the preview loop, and the
+    inversion-based loop's outcome: the grid (rad/s), G (Sigma, ZOH) as a system and on the grid,
+    sigma_max of S1 and T1 and whether that loop is stable."""
+
+    omega: np.ndarray
+    G_sys: control.StateSpace
+    G: np.ndarray
+    sigma_s1: np.ndarray
+    sigma_t1: np.ndarray
+    inversion_stable: bool
+
+
+def _each(fn, items) -> list:
+    out = []
+    for item in items:
+        try:
+            out.append(fn(item))
+        except Exception as err:  # noqa: BLE001 - a campaign reports every failed set and goes on
+            out.append(err)
+    return out
+
+
 class SensitivityStudy:
     """Eqs (28)-(31) for many parameter sets with fixed controllers, nominal model and grid.
 
@@ -135,25 +159,29 @@ class SensitivityStudy:
     """
 
     def __init__(self, design, pid, nominal: ArmParameters, q0=(0.0, 0.0), omega=None):
-        law = design.law  # PreviewLaw pickles (StateSpace does not), for the worker processes
+        # PreviewLaw pickles (StateSpace does not), for the worker processes; without a design,
+        # only the plant side (:meth:`plant_side`) can be evaluated
+        law = None if design is None else design.law
         self._args = (law, pid, nominal, tuple(np.asarray(q0, dtype=float)),
                       None if omega is None else np.asarray(omega, dtype=float))
-        ts = float(law.sample_time)
+        ts = float(pid.sample_time if law is None else law.sample_time)
         if abs(pid.sample_time - ts) > 1e-15:
             raise ValueError(f"PID sample time {pid.sample_time} s differs from the design's {ts} s")
         self.sample_time = ts
         self.nominal = nominal
         self.q0 = np.asarray(q0, dtype=float)
-        self.anticipation = int(law.anticipation_samples)
         self.omega = comparison_grid(ts) if omega is None else np.asarray(omega, dtype=float)
-        self.H_fb = law.feedback_system()
-        self.H_ff = law.feedforward_system()
         self.R = pid_system(pid, ts)
-        self._hfb = mimo_response(self.H_fb, self.omega)
-        self._hff = mimo_response(self.H_ff, self.omega)
         self._r = mimo_response(self.R, self.omega)
         gp0 = control.c2d(torque_to_motor_angle(nominal, self.q0), ts, method="zoh")
         self._gp0_inv = np.linalg.inv(mimo_response(gp0, self.omega))
+        self.has_design = law is not None
+        if self.has_design:
+            self.anticipation = int(law.anticipation_samples)
+            self.H_fb = law.feedback_system()
+            self.H_ff = law.feedforward_system()
+            self._hfb = mimo_response(self.H_fb, self.omega)
+            self._hff = mimo_response(self.H_ff, self.omega)
 
     def __reduce__(self):
         # rebuilt from picklable arguments in worker processes (StateSpace does not pickle)
@@ -171,31 +199,51 @@ class SensitivityStudy:
         """:meth:`evaluate` for each of ``sets``, for :func:`diagrams.campaign.run_batched_campaign`
         (one unpickling of the study per batch): per set its result, or the exception (not raised)
         that :meth:`evaluate` raised."""
-        out = []
-        for p in sets:
-            try:
-                out.append(self.evaluate(p))
-            except Exception as err:  # noqa: BLE001 - a campaign reports every failed set and goes on
-                out.append(err)
-        return out
+        return _each(self.evaluate, sets)
+
+    def plant_batch(self, sets) -> list:
+        """:meth:`plant_side` for each of ``sets``, exceptions returned as in :meth:`batch`."""
+        return _each(self.plant_side, sets)
+
+    def combine_batch(self, sides) -> list:
+        """:meth:`combine` for each of ``sides`` (:meth:`plant_batch`'s outcomes); an exception
+        there is passed on."""
+        return _each(lambda p: p if isinstance(p, Exception) else self.combine(p), sides)
 
     def evaluate(self, plant_params: ArmParameters) -> SensitivityResult:
-        """sigma_max of S1, T1, S2, T2 for one parameter set."""
+        """sigma_max of S1, T1, S2, T2 for one parameter set: :meth:`combine` of its :meth:`plant_side`."""
+        return self.combine(self.plant_side(plant_params))
+
+    def plant_side(self, plant_params: ArmParameters) -> PlantSide:
+        """The part of :meth:`evaluate` that no preview controller enters (a study without a
+        design evaluates it): the set's G, G' and the inversion-based loop's S1, T1."""
         G_sys, Gp_sys = self.plants(plant_params)
-        omega, ts = self.omega, self.sample_time
-        n = G_sys.noutputs
-        eye = np.eye(n)
+        omega = self.omega
+        eye = np.eye(G_sys.noutputs)
         G, Gp = mimo_response(G_sys, omega), mimo_response(Gp_sys, omega)
-        Hfb, Hff, R = self._hfb, self._hff, self._r
-        D = np.exp(-1j * omega * ts * self.anticipation)[:, None, None] * eye
-        S_fb = np.linalg.inv(eye + G @ Hfb)
-        S2 = S_fb @ (D - G @ Hff)
-        T2 = S_fb @ (G @ Hff + G @ Hfb @ D)
+        R = self._r
         S_r = np.linalg.inv(eye + Gp @ R)
         ff = Gp @ self._gp0_inv
         S1 = S_r @ (eye - ff)
         T1 = S_r @ (ff + Gp @ R)
+        return PlantSide(omega, G_sys, G, _sigma_max(S1), _sigma_max(T1), _stable(Gp_sys * self.R))
+
+    def combine(self, side: PlantSide) -> SensitivityResult:
+        """The preview loop's S2, T2 on a set's :meth:`plant_side` (of a study on the same grid,
+        e.g. one without the design, in another process), with its S1, T1."""
+        if not self.has_design:
+            raise ValueError("this SensitivityStudy has no preview design")
+        if not np.array_equal(side.omega, self.omega):
+            raise ValueError("the plant side was evaluated on another frequency grid")
+        omega, ts = self.omega, self.sample_time
+        G = side.G
+        eye = np.eye(G.shape[1])
+        Hfb, Hff = self._hfb, self._hff
+        D = np.exp(-1j * omega * ts * self.anticipation)[:, None, None] * eye
+        S_fb = np.linalg.inv(eye + G @ Hfb)
+        S2 = S_fb @ (D - G @ Hff)
+        T2 = S_fb @ (G @ Hff + G @ Hfb @ D)
         return SensitivityResult(
-            omega, _sigma_max(S1), _sigma_max(T1), _sigma_max(S2), _sigma_max(T2),
-            inversion_stable=_stable(Gp_sys * self.R), preview_stable=_stable(G_sys * self.H_fb),
+            omega, side.sigma_s1, side.sigma_t1, _sigma_max(S2), _sigma_max(T2),
+            inversion_stable=side.inversion_stable, preview_stable=_stable(side.G_sys * self.H_fb),
         )

@@ -98,3 +98,28 @@ def test_default_design_has_no_peak_near_nyquist():
     r = SensitivityStudy(design, tune_pid(nominal, TS), nominal).evaluate(nominal)
     assert r.preview_stable
     assert r.s2_peak_db < 6.0 and r.t2_peak_db < 6.0, (r.s2_peak_db, r.t2_peak_db)
+
+
+def test_plant_side_without_the_design_then_combined_equals_evaluate(study):
+    """reproduce evaluates each set's plant side (G, G', the inversion-based loop) beside the design
+    with a study that has no design, in a worker process, and combines it with H_fb, H_ff later:
+    the result is evaluate's, bit for bit."""
+    import pickle
+    from multiprocessing.reduction import ForkingPickler
+
+    import diagrams.parallel  # noqa: F401 - registers StateSpace with multiprocessing's pickler
+
+    nominal = assist_arm()
+    plant_only = SensitivityStudy(None, tune_pid(nominal, TS), nominal)
+    sets = [sample_parameter_set(nominal, 5, k) for k in range(2)]
+    sides = pickle.loads(ForkingPickler.dumps(plant_only.plant_batch(sets)))
+    for p, joined in zip(sets, study.combine_batch(sides), strict=True):
+        whole = study.evaluate(p)
+        for name in ("omega", "sigma_s1", "sigma_t1", "sigma_s2", "sigma_t2"):
+            np.testing.assert_array_equal(getattr(joined, name), getattr(whole, name))
+        assert joined.inversion_stable == whole.inversion_stable
+        assert joined.preview_stable == whole.preview_stable
+    with pytest.raises(ValueError, match="no preview design"):
+        plant_only.combine(sides[0])
+    failed = study.combine_batch([RuntimeError("plant side failed")])
+    assert isinstance(failed[0], RuntimeError)
