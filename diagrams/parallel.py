@@ -7,6 +7,8 @@ them later. The pool is created on first use, reused by every stage (the workers
 paid once) and shut down at the end. With one worker (``workers=1``, or one CPU) there is no
 pool: :meth:`Jobs.submit` runs the function in this process at once and returns a finished
 future, so the results are the same either way (every function handed over is deterministic).
+:meth:`Jobs.background` runs a function that itself submits work and waits for it (a campaign)
+on a thread of this process, so that this process goes on with its own stage meanwhile.
 
 Worker processes start with the "spawn" method (pydrake is not fork-safe once threads exist).
 python-control 0.10's ``StateSpace`` holds two lambdas and does not pickle; this module registers

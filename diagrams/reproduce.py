@@ -176,7 +176,8 @@ def run_all(out_dir, scenario: Scenario | None = None, *, max_workers: int | Non
         frequency = jobs.background(_timed, _frequency_study, d.design, d.pid, estimate, fsets,
                                     d.inversion.plant_sides, run, jobs)
         with timer.stage("experiments"):
-            tracking, load_drop, output_step = _experiments(d.design, d.inversion, truth, estimate, scenario)
+            tracking, load_drop, output_step = _experiments(d.design, d.inversion, truth, estimate, scenario,
+                                                            jobs)
         tradeoff = []
         if scenario.tradeoff:
             with timer.stage("tradeoff"):
@@ -365,19 +366,28 @@ def _design(out: Path, truth: ArmParameters, estimate: ArmParameters, model, sce
 
 
 def _experiments(design, inversion: _Inversion, truth: ArmParameters, estimate: ArmParameters,
-                 scenario: Scenario) -> tuple[dict, dict, dict]:
+                 scenario: Scenario, jobs: Jobs) -> tuple[dict, dict, dict]:
     """Stage 3: experiment 1 (tracking), experiment 2 (load drop) and the output step, without and
-    with the experiments' payload; the inversion-based loop's runs come from ``inversion``."""
+    with the experiments' payload; the inversion-based loop's runs come from ``inversion``, the
+    per-joint H_ff's tracking runs from the workers of ``jobs``."""
     ex = scenario.experiments
     payloads = (0.0, ex.payload)
-    # the paper's per-joint H_ff on the same H_fb, beside the coupled one
+    # the paper's per-joint H_ff on the same H_fb, beside the coupled one; a loop runs its
+    # design's law, which pickles
     compared = (("preview_hinf", design), ("inversion_based", None))
+    aside = {}
     if design.coupled is not None:
-        compared += (("preview_decentralized", replace(design, coupled=None)),)
+        per_joint = replace(design, coupled=None).law
+        compared += (("preview_decentralized", per_joint),)
+        aside = {("preview_decentralized", p): jobs.submit(
+            tracking_experiment, per_joint, payload=p, plant_params=truth, estimate=estimate, experiments=ex)
+            for p in payloads}
 
     def track(c, ctl, p):
         if c == "inversion_based":
             return inversion.tracking[(c, p)]
+        if (c, p) in aside:
+            return aside[(c, p)].result()
         return tracking_experiment(ctl, payload=p, plant_params=truth, estimate=estimate, experiments=ex)
 
     tracking = {(c, p): track(c, ctl, p) for c, ctl in compared for p in payloads}
