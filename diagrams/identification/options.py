@@ -19,15 +19,17 @@ def add_plan_arguments(p) -> None:
                    help="the seven configurations of Section III-C-2 (the default Scenario's; n = 2 "
                         "only) or q = 0 only")
     defaults = Scenario()
+    plan = ExcitationPlan()  # the one home of the plan's defaults
     p.add_argument("--realizations", type=int, default=defaults.sizes.realizations,
                    help=f"realizations per joint (>= 2; default {defaults.sizes.realizations})")
-    p.add_argument("--period-samples", type=int, default=4096, help="N_p (even)")
+    p.add_argument("--period-samples", type=int, default=plan.period_samples, help="N_p (even)")
     p.add_argument("--sample-time", type=float, default=defaults.sample_time, help="Ts, s")
-    p.add_argument("--f-min", type=float, default=0.5, help="lowest excited frequency, Hz")
-    p.add_argument("--f-max", type=float, default=50.0, help="highest excited frequency, Hz")
-    p.add_argument("--input-rms", type=float, default=4.0, help="target RMS of u per joint, rad/s^2")
-    p.add_argument("--kp", type=float, default=40.0, help="PD gain K_p of F_ident, 1/s^2")
-    p.add_argument("--kd", type=float, default=9.0, help="PD gain K_d of F_ident, 1/s")
+    p.add_argument("--f-min", type=float, default=plan.f_min, help="lowest excited frequency, Hz")
+    p.add_argument("--f-max", type=float, default=plan.f_max, help="highest excited frequency, Hz")
+    p.add_argument("--input-rms", type=float, default=plan.input_rms[0],
+                   help="target RMS of u per joint, rad/s^2")
+    p.add_argument("--kp", type=float, default=plan.kp[0], help="PD gain K_p of F_ident, 1/s^2")
+    p.add_argument("--kd", type=float, default=plan.kd[0], help="PD gain K_d of F_ident, 1/s")
     p.add_argument("--periods", type=int, default=defaults.periods, help="periods per experiment (whole)")
     p.add_argument("--discard-periods", type=int, default=1, help="leading transient periods")
     p.add_argument("--seed", type=int, default=defaults.seed, help="seed of the random phases (and noise)")
