@@ -240,6 +240,9 @@ def _identify(out: Path, truth: ArmParameters, run: _Run, jobs: Jobs):
         progress=run.progress,
         executor=jobs.executor,
     )
+    # ``out`` is the run's staging folder, renamed at the end: record the data where it will be,
+    # beside model.json (relative), not the staging path
+    model = replace(model, metadata={**model.metadata, "data_folder": "data"})
     model.save(out / "model.json")
     return model
 

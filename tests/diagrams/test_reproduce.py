@@ -83,6 +83,8 @@ def test_reproduce_quick_writes_every_linked_file(quick_run):
     assert (out / "data" / "manifest.json").is_file()
     model = IdentifiedModel.load(out / "model.json")
     assert len(model.configurations) == 3
+    # the data beside the model, not the run's staging folder (which is renamed at the end)
+    assert model.metadata["data_folder"] == "data" and (out / model.metadata["data_folder"]).is_dir()
     design = load_controllers(out / "design.json")
     assert design.anticipation_samples == 7
     settings = json.loads((out / "settings.json").read_text())
