@@ -82,9 +82,18 @@ def replay(dll, size, name, theta_ahead, theta, u0):
     return out, s
 
 
-@pytest.mark.parametrize("structure", ["decentralized", "coupled"])
+def _with_cross(law):
+    """``law`` with a small link-mode cross feedback (a few percent of H_fb at 5 Hz)."""
+    from design.control.cross_feedback import CrossFeedback
+
+    cross = CrossFeedback(2, 5.0, (100.0, 100.0), ((0, 1, -0.3, 0.1), (1, 0, 0.2, 0.2)))
+    return replace(law, cross_feedback=cross.discrete(law.sample_time))
+
+
+@pytest.mark.parametrize("structure", ["decentralized", "coupled", "coupled with cross feedback"])
 def test_step_reproduces_the_drake_controller_over_experiment_1(tmp_path, structure):
-    law = fixture_design(na=7) if structure == "decentralized" else coupled_law(7)
+    law = {"decentralized": lambda: fixture_design(na=7), "coupled": lambda: coupled_law(7),
+           "coupled with cross feedback": lambda: _with_cross(coupled_law(7))}[structure]()
     dll, size, _ = build(tmp_path, law)
     # the exported code is Fig. 4 (H_fb, H_ff, eq (4)); the remainder feedforward of the coupled
     # Drake loop is not exported (docs/export.md), so the reference loop runs without it
