@@ -63,10 +63,26 @@ from systems.uncertain_parameters import sample_parameter_sets
 
 @dataclass
 class Timer:
-    """Wall time per stage, s; with ``echo``, one line per finished stage on standard error."""
+    """Wall time per stage, s; with ``echo``, one line per finished stage on standard error and,
+    when ``expected`` names the run's stages, a tqdm bar over them (the stages' own bars, where
+    they have one, run inside it)."""
 
     stages: dict = field(default_factory=dict)
     echo: bool = False
+    expected: tuple = ()
+    _bar: object = field(default=None, repr=False)
+
+    def __post_init__(self):
+        if self.echo and self.expected:
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=len(self.expected), desc="reproduce stages", unit="stage", file=sys.stderr)
+
+    def close(self) -> None:
+        """Close the stage bar, if any."""
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
 
     @contextmanager
     def stage(self, name: str):
@@ -80,7 +96,12 @@ class Timer:
         """A stage timed elsewhere (one that ran beside others)."""
         self.stages[name] = seconds
         if self.echo:
-            print(f"reproduce: {name} done in {seconds:.1f} s", file=sys.stderr, flush=True)
+            line = f"reproduce: {name} done in {seconds:.1f} s"
+            if self._bar is None:
+                print(line, file=sys.stderr, flush=True)
+            else:
+                self._bar.write(line, file=sys.stderr)
+                self._bar.update(1)
 
 
 def _timed(fn, /, *args):
@@ -155,7 +176,9 @@ def run_all(out_dir, scenario: Scenario | None = None, *, max_workers: int | Non
     run = _Run(scenario, max_workers, progress)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    timer = Timer(echo=sys.stderr.isatty() if progress is None else bool(progress))
+    stages = ("identification", "design", "experiments", *(("tradeoff",) if scenario.tradeoff else ()),
+              "monte_carlo_frequency", "monte_carlo_time")
+    timer = Timer(echo=sys.stderr.isatty() if progress is None else bool(progress), expected=stages)
     truth = assist_arm()
     if truth.n != scenario.n:
         raise ValueError(f"the scenario has {scenario.n}-joint configurations, the built-in arm "
@@ -188,6 +211,7 @@ def run_all(out_dir, scenario: Scenario | None = None, *, max_workers: int | Non
         timed = _join_campaigns(d.inversion.timed, timed)
         summary = time_domain_summary(timed.succeeded) if timed.succeeded else {}
         timer.record("monte_carlo_time", seconds)
+    timer.close()
     return RunResults(
         scenario,
         truth,

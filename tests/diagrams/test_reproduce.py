@@ -101,3 +101,20 @@ def test_reproduce_rejects_a_negative_seed(tmp_path, capsys):
     assert "--seed must be >= 0" in capsys.readouterr().err
     assert main(["reproduce", "--out", str(tmp_path), "--sets", "0"]) == 2
     assert "--sets must be >= 1, got 0" in capsys.readouterr().err
+
+
+def test_stage_bar_counts_every_stage_and_prints_one_line_per_stage(capsys):
+    from diagrams.reproduce import Timer
+
+    timer = Timer(echo=True, expected=("identification", "design"))
+    with timer.stage("identification"):
+        pass
+    timer.record("design", 1.25)
+    assert timer._bar.n == 2 and timer._bar.total == 2
+    timer.close()
+    err = capsys.readouterr().err
+    assert "reproduce: identification done in 0.0 s" in err and "reproduce: design done in 1.2 s" in err
+    assert "reproduce stages" in err and "2/2" in err
+    quiet = Timer(echo=False, expected=("identification",))
+    quiet.record("identification", 1.0)
+    assert quiet._bar is None and capsys.readouterr().err == ""
