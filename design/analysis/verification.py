@@ -333,7 +333,9 @@ def verify_feedback(feedback, models, spec: DesignSpec | None = None, *, n_grid:
     sampled = [zoh(g, ts) for g in models]
     hdiag = control.append(*feedback)
     if cross is not None:
-        cross = _check_cross(cross, len(feedback), ts)
+        from design.control.law import check_discrete
+
+        cross = check_discrete(control.ss(cross), "verify_feedback: cross", ts, len(feedback))
         hdiag = control.parallel(hdiag, cross)
     w = _verification_grid(sampled, feedback, hdiag, ts)
     hresp = np.array([freqresp(h, w)[0, 0] for h in feedback])
@@ -370,12 +372,3 @@ def verify_feedback(feedback, models, spec: DesignSpec | None = None, *, n_grid:
         loop_disk_margin=tuple(lat),
     )
 
-
-def _check_cross(cross, n: int, ts: float) -> control.StateSpace:
-    """``cross`` as a discrete n x n system at ``ts`` with a zero diagonal, or ValueError."""
-    c = control.ss(cross)
-    if c.ninputs != n or c.noutputs != n:
-        raise ValueError(f"verify_feedback: cross feedback must be {n}x{n}, got {c.noutputs}x{c.ninputs}")
-    if not c.dt or float(c.dt) != ts:
-        raise ValueError(f"verify_feedback: cross feedback must be discrete with dt = {ts} s, got {c.dt!r}")
-    return c

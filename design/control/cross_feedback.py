@@ -27,6 +27,8 @@ import control
 import numpy as np
 import scipy.signal as sig
 
+from design.control.structured_feedback import positive_finite
+
 BAND_DAMPING = 0.5
 """zeta of the band-pass: wide enough to cover the spread of w_0 over the configurations (3.3-4.5
 Hz on one sampled arm)."""
@@ -36,13 +38,6 @@ ROLLOFF_RATIO = 5.0
 
 LINK_BAND_HZ = (1.0, 15.0)
 """Band searched for the link-mode transmission zero, Hz."""
-
-
-def _positive(name: str, value) -> float:
-    v = float(value)
-    if not (np.isfinite(v) and v > 0):
-        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
-    return v
 
 
 def link_mode_frequency_hz(G0: control.StateSpace, band_hz=LINK_BAND_HZ) -> float:
@@ -86,10 +81,10 @@ class CrossFeedback:
     def __post_init__(self):
         if isinstance(self.n, bool) or not isinstance(self.n, (int, np.integer)) or self.n < 2:
             raise ValueError(f"CrossFeedback.n must be an integer >= 2, got {self.n!r}")
-        _positive("CrossFeedback.frequency_hz", self.frequency_hz)
-        _positive("CrossFeedback.damping", self.damping)
-        _positive("CrossFeedback.rolloff_ratio", self.rolloff_ratio)
-        scales = tuple(_positive(f"CrossFeedback.scales[{i}]", g) for i, g in enumerate(self.scales))
+        positive_finite("CrossFeedback.frequency_hz", self.frequency_hz)
+        positive_finite("CrossFeedback.damping", self.damping)
+        positive_finite("CrossFeedback.rolloff_ratio", self.rolloff_ratio)
+        scales = tuple(positive_finite(f"CrossFeedback.scales[{i}]", g) for i, g in enumerate(self.scales))
         if len(scales) != self.n:
             raise ValueError(f"CrossFeedback.scales needs {self.n} entries, got {len(scales)}")
         terms = []
@@ -138,7 +133,8 @@ class CrossFeedback:
 
     def term_discrete(self, k: int, ts: float) -> tuple:
         """Tustin (A, B, C, D) of term ``k`` at sample time ``ts`` (s)."""
-        Ad, Bd, Cd, Dd, _ = sig.cont2discrete(self.term_matrices(k), _positive("ts", ts), method="bilinear")
+        ts = positive_finite("ts", ts)
+        Ad, Bd, Cd, Dd, _ = sig.cont2discrete(self.term_matrices(k), ts, method="bilinear")
         return Ad, Bd, Cd, Dd
 
     def _assemble(self, blocks, dt) -> control.StateSpace:

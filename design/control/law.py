@@ -56,7 +56,9 @@ def check_configuration(value, name: str, n: int) -> tuple:
     return tuple(float(v) for v in q)
 
 
-def _discrete(system, name: str, ts: float, size: int) -> control.StateSpace:
+def check_discrete(system, name: str, ts: float, size: int) -> control.StateSpace:
+    """``system`` if it is a finite discrete ``size`` x ``size`` control.StateSpace with dt =
+    ``ts`` (s), else TypeError / ValueError naming ``name``."""
     if not isinstance(system, control.StateSpace):
         raise TypeError(f"{name} must be a control.StateSpace, got {type(system).__name__}")
     if system.ninputs != size or system.noutputs != size:
@@ -111,22 +113,22 @@ class PreviewLaw:
         if not fb:
             raise ValueError("PreviewLaw.feedback needs one H_fb per joint, got none")
         for i, h in enumerate(fb):
-            _discrete(h, f"PreviewLaw.feedback[{i}]", ts, 1)
+            check_discrete(h, f"PreviewLaw.feedback[{i}]", ts, 1)
         if isinstance(self.feedforward, control.StateSpace):
-            _discrete(self.feedforward, "PreviewLaw.feedforward", ts, len(fb))
+            check_discrete(self.feedforward, "PreviewLaw.feedforward", ts, len(fb))
         else:
             ff = tuple(self.feedforward)
             if len(ff) != len(fb):
                 raise ValueError(f"PreviewLaw: {len(fb)} H_fb but {len(ff)} H_ff")
             for i, h in enumerate(ff):
-                _discrete(h, f"PreviewLaw.feedforward[{i}]", ts, 1)
+                check_discrete(h, f"PreviewLaw.feedforward[{i}]", ts, 1)
             object.__setattr__(self, "feedforward", ff)
         object.__setattr__(self, "feedback", fb)
         if self.nominal_configuration is not None:
             object.__setattr__(self, "nominal_configuration", check_configuration(
                 self.nominal_configuration, "PreviewLaw.nominal_configuration", len(fb)))
         if self.cross_feedback is not None:
-            _discrete(self.cross_feedback, "PreviewLaw.cross_feedback", ts, len(fb))
+            check_discrete(self.cross_feedback, "PreviewLaw.cross_feedback", ts, len(fb))
 
     @classmethod
     def from_parts(cls, sample_time, anticipation_samples, joints, coupled=None,

@@ -95,12 +95,12 @@ class FeedbackShape:
     def __post_init__(self):
         for name in ("crossover_hz", "integral_ratio", "lead_zero_ratio", "lead_pole_ratio", "filter_ratio",
                      "filter_damping"):
-            _positive_finite(f"FeedbackShape.{name}", getattr(self, name))
+            positive_finite(f"FeedbackShape.{name}", getattr(self, name))
         for r, b in enumerate(self.biquads):
             if len(b) != 3:
                 raise ValueError(f"FeedbackShape.biquads[{r}] must be (frequency_hz, d1, d2), got {b!r}")
             for k, v in enumerate(b):
-                _positive_finite(f"FeedbackShape.biquads[{r}][{k}]", v)
+                positive_finite(f"FeedbackShape.biquads[{r}][{k}]", v)
         flat = np.array(self._flat(), dtype=float)
         low = flat <= _floors(flat.size)
         if low.any():
@@ -166,7 +166,8 @@ def _floors(size: int) -> np.ndarray:
     return f
 
 
-def _positive_finite(name: str, value) -> float:
+def positive_finite(name: str, value) -> float:
+    """``value`` as a float, or ValueError naming ``name`` unless it is finite and > 0."""
     v = float(value)
     if not (np.isfinite(v) and v > 0):
         raise ValueError(f"{name} must be finite and > 0, got {value!r}")
@@ -364,16 +365,17 @@ class _Problem:
         c = cross.discrete(self.ts)
         return tuple(np.asarray(getattr(c, k), dtype=float) for k in "ABCD")
 
-    def loop_disk_margins(self, shapes, cross) -> np.ndarray:
+    def loop_disk_margins(self, shapes, cross_matrices) -> np.ndarray:
         """(configurations, n) balanced disk margins of the loop broken at each plant input, the
-        others closed, with K = diag(H_j) + the cross feedback, on the search grid."""
+        others closed, with K = diag(H_j) + the cross feedback (its discrete (A, B, C, D),
+        :meth:`cross_matrices`), on the search grid."""
         from design.analysis.verification import loop_at_a_time_disk_margins
 
         n, nf = self.n, self.w.size
         k = np.zeros((nf, n, n), dtype=complex)
         for j, s in enumerate(shapes):
             k[:, j, j] = _zpk_response(*self.controller(s, j), self.zgrid)
-        A, B, C, D = self.cross_matrices(cross)
+        A, B, C, D = cross_matrices
         x = np.linalg.solve(self.zgrid[:, None, None] * np.eye(A.shape[0])[None] - A[None], B[None])
         k += C[None] @ x + D[None]
         return np.array([loop_at_a_time_disk_margins(g, k) for g in self.g])
@@ -384,7 +386,7 @@ class _Problem:
         cx = self.cross_matrices(cross)
         v, decays, settle = [], [], None
         if cross is not None:
-            v += [_shortfall("disk_margin", d, spec) for d in self.loop_disk_margins(shapes, cross).ravel()]
+            v += [_shortfall("disk_margin", d, spec) for d in self.loop_disk_margins(shapes, cx).ravel()]
         for i, gd in enumerate(self.models):
             rho, decay, st = _closed_loop(gd, ctrls, self.ts, spec.decay_above_hz,
                                           self.settle_steps if i == 0 else 0, spec.settling_band, cross=cx)
@@ -449,7 +451,7 @@ class _Problem:
         cx = self.cross_matrices(cross)
         g = []
         if cross is not None:  # the cross terms must not buy decay with the loop-at-a-time margins
-            g += [_signed("disk_margin", d, self.spec) for d in self.loop_disk_margins(shapes, cross).ravel()]
+            g += [_signed("disk_margin", d, self.spec) for d in self.loop_disk_margins(shapes, cx).ravel()]
         for i, gd in enumerate(self.models):
             g += self._pole_goals(gd, ctrls, i == 0, cx)
         return np.asarray(g, dtype=float)
