@@ -18,14 +18,15 @@ fork-safe once threads exist); for clusters, ``dask_executor(address)`` returns 
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 import sys
 import traceback
 from collections.abc import Callable, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor, as_completed
 from dataclasses import dataclass
 from typing import Any
+
+from diagrams.parallel import WorkerPool
 
 
 @dataclass(frozen=True)
@@ -64,10 +65,10 @@ def _guarded(func: Callable, index: int, item: Any):
         return index, False, (f"{type(err).__name__}: {err}", traceback.format_exc())
 
 
-def default_executor(max_workers: int | None = None) -> ProcessPoolExecutor:
-    """Process pool over ``max_workers`` (default: all cores) with the spawn start method."""
-    workers = max_workers or os.cpu_count() or 1
-    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+def default_executor(max_workers: int | None = None) -> WorkerPool:
+    """Process pool over ``max_workers`` (default: all cores) with the spawn start method, whose
+    workers' warnings reach this process (:class:`diagrams.parallel.WorkerPool`)."""
+    return WorkerPool(max_workers or os.cpu_count() or 1)
 
 
 def dask_executor(address: str):
@@ -111,7 +112,9 @@ def run_campaign(func: Callable, items: Sequence, executor: Executor | None = No
             from tqdm import tqdm
 
             done = tqdm(done, total=len(futures), desc=description, file=sys.stderr)
-        for fut in done:
+        for _ in done:  # the bar moves as items finish; the outcomes are taken in item order
+            pass
+        for fut in futures:  # (a worker's warnings are issued as its result is taken: in item order)
             k, ok, value = fut.result()
             if ok:
                 results[k] = value

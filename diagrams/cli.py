@@ -71,7 +71,8 @@ def _one_line(err: BaseException) -> str:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script: one line on standard error and a documented exit status
     (:data:`EXIT_BAD_INPUT`, :data:`EXIT_RUN_FAILED`, :data:`EXIT_INTERNAL_ERROR`) instead of a
-    traceback. Warnings raised while a command runs are shown after it succeeds and dropped when it
+    traceback. Warnings raised while a command runs, in this process or in its worker processes
+    (:mod:`diagrams.parallel`), are shown after it succeeds, one line each, and dropped when it
     fails (the one line says what failed)."""
     from diagrams.identification.experiments import CampaignError
     from diagrams.loops.closed_loop import SimulationDivergedError
@@ -88,8 +89,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         with warnings.catch_warnings(record=True) as caught:
             status = int(args.func(args) or 0)
-        for w in caught:
-            warnings.showwarning(w.message, w.category, w.filename, w.lineno, w.file, w.line)
+        for w in caught:  # one line each ("FILE:LINE: Category: message"), without the source line
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno, w.file, "")
         return status
     except (ValueError, TypeError, OSError) as err:
         print(f"{who}: error: {_one_line(err)}", file=sys.stderr)

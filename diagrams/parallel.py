@@ -15,12 +15,20 @@ python-control 0.10's ``StateSpace`` holds two lambdas and does not pickle; this
 a reducer with multiprocessing's pickler only (not with :mod:`copyreg`, so ``pickle``, ``copy``
 and ``deepcopy`` are unchanged) that sends the matrices, names and sample time and rebuilds the
 same object on the other side.
+
+Warnings a worker raises (python-control's, scipy's, this project's UserWarnings) come back with
+the job's result, or with its exception, and are issued again in this process when the caller
+takes the result (:meth:`WorkerPool.submit`), so they go where this process's own warnings go:
+``elastic-hinf`` shows them once after the command succeeds and drops them when it fails
+(:func:`diagrams.cli.main`). A worker prints none itself.
 """
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
+import warnings
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
 from multiprocessing.reduction import ForkingPickler
 
@@ -58,9 +66,119 @@ def _call(fn, args, kwargs):
     return fn(*args, **kwargs)
 
 
+_CAUGHT: list = []
+"""In a worker of a :class:`WorkerPool`: the warnings shown since the last job returned, as
+(text, category, filename, lineno)."""
+
+WARNINGS_ATTRIBUTE = "worker_warnings"
+"""Attribute of an exception raised in a :class:`WorkerPool` job: the job's warnings."""
+
+
+def _keep_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """``warnings.showwarning`` of a worker: keep the warning for the job's caller (only what the
+    filters let through reaches it; numpy's floating-point warnings stay ignored)."""
+    try:
+        ForkingPickler.dumps(category)
+    except Exception:  # noqa: BLE001 - a class the parent could not import: its text still goes
+        category = UserWarning
+    _CAUGHT.append((str(message), category, str(filename), int(lineno)))
+
+
+def _start_worker() -> None:
+    """Initializer of a :class:`WorkerPool` process: its warnings are kept, never printed."""
+    warnings.showwarning = _keep_warning
+
+
+def _taken() -> tuple:
+    """The warnings kept since the last call, and forget them."""
+    caught = tuple(_CAUGHT)
+    _CAUGHT.clear()
+    return caught
+
+
+def _call_keeping_warnings(fn, args, kwargs):
+    """``fn(*args, **kwargs)`` in a worker: (its result, its warnings); an exception carries them
+    as :data:`WARNINGS_ATTRIBUTE`."""
+    try:
+        value = fn(*args, **kwargs)
+    except BaseException as err:
+        with contextlib.suppress(AttributeError, TypeError):  # an exception without a __dict__
+            setattr(err, WARNINGS_ATTRIBUTE, _taken())
+        raise
+    return value, _taken()
+
+
+_REGISTRIES: dict = {}
+"""Per source file, the warning registry of the warnings issued again here: the same warning from
+several jobs or workers is shown once, as it is when raised in this process."""
+
+
+def issue_again(caught) -> None:
+    """Issue the (text, category, filename, lineno) warnings of a worker job in this process."""
+    for text, category, filename, lineno in caught:
+        warnings.warn_explicit(text, category, filename, lineno,
+                               registry=_REGISTRIES.setdefault(filename, {}))
+
+
+class _JobFuture(Future):
+    """The future of a :class:`WorkerPool` job: the job's result or exception, its warnings issued
+    in the thread that takes it (:meth:`result`), in the order the caller takes the results."""
+
+    def __init__(self, job: Future):
+        super().__init__()
+        self._job = job
+        self._caught = ()
+        job.add_done_callback(self._finish)
+
+    def _finish(self, job: Future) -> None:
+        if job.cancelled():
+            super().cancel()
+            self.set_running_or_notify_cancel()
+            return
+        err = job.exception()
+        if err is not None:
+            self._caught = getattr(err, WARNINGS_ATTRIBUTE, ())
+            self.set_exception(err)
+            return
+        value, self._caught = job.result()
+        self.set_result(value)
+
+    def cancel(self) -> bool:
+        return self._job.cancel()
+
+    def result(self, timeout=None):
+        try:
+            return super().result(timeout)
+        finally:
+            if self.done():
+                caught, self._caught = self._caught, ()
+                issue_again(caught)
+
+
+class WorkerPool(ProcessPoolExecutor):
+    """A "spawn" process pool whose jobs' warnings reach the caller (module docstring).
+
+    Parameters
+    ----------
+    max_workers : int
+        Worker processes.
+    """
+
+    def __init__(self, max_workers: int):
+        super().__init__(max_workers=max_workers, mp_context=multiprocessing.get_context("spawn"),
+                         initializer=_start_worker)
+
+    def submit(self, fn, /, *args, **kwargs) -> Future:
+        """``fn(*args, **kwargs)`` in a worker; the future's :meth:`~Future.result` issues the
+        job's warnings here."""
+        return _JobFuture(super().submit(_call_keeping_warnings, fn, args, kwargs))
+
+
 def submit(executor: Executor | None, fn, /, *args, **kwargs) -> Future:
     """``fn(*args, **kwargs)`` on ``executor`` (picklable module-level ``fn`` for a process pool),
     or, without one, here and now: a finished future holding the result or the exception."""
+    if isinstance(executor, WorkerPool):
+        return executor.submit(fn, *args, **kwargs)
     if executor is not None:
         return executor.submit(_call, fn, args, kwargs)
     done: Future = Future()
@@ -95,7 +213,7 @@ class Jobs:
 
     def __init__(self, max_workers: int | None = None):
         self.workers = available_workers(max_workers)
-        self._pool: ProcessPoolExecutor | None = None
+        self._pool: WorkerPool | None = None
         self._threads: ThreadPoolExecutor | None = None
 
     @property
@@ -109,8 +227,7 @@ class Jobs:
         if not self.parallel:
             return None
         if self._pool is None:
-            self._pool = ProcessPoolExecutor(max_workers=self.workers,
-                                             mp_context=multiprocessing.get_context("spawn"))
+            self._pool = WorkerPool(self.workers)
         return self._pool
 
     def submit(self, fn, /, *args, **kwargs) -> Future:

@@ -59,3 +59,51 @@ def test_a_worker_process_returns_what_this_process_computes():
     for k in "ABCD":
         np.testing.assert_array_equal(getattr(back, k), getattr(here, k))
     assert gains == [_steady_state_gain(_system()), _steady_state_gain(here)] and done == 7
+
+
+def _worker_command(fail: bool):
+    """A command's ``run`` that hands three warning jobs to two worker processes, then a campaign
+    of two whose first item finishes last."""
+    from diagrams.campaign import run_campaign
+    from tests.support.campaign_tasks import warn_and_return
+
+    def run(args):
+        with Jobs(2) as jobs:
+            jobs3 = [jobs.submit(warn_and_return, "a note from a worker") for _ in range(3)]
+            got = [f.result() for f in jobs3]
+            done = run_campaign(_first_slow, ["first of a campaign", "second of a campaign"], jobs.executor,
+                                progress=False)
+        assert got == ["a note from a worker"] * 3 and not done.failures
+        if fail:
+            raise ValueError("the one line")
+        return 0
+    return run
+
+
+def _first_slow(text: str) -> str:
+    from tests.support.campaign_tasks import warn_and_return
+
+    return warn_and_return(text, 1.0 if text.startswith("first") else 0.0)
+
+
+@pytest.mark.slow
+def test_worker_warnings_are_shown_once_after_success_and_dropped_on_failure(tmp_path, capfd, monkeypatch):
+    # workers printed their warnings to standard error themselves, once per worker, at once and
+    # whether or not the command then failed; the main process shows its own once after success
+    import warnings
+
+    import diagrams.commands.arm as arm_command
+    from diagrams.cli import main
+
+    monkeypatch.setattr(arm_command, "run", _worker_command(False))
+    with warnings.catch_warnings(record=True) as shown:
+        assert main(["arm", "--out", str(tmp_path / "a.json")]) == 0
+    assert [str(w.message) for w in shown] == ["a note from a worker", "first of a campaign",
+                                               "second of a campaign"], [str(w.message) for w in shown]
+    assert all(w.category is UserWarning and w.filename.endswith("campaign_tasks.py") for w in shown)
+    assert not capfd.readouterr().err.strip()  # nothing printed by the workers themselves
+    monkeypatch.setattr(arm_command, "run", _worker_command(True))
+    with warnings.catch_warnings(record=True) as shown:
+        assert main(["arm", "--out", str(tmp_path / "b.json")]) == 2
+    assert not shown
+    assert capfd.readouterr().err.splitlines() == ["elastic-hinf arm: error: the one line"]

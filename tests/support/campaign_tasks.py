@@ -32,3 +32,14 @@ def first_resonances_or_fail(batch: list) -> list:
         except RuntimeError as err:
             outcomes.append(err)
     return outcomes
+
+
+def warn_and_return(text: str, delay_s: float = 0.0) -> str:
+    """Wait ``delay_s`` (s), raise a UserWarning saying ``text`` and return ``text`` (a job whose
+    warning must reach the parent process)."""
+    import time
+    import warnings
+
+    time.sleep(delay_s)
+    warnings.warn(text, UserWarning, stacklevel=1)
+    return text
