@@ -24,7 +24,10 @@ there (:mod:`systems.residual_feedforward`), and a file without it means (0, ...
 ``feedback_pole_frequencies_hz`` (per joint, sorted) are |ln(p)| / (2 pi Ts) of H_fb's poles p
 at the sample time the matrices were designed for; :func:`load_controllers` recomputes them with
 the file's ``sample_time`` and refuses a file whose sample time was edited away from its
-matrices' (a 4 ms design read at 2 ms would run every controller frequency twice as fast).
+matrices' (a 4 ms design read at 2 ms would run every controller frequency twice as fast). A
+file without them (every version 1 and 2 file, a version 3 file written before them) loads with a
+``UserWarning`` naming it: its sample time is taken on trust, and re-running ``elastic-hinf
+design`` writes a file that can be checked.
 ``cross_feedback`` is the n x n discrete system from e of every joint to u of every joint in
 parallel with the per-joint H_fb (the link-mode terms of :mod:`design.control.cross_feedback`);
 without it H_fb is diagonal. Version 3 files (no ``cross_feedback``), version 2 files (no
@@ -38,6 +41,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -260,6 +264,8 @@ def load_controllers(path) -> ControllerFile:
         ff = _stable(_system(doc["feedforward"], f"{path}: feedforward", ts, n), f"{path}: feedforward")
     if "feedback_pole_frequencies_hz" in doc:
         _check_pole_frequencies(doc["feedback_pole_frequencies_hz"], joints, ts, str(path))
+    else:
+        _warn_unchecked_sample_time(doc["version"], ts, str(path))
     q0 = doc.get("nominal_configuration")
     if q0 is not None:
         q0 = check_configuration(q0, f"{path}: nominal_configuration", n)
@@ -287,6 +293,14 @@ def pole_frequencies_hz(system: control.StateSpace, ts: float) -> list:
     p = np.linalg.eigvals(np.asarray(system.A, dtype=float)) if system.nstates else np.array([])
     p = p[np.abs(p) > 1e-9].astype(complex)
     return sorted(float(v) for v in np.abs(np.log(p)) / (2 * np.pi * ts))
+
+
+def _warn_unchecked_sample_time(version: int, ts: float, source: str) -> None:
+    """Warn that the file ``source`` (format ``version``) records no H_fb pole frequencies: its
+    sample time ``ts`` (s) cannot be checked against its matrices."""
+    warnings.warn(f"{source}: controller file version {version} records no feedback_pole_frequencies_hz, so "
+                  f"its sample_time {ts:g} s cannot be checked against its matrices (re-running "
+                  "`elastic-hinf design` writes a file that can be checked)", UserWarning, stacklevel=2)
 
 
 def _check_pole_frequencies(recorded, joints, ts: float, source: str) -> None:

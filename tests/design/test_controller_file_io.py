@@ -47,7 +47,9 @@ def test_version_1_file_loads_as_before(saved, tmp_path):
     del doc["structure"], doc["feedback_pole_frequencies_hz"]
     p = tmp_path / "v1.json"
     p.write_text(json.dumps(doc))
-    old, new = load_controllers(p), load_controllers(saved)
+    with pytest.warns(UserWarning, match="v1.json: controller file version 1 records no"):
+        old = load_controllers(p)
+    new = load_controllers(saved)
     pairs = zip(old.law.feedforward + old.law.feedback, new.law.feedforward + new.law.feedback, strict=True)
     for a, b in pairs:
         for k in "ABCD":
@@ -149,3 +151,28 @@ def test_recorded_pole_frequencies_are_those_of_the_poles(saved):
         ref = np.sort(np.abs(np.log(p[np.abs(p) > 1e-9].astype(complex))) / (2 * np.pi * ts))
         np.testing.assert_allclose(rec, ref, rtol=1e-12)
         assert max(rec) > 10.0  # a pole that moves with Ts (the check is not blind)
+
+
+@pytest.mark.parametrize("version", [1, 2, 3])
+def test_a_file_without_pole_frequencies_warns_that_its_sample_time_is_unchecked(saved, tmp_path, version):
+    """Versions 1-2 carry no feedback_pole_frequencies_hz and in version 3 they are optional: such
+    a file's sample time cannot be cross-checked, so it loads (edited or not) with a warning
+    naming it; a file that records them loads without one."""
+    import warnings
+
+    def older(d):
+        d.update(version=version, sample_time=0.002)  # edited: nothing can tell
+        del d["feedback_pole_frequencies_hz"]
+        if version == 1:
+            del d["structure"]
+
+    path = _mutated(saved, tmp_path, older)
+    with pytest.warns(UserWarning) as shown:
+        assert load_controllers(path).sample_time == 0.002
+    assert [str(w.message) for w in shown] == [
+        f"{path}: controller file version {version} records no feedback_pole_frequencies_hz, so its "
+        "sample_time 0.002 s cannot be checked against its matrices (re-running `elastic-hinf design` "
+        "writes a file that can be checked)"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        load_controllers(saved)
