@@ -2,7 +2,9 @@
 
 :func:`write_diagram_graphviz` writes ``diagram.GetGraphvizString()`` to a ``.dot`` file and, only
 if a renderer exists (Graphviz's ``dot``, or the ``graphviz-pure`` port the project depends on),
-renders it to PNG next to it.
+renders it to PNG next to it. The pictures are auxiliary: a renderer that cannot be started,
+fails or hangs leaves no PNG and one ``UserWarning`` line naming it and its failure, and the run
+goes on with the ``.dot`` file (``elastic-hinf simulate`` and ``reproduce`` still finish, exit 0).
 """
 
 from __future__ import annotations
@@ -10,7 +12,11 @@ from __future__ import annotations
 import re
 import shutil
 import subprocess
+import warnings
 from pathlib import Path
+
+RENDER_TIMEOUT_S = 120.0
+"""Longest a renderer may take for one picture, s (``dot`` draws a closed loop in well under 1 s)."""
 
 
 def graphviz_executable() -> str | None:
@@ -68,16 +74,40 @@ def write_diagram_graphviz(diagram, path, max_depth: int = 1, render: bool = Tru
     Returns
     -------
     dict
-        ``{"dot": Path, "png": Path or None}``.
+        ``{"dot": Path, "png": Path or None}``; no PNG (and a warning) when the renderer fails.
     """
     if not isinstance(max_depth, int) or max_depth < 0:
         raise ValueError(f"max_depth must be an integer >= 0, got {max_depth!r}")
     dot_path = Path(path).with_suffix(".dot").resolve()  # absolute: a name like "-Tfoo" is no option
     dot_path.parent.mkdir(parents=True, exist_ok=True)
     dot_path.write_text(canonical_dot(diagram.GetGraphvizString(max_depth=max_depth)))
-    png = None
     exe = graphviz_executable()
-    if render and exe is not None:
-        png = dot_path.with_suffix(".png")
-        subprocess.run([exe, "-Tpng", str(dot_path), "-o", str(png)], check=True, capture_output=True)
+    png = _render_png(exe, dot_path) if render and exe is not None else None
     return {"dot": dot_path, "png": png}
+
+
+def _render_png(exe: str, dot_path: Path) -> Path | None:
+    """``dot_path`` drawn by the renderer ``exe`` as the PNG beside it; None, with a warning naming
+    the renderer and its failure, when it cannot be started, fails or takes more than
+    :data:`RENDER_TIMEOUT_S` (its partial PNG removed)."""
+    png = dot_path.with_suffix(".png")
+    try:
+        subprocess.run([exe, "-Tpng", str(dot_path), "-o", str(png)], check=True, capture_output=True,
+                       timeout=RENDER_TIMEOUT_S)
+    except (OSError, subprocess.SubprocessError) as err:
+        png.unlink(missing_ok=True)
+        warnings.warn(f"the Graphviz renderer {exe} failed ({_failure(err)}): no PNG picture of the "
+                      "diagrams, their .dot sources are written", UserWarning, stacklevel=1)
+        return None
+    return png
+
+
+def _failure(err: BaseException) -> str:
+    """What went wrong with a renderer's run, on one line: its exit status and the last line it
+    wrote to standard error, the time it ran out of, or the operating system's reason."""
+    if isinstance(err, subprocess.CalledProcessError):
+        said = (err.stderr or b"").decode("utf-8", "replace").strip().splitlines()
+        return f"exit status {err.returncode}" + (f": {' '.join(said[-1].split())[:200]}" if said else "")
+    if isinstance(err, subprocess.TimeoutExpired):
+        return f"no picture after {err.timeout:g} s"
+    return getattr(err, "strerror", None) or str(err) or type(err).__name__

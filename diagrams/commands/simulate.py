@@ -7,7 +7,8 @@ the preview H-infinity controller of the file and, for comparison, the inversion
 (PID tuned on the arm as :mod:`diagrams.pid_tuning` says; its margins are printed beside
 Table I). The 1 kg is added to the payload the ``--arm`` file declares mounted (which the
 controllers know): the nominal case keeps it. Writes DIR/metrics.json, DIR/figures/*.png and
-DIR/diagrams/*.dot (Graphviz; PNG too when ``dot`` is installed).
+DIR/diagrams/*.dot (Graphviz; PNG too when a renderer is installed; a renderer that fails is
+one warning, the run goes on).
 """
 
 from __future__ import annotations
