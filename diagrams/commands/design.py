@@ -29,7 +29,8 @@ exit status tells a script whether to ship it:
 
 - 0: every target met (or ``--allow-missed-targets``);
 - 3 (:data:`EXIT_TARGETS_MISSED`): targets missed;
-- 2: bad input (unreadable model, spec or weights file).
+- 2: bad input (unreadable model, spec or weights file, or a spec no sampled loop can meet at the
+  model's sample time: :func:`check_spec_for_model`).
 """
 
 from __future__ import annotations
@@ -254,20 +255,83 @@ with "Maximum allowed dimension exceeded", a model sample_time of 1e-300 s ran w
 
 
 def check_spec_for_model(spec: DesignSpec, model, spec_source) -> None:
-    """Refuse (``ValueError`` naming ``spec_source`` and the field) a spec the design cannot
-    pursue at the model's sample time: a ``crossover_hz`` that is not in (0, Nyquist) (0 once gave
-    "FeedbackShape.crossover_hz must be finite and > 0", 1e300 "Array must not contain infs or
-    NaNs"), or a step-rejection test longer than :data:`MAX_STEP_TEST_SAMPLES` samples."""
-    from design.analysis.verification import SETTLING_HORIZON_S
+    """Refuse (``ValueError`` naming ``spec_source``, the field, its value and the bound) a spec
+    the design cannot meet at the model's sample time Ts, before the search spends its budget on
+    it: a crossover not below Nyquist, a delay margin no crossing at the required crossover can
+    have, a settling time shorter than a sampled loop can settle, a step-rejection test longer
+    than :data:`MAX_STEP_TEST_SAMPLES` samples. Each bound is proved in its validator's docstring
+    from the definitions of :mod:`design.analysis.margins` and :mod:`design.analysis.verification`;
+    nothing feasible is refused.
 
+    ``min_decay_rate`` has no such bound: a pole at z = 0 decays infinitely fast (-ln|z| / Ts)
+    and the sampled configuration models are minimal (no mode that feedback cannot move), so a
+    deadbeat loop reaches any rate in principle; a rate the search cannot reach is a missed
+    target (exit 3), not a refused input."""
     ts = model.sample_time
+    _check_crossover(spec, ts, spec_source)
+    _check_delay_margin(spec, ts, spec_source)
+    _check_settling_time(spec, ts, spec_source)
+
+
+def _check_crossover(spec: DesignSpec, ts: float, source) -> None:
+    """``crossover_hz`` in (0, Nyquist = 1 / (2 Ts)): the last gain crossing of a sampled loop
+    lies below Nyquist, where its frequency response ends (0 once gave
+    "FeedbackShape.crossover_hz must be finite and > 0", 1e300 "Array must not contain infs or
+    NaNs")."""
     nyquist = 0.5 / ts
     if not 0.0 < spec.crossover_hz < nyquist:
-        raise ValueError(f"{spec_source}: crossover_hz {spec.crossover_hz:g} Hz must lie in (0, {nyquist:g}) "
+        raise ValueError(f"{source}: crossover_hz {spec.crossover_hz:g} Hz must lie in (0, {nyquist:g}) "
                          f"Hz, below the Nyquist frequency of the model's sample time {ts:g} s")
+
+
+def delay_margin_bound(spec: DesignSpec, ts: float) -> float:
+    """The largest delay margin (samples) a loop meeting ``crossover_hz`` and
+    ``phase_margin_deg`` can have at the sample time ``ts`` (s):
+    (1 - phase_margin_deg / 360) / (crossover_hz Ts).
+
+    Derivation (:mod:`design.analysis.margins`): the loop's delay margin is the minimum over its
+    gain crossings of lag_k / (w_k Ts), lag_k = (pi + arg L) mod 2 pi, so it is at most the last
+    crossing's. There w_last >= 2 pi crossover_hz (the crossover is the last crossing) and
+    PM_last = pi - |arg L| >= phase_margin_deg (the phase margin is the minimum over the
+    crossings). A lagging crossing (arg L <= 0) has lag = PM_last <= pi, a leading one
+    lag = 2 pi - PM_last; both are <= 2 pi - PM_last <= 2 pi - phase_margin_deg, hence
+    delay margin <= (2 pi - phase_margin_deg) / (2 pi crossover_hz Ts). It is reached by a
+    leading crossing at exactly crossover_hz with exactly that phase margin, so only larger values
+    are infeasible (default spec at 4 ms: 10.2 samples against the 1.5 asked)."""
+    return (1.0 - spec.phase_margin_deg / 360.0) / (spec.crossover_hz * ts)
+
+
+def _check_delay_margin(spec: DesignSpec, ts: float, source) -> None:
+    """``delay_margin_samples`` at most :func:`delay_margin_bound` (measured: 20 samples, above
+    the 10.2 possible, ran the structured search's whole budget, 116 s, and missed 15 targets)."""
+    bound = delay_margin_bound(spec, ts)
+    if spec.delay_margin_samples > bound:
+        raise ValueError(f"{source}: delay_margin_samples {spec.delay_margin_samples:g} exceeds {bound:.4g}, "
+                         f"the most a loop crossing 0 dB at crossover_hz {spec.crossover_hz:g} Hz or above "
+                         f"with phase_margin_deg {spec.phase_margin_deg:g} can have at the sample time "
+                         f"{ts:g} s ((1 - phase_margin_deg / 360) / (crossover_hz x sample_time))")
+
+
+def _check_settling_time(spec: DesignSpec, ts: float, source) -> None:
+    """``settling_time_s`` of at least two samples, and a step-rejection test of at most
+    :data:`MAX_STEP_TEST_SAMPLES` samples.
+
+    The lower bound (:func:`design.analysis.verification.settling_time`): the settling time is
+    (k + 1) Ts for the last sample k at which |y| exceeds ``settling_band`` times its peak, and
+    the peak sample itself exceeds it (band < 1). The sampled plant is strictly proper (the
+    linearized compensated arm has D = 0, from acceleration to angle, and the zero-order hold
+    keeps it), so the step response is 0 at sample 0 and its peak is at k >= 1: no loop settles
+    in less than 2 Ts, and a loop that meets the peak at sample 1 and the band from sample 2 on
+    settles in exactly 2 Ts. (Measured: 1 ms at 4 ms missed the target after 38 s of design.)"""
+    from design.analysis.verification import SETTLING_HORIZON_S
+
+    if spec.settling_time_s < 2 * ts:
+        raise ValueError(f"{source}: settling_time_s {spec.settling_time_s:g} s is below {2 * ts:g} s, two "
+                         f"samples of {ts:g} s: a sampled loop's step response is 0 at the first sample and "
+                         "outside the band at its peak, so it cannot settle sooner")
     horizon = max(SETTLING_HORIZON_S, 4 * spec.settling_time_s)
     if horizon / ts > MAX_STEP_TEST_SAMPLES:
-        raise ValueError(f"{spec_source}: the step-rejection test of settling_time_s "
+        raise ValueError(f"{source}: the step-rejection test of settling_time_s "
                          f"{spec.settling_time_s:g} s simulates {horizon:g} s = {horizon / ts:.3g} samples "
                          f"of {ts:g} s, more than the {MAX_STEP_TEST_SAMPLES} the design accepts "
                          f"(max({SETTLING_HORIZON_S:g} s, 4 x settling_time_s) / sample_time)")

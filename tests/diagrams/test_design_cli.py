@@ -157,3 +157,29 @@ def test_issue12_design_refuses_models_it_cannot_use(model_file, tmp_path, capsy
     err = capsys.readouterr().err
     assert "bad_model.json" in err and re.search(match, err), err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("ts", [0.004, 0.002, 0.02])
+def test_feasible_specs_are_never_refused_at_the_model_sample_time(ts):
+    """The refusals of ``check_spec_for_model`` are proofs: the default spec, min_decay_rate 2.5
+    (the tradeoff's bounds), and each bound's own limit (a delay margin reached by a leading
+    crossing at exactly crossover_hz, a settling in exactly two samples) pass; just beyond, refused."""
+    from types import SimpleNamespace
+
+    from diagrams.commands.design import check_spec_for_model, delay_margin_bound
+
+    model = SimpleNamespace(sample_time=ts)
+    base = DesignSpec(crossover_hz=min(20.0, 0.2 / ts))
+    limit = delay_margin_bound(base, ts)
+    assert limit == pytest.approx((1 - 65 / 360) / (base.crossover_hz * ts))
+    for spec in (base, DesignSpec(min_decay_rate=2.5, crossover_hz=base.crossover_hz),
+                 DesignSpec(min_decay_rate=1e6, crossover_hz=base.crossover_hz),  # deadbeat: not provably out
+                 DesignSpec(delay_margin_samples=limit, crossover_hz=base.crossover_hz),
+                 DesignSpec(settling_time_s=2 * ts, crossover_hz=base.crossover_hz)):
+        check_spec_for_model(spec, model, "spec")
+    with pytest.raises(ValueError, match=r"spec: delay_margin_samples .* exceeds"):
+        check_spec_for_model(DesignSpec(delay_margin_samples=limit * 1.001, crossover_hz=base.crossover_hz),
+                             model, "spec")
+    with pytest.raises(ValueError, match=rf"spec: settling_time_s .* is below {2 * ts:g} s, two samples"):
+        check_spec_for_model(DesignSpec(settling_time_s=1.999 * ts, crossover_hz=base.crossover_hz), model,
+                             "spec")
