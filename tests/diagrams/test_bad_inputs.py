@@ -13,6 +13,7 @@ valid. The cases are tables, so their number is what ``pytest --collect-only`` c
 import json
 import os
 import re
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -26,8 +27,10 @@ SMALL_PLAN = ["--period-samples", "256", "--configurations", "nominal", "--reali
 
 # ----- the work folder: one valid file of each kind, and files that are not what they claim ------
 
-def _controller_doc() -> dict:
-    """The TEST-ONLY fixture design as a version-1 controller file (loads without a design run)."""
+def _controller_doc(version: int = 1, pole_frequencies: bool = False) -> dict:
+    """The TEST-ONLY fixture design as a controller file of ``version`` (loads without a design
+    run), with the H_fb pole frequencies that let its sample time be checked if asked."""
+    from design.control.controller_file import pole_frequencies_hz
     from tests.support.fixture_design import fixture_design
 
     des = fixture_design()
@@ -35,8 +38,11 @@ def _controller_doc() -> dict:
     def mats(s):
         return {k: np.asarray(getattr(s, k), dtype=float).tolist() for k in "ABCD"}
 
-    return {"format": "elastic-hinf/controller", "version": 1, "sample_time": des.sample_time,
+    poles = [pole_frequencies_hz(fb, des.sample_time) for fb in des.feedback]
+    return {"format": "elastic-hinf/controller", "version": version, "sample_time": des.sample_time,
             "anticipation_samples": des.anticipation_samples,
+            **({"structure": "decentralized"} if version >= 2 else {}),
+            **({"feedback_pole_frequencies_hz": poles} if pole_frequencies else {}),
             "law": "u = H_fb (theta_ref - theta) + H_ff theta_ahead; theta_ref = theta_ahead delayed by "
                    "anticipation_samples",
             "joints": [{"feedback": mats(fb), "feedforward": mats(ff), "margins": {}, "gamma": {},
@@ -63,6 +69,8 @@ def originals(tmp_path_factory):
     Scenario().save(d / "scenario.json")
     exact_identified_model().save(d / "model.json")
     (d / "design.json").write_text(json.dumps(_controller_doc()))
+    (d / "design3.json").write_text(json.dumps(_controller_doc(3)))  # version 3 without the optional key
+    (d / "design4.json").write_text(json.dumps(_controller_doc(4, pole_frequencies=True)))
     t = np.arange(50) * 0.004
     rows = "".join(f"{float(k)!r},{0.01 * float(k)!r},0.0,0.0,0.0\n" for k in t)
     (d / "log.csv").write_text("t,theta_ahead_1,theta_ahead_2,theta_1,theta_2\n" + rows)
@@ -227,6 +235,16 @@ BAD_VALUES = [  # id, command line, files {name: (original, key path, value) or 
     ("tradeoff: spec settling_time_s 1e300",
      ["tradeoff", "{d}/model.json", "--out", "{d}/out", "--spec", "{d}/x.json"],
      {"x.json": ("spec.json", ["settling_time_s"], BIG)}, BAD, "the step-rejection test"),
+    ("spec: delay_margin_samples 20, above the 10.2 a 20 Hz crossing with 65 deg can have (ran 116 s)",
+     SPEC_X, {"x.json": ("spec.json", ["delay_margin_samples"], 20.0)}, BAD,
+     "--spec {d}/x.json: delay_margin_samples 20 exceeds 10.24, the most a loop crossing 0 dB at "
+     "crossover_hz 20 Hz or above with phase_margin_deg 65 can have at the sample time 0.004 s"),
+    ("tradeoff: spec delay_margin_samples 20",
+     ["tradeoff", "{d}/model.json", "--out", "{d}/out", "--spec", "{d}/x.json"],
+     {"x.json": ("spec.json", ["delay_margin_samples"], 20.0)}, BAD, "delay_margin_samples 20 exceeds"),
+    ("spec: settling_time_s 1 ms, below two samples (missed after 38 s of design)", SPEC_X,
+     {"x.json": ("spec.json", ["settling_time_s"], 0.001)}, BAD,
+     "--spec {d}/x.json: settling_time_s 0.001 s is below 0.008 s, two samples of 0.004 s"),
     ("spec: \"version\": true (was accepted as version 1)", SPEC_X,
      {"x.json": ("spec.json", ["version"], True)}, BAD,
      "expected format 'elastic-hinf/design-spec' version 1"),
@@ -300,6 +318,61 @@ def test_a_bad_value_gets_one_line_and_its_exit_status(work, capfd, argv, files,
     assert message.format(d=work) in err[0], err
     assert not (work / "out").exists() and not (work / "out.json").exists()
     assert not list(work.glob(".out*"))  # no staging file or folder left
+
+
+# ----- runs that finish (exit 0) with one warning: an input that cannot be checked, a failed picture -----
+
+def _renderer(monkeypatch, exe) -> None:
+    import diagrams.graphviz
+
+    monkeypatch.setattr(diagrams.graphviz, "graphviz_executable", lambda: str(exe))
+
+
+def _missing_renderer(monkeypatch, work) -> None:
+    _renderer(monkeypatch, work / "no-dot")
+
+
+def _failing_renderer(monkeypatch, work) -> None:
+    exe = work / "bad-dot"
+    exe.write_text("#!/bin/sh\necho 'Warning: starting' >&2\n"
+                   "echo 'dot: cannot load the png plugin' >&2\nexit 3\n")
+    exe.chmod(0o755)
+    _renderer(monkeypatch, exe)
+
+
+SIMULATE_4 = ["simulate", "{d}/design4.json", "--out", "{d}/out", "--experiments", "3"]
+
+WARNED = [  # id, command line, set-up (monkeypatch, work) or None, the one warning
+    ("export: a version-1 controller file (its sample time was taken on trust)",
+     ["export", "{d}/design.json", "--out", "{d}/out"], None,
+     "{d}/design.json: controller file version 1 records no feedback_pole_frequencies_hz, so its "
+     "sample_time 0.004 s cannot be checked against its matrices (re-running `elastic-hinf design`"),
+    ("replay: a version-3 controller file without feedback_pole_frequencies_hz",
+     ["replay", "{d}/design3.json", "{d}/log.csv", "--out", "{d}/out", "--python"], None,
+     "{d}/design3.json: controller file version 3 records no feedback_pole_frequencies_hz"),
+    ("simulate: the Graphviz renderer missing (was exit 2, as a bad input)", SIMULATE_4, _missing_renderer,
+     "the Graphviz renderer {d}/no-dot failed (No such file or directory): no PNG picture of the "
+     "diagrams, their .dot sources are written"),
+    ("simulate: the Graphviz renderer fails (was exit 1, an internal error)", SIMULATE_4, _failing_renderer,
+     "the Graphviz renderer {d}/bad-dot failed (exit status 3: dot: cannot load the png plugin)"),
+]
+
+
+@pytest.mark.parametrize("argv, setup, message", [c[1:] for c in WARNED], ids=[c[0] for c in WARNED])
+def test_a_run_that_finishes_with_one_warning(work, capfd, monkeypatch, argv, setup, message):
+    if setup is not None:
+        setup(monkeypatch, work)
+    with warnings.catch_warnings(record=True) as shown:
+        status, err = _run(argv, work, capfd)
+    assert status == 0 and not err, err
+    texts = [str(w.message) for w in shown]
+    assert len(shown) == 1 and message.format(d=work) in texts[0], texts
+    w = shown[0]  # shown on one line
+    assert warnings.formatwarning(w.message, w.category, w.filename, w.lineno, w.line).count("\n") == 1
+    assert (work / "out").is_dir() and not list(work.glob(".out*"))
+    if setup is not None:  # the sources are kept, no picture
+        assert len(list((work / "out" / "diagrams").glob("*.dot"))) == 2
+        assert not list((work / "out" / "diagrams").glob("*.png"))
 
 
 # ----- a data folder whose files are not what the manifest says ------------------------------------
@@ -462,7 +535,7 @@ def bad_input_count() -> int:
     tests/diagrams/test_safe_outputs.py (``REFUSED``)."""
     from tests.diagrams.test_safe_outputs import REFUSED
 
-    return (len(FILE_CASES) + len(BAD_VALUES) + len(DATA_CASES) + len(REFUSED)
+    return (len(FILE_CASES) + len(BAD_VALUES) + len(DATA_CASES) + len(WARNED) + len(REFUSED)
             + 1 + 3 + 1)  # SET_UP_BY_HAND: 1 + 3 + 1 command lines
 
 
