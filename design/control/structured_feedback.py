@@ -439,7 +439,9 @@ class _Problem:
                                      cross=cross)
         g = [(rho - 0.999) * 100.0, _signed("min_decay_rate", decay, spec)]
         if settle:
-            k = int(round((spec.settling_time_s - SLACK["settling_time_s"]) / self.ts))
+            # from sample 1 at least: a bound within the slack would give k <= 0, and a[k:] would
+            # then be the response's tail, a goal met by any loop that settles at all
+            k = max(1, int(round((spec.settling_time_s - SLACK["settling_time_s"]) / self.ts)))
             for j in range(y.shape[1]):
                 a = np.abs(y[:, j])
                 peak = a.max()

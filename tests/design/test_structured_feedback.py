@@ -147,3 +147,19 @@ def test_isolated_form_is_the_continuous_zpk(inputs):
     ref = 3.7 * np.prod(1j * w[:, None] - z[None], 1) / np.prod(1j * w[:, None] - p[None], 1)
     assert_allclose(freqresp(iso.system(), w)[0, 0], ref, rtol=1e-9)
     assert iso.integral_gain == pytest.approx(3.7 * np.real(np.prod(-z) / np.prod(-p[1:])), rel=1e-9)
+
+
+def test_a_settling_bound_inside_the_slack_is_not_met_by_the_tail(inputs):
+    # regression: with settling_time_s below the search's slack (0.03 s) the goal read the last
+    # samples of the step response (a negative index), so the search reported "every goal met"
+    # for a 1 ms bound that the verification then missed by 1.25 s. A step response is 0 at
+    # sample 0 and at its peak later, so no loop settles within one sample: the goal must be > 0.
+    gd = zoh(inputs.models[0], TS)
+    shapes = [_shape(inputs, j) for j in range(2)]
+    import scipy.signal as sig
+
+    for bound in (0.001, 0.02):
+        p = _Problem([gd], DesignSpec(settling_time_s=bound), TS, 100)
+        ctrls = [sig.zpk2ss(*p.controller(s, j)) for j, s in enumerate(shapes)]
+        settle_goals = p._pole_goals(gd, ctrls, True)[2:]
+        assert len(settle_goals) == 2 and min(settle_goals) > 1.0
