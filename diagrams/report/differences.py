@@ -133,9 +133,11 @@ def _output_step_sets(r) -> list[str]:
     done = [o for o in r.time_outcomes if o is not None]
     slow = sorted(o.payload for o in done if o.step_settling_s["preview_hinf"] > 1.0)
     fast = [o.payload for o in done if o.step_settling_s["preview_hinf"] <= 1.0]
+    slower = (f"the slower set carries {slow[0]:.2f} kg" if len(slow) == 1 else
+              f"the slower sets carry payloads of {slow[0]:.2f}-{slow[-1]:.2f} kg")
     return [f"- Fig. 12: {step['within_1s']} of {step['sets']} uncertain sets settle within 1 s after the "
-            f"output step (table above); the slower sets carry payloads of {slow[0]:.2f}-{slow[-1]:.2f} "
-            f"kg, the others at most {max(fast, default=0.0):.2f} kg. The spec the H_fb is tuned and "
+            f"output step (table above); {slower}, the others at most {max(fast, default=0.0):.2f} kg. "
+            "The spec the H_fb is tuned and "
             "verified against covers the identified configurations of the nominal arm, not the Section "
             "V-A payload spread (0-3 kg); a spec over payload variants is the next step (docs/design.md)."]
 
