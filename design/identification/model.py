@@ -46,7 +46,9 @@ def _not_a_number(value):
     return None
 
 
-def _real_array(name, value, shape=None, ndim=None) -> np.ndarray:
+def _real_array(value, name, shape=None, ndim=None) -> np.ndarray:
+    """``value`` as a read-only finite float array (of ``ndim`` dimensions / of ``shape`` when
+    given); ``TypeError`` / ``ValueError`` naming the field ``IdentifiedModel.<name>``."""
     if isinstance(value, (list, tuple)):
         bad = _not_a_number(value)
         if bad is not None:
@@ -63,6 +65,96 @@ def _real_array(name, value, shape=None, ndim=None) -> np.ndarray:
         raise ValueError(f"IdentifiedModel.{name} must be finite, got non-finite entries")
     a.setflags(write=False)
     return a
+
+
+def _sample_time(ts, name) -> float:
+    """A sample time as a float: a finite number > 0 (s), not a bool."""
+    if isinstance(ts, bool) or not isinstance(ts, (int, float)) or not math.isfinite(ts) or ts <= 0:
+        raise ValueError(f"IdentifiedModel.{name} must be a finite float > 0 s, got {ts!r}")
+    return float(ts)
+
+
+def _configurations(value, name) -> np.ndarray:
+    """The (n_config, n) configurations, at least one of at least one joint."""
+    cfg = _real_array(value, name, ndim=2)
+    if cfg.shape[0] < 1 or cfg.shape[1] < 1:
+        raise ValueError(f"IdentifiedModel.{name} must be (n_config >= 1, n >= 1), got {cfg.shape}")
+    return cfg
+
+
+_PARAMETER_VECTORS = ("stiffness", "link_friction", "motor_friction",
+                      "stiffness_se", "link_friction_se", "motor_friction_se")
+"""The per-joint parameter vectors (length n) and their standard errors."""
+
+
+def _parameter_vector(value, name, n, positive=False) -> np.ndarray:
+    """A per-joint parameter vector of length ``n``: > 0 (a stiffness, N m/rad) when
+    ``positive``, else >= 0."""
+    a = _real_array(value, name, shape=(n,))
+    if positive and np.any(a <= 0):
+        raise ValueError(f"IdentifiedModel.{name} must be > 0 (N m/rad), got {a.tolist()}")
+    if np.any(a < 0):
+        raise ValueError(f"IdentifiedModel.{name} must be >= 0, got {a.tolist()}")
+    return a
+
+
+def _frequency_grid(value, name, min_size) -> np.ndarray:
+    """A grid of at least ``min_size`` positive, strictly increasing frequencies (Hz)."""
+    f = _real_array(value, name, ndim=1)
+    if f.size < min_size or np.any(f <= 0) or np.any(np.diff(f) <= 0):
+        raise ValueError(f"IdentifiedModel.{name} must be positive and strictly increasing (Hz)")
+    return f
+
+
+def _complex_frf(value, name, shape) -> np.ndarray:
+    """A finite complex FRF array of ``shape``, read-only."""
+    frf = np.array(value, dtype=complex)
+    if frf.shape != shape or not np.all(np.isfinite(frf)):
+        raise ValueError(f"IdentifiedModel.{name} must be finite with shape {shape}, got {frf.shape}")
+    frf.setflags(write=False)
+    return frf
+
+
+def _nonnegative_array(value, name, shape) -> np.ndarray:
+    """A real array of ``shape`` with no negative entry (standard deviations, standard errors)."""
+    a = _real_array(value, name, shape=shape)
+    if np.any(a < 0):
+        raise ValueError(f"IdentifiedModel.{name} must be >= 0")
+    return a
+
+
+def _configuration_parameters(value, name, shape) -> np.ndarray:
+    """The (n_config, 3, n) [K, F_v, F_vm] per configuration: K > 0, frictions >= 0."""
+    p = _real_array(value, name, shape=shape)
+    for c, row in enumerate(p):
+        if np.any(row[0] <= 0) or np.any(row[1:] < 0):
+            raise ValueError(f"IdentifiedModel.{name}[{c}] = [K, F_v, F_vm] "
+                             f"{row.tolist()} must have K > 0 and frictions >= 0")
+    return p
+
+
+def _continuous_system(G, name, n) -> None:
+    """``G`` must be a continuous n x n ``control.StateSpace``."""
+    if not isinstance(G, control.StateSpace):
+        raise TypeError(f"IdentifiedModel.{name} must be a control.StateSpace, got {type(G).__name__}")
+    if G.ninputs != n or G.noutputs != n or not G.isctime(strict=True):
+        raise ValueError(f"IdentifiedModel.{name} must be a continuous {n}x{n} system, got {G!r}")
+
+
+def _stable_bounds(w, name, n) -> list:
+    """An n x n nested list of stable continuous SISO transfer functions (bounds of Delta_G), as
+    a new list of lists."""
+    if len(w) != n or any(len(row) != n for row in w):
+        raise ValueError(f"IdentifiedModel.{name} must be an {n}x{n} nested list")
+    for row in w:
+        for tf in row:
+            if not (isinstance(tf, control.TransferFunction) and tf.issiso() and tf.isctime(strict=True)):
+                raise TypeError(f"IdentifiedModel.{name} entries must be continuous SISO TransferFunctions")
+            poles = np.roots(np.atleast_1d(np.asarray(tf.den[0][0], dtype=float)))
+            if np.any(poles.real >= 0):
+                raise ValueError(f"IdentifiedModel.{name} must be stable (a bound of Delta_G), an "
+                                 f"entry has the poles {np.round(poles, 6).tolist()}")
+    return [list(row) for row in w]
 
 
 def _tfs_from(rows, name: str = "w_delta") -> list:
@@ -176,89 +268,42 @@ class IdentifiedModel:
     delta_g_frf_noise_subtracted: np.ndarray | None = None
 
     def __post_init__(self):
-        ts = self.sample_time
-        if isinstance(ts, bool) or not isinstance(ts, (int, float)) or not math.isfinite(ts) or ts <= 0:
-            raise ValueError(f"IdentifiedModel.sample_time must be a finite float > 0 s, got {ts!r}")
-        object.__setattr__(self, "sample_time", float(ts))
-        cfg = _real_array("configurations", self.configurations, ndim=2)
+        """Check every field with the validator of its kind (each names the field) and store the
+        arrays read-only; the first bad field raises."""
+        setf = object.__setattr__  # frozen dataclass
+        setf(self, "sample_time", _sample_time(self.sample_time, "sample_time"))
+        cfg = _configurations(self.configurations, "configurations")
+        setf(self, "configurations", cfg)
         n_config, n = cfg.shape
-        if n_config < 1 or n < 1:
-            raise ValueError(
-                f"IdentifiedModel.configurations must be (n_config >= 1, n >= 1), got {cfg.shape}"
-            )
-        object.__setattr__(self, "configurations", cfg)
-        for name in ("stiffness", "link_friction", "motor_friction",
-                     "stiffness_se", "link_friction_se", "motor_friction_se"):
-            object.__setattr__(self, name, _real_array(name, getattr(self, name), shape=(n,)))
-            a = getattr(self, name)
-            if name == "stiffness" and np.any(a <= 0):
-                raise ValueError(f"IdentifiedModel.stiffness must be > 0 (N m/rad), got {a.tolist()}")
-            if np.any(a < 0):
-                raise ValueError(f"IdentifiedModel.{name} must be >= 0, got {a.tolist()}")
-        freqs = _real_array("frequencies", self.frequencies, ndim=1)
-        if freqs.size < 1 or np.any(freqs <= 0) or np.any(np.diff(freqs) <= 0):
-            raise ValueError("IdentifiedModel.frequencies must be positive and strictly increasing (Hz)")
-        object.__setattr__(self, "frequencies", freqs)
-        nf = freqs.size
-        frf = np.array(self.frf, dtype=complex)
-        if frf.shape != (n_config, nf, n, n) or not np.all(np.isfinite(frf)):
-            raise ValueError(
-                f"IdentifiedModel.frf must be finite with shape {(n_config, nf, n, n)}, got {frf.shape}"
-            )
-        frf.setflags(write=False)
-        object.__setattr__(self, "frf", frf)
-        sigma = _real_array("sigma", self.sigma, shape=(n_config, nf, n, n))
-        if np.any(sigma < 0):
-            raise ValueError("IdentifiedModel.sigma must be >= 0")
-        object.__setattr__(self, "sigma", sigma)
-        object.__setattr__(self, "delta_g_frf",
-                           _real_array("delta_g_frf", self.delta_g_frf, shape=(nf, n, n)))
+        for name in _PARAMETER_VECTORS:
+            setf(self, name, _parameter_vector(getattr(self, name), name, n, positive=name == "stiffness"))
+        freqs = _frequency_grid(self.frequencies, "frequencies", min_size=1)
+        setf(self, "frequencies", freqs)
+        per_line = (n_config, freqs.size, n, n)
+        setf(self, "frf", _complex_frf(self.frf, "frf", per_line))
+        setf(self, "sigma", _nonnegative_array(self.sigma, "sigma", per_line))
+        setf(self, "delta_g_frf", _real_array(self.delta_g_frf, "delta_g_frf", shape=(freqs.size, n, n)))
         if (self.spread_frequencies is None) != (self.delta_g_spread is None):
             raise ValueError("IdentifiedModel.spread_frequencies and delta_g_spread must be given together")
         if self.spread_frequencies is not None:
-            grid = _real_array("spread_frequencies", self.spread_frequencies, ndim=1)
-            if grid.size < 2 or np.any(grid <= 0) or np.any(np.diff(grid) <= 0):
-                raise ValueError(
-                    "IdentifiedModel.spread_frequencies must be positive and strictly increasing (Hz)"
-                )
-            object.__setattr__(self, "spread_frequencies", grid)
-            object.__setattr__(self, "delta_g_spread",
-                               _real_array("delta_g_spread", self.delta_g_spread, shape=(grid.size, n, n)))
+            grid = _frequency_grid(self.spread_frequencies, "spread_frequencies", min_size=2)
+            setf(self, "spread_frequencies", grid)
+            setf(self, "delta_g_spread", _real_array(self.delta_g_spread, "delta_g_spread",
+                                                     shape=(grid.size, n, n)))
         if self.delta_g_frf_noise_subtracted is not None:
-            object.__setattr__(self, "delta_g_frf_noise_subtracted",
-                               _real_array("delta_g_frf_noise_subtracted", self.delta_g_frf_noise_subtracted,
-                                           shape=(nf, n, n)))
-        object.__setattr__(self, "resonance_range_hz",
-                           _real_array("resonance_range_hz", self.resonance_range_hz, shape=(n, 2)))
-        for name in ("configuration_parameters", "configuration_standard_errors"):
-            object.__setattr__(self, name, _real_array(name, getattr(self, name), shape=(n_config, 3, n)))
-        p = self.configuration_parameters
-        for c, row in enumerate(p):
-            if np.any(row[0] <= 0) or np.any(row[1:] < 0):
-                raise ValueError(f"IdentifiedModel.configuration_parameters[{c}] = [K, F_v, F_vm] "
-                                 f"{row.tolist()} must have K > 0 and frictions >= 0")
-        if np.any(self.configuration_standard_errors < 0):
-            raise ValueError("IdentifiedModel.configuration_standard_errors must be >= 0")
-        if not isinstance(self.G0, control.StateSpace):
-            raise TypeError(f"IdentifiedModel.G0 must be a control.StateSpace, got {type(self.G0).__name__}")
-        if self.G0.ninputs != n or self.G0.noutputs != n or not self.G0.isctime(strict=True):
-            raise ValueError(f"IdentifiedModel.G0 must be a continuous {n}x{n} system, got {self.G0!r}")
+            setf(self, "delta_g_frf_noise_subtracted",
+                 _real_array(self.delta_g_frf_noise_subtracted, "delta_g_frf_noise_subtracted",
+                             shape=(freqs.size, n, n)))
+        setf(self, "resonance_range_hz", _real_array(self.resonance_range_hz, "resonance_range_hz",
+                                                     shape=(n, 2)))
+        per_configuration = (n_config, 3, n)
+        setf(self, "configuration_parameters", _configuration_parameters(
+            self.configuration_parameters, "configuration_parameters", per_configuration))
+        setf(self, "configuration_standard_errors", _nonnegative_array(
+            self.configuration_standard_errors, "configuration_standard_errors", per_configuration))
+        _continuous_system(self.G0, "G0", n)
         for name in ("w_delta", "w_delta_frf"):
-            w = getattr(self, name)
-            if len(w) != n or any(len(row) != n for row in w):
-                raise ValueError(f"IdentifiedModel.{name} must be an {n}x{n} nested list")
-            for row in w:
-                for tf in row:
-                    ok = isinstance(tf, control.TransferFunction) and tf.issiso() and tf.isctime(strict=True)
-                    if not ok:
-                        raise TypeError(
-                            f"IdentifiedModel.{name} entries must be continuous SISO TransferFunctions"
-                        )
-                    poles = np.roots(np.atleast_1d(np.asarray(tf.den[0][0], dtype=float)))
-                    if np.any(poles.real >= 0):
-                        raise ValueError(f"IdentifiedModel.{name} must be stable (a bound of Delta_G), an "
-                                         f"entry has the poles {np.round(poles, 6).tolist()}")
-            object.__setattr__(self, name, [list(row) for row in w])
+            setf(self, name, _stable_bounds(getattr(self, name), name, n))
         if not isinstance(self.metadata, dict):
             raise TypeError(f"IdentifiedModel.metadata must be a dict, got {type(self.metadata).__name__}")
 
@@ -348,7 +393,7 @@ class IdentifiedModel:
             g = d["G0"]
             if not isinstance(g, dict) or set(g) != set("ABCD"):
                 raise ValueError(f"G0 must be an object with the matrices A, B, C, D, got {type(g).__name__}")
-            abcd = [_real_array(f"G0.{k}", g[k], ndim=2) for k in "ABCD"]
+            abcd = [_real_array(g[k], f"G0.{k}", ndim=2) for k in "ABCD"]
             try:
                 G0 = control.ss(*abcd)
             except ValueError as err:
@@ -381,7 +426,7 @@ class IdentifiedModel:
                 link_friction_se=d["link_friction_se"],
                 motor_friction_se=d["motor_friction_se"],
                 frequencies=d["frequencies_hz"],
-                frf=_real_array("frf_real", d["frf_real"]) + 1j * _real_array("frf_imag", d["frf_imag"]),
+                frf=_real_array(d["frf_real"], "frf_real") + 1j * _real_array(d["frf_imag"], "frf_imag"),
                 sigma=d["sigma"],
                 G0=G0,
                 w_delta=w,
