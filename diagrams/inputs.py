@@ -3,14 +3,17 @@ refused with one message naming the option and the file, before a loader sees it
 
 :func:`load_input` runs a loader (``ArmParameters.load``, ``DesignSpec.load``, ...) on a checked
 file and puts the option and the file in front of a loader's message that does not name the file
-(``--spec spec.json: design spec: crossover_hz must be finite, got nan``). The command-line
-counterpart of :mod:`diagrams.outputs`.
+(``--spec spec.json: design spec: crossover_hz must be finite, got nan``); :func:`load_json` reads
+a JSON input that no loader reads (``--config``) with :mod:`design.json_file`, the home of reading
+the package's JSON files. The command-line counterpart of :mod:`diagrams.outputs`.
 """
 
 from __future__ import annotations
 
 import stat
 from pathlib import Path
+
+from design.json_file import read_json
 
 MAX_INPUT_BYTES = 256 * 2**20
 """Largest input file read (bytes): a model file of the default campaign is ~1 MB."""
@@ -70,12 +73,8 @@ def load_input(loader, path, option: str | None = None):
         raise ValueError(f"{where}: cannot be read ({err.strerror or err})") from err
 
 
-def read_json(path):
-    """The JSON document of ``path`` (``ValueError`` "not valid JSON (...)"); for
-    :func:`load_input`."""
-    import json
-
-    try:
-        return json.loads(Path(path).read_text())
-    except json.JSONDecodeError as err:
-        raise ValueError(f"not valid JSON ({err})") from None
+def load_json(path, option: str | None = None):
+    """The JSON document of the input file ``path`` (:func:`check_input_file`, then
+    :func:`design.json_file.read_json`); its messages name the option and the file
+    (``--config c.json: not valid JSON (...)``)."""
+    return load_input(lambda p: read_json(p, where=_where(p, option)), path, option)

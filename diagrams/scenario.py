@@ -27,6 +27,7 @@ import numpy as np
 from design import paper
 from design.control.law import STRUCTURES, check_anticipation
 from design.identification.excitation import ExcitationPlan
+from design.json_file import known_version, read_json
 from systems.references import LinkMotion, SinusoidSegment, hold
 
 FORMAT = "elastic-hinf/scenario"
@@ -548,7 +549,7 @@ class Scenario:
             raise TypeError(f"{source}: must be a JSON object, got {type(d).__name__}")
         d = dict(d)
         fmt, version = d.pop("format", FORMAT), d.pop("version", VERSION)
-        if fmt != FORMAT or version != VERSION:
+        if fmt != FORMAT or not known_version(version, (VERSION,)):
             raise ValueError(f"{source}: expected format {FORMAT!r} version {VERSION}, got {fmt!r} "
                              f"version {version!r}")
         try:
@@ -564,11 +565,7 @@ class Scenario:
     def load(cls, path) -> Scenario:
         """Read and validate a scenario file written by :meth:`save` or by hand."""
         path = Path(path)
-        try:
-            doc = json.loads(path.read_text())
-        except json.JSONDecodeError as err:
-            raise ValueError(f"{path}: not valid JSON: {err}") from err
-        return cls.from_dict(doc, source=str(path))
+        return cls.from_dict(read_json(path, invalid="{where}: not valid JSON: {err}"), source=str(path))
 
 
 _NESTED = {

@@ -4,6 +4,12 @@ All quantities are SI: lengths in m, masses in kg, inertias in kg m^2, stiffness
 viscous friction in N m s/rad, gravity in m/s^2. Angles are in rad; joint 1 is measured from the
 horizontal, joint i > 1 relative to link i - 1, and the arm moves in the vertical plane (gravity
 along -y).
+
+The arm file (JSON, :meth:`ArmParameters.save` / :meth:`ArmParameters.load`) is the one JSON file
+systems/ reads, and this is systems/' only home of reading one: systems/ and design/ never import
+each other, so it cannot use :mod:`design.json_file` (the home of every other loader's reading),
+and it refuses a file with the same messages ("FILE: not valid JSON (...)", "FILE: not a
+text/JSON file (not UTF-8)", "unknown format/version").
 """
 
 from __future__ import annotations

@@ -49,6 +49,7 @@ import control
 import numpy as np
 
 from design.control.law import STRUCTURES, PreviewLaw, check_anticipation, check_configuration
+from design.json_file import known_version, read_json
 
 FORMAT = "elastic-hinf/controller"
 VERSION = 4
@@ -204,7 +205,7 @@ def _check_doc(doc, source: str) -> None:
     if doc.get("format") != FORMAT:
         raise ValueError(f"{source}: unknown format {doc.get('format')!r}, expected {FORMAT!r}")
     version = doc.get("version")
-    if isinstance(version, bool) or version not in READABLE_VERSIONS:
+    if not known_version(version, READABLE_VERSIONS):
         raise ValueError(f"{source}: unsupported version {version!r}, expected one of {READABLE_VERSIONS}")
     required = {"format", "version", "sample_time", "anticipation_samples", "law", "joints"}
     if version >= 2:
@@ -233,10 +234,7 @@ def _check_doc(doc, source: str) -> None:
 def load_controllers(path) -> ControllerFile:
     """Read and validate a controller file; the systems are discrete with dt = sample_time."""
     path = Path(path)
-    try:
-        doc = json.loads(path.read_text())
-    except json.JSONDecodeError as err:
-        raise ValueError(f"{path}: not valid JSON ({err})") from err
+    doc = read_json(path)
     _check_doc(doc, str(path))
     ts = float(doc["sample_time"])
     coupled = doc.get("structure") == "coupled"

@@ -19,16 +19,15 @@ Symbols (the paper's, Section IV-A):
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
-from pathlib import Path
 
 import control
 import numpy as np
 
 from design import paper
 from design.analysis.lti import balanced_ss, ss_from_zpk
+from design.json_file import read_json
 
 
 def _positive(name: str, value, upper: float | None = None, strict_upper: bool = True) -> float:
@@ -292,8 +291,7 @@ class DesignConfig:
     @classmethod
     def load(cls, path, n: int = 2) -> DesignConfig:
         """Read a ``--config`` JSON file (overrides of the defaults)."""
-        with Path(path).open() as fh:
-            return cls.from_dict(json.load(fh), n=n)
+        return cls.from_dict(read_json(path), n=n)
 
 
 JOINT_1_DEFAULTS = dict(

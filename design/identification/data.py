@@ -27,6 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
+from design.json_file import check_format, read_json
+
 DATA_FORMAT = "elastic-hinf/identification-data"
 DATA_VERSION = 1
 MANIFEST = "manifest.json"
@@ -159,17 +161,10 @@ def read_manifest(folder) -> Manifest:
     if Path(folder).resolve() not in path.resolve().parents:
         # a symlink out of the folder: never read (or echo a field of) a file outside it
         raise _err(path, "points outside the data folder (a symbolic link?); copy the file into the folder")
-    try:
-        d = json.loads(path.read_text())
-    except json.JSONDecodeError as err:
-        raise _err(path, f"line {err.lineno}: not valid JSON ({err.msg})") from err
-    except UnicodeDecodeError:
-        raise _err(path, "not a text/JSON file (not UTF-8)") from None
+    d = read_json(path, invalid="{where}: line {err.lineno}: not valid JSON ({err.msg})")
     if not isinstance(d, dict):
         raise _err(path, "expected a JSON object")
-    if d.get("format") != DATA_FORMAT or d.get("version") != DATA_VERSION:
-        raise _err(path, f"unknown format/version {d.get('format')!r}/{d.get('version')!r}, "
-                         f"expected {DATA_FORMAT!r}/{DATA_VERSION}")
+    check_format(d, str(path), DATA_FORMAT, (DATA_VERSION,))
     missing = _MANIFEST_KEYS - set(d)
     extra = set(d) - _MANIFEST_KEYS - {"content"}
     if missing or extra:

@@ -26,6 +26,8 @@ from pathlib import Path
 import control
 import numpy as np
 
+from design.json_file import check_format, read_json
+
 MODEL_FORMAT = "elastic-hinf/identified-model"
 MODEL_VERSION = 2
 W_DELTA_SOURCE = "parametric spread + noise-subtracted FRF deviation"
@@ -383,12 +385,8 @@ class IdentifiedModel:
         """Inverse of :meth:`to_dict`; raises ``ValueError`` naming ``source`` on bad input."""
         if not isinstance(d, dict):
             raise ValueError(f"{source}: expected a JSON object, got {type(d).__name__}")
-        version = d.get("version")
-        if d.get("format") != MODEL_FORMAT or isinstance(version, bool) or version not in (1, MODEL_VERSION):
-            raise ValueError(
-                f"{source}: unknown format/version {d.get('format')!r}/{version!r}, "
-                f"expected {MODEL_FORMAT!r}/{MODEL_VERSION} (or the older 1)"
-            )
+        version = check_format(d, source, MODEL_FORMAT, (1, MODEL_VERSION),
+                               expected=f"{MODEL_VERSION} (or the older 1)")
         try:
             g = d["G0"]
             if not isinstance(g, dict) or set(g) != set("ABCD"):
@@ -449,10 +447,4 @@ class IdentifiedModel:
     def load(cls, path) -> IdentifiedModel:
         """Read a JSON file written by :meth:`save` (validates format, version and shapes)."""
         path = Path(path)
-        try:
-            d = json.loads(path.read_text())
-        except json.JSONDecodeError as err:
-            raise ValueError(f"{path}: not valid JSON ({err})") from err
-        except UnicodeDecodeError:
-            raise ValueError(f"{path}: not a text/JSON file (not UTF-8)") from None
-        return cls.from_dict(d, source=str(path))
+        return cls.from_dict(read_json(path), source=str(path))

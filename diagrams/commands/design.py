@@ -48,7 +48,7 @@ from design.control.controller_file import from_design, save_controllers
 from design.control.law import STRUCTURES
 from design.control.pipeline import design_controllers
 from design.control.weights import DesignConfig
-from diagrams.inputs import load_input, read_json
+from diagrams.inputs import load_input, load_json
 from diagrams.outputs import add_force_option, check_output_file, staged_file
 
 EXIT_TARGETS_MISSED = 3
@@ -209,7 +209,7 @@ def design_config(model, config_path=None) -> DesignConfig:
 
     if config_path is None:
         return replace(default_config(model.n), sample_time=model.sample_time)
-    doc = load_input(read_json, config_path, "--config")
+    doc = load_json(config_path, "--config")
     asked = doc.get("sample_time") if isinstance(doc, dict) else None
     if asked is not None and (isinstance(asked, bool) or not isinstance(asked, (int, float))):
         raise ValueError(f"--config {config_path}: sample_time must be a number (s), got {asked!r}")

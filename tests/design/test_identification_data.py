@@ -128,6 +128,7 @@ def test_whole_file_at_another_sample_time(tmp_path):
 @pytest.mark.parametrize("key, value, match", [
     ("format", "something/else", "unknown format/version"),
     ("version", 2, "unknown format/version"),
+    ("version", True, "unknown format/version"),  # JSON true equals 1 in Python: not a version
     ("period_samples", 7, "even"),
     ("n_joints", 0, "n_joints"),
     ("extra_key", 1, "unknown keys"),

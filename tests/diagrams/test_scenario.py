@@ -175,6 +175,7 @@ def test_unknown_keys_are_refused_by_name(doc, key):
                                                  "duration": 1.0, "ramp": 0.6}]}}},
      r"experiments.tracking.segments\[0\].ramp must be at most"),
     ({"format": "elastic-hinf/design-spec"}, "expected format 'elastic-hinf/scenario'"),
+    ({"version": True}, "expected format 'elastic-hinf/scenario' version 1, got .* version True"),
 ])
 def test_bad_values_are_refused_with_their_name(doc, message):
     with pytest.raises(ValueError, match=message):
