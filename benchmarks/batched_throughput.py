@@ -14,10 +14,10 @@ Prints, measured in this one run on experiment 1 (15 s of tracking, RK3 at a fix
    overestimates).
 
 Wall and CPU time (of this process; the pool's workers for the Monte Carlo are not in it) are
-printed with the load average: the machine is shared, timings are noisy. Targets (issue 11):
-batched throughput >= 5x the all-C++ baseline's arm-seconds per second (column "x C++ cpu", on CPU
-time), single-arm RTF not below ~44 (preview) and ~49 (inversion), 10^4 sets
-within 15 min. Run::
+printed with the load average: the machine is shared, timings are noisy. Targets of the batched
+loops (measured numbers and what limits them: docs/closed_loops.md "Batches of arms"): batched
+throughput >= 5x the all-C++ baseline's arm-seconds per second (column "x C++ cpu", on CPU time),
+single-arm RTF not below ~44 (preview) and ~49 (inversion), 10^4 sets within 15 min. Run::
 
     .venv/bin/python benchmarks/batched_throughput.py [--fixture] [--arms 10,50,150] [--sets 500]
 """
@@ -33,26 +33,12 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from benchmarks.closed_loops import EXPERIMENT_1, preview_design  # noqa: E402
 from diagrams.experiments import build_tracking_loop  # noqa: E402
 from diagrams.pid_tuning import tune_pid  # noqa: E402
 from diagrams.scenario import Experiments  # noqa: E402
 from systems.arm_parameters import assist_arm  # noqa: E402
 from systems.uncertain_parameters import sample_parameter_sets  # noqa: E402
-
-EXPERIMENT_1 = Experiments().tracking
-"""Experiment 1 of the default scenario (its duration is the simulated time)."""
-
-
-def preview_design(fixture: bool):
-    if fixture:
-        from tests.support.fixture_design import fixture_design
-
-        return fixture_design(), "fixture design (test-only)"
-    from design.control.pipeline import design_controllers
-    from diagrams.design_inputs import model_design_inputs
-
-    di = model_design_inputs()
-    return design_controllers(di.G0, di.w_delta, di.resonance_range_hz), "design from the Drake model"
 
 
 def timed(f) -> tuple[float, float]:

@@ -1,10 +1,12 @@
-"""Benchmark: real-time factor of the closed loops of issue 5 (Fig. 4 preview H-inf, Fig. 10
+"""Benchmark: real-time factor of the two closed loops (Fig. 4 preview H-inf, Fig. 10
 inversion-based) on experiment 1 (15 s of tracking), Ts = 4 ms.
 
 Prints, for each loop and integrator setting, the real-time factor (simulated seconds per wall
 second and per CPU second of this process, median of 3 runs; CPU time is less disturbed by other
-load on the machine). Target (issue 5): RTF >= 40. The preview loop uses the H-infinity design of
-issue 4 computed from the Drake model (``--fixture`` uses the test fixture design instead, which
+load on the machine). Target: RTF >= 40 (the README's "Benchmarks" list; measurements and the
+per-sample costs in docs/closed_loops.md "Speed"). The preview loop uses the paper's four-block
+H-infinity design (``design_controllers``) computed from the Drake model (``--fixture`` uses the
+test fixture design instead, which
 has the same interface; the controller order hardly matters since the controller is a C++
 ``LinearSystem``). Run::
 
@@ -32,6 +34,8 @@ EXPERIMENT_1 = Experiments().tracking
 
 
 def preview_design(fixture: bool):
+    """(design, label) of the preview loop: the test fixture's or the four-block design from the
+    Drake model (also :mod:`benchmarks.batched_throughput`'s)."""
     if fixture:
         from tests.support.fixture_design import fixture_design
 
@@ -40,7 +44,8 @@ def preview_design(fixture: bool):
     from diagrams.design_inputs import model_design_inputs
 
     di = model_design_inputs()
-    return design_controllers(di.G0, di.w_delta, di.resonance_range_hz), "issue-4 design from the Drake model"
+    design = design_controllers(di.G0, di.w_delta, di.resonance_range_hz)
+    return design, "four-block design from the Drake model"
 
 
 def time_run(loop, integrator) -> tuple[float, float]:
@@ -68,7 +73,7 @@ def main(argv=None) -> int:
             cpu = statistics.median(r[1] for r in runs)
             step = "RK3 fixed step Ts" + ("" if frac == 1.0 else f" x {frac:g}")
             print(f"{name:<28} {step:<26} {wall:9.1f} {cpu:8.1f}")
-    print("target: RTF >= 40 (issue 5)")
+    print("target: RTF >= 40 (README, Benchmarks; docs/closed_loops.md, Speed)")
     return 0
 
 

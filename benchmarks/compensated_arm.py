@@ -1,11 +1,12 @@
-"""Benchmark: real-time factor of the compensated arm under a discrete motor-side PD (issue 2).
+"""Benchmark: real-time factor of the compensated arm under a discrete motor-side PD.
 
 Simulates 10 s of Sigma (ElasticJointPlant + RigidCompensator, separate Python LeafSystems) in
 closed loop with the discrete PD F_ident at Ts = 4 ms, a 0.2 rad / 1 Hz reference on both joints,
 with each integrator configuration below, and prints the real-time factor (simulated seconds per
 wall second and per CPU second of this process, median of 5 runs) and the number of derivative evaluations.
 
-Target on the 2-core CI machine: RTF >= 40 (fixed-step RK3 at Ts). Run:
+Target on the 2-core CI machine: RTF >= 40 (fixed-step RK3 at Ts), the README's "Benchmarks"
+list; what sets the speed: docs/model.md "Performance of the float path". Run:
 
     .venv/bin/python benchmarks/compensated_arm.py
 """
@@ -60,8 +61,8 @@ def main() -> None:
         label = f"{scheme} " + (f"error control {acc:g}" if ec else "fixed step Ts")
         print(f"{label:<34} {statistics.median(r[0] for r in runs):9.1f} "
               f"{statistics.median(r[1] for r in runs):8.1f} {runs[0][2]:17d}")
-    print("target: RTF >= 40 with fixed-step RK3 at Ts (issue 2); 'RTF cpu' uses this process's CPU time,")
-    print("which other load on the machine disturbs less than wall time")
+    print("target: RTF >= 40 with fixed-step RK3 at Ts (README, Benchmarks); 'RTF cpu' uses this")
+    print("process's CPU time, which other load on the machine disturbs less than wall time")
 
 
 if __name__ == "__main__":

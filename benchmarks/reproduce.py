@@ -1,9 +1,11 @@
 """Benchmark: wall time of ``elastic-hinf reproduce`` (quick and full) with a stage breakdown.
 
-Targets on the 2-core machine (issue "Campaign throughput"): ``--quick`` <= 15 s, full <= 25 s
-(before it, issue 6: 45 s and 3 min). Prints the measured numbers with the load average before
-and after, the stage times (the Monte Carlo stages run beside the experiments: their times
-overlap), the report's time and the Table II / settling targets of the run. Run:
+Targets on the 2-core machine: ``--quick`` <= 15 s, full <= 25 s (the README's "Benchmarks" list;
+the measurements, the stages on the critical path and why the targets are not reached:
+docs/monte_carlo.md "reproduce"; the earlier targets were 45 s and 3 min). Prints the measured
+numbers with the load average before and after, the stage times (the Monte Carlo stages run
+beside the experiments: their times overlap), the report's time and the Table II / settling
+targets of the run. Run:
 
     .venv/bin/python benchmarks/reproduce.py [--quick-only] [--workers N]
 """
