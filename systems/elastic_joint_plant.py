@@ -57,7 +57,16 @@ def store_estimate(context, estimate: ArmParameters, n: int) -> None:
 
 @TemplateSystem.define("ElasticJointPlant_", T_list=(float, AutoDiffXd))
 def ElasticJointPlant_(T):
-    """Scalar-type template of :class:`ElasticJointPlant` (float and AutoDiffXd)."""
+    """Scalar-type template of :class:`ElasticJointPlant` (float and AutoDiffXd).
+
+    Why this function is long (a class body, not one long procedure): Drake's
+    ``TemplateSystem.define`` makes one ``LeafSystem_[T]`` subclass per scalar type T (float,
+    AutoDiffXd) by calling this function with T, and scalar conversion (``ToAutoDiffXd``) needs that
+    class. Its methods close over T (``LeafSystem_[T]``, ``BasicVector_[T]``, the ``T is float``
+    fast paths), so they are defined inside it; each of them is short. A module-level base class
+    holding the methods would read T from an attribute in every method and mix a Python class into
+    the pybind11 ``LeafSystem_[T]`` hierarchy without making any method shorter.
+    """
 
     class Impl(LeafSystem_[T]):
         """Elastic-joint arm, eqs (1)-(2), with viscous friction.
