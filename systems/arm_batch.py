@@ -13,6 +13,21 @@ from __future__ import annotations
 import numpy as np
 
 
+class ArmBatchSizes:
+    """Mixin of the systems of N independent arms of n joints (the plant, the compensator, the
+    controllers): the sizes their constructors store in ``self._n`` and ``self._arms``."""
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self._n
+
+    @property
+    def arms(self) -> int:
+        """Number of arms N in the batch."""
+        return self._arms
+
+
 def arm_count(name: str, value) -> int:
     """``value`` as the number of arms of a batch; ``ValueError`` naming ``name`` unless it is an
     integer >= 1."""

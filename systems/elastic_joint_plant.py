@@ -23,7 +23,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector_, ContinuousStateIndex, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from systems.arm_batch import arm_count, arm_selection, per_arm
+from systems.arm_batch import ArmBatchSizes, arm_count, arm_selection, per_arm
 from systems.arm_parameters import ArmParameters
 from systems.rigid_body import (
     rigid_coefficients_2link,
@@ -68,7 +68,7 @@ def ElasticJointPlant_(T):
     the pybind11 ``LeafSystem_[T]`` hierarchy without making any method shorter.
     """
 
-    class Impl(LeafSystem_[T]):
+    class Impl(ArmBatchSizes, LeafSystem_[T]):
         """Elastic-joint arm, eqs (1)-(2), with viscous friction.
 
         Parameters
@@ -127,16 +127,6 @@ def ElasticJointPlant_(T):
             Impl._construct(self, other._default_params, arms=other._arms, converter=converter)
 
         # ----- parameters -----
-        @property
-        def n(self) -> int:
-            """Number of joints."""
-            return self._n
-
-        @property
-        def arms(self) -> int:
-            """Number of arms N in the batch."""
-            return self._arms
-
         def default_arm_parameters(self) -> ArmParameters:
             """Parameters a new Context starts with (every arm)."""
             return self._default_params

@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from systems.arm_batch import arm_count, per_arm_product
+from systems.arm_batch import ArmBatchSizes, arm_count, per_arm_product
 from systems.arm_parameters import ArmParameters
 from systems.discrete_lti import check_period, stack_siso
 from systems.elastic_joint_plant import store_estimate, stored_estimate
@@ -36,7 +36,7 @@ from systems.pid import PidGains
 from systems.references import ORDERS
 
 
-class InversionBasedController(LeafSystem):
+class InversionBasedController(ArmBatchSizes, LeafSystem):
     """Fig. 10: tau = tau_d(q_d, ..., d^4 q_d) + R(z) (theta_d - theta).
 
     Parameters
@@ -134,16 +134,6 @@ class InversionBasedController(LeafSystem):
         ff, w = self._batch_w(context)
         tau = ff[self._n:] + per_arm_product(self._C, x) + per_arm_product(self._DW, w)
         output.SetFromVector(tau.reshape(-1))
-
-    @property
-    def n(self) -> int:
-        """Number of joints."""
-        return self._n
-
-    @property
-    def arms(self) -> int:
-        """Number of arms N in the batch."""
-        return self._arms
 
     @property
     def state_size(self) -> int:

@@ -42,7 +42,7 @@ import numpy as np
 import scipy.linalg
 from pydrake.systems.framework import LeafSystem
 
-from systems.arm_batch import arm_count, per_arm_product
+from systems.arm_batch import ArmBatchSizes, arm_count, per_arm_product
 from systems.discrete_lti import (
     balance,
     check_period,
@@ -53,7 +53,7 @@ from systems.discrete_lti import (
 )
 
 
-class PreviewHinfController(LeafSystem):
+class PreviewHinfController(ArmBatchSizes, LeafSystem):
     """Fig. 4 controller: u = H_fb (theta_ref - theta) + H_ff theta_ahead, discrete at Ts.
 
     Parameters
@@ -181,11 +181,6 @@ class PreviewHinfController(LeafSystem):
                    cross_feedback=law.cross_feedback)
 
     @property
-    def arms(self) -> int:
-        """Number of arms N in the batch."""
-        return self._arms
-
-    @property
     def state_size(self) -> int:
         """Size of one arm's stacked state."""
         return self._nx
@@ -194,11 +189,6 @@ class PreviewHinfController(LeafSystem):
         """(A, B, C, D) of the whole law: x[k+1] = A x + B w, u = C x + D w with
         w = [theta_ahead, theta_ref, motor_angle] (3n), the state of :meth:`controller_state`."""
         return tuple(m.copy() for m in (self._A, self._B, self._C, self._D))
-
-    @property
-    def n(self) -> int:
-        """Number of joints."""
-        return self._n
 
     @property
     def sample_time(self) -> float:

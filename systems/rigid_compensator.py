@@ -19,7 +19,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from systems.arm_batch import arm_count, arm_selection
+from systems.arm_batch import ArmBatchSizes, arm_count, arm_selection
 from systems.arm_parameters import ArmParameters
 from systems.elastic_joint_plant import _as_float_parameters
 from systems.rigid_body import (
@@ -34,16 +34,11 @@ from systems.rigid_body import (
 def RigidCompensator_(T):
     """Scalar-type template of :class:`RigidCompensator` (float and AutoDiffXd).
 
-    Why this function is long (a class body, not one long procedure): Drake's
-    ``TemplateSystem.define`` makes one ``LeafSystem_[T]`` subclass per scalar type T (float,
-    AutoDiffXd) by calling this function with T, and scalar conversion (``ToAutoDiffXd``) needs that
-    class. Its methods close over T (``LeafSystem_[T]``, ``BasicVector_[T]``, the ``T is float``
-    fast paths), so they are defined inside it; each of them is short. A module-level base class
-    holding the methods would read T from an attribute in every method and mix a Python class into
-    the pybind11 ``LeafSystem_[T]`` hierarchy without making any method shorter.
+    A class body, hence its length: :func:`systems.elastic_joint_plant.ElasticJointPlant_` says
+    why a Drake ``TemplateSystem`` defines its ``LeafSystem_[T]`` class inside the function.
     """
 
-    class Impl(LeafSystem_[T]):
+    class Impl(ArmBatchSizes, LeafSystem_[T]):
         """Eq (4): tau = M_hat(theta) u + H_hat(theta, dtheta).
 
         Parameters
@@ -88,16 +83,6 @@ def RigidCompensator_(T):
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._estimate, arms=other._arms, converter=converter)
-
-        @property
-        def n(self) -> int:
-            """Number of joints."""
-            return self._n
-
-        @property
-        def arms(self) -> int:
-            """Number of arms N in the batch."""
-            return self._arms
 
         def get_estimate(self, context, arm: int = 0) -> ArmParameters:
             """The estimated parameters of arm ``arm`` held in ``context``."""
