@@ -189,3 +189,17 @@ def test_arm_arguments_are_validated_by_name():
         controller.configure(controller.CreateDefaultContext(), theta0=[0, 0], u0=[0, 0], kp=[1, 1],
                              kd=[1, 1], quantum=0.0, reference=np.zeros((3, 2)), noise=np.zeros((3, 2)),
                              arm=2)
+
+
+def test_batched_systems_report_their_sizes():
+    """n and arms (systems.arm_batch.ArmBatchSizes) of the plant and the compensator, float and
+    after scalar conversion, and of the inversion-based controller."""
+    from systems.inversion_based_controller import InversionBasedController
+    from systems.pid import PidGains
+
+    for system in (ElasticJointPlant(THREE_LINK, arms=4), RigidCompensator(THREE_LINK, arms=4)):
+        assert (system.n, system.arms) == (3, 4)
+        assert (system.ToAutoDiffXd().n, system.ToAutoDiffXd().arms) == (3, 4)
+    gains = (PidGains(kp=2000.0, ki=8000.0, kd=60.0, tf=0.002),) * 2
+    ctrl = InversionBasedController(assist_arm(), gains, 0.004, arms=2)
+    assert (ctrl.n, ctrl.arms) == (2, 2)
