@@ -23,7 +23,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector_, ContinuousStateIndex, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from systems.arm_batch import arm_count, arm_selection, per_arm
+from systems.arm_batch import ArmBatchSizes, arm_count, arm_selection, per_arm
 from systems.arm_parameters import ArmParameters
 from systems.rigid_body import (
     rigid_coefficients_2link,
@@ -57,9 +57,18 @@ def store_estimate(context, estimate: ArmParameters, n: int) -> None:
 
 @TemplateSystem.define("ElasticJointPlant_", T_list=(float, AutoDiffXd))
 def ElasticJointPlant_(T):
-    """Scalar-type template of :class:`ElasticJointPlant` (float and AutoDiffXd)."""
+    """Scalar-type template of :class:`ElasticJointPlant` (float and AutoDiffXd).
 
-    class Impl(LeafSystem_[T]):
+    Why this function is long (a class body, not one long procedure): Drake's
+    ``TemplateSystem.define`` makes one ``LeafSystem_[T]`` subclass per scalar type T (float,
+    AutoDiffXd) by calling this function with T, and scalar conversion (``ToAutoDiffXd``) needs that
+    class. Its methods close over T (``LeafSystem_[T]``, ``BasicVector_[T]``, the ``T is float``
+    fast paths), so they are defined inside it; each of them is short. A module-level base class
+    holding the methods would read T from an attribute in every method and mix a Python class into
+    the pybind11 ``LeafSystem_[T]`` hierarchy without making any method shorter.
+    """
+
+    class Impl(ArmBatchSizes, LeafSystem_[T]):
         """Elastic-joint arm, eqs (1)-(2), with viscous friction.
 
         Parameters
@@ -118,16 +127,6 @@ def ElasticJointPlant_(T):
             Impl._construct(self, other._default_params, arms=other._arms, converter=converter)
 
         # ----- parameters -----
-        @property
-        def n(self) -> int:
-            """Number of joints."""
-            return self._n
-
-        @property
-        def arms(self) -> int:
-            """Number of arms N in the batch."""
-            return self._arms
-
         def default_arm_parameters(self) -> ArmParameters:
             """Parameters a new Context starts with (every arm)."""
             return self._default_params
