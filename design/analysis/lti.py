@@ -182,6 +182,14 @@ def _psd_factor(P):
     return V * np.sqrt(np.clip(w, 0, None))
 
 
+HESSENBERG_CHUNK = 2**16
+"""Entries of the (frequencies, n, n) complex matrices :class:`FrequencyEvaluator`'s Hessenberg
+path builds and solves at a time (1 MiB; at most 512 frequencies). Every frequency is its own
+solve, so the responses do not depend on it; a working set that stays in cache made the dense
+sweeps of the synthesis' verification 1.5-2x faster than 512 frequencies at a time (n = 70: 0.34
+-> 0.22 s; the 132-state coupled preview loop: 2.2 -> 1.05 s)."""
+
+
 class FrequencyEvaluator:
     """Fast repeated evaluation of C (p I - A)^-1 B + D, p = j w or e^{j w dt}.
 
@@ -222,11 +230,12 @@ class FrequencyEvaluator:
             r = np.einsum("in,kn,nj->ijk", self.Cv, inv, self.Bv)
             return r + self.D[:, :, None]
         eye = np.eye(self.n)
-        for start in range(0, w.size, 512):
-            p = pts[start : start + 512]
+        step = int(np.clip(HESSENBERG_CHUNK // self.n**2, 1, 512))
+        for start in range(0, w.size, step):
+            p = pts[start : start + step]
             M = p[:, None, None] * eye[None] - self.H[None]
             X = np.linalg.solve(M, np.broadcast_to(self.B, (p.size,) + self.B.shape))
-            out[:, :, start : start + 512] = np.moveaxis(self.C[None] @ X, 0, 2) + self.D[:, :, None]
+            out[:, :, start : start + step] = np.moveaxis(self.C[None] @ X, 0, 2) + self.D[:, :, None]
         return out
 
     def sigma_max(self, w) -> np.ndarray:

@@ -42,6 +42,7 @@ from design.control.law import PreviewLaw
 from design.control.preview import hold_delay
 from design.control.reduction import Reduction, reduce_balanced
 from design.control.synthesis import Synthesis, preview_plant, synthesize
+from design.mapping import mapper
 
 SCALING_FREQUENCY_HZ = 25.0
 """Each u_ff,i is scaled by 1 / |G_ii(j 2 pi f)| at this frequency (near crossover, |G| ~ 1e-4)
@@ -86,7 +87,8 @@ def _append(systems) -> control.StateSpace:
 
 
 def design_coupled_feedforward(G0, joints, ts: float, anticipation: int, order: int | None = None,
-                               normalize_joints: bool = True, cross=None) -> CoupledFeedforwardDesign:
+                               normalize_joints: bool = True, cross=None,
+                               parallel_map=None) -> CoupledFeedforwardDesign:
     """The n x n H_ff of the module docstring.
 
     Parameters
@@ -110,6 +112,8 @@ def design_coupled_feedforward(G0, joints, ts: float, anticipation: int, order: 
     cross : design.control.cross_feedback.CrossFeedback, optional
         A cross feedback in parallel with the per-joint H_fb: Fig. 6's H_fb is then the whole
         coupled feedback (its continuous form), and the order choice runs its discrete form.
+    parallel_map : callable, optional
+        Runs the order candidates of :func:`choose_order` (:mod:`design.mapping`; default: here).
     """
     G0 = control.ss(G0)
     n = G0.ninputs
@@ -148,7 +152,7 @@ def design_coupled_feedforward(G0, joints, ts: float, anticipation: int, order: 
         raise ValueError(f"coupled H_ff is unstable (pole {ev[ev.real.argmax()]:.4g})")
     if order is None:
         red, Hd = choose_order(Hff, G0, joints, ts, anticipation, base,
-                               None if cross is None else cross.discrete(ts))
+                               None if cross is None else cross.discrete(ts), parallel_map)
     else:
         red = reduce_balanced(Hff, int(order))
         Hd = discretize_controller(red.system, ts)
@@ -156,24 +160,48 @@ def design_coupled_feedforward(G0, joints, ts: float, anticipation: int, order: 
                                     anticipation_samples=int(anticipation), joint_levels=levels)
 
 
-def choose_order(Hff: control.StateSpace, G0: control.StateSpace, joints, ts: float, anticipation: int,
-                 base: int, cross_feedback=None):
-    """(reduction, discrete H_ff) of the smallest adequate order (ORDER_STEP, ORDER_HEADROOM,
-    ORDER_TOLERANCE): the errors are those of :func:`design.analysis.tracking.coupled_errors` on
-    the ZOH-sampled ``G0`` with the joints' discrete H_fb (and the discrete ``cross_feedback``)."""
-    Gd = zoh(G0, ts)
-    fb = tuple(j.feedback for j in joints)
+def _order_candidate(task) -> tuple:
+    """(reduction, discrete H_ff, experiment-1 errors) of ``task`` = (Hff, order, sampled G0, the
+    joints' discrete H_fb, Ts, Na, discrete cross feedback or None): :func:`choose_order`'s
+    candidate, with single-threaded BLAS (module-level, so that a parallel map can send it to a
+    worker process)."""
+    from design.blas import single_threaded_blas
 
-    def candidate(k):
+    Hff, k, Gd, fb, ts, anticipation, cross_feedback = task
+    with single_threaded_blas():
         red = reduce_balanced(Hff, k)
         Hd = discretize_controller(red.system, ts)
         errors = np.array(coupled_errors(Gd, PreviewLaw(ts, int(anticipation), fb, Hd,
                                                         cross_feedback=cross_feedback)))
-        return red, Hd, errors
+    return red, Hd, errors
 
-    top = candidate(min(base + ORDER_HEADROOM, Hff.nstates - 1))
-    for k in range(base, top[0].system.nstates, ORDER_STEP):
-        red, Hd, errors = candidate(k)
+
+def choose_order(Hff: control.StateSpace, G0: control.StateSpace, joints, ts: float, anticipation: int,
+                 base: int, cross_feedback=None, parallel_map=None):
+    """(reduction, discrete H_ff) of the smallest adequate order (ORDER_STEP, ORDER_HEADROOM,
+    ORDER_TOLERANCE): the errors are those of :func:`design.analysis.tracking.coupled_errors` on
+    the ZOH-sampled ``G0`` with the joints' discrete H_fb (and the discrete ``cross_feedback``).
+
+    The reference and the first candidate are computed together through ``parallel_map``
+    (:mod:`design.mapping`), the further candidates one at a time, or two at a time with a
+    ``parallel_map``: the choice is the same, the smallest adequate order."""
+    Gd = zoh(G0, ts)
+    fb = tuple(j.feedback for j in joints)
+    run = mapper(parallel_map)
+
+    def candidates(orders) -> list:
+        return run(_order_candidate, [(Hff, k, Gd, fb, ts, anticipation, cross_feedback) for k in orders])
+
+    asked = min(base + ORDER_HEADROOM, Hff.nstates - 1)
+    first = [asked] + ([base] if base < asked else [])  # the reference and the first candidate
+    tried = dict(zip(first, candidates(first), strict=True))
+    top = tried[asked]
+    orders = list(range(base, top[0].system.nstates, ORDER_STEP))
+    width = 1 if parallel_map is None else 2
+    for i, k in enumerate(orders):
+        if k not in tried:
+            tried |= dict(zip(orders[i:i + width], candidates(orders[i:i + width]), strict=True))
+        red, Hd, errors = tried[k]
         if np.all(errors <= ORDER_TOLERANCE * top[2]):
             return red, Hd
     return top[:2]

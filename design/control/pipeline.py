@@ -30,6 +30,7 @@ from design.control.law import STRUCTURES, PreviewLaw, check_anticipation
 from design.control.preview import FeedforwardDesign, design_feedforward
 from design.control.siso_model import SisoModel, siso_approximation
 from design.control.weights import DesignConfig, JointDesignConfig, default_config
+from design.mapping import mapper
 
 
 @dataclass(frozen=True)
@@ -129,9 +130,16 @@ def design_joint(
     )
 
 
+def _design_joint_task(args) -> JointDesign:
+    """:func:`design_joint` of the argument tuple ``args`` with single-threaded BLAS (module-level,
+    so that a parallel map can send it to a worker process)."""
+    with single_threaded_blas():
+        return design_joint(*args)
+
+
 def design_controllers(
     G0, w_delta, resonance_ranges, config: DesignConfig | None = None, anticipation: int = paper.ANTICIPATION,
-    feedback=None, structure: str = "decentralized", cross: CrossFeedback | None = None,
+    feedback=None, structure: str = "decentralized", cross: CrossFeedback | None = None, parallel_map=None,
 ) -> ControllerDesign:
     """Design H_fb and H_ff for every joint of the continuous n x n nominal model ``G0``.
 
@@ -156,6 +164,12 @@ def design_controllers(
     cross : CrossFeedback, optional
         The link-mode cross feedback in parallel with the per-joint H_fb (only with the coupled
         structure: the n x n H_ff is designed on the loop it closes).
+    parallel_map : callable, optional
+        ``parallel_map(fn, items) -> [fn(item) for item in items]``, in item order, possibly in
+        worker processes (``fn``, the items and ``feedback`` then pickle): the joints' designs are
+        independent and go through it, and so do the coupled H_ff's order candidates
+        (:func:`design.control.coupled_preview.choose_order`). Default: one after the other,
+        here. The result is the same either way.
     """
     G0 = control.ss(G0)
     n = G0.ninputs
@@ -171,22 +185,13 @@ def design_controllers(
         raise ValueError(f"structure must be one of {STRUCTURES}, got {structure!r}")
     if cross is not None and structure != "coupled":
         raise ValueError("a cross feedback needs structure 'coupled' (the per-joint H_ff cannot see it)")
+    tasks = [(G0, w_delta[i][i], _resonance_for(resonance_ranges, config.joints[i], i), config.joints[i], i,
+              config.sample_time, int(anticipation), None if feedback is None else feedback[i])
+             for i in range(n)]
+    joints = tuple(mapper(parallel_map)(_design_joint_task, tasks))
     with single_threaded_blas():
-        joints = tuple(
-            design_joint(
-                G0,
-                w_delta[i][i],
-                _resonance_for(resonance_ranges, config.joints[i], i),
-                config.joints[i],
-                i,
-                config.sample_time,
-                int(anticipation),
-                None if feedback is None else feedback[i],
-            )
-            for i in range(n)
-        )
         coupled = None if structure == "decentralized" else design_coupled_feedforward(
-            G0, joints, config.sample_time, int(anticipation), cross=cross)
+            G0, joints, config.sample_time, int(anticipation), cross=cross, parallel_map=parallel_map)
     return ControllerDesign(
         sample_time=config.sample_time, anticipation_samples=int(anticipation), joints=joints, config=config,
         coupled=coupled, cross=cross,

@@ -41,6 +41,7 @@ dense verification (:func:`design.analysis.verification.verify_feedback`) then m
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import partial
 
 import control
 import numpy as np
@@ -50,6 +51,7 @@ import scipy.signal as sig
 from design import paper
 from design.analysis.margins import sampled_loop_margins
 from design.analysis.spec import DesignSpec
+from design.mapping import mapper
 
 SLACK = {
     "phase_margin_deg": 1.0, "crossover_hz": 0.5, "gain_margin_db": 0.3, "delay_margin_samples": 0.1,
@@ -174,19 +176,28 @@ def positive_finite(name: str, value) -> float:
     return v
 
 
-def _quadratic_roots(w: float, d: float) -> np.ndarray:
-    return np.roots([1.0, 2.0 * d * w, w * w])
+def _quadratic_roots(pairs) -> list:
+    """The roots of s^2 + 2 d w s + w^2 for each (w, d) of ``pairs``, as ``np.roots([1, 2 d w,
+    w^2])`` finds them (the eigenvalues of its companion matrix), bit for bit: one LAPACK call for
+    all of them."""
+    coef = np.array([[1.0, 2.0 * d * w, w * w] for w, d in pairs])
+    if not np.all(coef[:, 1:] > 0):  # np.roots strips zero coefficients (and rejects NaN)
+        return [np.roots(c) for c in coef]
+    companion = np.zeros((len(pairs), 2, 2))
+    companion[:, 0] = -coef[:, 1:] / coef[:, :1]
+    companion[:, 1, 0] = 1.0
+    return list(np.linalg.eigvals(companion).astype(complex))
 
 
 def continuous_zpk(shape: FeedbackShape) -> tuple[np.ndarray, np.ndarray]:
     """Zeros and poles (rad/s) of H_j(s) without its gain; the pole at 0 is the integrator."""
     wc = 2 * np.pi * shape.crossover_hz
-    z = [-shape.integral_ratio * wc, -shape.lead_zero_ratio * wc]
-    p = [0.0, -shape.lead_pole_ratio * wc]
-    p += list(_quadratic_roots(shape.filter_ratio * wc, shape.filter_damping))
+    pairs = [(shape.filter_ratio * wc, shape.filter_damping)]
     for f, d1, d2 in shape.biquads:
-        z += list(_quadratic_roots(2 * np.pi * f, d1))
-        p += list(_quadratic_roots(2 * np.pi * f, d2))
+        pairs += [(2 * np.pi * f, d1), (2 * np.pi * f, d2)]
+    roots = _quadratic_roots(pairs)
+    z = [-shape.integral_ratio * wc, -shape.lead_zero_ratio * wc, *np.concatenate(roots[1::2] or [[]])]
+    p = [0.0, -shape.lead_pole_ratio * wc, *roots[0], *np.concatenate(roots[2::2] or [[]])]
     return np.array(z, dtype=complex), np.array(p, dtype=complex)
 
 
@@ -262,6 +273,24 @@ def _controller_matrices(ctrls, cross=None) -> tuple:
     return Ac, Bc, Cc, Dc
 
 
+def _step_states(A: np.ndarray, B: np.ndarray, steps: int) -> np.ndarray:
+    """(steps, states, inputs) x_0 = 0, ..., x_{steps-1} of x_{k+1} = A x_k + B (one column of B
+    per input step).
+
+    Each sample is ``A @ x + B`` to the bit: ``A.dot`` makes the same BLAS call as ``@`` (gemv
+    for one input, a 1-D state; gemm for more) with less overhead per call (1.4x faster on the
+    search's loops; a column-by-column gemv for two inputs differed in the last bits)."""
+    one = B.shape[1] == 1
+    x = np.zeros(B.shape[0] if one else B.shape)
+    b = B[:, 0].copy() if one else B.copy()
+    xs = np.empty((steps, *x.shape))
+    dot = A.dot
+    for k in range(steps):
+        xs[k] = x
+        x = dot(x) + b
+    return xs.reshape(steps, *B.shape)
+
+
 def _closed_loop(gd: control.StateSpace, ctrls, ts: float, decay_above_hz: float, settle_steps: int,
                  band: float, responses: bool = False, cross=None):
     """Spectral radius, slowest decay above ``decay_above_hz`` (1/s) and, if ``settle_steps``,
@@ -270,7 +299,7 @@ def _closed_loop(gd: control.StateSpace, ctrls, ts: float, decay_above_hz: float
     A, B, C = (np.asarray(m, dtype=float) for m in (gd.A, gd.B, gd.C))
     nin = len(ctrls)
     Ac, Bc, Cc, Dc = _controller_matrices(ctrls, cross)
-    n, m = A.shape[0], Ac.shape[0]
+    m = Ac.shape[0]
     Acl = np.block([[A - B @ Dc @ C, B @ Cc], [-Bc @ C, Ac]])
     ev = np.linalg.eigvals(Acl)
     s = np.log(ev.astype(complex)) / ts
@@ -285,13 +314,7 @@ def _closed_loop(gd: control.StateSpace, ctrls, ts: float, decay_above_hz: float
     # sample-by-sample einsum (checked on 300 random loops), 2.6x faster. A blocked recursion
     # (x_{s+i} = A^i x_s + S_i B) agreeing to 3e-15 was faster still but moved the built-in arm's
     # search path from 3977 candidates to 12028 (the path is rounding-sensitive, docs/design.md)
-    X = np.zeros((n + m, nin))
-    Bs = Bcl[:, :nin].copy()
-    Xs = np.empty((settle_steps, n + m, nin))
-    for k in range(settle_steps):
-        Xs[k] = X
-        X = Acl @ X + Bs
-    Y = np.einsum("ij,kji->ki", Ccl[:nin], Xs)
+    Y = np.einsum("ij,kji->ki", Ccl[:nin], _step_states(Acl, Bcl[:, :nin], settle_steps))
     if responses:
         return rho, decay, Y
     settle = []
@@ -327,7 +350,33 @@ class _Problem:
         # as long as the verification's test: a tail beyond a shorter horizon went unseen (a
         # design settled in the search's 2 s and at 2.34 s in the verification's 3 s)
         self.settle_steps = int(round(max(SETTLING_HORIZON_S, 4 * spec.settling_time_s) / ts))
-        self.evaluations = 0
+        self.stage, self.progress = "joint 1", None
+        self._joint_plants = {}
+        self._evaluations = 0
+
+    @property
+    def evaluations(self) -> int:
+        """Candidates evaluated so far; each count goes to :attr:`progress` (``progress(stage,
+        evaluations)``, or None) with :attr:`stage`."""
+        return self._evaluations
+
+    @evaluations.setter
+    def evaluations(self, value: int) -> None:
+        self._evaluations = value
+        if self.progress is not None:
+            self.progress(self.stage, value)
+
+    def __getstate__(self) -> dict:
+        # a worker process gets the problem without this process's progress report
+        return {**self.__dict__, "progress": None}
+
+    def joint_plant(self, joint: int) -> control.StateSpace:
+        """The nominal sampled G_jj, the plant of joint ``joint``'s SISO loop (built once)."""
+        if joint not in self._joint_plants:
+            gd = self.models[0]
+            self._joint_plants[joint] = control.ss(gd.A, gd.B[:, [joint]], gd.C[[joint], :],
+                                                   gd.D[[joint]][:, [joint]], gd.dt)
+        return self._joint_plants[joint]
 
     def controller(self, shape: FeedbackShape, joint: int):
         zd, pd, kd = _discrete_zpk(shape, self.ts)
@@ -349,8 +398,7 @@ class _Problem:
             else:
                 report["disk_margin"] = min(report["disk_margin"], m["disk_margin"])
         if with_poles:
-            gd = self.models[0]
-            gjj = control.ss(gd.A, gd.B[:, [joint]], gd.C[[joint], :], gd.D[[joint]][:, [joint]], gd.dt)
+            gjj = self.joint_plant(joint)
             rho, decay, settle = _closed_loop(gjj, [sig.zpk2ss(zd, pd, kd)], self.ts, spec.decay_above_hz,
                                               self.settle_steps, spec.settling_band)
             v += [_instability(rho), _shortfall("min_decay_rate", decay, spec),
@@ -427,8 +475,7 @@ class _Problem:
                 _signed("max_complementary_db", 20 * np.log10(np.abs(L * S).max()), spec),
             ]
         if with_poles:
-            gd = self.models[0]
-            gjj = control.ss(gd.A, gd.B[:, [joint]], gd.C[[joint], :], gd.D[[joint]][:, [joint]], gd.dt)
+            gjj = self.joint_plant(joint)
             g += self._pole_goals(gjj, [sig.zpk2ss(zd, pd, kd)], True)
         return np.asarray(g, dtype=float)
 
@@ -666,6 +713,37 @@ def _tune_joint(prob: _Problem, j: int, start: FeedbackShape, evaluations: int, 
     return _search(goals, joint_cost, x, evaluations, restarts, SLSQP_ITERATIONS["joint"])
 
 
+def _joint_search(task) -> tuple[np.ndarray, int]:
+    """:func:`_tune_joint` of ``task`` = (problem, joint, start, evaluations, restarts) with
+    single-threaded BLAS, as in the caller's process. Returns the search vector and the candidates
+    it evaluated. Module-level, so that a parallel map can send it to a worker process."""
+    from design.blas import single_threaded_blas
+
+    prob, j, start, evaluations, restarts = task
+    before = prob.evaluations
+    prob.stage = f"joint {j + 1}"
+    with single_threaded_blas():
+        x = _tune_joint(prob, j, start, evaluations, restarts)
+    return x, prob.evaluations - before
+
+
+def _joint_stage(prob: _Problem, joint_models, resonance_ranges, evaluations: int, restarts: int,
+                 parallel_map=None) -> list:
+    """The joint stage of :func:`tune_structured`: :func:`_tune_joint` of every joint from its
+    :func:`initial_shape`, through ``parallel_map`` (default: one after the other, here); the
+    searches are independent. Returns the search vectors; ``prob.evaluations`` counts every
+    joint's candidates, and the stage is ``"MIMO"`` afterwards."""
+    # every task holds ``prob``: a worker gets a copy; a map that runs one task here while the
+    # others are sent mutates only the counter and the stage, which the counts do not depend on
+    tasks = [(prob, j, initial_shape(m, resonance_ranges, prob.spec), evaluations, restarts)
+             for j, m in enumerate(joint_models)]
+    start = prob.evaluations
+    done = mapper(parallel_map)(_joint_search, tasks)
+    prob.stage = "MIMO"
+    prob.evaluations = start + sum(count for _, count in done)
+    return [x for x, _ in done]
+
+
 def _tune_mimo(prob: _Problem, joint_vectors, evaluations: int, cross=None,
                restarts: int = 1) -> tuple[list, object, float]:
     """The MIMO stage of :func:`tune_structured`: :func:`_search` (one restart) on every joint's
@@ -730,7 +808,7 @@ def _cross_start(prob: _Problem, models, joint_vectors):
 def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | None = None,
                     ts: float = paper.SAMPLE_TIME, *, n_freq: int = 1000, joint_evaluations: int = 1500,
                     mimo_evaluations: int = 2000, restarts: int = 1,
-                    cross_feedback: bool = False) -> StructuredTuning:
+                    cross_feedback: bool = False, parallel_map=None, progress=None) -> StructuredTuning:
     """Tune every joint's :class:`FeedbackShape` against ``spec`` (module docstring).
 
     Parameters
@@ -758,6 +836,15 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
         cross terms are a last resort: they couple the joints' disturbance responses below the
         link mode, which the spec does not see (docs/design.md, 'Link-mode cross feedback').
         False keeps H_fb diagonal (the paper's structure).
+    parallel_map : callable, optional
+        ``parallel_map(fn, items) -> [fn(item) for item in items]``, in item order, possibly in
+        worker processes (``fn`` and the items pickle): the joint stage's searches, one per joint,
+        are independent and go through it. Default: one after the other, here. The result is the
+        same either way.
+    progress : callable, optional
+        ``progress(stage, evaluations)``, called in this process at every candidate evaluated here
+        with the count so far and the stage (``"joint 1"``, ..., ``"MIMO"``; a joint searched in a
+        worker is counted when it returns). It changes no result.
     """
     from design.control.discretize import zoh
 
@@ -767,10 +854,8 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
     n = prob.n
     if len(joint_models) != n:
         raise ValueError(f"tune_structured: {len(joint_models)} joint models for a {n}-joint plant")
-    shapes = []
-    for j in range(n):
-        start = initial_shape(joint_models[j], resonance_ranges, spec)
-        shapes.append(_tune_joint(prob, j, start, joint_evaluations, restarts))
+    prob.progress = progress
+    shapes = _joint_stage(prob, joint_models, resonance_ranges, joint_evaluations, restarts, parallel_map)
     # with the cross terms to fall back on, the diagonal stage gets SLSQP only, no Nelder-Mead
     # restart (on sampled arm 2016/0 the diagonal stage with its restart took 75 s and missed)
     final, cross, score = _tune_mimo(prob, shapes, mimo_evaluations, restarts=0 if cross_feedback else 1)
@@ -822,9 +907,16 @@ def feedback_design(shape: FeedbackShape, model, w_delta, resonance_hz, cfg, ts:
     )
 
 
+def _structured_feedback(shape: FeedbackShape, nominal_sampled, model, w_delta, resonance_hz, cfg, ts: float):
+    """:func:`feedback_design` with the arguments of ``design_joint``'s ``feedback`` after the
+    first two (bound by :func:`functools.partial`: a picklable callable)."""
+    return feedback_design(shape, model, w_delta, resonance_hz, cfg, ts, nominal_sampled)
+
+
 def design_structured_controllers(G0, w_delta, resonance_ranges, models, spec: DesignSpec | None = None,
                                   config=None, anticipation: int = paper.ANTICIPATION,
-                                  structure: str = "decentralized", **budgets):
+                                  structure: str = "decentralized", *, parallel_map=None, progress=None,
+                                  **budgets):
     """Structured H_fb of every joint tuned against ``spec`` on ``models`` (:func:`tune_structured`),
     then the paper's preview H_ff (Fig. 6) on each, as :func:`design.control.pipeline.design_controllers`.
 
@@ -833,7 +925,10 @@ def design_structured_controllers(G0, w_delta, resonance_ranges, models, spec: D
     law (diagonal H_fb, per-joint H_ff) or the coupled one (the link-mode cross feedback of
     :mod:`design.control.cross_feedback` tuned with the diagonal, and the n x n preview H_ff of
     :func:`design.control.pipeline.design_controllers` on that loop); ``budgets`` go to
-    :func:`tune_structured`.
+    :func:`tune_structured`. ``parallel_map`` (``map(fn, items) -> list``, possibly in worker
+    processes) runs the independent pieces of both (the joint stage's searches, the per-joint
+    H_ff, the coupled H_ff's order candidates); ``progress`` is :func:`tune_structured`'s, called
+    once more with the stage ``"preview H_ff"`` before the H_ff. Neither changes a result.
     """
     from design.blas import single_threaded_blas
     from design.control.discretize import zoh
@@ -851,14 +946,12 @@ def design_structured_controllers(G0, w_delta, resonance_ranges, models, spec: D
     with single_threaded_blas():
         joint_models = [siso_approximation(G0, j) for j in range(n)]
         tuning = tune_structured(models, joint_models, resonance_ranges, spec, ts,
-                                 cross_feedback=structure == "coupled", **budgets)
+                                 cross_feedback=structure == "coupled", parallel_map=parallel_map,
+                                 progress=progress, **budgets)
+    if progress is not None:
+        progress("preview H_ff", tuning.evaluations)
     nominal = zoh(control.ss(models[0]), ts)
-
-    def make(j):
-        def fb(model, w_delta_ii, resonance_hz, cfg, ts_):
-            return feedback_design(tuning.shapes[j], model, w_delta_ii, resonance_hz, cfg, ts_, nominal)
-        return fb
-
-    design = design_controllers(G0, w_delta, resonance_ranges, config, anticipation,
-                                feedback=[make(j) for j in range(n)], structure=structure, cross=tuning.cross)
+    feedback = [partial(_structured_feedback, tuning.shapes[j], nominal) for j in range(n)]
+    design = design_controllers(G0, w_delta, resonance_ranges, config, anticipation, feedback=feedback,
+                                structure=structure, cross=tuning.cross, parallel_map=parallel_map)
     return design, tuning

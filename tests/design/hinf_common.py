@@ -30,3 +30,15 @@ def coupled_design():
     d = default_design()
     return replace(d, coupled=design_coupled_feedforward(inputs().G0, d.joints, d.sample_time,
                                                          d.anticipation_samples))
+
+
+def pickled_map(fn, items):
+    """A ``parallel_map`` (design.mapping) that sends every item through multiprocessing's
+    pickler, as a worker process gets it, and runs them last to first."""
+    import pickle
+    from multiprocessing.reduction import ForkingPickler
+
+    import diagrams.parallel  # noqa: F401 - registers the StateSpace reducer
+
+    copies = [pickle.loads(ForkingPickler.dumps(item)) for item in items]
+    return [fn(c) for c in copies[::-1]][::-1]

@@ -16,7 +16,7 @@ from design.analysis.tracking import EXPERIMENT_1, TARGET_ERRORS, coupled_errors
 from design.control.discretize import delay_allpass, zoh
 from design.control.preview import hold_delay
 from design.control.synthesis import preview_plant
-from tests.design.hinf_common import coupled_design, inputs
+from tests.design.hinf_common import coupled_design, inputs, pickled_map
 
 TS = 0.004
 
@@ -169,3 +169,27 @@ def test_coupled_design_does_not_depend_on_the_size_of_one_joints_weights():
     np.testing.assert_allclose(errors(scaled, True), errors(d.joints, True), rtol=0.03)
     undivided = errors(scaled, False) / errors(d.joints, False)
     assert np.all(undivided[:, 0] > 10), undivided
+
+
+def test_order_candidates_through_a_parallel_map_give_the_same_h_ff():
+    """The reference and the first candidate go through the map together (then two candidates at
+    a time): the same reduced and discrete H_ff as one candidate after the other, bit for bit."""
+    from design.control.coupled_preview import ORDER_HEADROOM, choose_order
+
+    d = coupled()
+    c = d.coupled
+    base = sum(j.feedforward.nstates for j in d.joints)
+    G0 = control.ss(inputs().G0)
+    asked = []
+
+    def spy(fn, items):
+        asked.append([item[1] for item in items])
+        return pickled_map(fn, items)
+
+    serial = choose_order(c.full, G0, d.joints, TS, d.anticipation_samples, base)
+    spread = choose_order(c.full, G0, d.joints, TS, d.anticipation_samples, base, parallel_map=spy)
+    assert asked[0] == [min(base + ORDER_HEADROOM, c.full.nstates - 1), base]
+    for here, there in ((serial[0].system, spread[0].system), (serial[1], spread[1])):
+        for k in "ABCD":
+            assert getattr(here, k).tobytes() == getattr(there, k).tobytes()
+    assert spread[1].nstates == c.discrete.nstates

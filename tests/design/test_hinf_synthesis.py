@@ -183,3 +183,21 @@ def test_split_stable_is_exact():
     assert np.linalg.eigvals(st.A).real.max() < 0 and np.linalg.eigvals(un.A).real.min() > 0
     w = np.array([0.3, 1.0, 10.0, 100.0])
     assert np.allclose(freqresp(st, w) + freqresp(un, w), freqresp(s, w), rtol=1e-10)
+
+
+def test_hessenberg_responses_do_not_depend_on_the_chunk(monkeypatch):
+    # a defective A (Jordan blocks) takes the Hessenberg path; the response at every frequency
+    # is its own solve, so any number of frequencies at a time gives the same bits
+    from design.analysis import lti
+
+    rng = np.random.default_rng(3)
+    n = 40
+    a = -np.eye(n) + np.diag(np.ones(n - 1), 1) + 0.01 * np.triu(rng.normal(size=(n, n)), 2)
+    sys = control.ss(a, rng.normal(size=(n, 2)), rng.normal(size=(3, n)), np.zeros((3, 2)))
+    w = np.logspace(-2, 3, 700)
+    fe = lti.FrequencyEvaluator(sys)
+    assert not fe.modal
+    ref = fe(w)
+    for chunk in (1, 2**10, 2**30):
+        monkeypatch.setattr(lti, "HESSENBERG_CHUNK", chunk)
+        assert fe(w).tobytes() == ref.tobytes()

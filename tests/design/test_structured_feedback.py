@@ -16,6 +16,8 @@ from design.control.structured_feedback import (
     FeedbackShape,
     _closed_loop,
     _Problem,
+    _quadratic_roots,
+    _step_states,
     _zpk_response,
     continuous_zpk,
     discrete_controller,
@@ -25,6 +27,7 @@ from design.control.structured_feedback import (
 )
 from diagrams.design_inputs import model_design_inputs
 from systems.arm_parameters import assist_arm
+from tests.design.hinf_common import pickled_map
 
 TS = 0.004
 
@@ -147,3 +150,56 @@ def test_isolated_form_is_the_continuous_zpk(inputs):
     ref = 3.7 * np.prod(1j * w[:, None] - z[None], 1) / np.prod(1j * w[:, None] - p[None], 1)
     assert_allclose(freqresp(iso.system(), w)[0, 0], ref, rtol=1e-9)
     assert iso.integral_gain == pytest.approx(3.7 * np.real(np.prod(-z) / np.prod(-p[1:])), rel=1e-9)
+
+
+def test_step_states_are_the_matmul_recursion_bit_for_bit():
+    # the search path is rounding-sensitive: the step response of every candidate must be the
+    # sample-by-sample ``A @ x + B`` to the last bit, for one input (gemv) and two (gemm)
+    rng = np.random.default_rng(5)
+    for n, nin in ((16, 1), (23, 2), (9, 1)):
+        a = rng.normal(size=(n, n))
+        a *= 0.98 / np.abs(np.linalg.eigvals(a)).max()
+        b = np.vstack([rng.normal(size=(n // 2, nin)), np.zeros((n - n // 2, nin))])
+        x, ref = np.zeros((n, nin)), np.empty((300, n, nin))
+        for k in range(300):
+            ref[k] = x
+            x = a @ x + b
+        got = _step_states(a, b[:, :nin], 300)
+        assert got.shape == ref.shape and got.tobytes() == ref.tobytes()
+
+
+def test_quadratic_roots_are_numpy_roots_bit_for_bit():
+    # complex pairs, real pairs (damping > 1) and a repeated root, in one LAPACK call
+    pairs = [(2 * np.pi * 5.0, 0.05), (30.0, 0.7), (12.0, 1.0), (7.0, 3.5), (1e-3, 0.2), (400.0, 0.051)]
+    got = _quadratic_roots(pairs)
+    for (w, d), r in zip(pairs, got, strict=True):
+        ref = np.roots([1.0, 2.0 * d * w, w * w]).astype(complex)
+        assert r.tobytes() == ref.tobytes(), (w, d)
+
+
+def test_a_parallel_map_and_a_progress_report_change_no_result(inputs):
+    # the joint searches on copies of the problem (as in worker processes), in another order,
+    # with a progress report: the same shapes, count, score and report to the bit
+    relaxed = DesignSpec(phase_margin_deg=20.0, crossover_hz=5.0, gain_margin_db=2.0,
+                         delay_margin_samples=0.3, max_sensitivity_db=12.0, max_complementary_db=12.0,
+                         disk_margin=0.3, min_decay_rate=0.05, settling_time_s=2.9)
+    models = [siso_approximation(inputs.G0, j) for j in range(2)]
+    serial = tune_structured(inputs.models, models, inputs.resonance_range_hz, relaxed, TS)
+    calls = []
+    spread = tune_structured(inputs.models, models, inputs.resonance_range_hz, relaxed, TS,
+                             parallel_map=pickled_map, progress=lambda *a: calls.append(a))
+    assert [s.vector().tobytes() for s in spread.shapes] == [s.vector().tobytes() for s in serial.shapes]
+    assert (spread.evaluations, spread.score, spread.report) == (serial.evaluations, serial.score,
+                                                                 serial.report)
+    # the joints searched on copies report when they return, the MIMO stage at every candidate
+    stages = [s for s, _ in calls]
+    assert stages[0] == "MIMO" and set(stages) == {"MIMO"}
+    counts = [c for _, c in calls]
+    assert counts == sorted(counts) and counts[-1] == serial.evaluations
+    here = []
+    tune_structured(inputs.models, models, inputs.resonance_range_hz, relaxed, TS,
+                    progress=lambda *a: here.append(a))
+    # here, every candidate of every stage as it is evaluated
+    assert [c for _, c in here] == sorted(c for _, c in here) and here[-1][1] == serial.evaluations
+    assert {c for _, c in here} == set(range(1, serial.evaluations + 1))
+    assert [s for s, _ in here if s != "MIMO"][:1] == ["joint 1"] and "joint 2" in {s for s, _ in here}
