@@ -143,3 +143,19 @@ class Jobs:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def local_first_map(executor: Executor | None):
+    """A ``parallel_map(fn, items)`` (:mod:`design.mapping`) on ``executor``: every item but the
+    first goes to the workers, the first runs here meanwhile (so that this process keeps working
+    while a worker is busy with other pieces of the run); the results in item order. With no
+    executor (one worker), every item here, one after the other."""
+
+    def run(fn, items) -> list:
+        items = list(items)
+        if executor is None or len(items) < 2:
+            return [fn(item) for item in items]
+        rest = [submit(executor, fn, item) for item in items[1:]]
+        return [fn(items[0])] + [f.result() for f in rest]
+
+    return run

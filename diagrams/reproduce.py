@@ -54,9 +54,10 @@ from diagrams.identification.pipeline import run_identification
 from diagrams.load_drop_tradeoff import load_drop_tradeoff
 from diagrams.monte_carlo.sensitivity import SensitivityStudy
 from diagrams.monte_carlo.studies import TimeDomainStudy, join_outcomes, table_ii, time_domain_summary
-from diagrams.parallel import Jobs
+from diagrams.parallel import Jobs, local_first_map
 from diagrams.pid_tuning import pid_margins, tune_pid
 from diagrams.scenario import Scenario
+from diagrams.search_progress import search_progress
 from systems.arm_parameters import ArmParameters, assist_arm
 from systems.uncertain_parameters import sample_parameter_sets
 
@@ -165,9 +166,11 @@ def run_all(out_dir, scenario: Scenario | None = None, *, max_workers: int | Non
     (default: only on a terminal). Neither changes a result.
 
     Independent work runs side by side on one pool of worker processes (:class:`Jobs`): the
-    identification batches and fits; beside the structured design, the four-block designs and the
-    whole inversion-based route (PID tuning, its experiments and its time-domain sets) and the
-    report sections that need only the model; beside the preview experiments, Table II and the
+    identification batches and fits; the structured design's independent pieces (its per-joint
+    searches, the per-joint H_ff, the coupled H_ff's order candidates) and beside it, the
+    four-block designs and the whole inversion-based route (PID tuning, its experiments and its
+    time-domain sets) and the report sections that need only the model; beside the preview
+    experiments, Table II and the
     preview time-domain sets. The identification, design and experiments stage times are this
     process's; the Monte Carlo stages' are their own spans, which overlap the experiments. With
     one worker (``max_workers=1`` or one CPU) everything runs in this process, one piece after the
@@ -190,7 +193,7 @@ def run_all(out_dir, scenario: Scenario | None = None, *, max_workers: int | Non
         fsets = sample_parameter_sets(estimate, scenario.frequency_sets, seed=scenario.seed)
         tsets = sample_parameter_sets(estimate, scenario.time_sets, seed=scenario.seed)
         with timer.stage("design"):
-            d = _design(out, truth, estimate, model, scenario, jobs, fsets, tsets)
+            d = _design(out, truth, estimate, model, run, jobs, fsets, tsets)
         # Table II's sets and the preview half of the time-domain sets run in the workers while
         # this process runs the preview experiments; their stage times are their own spans
         timed_preview = jobs.background(_timed, _time_study, d.design, None, estimate, tsets,
@@ -363,10 +366,13 @@ class _Designs:
         return self.inversion.margins
 
 
-def _design(out: Path, truth: ArmParameters, estimate: ArmParameters, model, scenario: Scenario,
-            jobs: Jobs, fsets, tsets) -> _Designs:
-    """Stage 2: the structured design (verified, saved to ``out/design.json``); beside it, the
-    four-block designs on both bounds and the inversion-based route (:func:`_side_of_design`)."""
+def _design(out: Path, truth: ArmParameters, estimate: ArmParameters, model, run: _Run, jobs: Jobs, fsets,
+            tsets) -> _Designs:
+    """Stage 2: the structured design (verified, saved to ``out/design.json``), its independent
+    pieces on the workers of ``jobs`` too, with a progress bar of its search
+    (:func:`~diagrams.search_progress.search_progress`); beside it, the four-block designs on both
+    bounds and the inversion-based route (:func:`_side_of_design`)."""
+    scenario = run.scenario
     # the model's W_Delta, as `elastic-hinf design model.json` uses it; the Section III-D
     # diagnostic bound is designed too, for the report (docs/identification.md)
     w_delta, w_delta_frf = design_bounds(model)
@@ -377,10 +383,12 @@ def _design(out: Path, truth: ArmParameters, estimate: ArmParameters, model, sce
     # the default route of `elastic-hinf design`: the structured H_fb tuned against the default
     # spec on the identified configurations (rigid model: the one identify held fixed)
     models = configuration_models(truth, model.configurations, model.configuration_parameters)
-    design, _ = design_structured_controllers(
-        model.G0, w_delta, model.resonance_range_hz, models, DesignSpec(),
-        anticipation=scenario.anticipation, structure=scenario.structure,
-    )
+    with search_progress(run.progress) as bar:
+        design, _ = design_structured_controllers(
+            model.G0, w_delta, model.resonance_range_hz, models, DesignSpec(),
+            anticipation=scenario.anticipation, structure=scenario.structure,
+            parallel_map=local_first_map(jobs.executor), progress=bar,
+        )
     if design.sample_time != ts:  # pragma: no cover - the default config's Ts by construction
         raise RuntimeError(f"the design's Ts {design.sample_time} s is not the PID's {ts} s")
     verification = verify_feedback([j.feedback for j in design.joints], models, DesignSpec(),

@@ -11,7 +11,10 @@ The feedback is, by default (``--feedback structured``), the fixed-structure H_f
 :mod:`design.control.structured_feedback`, tuned against the spec on every identified configuration
 (its parameters and the number of candidates evaluated are printed and written to
 ``<out stem>_tuning.json``); ``--feedback four-block`` is the paper's four-block synthesis with
-the weights of :mod:`design.control.weights` (``--config``).
+the weights of :mod:`design.control.weights` (``--config``). The design's independent pieces (the
+structured search's per-joint stage, the per-joint designs, the coupled H_ff's order candidates)
+run on ``--workers`` processes (default: all cores), the same files either way; a progress bar
+on a terminal counts the structured search's candidates (``--quiet``: none).
 
 The preview H_ff is, by default (``--structure coupled``), one n x n H_ff synthesized on the full
 G_0 with its coupling (:mod:`design.control.coupled_preview`); ``--structure decentralized`` keeps the
@@ -85,6 +88,10 @@ def register(sub) -> None:
                    help="design spec JSON (default: Table I; 'elastic-hinf spec' writes one)")
     p.add_argument("--allow-missed-targets", action="store_true",
                    help=f"exit 0 even if targets are missed (default: exit {EXIT_TARGETS_MISSED})")
+    p.add_argument("--workers", type=int, default=None,
+                   help="processes for the design's independent pieces (default: all cores; 1: this one; "
+                        "the same file either way)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar of the structured search")
     add_force_option(p)
     p.set_defaults(func=run)
 
@@ -277,6 +284,8 @@ def run(args) -> int:
     from design.identification.model import IdentifiedModel
     from diagrams.design_inputs import configuration_models
 
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {args.workers}")
     stem = args.out.with_suffix("")
     side = {k: Path(f"{stem}_{k}") for k in ("margins.csv", "tracking.csv", "tuning.json")}
     for path in (args.out, *side.values()):
@@ -311,17 +320,24 @@ def run(args) -> int:
 
 
 def _design(args, model, models, spec: DesignSpec, config: DesignConfig):
-    """The design of ``--feedback`` and ``--structure``; returns (design, tuning or None)."""
-    if args.feedback == "structured":
+    """The design of ``--feedback`` and ``--structure``, its independent pieces on ``--workers``
+    processes, with a progress bar of the structured search unless ``--quiet``; returns (design,
+    tuning or None)."""
+    from diagrams.parallel import Jobs, local_first_map
+    from diagrams.search_progress import search_progress
+
+    with Jobs(args.workers) as jobs:
+        parallel_map = local_first_map(jobs.executor)
+        if args.feedback == "four-block":
+            return design_controllers(model.G0, model.w_delta, model.resonance_range_hz, config,
+                                      args.anticipation, structure=args.structure,
+                                      parallel_map=parallel_map), None
         from design.control.structured_feedback import design_structured_controllers
 
-        return design_structured_controllers(
-            model.G0, model.w_delta, model.resonance_range_hz, models, spec, config, args.anticipation,
-            structure=args.structure)
-    design = design_controllers(
-        model.G0, model.w_delta, model.resonance_range_hz, config, args.anticipation,
-        structure=args.structure)
-    return design, None
+        with search_progress(False if args.quiet else None) as bar:
+            return design_structured_controllers(
+                model.G0, model.w_delta, model.resonance_range_hz, models, spec, config, args.anticipation,
+                structure=args.structure, parallel_map=parallel_map, progress=bar)
 
 
 def _write_tuning(tuning, path: Path) -> None:

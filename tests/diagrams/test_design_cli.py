@@ -78,6 +78,23 @@ def test_design_exit_status_says_whether_the_spec_is_met(model_file, tmp_path, c
                  "--allow-missed-targets"]) == 0
 
 
+def test_design_files_do_not_depend_on_the_workers(model_file, tmp_path, capsys):
+    # the structured search's joints, the per-joint H_ff and the coupled H_ff's order candidates
+    # on a worker process or here: the same four files, bit for bit
+    relaxed = _relaxed_spec(tmp_path / "relaxed.json")
+    files = ("design.json", "design_tuning.json", "design_margins.csv", "design_tracking.csv")
+    runs = {}
+    for workers in ("1", "2"):
+        out = tmp_path / workers / "design.json"
+        out.parent.mkdir()
+        assert main(["design", str(model_file), "--out", str(out), "--spec", str(relaxed),
+                     "--workers", workers, "--quiet"]) == 0
+        runs[workers] = [(out.parent / f).read_bytes() for f in files]
+    assert runs["1"] == runs["2"]
+    assert main(["design", str(model_file), "--out", str(tmp_path / "d.json"), "--workers", "0"]) == 2
+    assert "--workers must be >= 1, got 0" in capsys.readouterr().err
+
+
 @pytest.mark.slow
 def test_infeasible_sample_time_gets_a_clear_message_and_the_exit_status(tmp_path, capsys):
     # a model identified at Ts = 20 ms: the Nyquist frequency is 25 Hz, so a 20 Hz crossover with

@@ -8,7 +8,7 @@ import control
 import numpy as np
 import pytest
 
-from diagrams.parallel import Jobs, available_workers, submit
+from diagrams.parallel import Jobs, available_workers, local_first_map, submit
 
 
 def _system():
@@ -37,6 +37,19 @@ def test_a_statespace_crosses_the_multiprocessing_pickler_as_the_same_system():
     assert _steady_state_gain(back) == _steady_state_gain(sys)
 
 
+def _pid(_item) -> int:
+    import os
+
+    return os.getpid()
+
+
+def test_local_first_map_without_a_pool_runs_every_item_here_in_order():
+    run = local_first_map(None)
+    assert run(_steady_state_gain, [_system(), control.feedback(_system(), 1)]) == [
+        _steady_state_gain(_system()), _steady_state_gain(control.feedback(_system(), 1))]
+    assert run(_pid, range(3)) == [_pid(0)] * 3 and run(_pid, []) == []
+
+
 def test_one_worker_runs_here_and_keeps_the_exception_for_result():
     jobs = Jobs(1)
     assert not jobs.parallel and jobs.executor is None
@@ -59,3 +72,15 @@ def test_a_worker_process_returns_what_this_process_computes():
     for k in "ABCD":
         np.testing.assert_array_equal(getattr(back, k), getattr(here, k))
     assert gains == [_steady_state_gain(_system()), _steady_state_gain(here)] and done == 7
+
+
+@pytest.mark.slow
+def test_local_first_map_runs_the_first_item_here_and_the_others_on_the_workers():
+    import os
+
+    with Jobs(2) as jobs:
+        run = local_first_map(jobs.executor)
+        pids = run(_pid, range(3))
+        gains = run(_steady_state_gain, [_system(), control.feedback(_system(), 1)])
+    assert pids[0] == os.getpid() and os.getpid() not in pids[1:]
+    assert gains == [_steady_state_gain(_system()), _steady_state_gain(control.feedback(_system(), 1))]
