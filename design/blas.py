@@ -4,7 +4,9 @@ The Riccati solvers of SLICOT (slycot's bundled OpenBLAS) work on 20-80 state ma
 threading on them costs more than it gains (measured: sb10ad on a 35-state plant takes 0.23 s with
 2 threads and 0.014 s with 1). :func:`single_threaded_blas` sets every loaded OpenBLAS (numpy's,
 scipy's, slycot's) to one thread inside the block and restores the previous count after; without
-an OpenBLAS it does nothing.
+an OpenBLAS it does nothing. The thread count changes results in the last bits (a balanced
+reduction of a 77-state H_ff differed), so work handed to another process runs with the caller's
+count (:func:`blas_threads`, :func:`blas_threads_set`; :func:`design.mapping.mapper`).
 """
 
 from __future__ import annotations
@@ -36,16 +38,28 @@ def _handles():
     return out
 
 
-@contextmanager
-def single_threaded_blas():
-    """Context manager: OpenBLAS limited to one thread inside the block."""
+def blas_threads() -> int | None:
+    """The thread count of the first loaded OpenBLAS, or None without one."""
     handles = _handles()
+    return int(handles[0][1]()) if handles else None
+
+
+@contextmanager
+def blas_threads_set(threads: int | None):
+    """Context manager: every loaded OpenBLAS at ``threads`` threads inside the block (None:
+    unchanged), the previous counts restored after."""
+    handles = [] if threads is None else _handles()
     previous = []
     for set_n, get_n in handles:
         previous.append(int(get_n()))
-        set_n(1)
+        set_n(int(threads))
     try:
         yield
     finally:
         for (set_n, _), n in zip(handles, previous, strict=True):
             set_n(n)
+
+
+def single_threaded_blas():
+    """Context manager: OpenBLAS limited to one thread inside the block."""
+    return blas_threads_set(1)

@@ -163,16 +163,12 @@ def design_coupled_feedforward(G0, joints, ts: float, anticipation: int, order: 
 def _order_candidate(task) -> tuple:
     """(reduction, discrete H_ff, experiment-1 errors) of ``task`` = (Hff, order, sampled G0, the
     joints' discrete H_fb, Ts, Na, discrete cross feedback or None): :func:`choose_order`'s
-    candidate, with single-threaded BLAS (module-level, so that a parallel map can send it to a
-    worker process)."""
-    from design.blas import single_threaded_blas
-
+    candidate (module-level, so that a parallel map can send it to a worker process)."""
     Hff, k, Gd, fb, ts, anticipation, cross_feedback = task
-    with single_threaded_blas():
-        red = reduce_balanced(Hff, k)
-        Hd = discretize_controller(red.system, ts)
-        errors = np.array(coupled_errors(Gd, PreviewLaw(ts, int(anticipation), fb, Hd,
-                                                        cross_feedback=cross_feedback)))
+    red = reduce_balanced(Hff, k)
+    Hd = discretize_controller(red.system, ts)
+    errors = np.array(coupled_errors(Gd, PreviewLaw(ts, int(anticipation), fb, Hd,
+                                                    cross_feedback=cross_feedback)))
     return red, Hd, errors
 
 

@@ -131,10 +131,9 @@ def design_joint(
 
 
 def _design_joint_task(args) -> JointDesign:
-    """:func:`design_joint` of the argument tuple ``args`` with single-threaded BLAS (module-level,
-    so that a parallel map can send it to a worker process)."""
-    with single_threaded_blas():
-        return design_joint(*args)
+    """:func:`design_joint` of the argument tuple ``args`` (module-level, so that a parallel map
+    can send it to a worker process)."""
+    return design_joint(*args)
 
 
 def design_controllers(
@@ -188,8 +187,8 @@ def design_controllers(
     tasks = [(G0, w_delta[i][i], _resonance_for(resonance_ranges, config.joints[i], i), config.joints[i], i,
               config.sample_time, int(anticipation), None if feedback is None else feedback[i])
              for i in range(n)]
-    joints = tuple(mapper(parallel_map)(_design_joint_task, tasks))
     with single_threaded_blas():
+        joints = tuple(mapper(parallel_map)(_design_joint_task, tasks))
         coupled = None if structure == "decentralized" else design_coupled_feedforward(
             G0, joints, config.sample_time, int(anticipation), cross=cross, parallel_map=parallel_map)
     return ControllerDesign(

@@ -714,16 +714,13 @@ def _tune_joint(prob: _Problem, j: int, start: FeedbackShape, evaluations: int, 
 
 
 def _joint_search(task) -> tuple[np.ndarray, int]:
-    """:func:`_tune_joint` of ``task`` = (problem, joint, start, evaluations, restarts) with
-    single-threaded BLAS, as in the caller's process. Returns the search vector and the candidates
-    it evaluated. Module-level, so that a parallel map can send it to a worker process."""
-    from design.blas import single_threaded_blas
-
+    """:func:`_tune_joint` of ``task`` = (problem, joint, start, evaluations, restarts). Returns
+    the search vector and the candidates it evaluated. Module-level, so that a parallel map can
+    send it to a worker process."""
     prob, j, start, evaluations, restarts = task
     before = prob.evaluations
     prob.stage = f"joint {j + 1}"
-    with single_threaded_blas():
-        x = _tune_joint(prob, j, start, evaluations, restarts)
+    x = _tune_joint(prob, j, start, evaluations, restarts)
     return x, prob.evaluations - before
 
 
