@@ -23,6 +23,8 @@ minimizes its largest normalized goal. Where SLSQP stalls at a kink, Nelder-Mead
 score (largest violation plus a tenth of their sum) restarts it. The search runs joint by joint
 first (the nominal SISO loop's poles and step response stand in for the MIMO ones), then on all
 joints together with the MIMO goals, and stops at the first candidate that meets every goal.
+The joints' searches of the first stage are independent: a ``parallel_map`` (:mod:`design.mapping`)
+may run them in worker processes, with the same result; a ``progress`` callback sees the count.
 When the MIMO stage of the diagonal H_fb misses, and the caller allows it (``cross_feedback``),
 the MIMO stage runs again with the link-mode cross terms of :mod:`design.control.cross_feedback`
 as further variables and the loop-at-a-time disk margins as further goals.
@@ -351,8 +353,10 @@ class _Problem:
         # design settled in the search's 2 s and at 2.34 s in the verification's 3 s)
         self.settle_steps = int(round(max(SETTLING_HORIZON_S, 4 * spec.settling_time_s) / ts))
         self.stage, self.progress = "joint 1", None
-        self._joint_plants = {}
         self._evaluations = 0
+        g0 = self.models[0]  # the plant of each joint's SISO loop, the nominal sampled G_jj
+        self._joint_plants = [control.ss(g0.A, g0.B[:, [j]], g0.C[[j], :], g0.D[[j]][:, [j]], g0.dt)
+                              for j in range(self.n)]
 
     @property
     def evaluations(self) -> int:
@@ -372,10 +376,6 @@ class _Problem:
 
     def joint_plant(self, joint: int) -> control.StateSpace:
         """The nominal sampled G_jj, the plant of joint ``joint``'s SISO loop (built once)."""
-        if joint not in self._joint_plants:
-            gd = self.models[0]
-            self._joint_plants[joint] = control.ss(gd.A, gd.B[:, [joint]], gd.C[[joint], :],
-                                                   gd.D[[joint]][:, [joint]], gd.dt)
         return self._joint_plants[joint]
 
     def controller(self, shape: FeedbackShape, joint: int):
@@ -730,8 +730,9 @@ def _joint_stage(prob: _Problem, joint_models, resonance_ranges, evaluations: in
     :func:`initial_shape`, through ``parallel_map`` (default: one after the other, here); the
     searches are independent. Returns the search vectors; ``prob.evaluations`` counts every
     joint's candidates, and the stage is ``"MIMO"`` afterwards."""
-    # every task holds ``prob``: a worker gets a copy; a map that runs one task here while the
-    # others are sent mutates only the counter and the stage, which the counts do not depend on
+    # every task holds ``prob``: a worker gets a copy. A map that runs one task here while the
+    # others are being sent changes only the counter and the stage (values of fixed attributes,
+    # which a worker's search and count do not depend on)
     tasks = [(prob, j, initial_shape(m, resonance_ranges, prob.spec), evaluations, restarts)
              for j, m in enumerate(joint_models)]
     start = prob.evaluations
