@@ -60,10 +60,14 @@ def main() -> int:
         f"cpu {cpu:.2f} s, {tuning.evaluations} candidates evaluated, "
         f"{'every target met' if v.met else f'{len(v.misses)} target(s) missed'}"
     )
+    from design.blas import single_threaded_blas
     from design.control.coupled_preview import design_coupled_feedforward
 
     w1 = time.perf_counter()
-    c = design_coupled_feedforward(di.G0, d.joints, d.sample_time, d.anticipation_samples)
+    # single-threaded BLAS, as design.control.pipeline.design_controllers runs it: called bare, the
+    # synthesis ran with OpenBLAS threads and took 37-52 s at load 5 against 2.7-4.7 s
+    with single_threaded_blas():
+        c = design_coupled_feedforward(di.G0, d.joints, d.sample_time, d.anticipation_samples)
     coupled = time.perf_counter() - w1
     print(
         f"coupled preview H_ff ({c.full.nstates} -> {c.discrete.nstates} states, gamma "
