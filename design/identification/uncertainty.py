@@ -81,18 +81,64 @@ def _tf_from_params(x, order: int) -> control.TransferFunction:
 
 
 def _log_mag(x, order: int, w: np.ndarray) -> np.ndarray:
-    n2, n1 = _sections(order)
-    s = 1j * w
-    out = np.full(w.shape, x[0])
-    i = 1
-    for _ in range(n2):
-        wz, zz, wp, zp = np.exp(x[i:i + 4])
-        out += np.log(np.abs(s**2 + 2 * zz * wz * s + wz**2)) - np.log(np.abs(s**2 + 2 * zp * wp * s + wp**2))
-        i += 4
-    if n1:
-        az, ap = np.exp(x[i:i + 2])
-        out += np.log(np.abs(s + az)) - np.log(np.abs(s + ap))
-    return out
+    """log |W(j w)| of the parameters ``x`` of an order-``order`` bound (:func:`_tf_from_params`)."""
+    return _LogMag(order, w)(x)
+
+
+class _LogMag:
+    """log |W(j w)| on one grid, remembering each section's term by its parameters.
+
+    A finite-difference Jacobian moves one parameter at a time, so every other section's term is
+    the one already computed at the base point: it is taken from the memo, and the sum is formed
+    in the same order from the same terms, so the values are those of the plain evaluation, bit
+    for bit.
+
+    Parameters
+    ----------
+    order : int
+        Order of the bound.
+    w : ndarray
+        Frequencies, rad/s.
+    """
+
+    _MEMO_SIZE = 64
+
+    def __init__(self, order: int, w: np.ndarray):
+        self.n2, self.n1 = _sections(order)
+        self.shape = w.shape
+        self.s = 1j * w
+        self.s2 = self.s**2
+        self._memo: dict = {}
+
+    def __call__(self, x) -> np.ndarray:
+        """log |W(j w)| at the parameters ``x``."""
+        out = np.full(self.shape, x[0])
+        i = 1
+        for _ in range(self.n2):
+            out += self._term(x[i:i + 4])
+            i += 4
+        if self.n1:
+            out += self._term(x[i:i + 2])
+        return out
+
+    def _term(self, p) -> np.ndarray:
+        """One section's log |numerator| - log |denominator|, memoized by its parameters."""
+        key = p.tobytes()
+        term = self._memo.get(key)
+        if term is None:
+            if len(self._memo) >= self._MEMO_SIZE:
+                self._memo.clear()
+            term = self._memo[key] = self._second(p) if len(p) == 4 else self._first(p)
+        return term
+
+    def _second(self, p) -> np.ndarray:
+        s, s2 = self.s, self.s2
+        wz, zz, wp, zp = np.exp(p)
+        return np.log(np.abs(s2 + 2 * zz * wz * s + wz**2)) - np.log(np.abs(s2 + 2 * zp * wp * s + wp**2))
+
+    def _first(self, p) -> np.ndarray:
+        az, ap = np.exp(p)
+        return np.log(np.abs(self.s + az)) - np.log(np.abs(self.s + ap))
 
 
 @dataclass(frozen=True)
@@ -193,8 +239,10 @@ def fit_w_delta(frequencies_hz, delta, max_order: int = 4, undershoot_weight: fl
     log_d = np.log(d)
     best = None
     for order in range(max_order + 1):
-        def resid(x, order=order):
-            e = _log_mag(x, order, w) - log_d
+        log_mag = _LogMag(order, w)
+
+        def resid(x, log_mag=log_mag):
+            e = log_mag(x) - log_d
             return np.where(e < 0, undershoot_weight * e, e)
 
         lo, hi = _bounds(order, w)
@@ -202,9 +250,9 @@ def fit_w_delta(frequencies_hz, delta, max_order: int = 4, undershoot_weight: fl
             x0 = np.clip(x0, lo + 1e-9, hi - 1e-9)
             sol = least_squares(resid, x0, bounds=(lo, hi), method="trf", max_nfev=400)
             x = sol.x.copy()
-            e = _log_mag(x, order, w) - log_d
+            e = log_mag(x) - log_d
             x[0] += max(0.0, -float(np.min(e))) + math.log1p(margin)
-            e = _log_mag(x, order, w) - log_d
+            e = log_mag(x) - log_d
             if not np.all(np.isfinite(e)):
                 continue
             excess = float(np.mean(e))
