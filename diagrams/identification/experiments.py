@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -274,6 +274,18 @@ def campaign_batches(n_tasks: int, workers: int) -> list[range]:
     return [range(a, b) for a, b in zip(edges[:-1], edges[1:], strict=True) if b > a]
 
 
+SHARED_BATCH = 64
+"""Fewest experiments per batch on a shared pool: a batch's fixed cost (Drake's bookkeeping per
+step, ~3 s) is that of ~70 experiments added to a batch, and a worker's first batch adds its
+imports, so smaller campaigns run as one batch in this process."""
+
+
+def shared_batches(n_tasks: int, workers: int) -> int:
+    """Batches of a campaign of ``n_tasks`` on a shared pool of ``workers``: one per
+    :data:`SHARED_BATCH` experiments, at least one, at most one per worker."""
+    return max(1, min(workers, n_tasks // SHARED_BATCH))
+
+
 class CampaignError(RuntimeError):
     """An identification experiment failed: the data folder would be incomplete."""
 
@@ -289,13 +301,14 @@ def record_campaign(campaign: Campaign, out_dir, max_workers: int | None = None,
     out_dir : path
         Data folder to write (manifest.json + one CSV per experiment).
     max_workers : int, optional
-        Processes (default: the CPU count). 1 runs in this process. With ``executor``: the number
-        of batches.
+        Processes (default: the CPU count). 1 runs in this process. With ``executor``: the most
+        batches (:func:`shared_batches`).
     progress : bool, optional
         Progress bar (default: only when standard error is a terminal).
     executor : concurrent.futures.Executor, optional
-        Where the batches run (a pool shared with other work, e.g. :class:`diagrams.parallel.Jobs`'s);
-        default: a process pool of ``max_workers`` created for the campaign.
+        Where the batches run (a pool shared with other work, e.g. :class:`diagrams.parallel.Jobs`'s),
+        but the first, which runs in this process meanwhile (it has the simulation's modules
+        imported already); default: a process pool of ``max_workers`` created for the campaign.
 
     Returns
     -------
@@ -308,25 +321,16 @@ def record_campaign(campaign: Campaign, out_dir, max_workers: int | None = None,
         Naming the first failed experiment (configuration, joint, realization) and its error; no
         manifest is written.
     """
-    from concurrent.futures import ThreadPoolExecutor
     from functools import partial
-
-    from diagrams.campaign import run_campaign
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     tasks = campaign.tasks()
     workers = max_workers or os.cpu_count() or 1
-    batches = campaign_batches(len(tasks), workers)
-    local = ThreadPoolExecutor(1) if workers == 1 and executor is None else None
-    try:
-        done = run_campaign(partial(_run_batch, campaign, out_dir=str(out)),
-                            [[tasks[i] for i in b] for b in batches], executor or local,
-                            max_workers=min(workers, len(batches)), progress=progress,
-                            description="identification experiment batches")
-    finally:
-        if local is not None:
-            local.shutdown()
+    count = workers if executor is None else shared_batches(len(tasks), workers)
+    batches = campaign_batches(len(tasks), count)
+    done = _run_batches(partial(_run_batch, campaign, out_dir=str(out)),
+                        [[tasks[i] for i in b] for b in batches], executor, workers, progress)
     errors: list[str | None] = [None] * len(tasks)
     for b, batch in enumerate(batches):
         for i, error in zip(batch, done.results[b] or [None] * len(batch), strict=True):
@@ -347,3 +351,42 @@ def record_campaign(campaign: Campaign, out_dir, max_workers: int | None = None,
     manifest = Manifest(plan.sample_time, plan.period_samples, plan.n_joints, infos)
     write_manifest(out, manifest)
     return manifest
+
+
+def _run_batches(func, batches: list, executor, workers: int, progress):
+    """:func:`diagrams.campaign.run_campaign` of ``func`` over ``batches``: on a process pool of
+    ``workers`` created for them, in this process (one worker), or on ``executor`` but the first
+    batch, which runs here meanwhile (:func:`_here_and_on`)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from diagrams.campaign import run_campaign
+
+    if executor is not None:
+        return _here_and_on(func, batches, executor, progress)
+    local = ThreadPoolExecutor(1) if workers == 1 and executor is None else None
+    try:
+        return run_campaign(func, batches, executor or local, max_workers=min(workers, len(batches)),
+                            progress=progress, description="identification experiment batches")
+    finally:
+        if local is not None:
+            local.shutdown()
+
+
+def _here_and_on(func, batches: list, executor, progress):
+    """The campaign of ``batches``: all but the first on ``executor`` (waited for on a thread),
+    the first in this process meanwhile; one result, the batches in order."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from diagrams.campaign import CampaignResult, run_campaign
+
+    if len(batches) == 1:
+        with ThreadPoolExecutor(1) as here:
+            return run_campaign(func, batches, here, progress=progress,
+                                description="identification experiment batches")
+    with ThreadPoolExecutor(1) as waiter, ThreadPoolExecutor(1) as here:
+        rest = waiter.submit(run_campaign, func, batches[1:], executor, progress=progress,
+                             description="identification experiment batches")
+        first = run_campaign(func, batches[:1], here, progress=False)
+        rest = rest.result()
+    failures = first.failures + [replace(f, index=f.index + 1) for f in rest.failures]
+    return CampaignResult(first.results + rest.results, failures)

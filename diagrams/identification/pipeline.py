@@ -71,8 +71,9 @@ def identify_from_folder(folder, rigid: ArmParameters | None = None, *, initial_
         c of Delta_FRF = max_i max(0, |G_0 - G_hat_i| - c sigma_i) (default:
         :func:`design.identification.uncertainty.coverage_factor` of each configuration's N_e, 3.07 for 6).
     executor : concurrent.futures.Executor, optional
-        Runs the independent fits (one grey-box fit per configuration, one W_Delta fit or raise per
-        element) side by side, e.g. a process pool; the model is the same as without it.
+        Runs the independent fits (one grey-box fit per configuration but the first, one raise of
+        the design bound per element) side by side, e.g. a process pool, while this process fits
+        the first configuration and the diagnostic W_Delta; the model is the same as without it.
 
     Returns
     -------
@@ -104,8 +105,8 @@ def identify_from_folder(folder, rigid: ArmParameters | None = None, *, initial_
     config_params = np.stack([np.stack(f.split()) for f in fits])
     w_fits: list = []
 
-    def diagnostic():  # queued behind the design bound's raises, the longer fits
-        w_fits.extend([submit(executor, _fit_w_delta_element, freqs, delta, a, b, max_order)
+    def diagnostic():  # here, while the workers raise the design bound (the longer fits)
+        w_fits.extend([submit(None, _fit_w_delta_element, freqs, delta, a, b, max_order)
                        for b in range(n)] for a in range(n))
 
     bound = _design_bound(rigid, configs, config_params, G0_lines, frf, sigma, estimates, man.sample_time,
@@ -134,16 +135,19 @@ def identify_from_folder(folder, rigid: ArmParameters | None = None, *, initial_
 
 
 def _fit_configurations(executor, model, estimates, configs, p0, weighting: str) -> list:
-    """:func:`design.identification.greybox.fit_configurations`, one fit per task on ``executor``."""
+    """:func:`design.identification.greybox.fit_configurations`, one fit per task on ``executor``
+    but the first, which runs here meanwhile."""
     pairs = [(e.G, e.sigma) for e in estimates]
     if executor is None:
         return fit_configurations(model, pairs, configs, p0, weighting=weighting)
     configurations = np.atleast_2d(np.asarray(configs, dtype=float))  # as fit_configurations has it
     if len(pairs) != configurations.shape[0]:
         raise ValueError(f"{len(pairs)} estimates for {configurations.shape[0]} configurations")
+    tasks = list(zip(pairs, configurations, strict=True))
     futures = [submit(executor, fit_flexible, model, G, s, q, p0, weighting=weighting)
-               for (G, s), q in zip(pairs, configurations, strict=True)]
-    return [f.result() for f in futures]
+               for (G, s), q in tasks[1:]]
+    (G, s), q = tasks[0]  # the first here, meanwhile
+    return [fit_flexible(model, G, s, q, p0, weighting=weighting)] + [f.result() for f in futures]
 
 
 def _imported() -> None:
@@ -304,9 +308,10 @@ def run_identification(out_dir, *, plant_params: ArmParameters | None = None,
     progress : bool, optional
         Progress bar of the experiments (default: only when standard error is a terminal).
     executor : concurrent.futures.Executor, optional
-        Where the experiment batches (``max_workers`` of them) and the independent fits run, e.g.
-        a pool shared with the rest of a run; default: a process pool for the campaign, the fits
-        in this process.
+        Where the independent fits and the experiment batches but the first run (at most
+        ``max_workers`` batches, :func:`~diagrams.identification.experiments.record_campaign`),
+        e.g. a pool shared with the rest of a run; its workers import the fits' modules while the
+        first batch runs here. Default: a process pool for the campaign, the fits in this process.
     """
     plant_params = assist_arm() if plant_params is None else plant_params
     rigid = plant_params if rigid is None else rigid
@@ -314,10 +319,10 @@ def run_identification(out_dir, *, plant_params: ArmParameters | None = None,
     plan = ExcitationPlan(n_joints=plant_params.n) if plan is None else plan
     noise = MeasurementNoise() if noise is None else noise
     campaign = Campaign(plant_params, configurations, plan, n_periods, discard_periods, noise, seed)
-    record_campaign(campaign, out_dir, max_workers=max_workers, progress=progress, executor=executor)
-    if executor is not None:  # the workers import the fits' modules while this process reads the files
+    if executor is not None:  # the workers import the fits' modules while this process simulates
         for _ in range(max_workers or 1):
             submit(executor, _imported)
+    record_campaign(campaign, out_dir, max_workers=max_workers, progress=progress, executor=executor)
     model = identify_from_folder(out_dir, rigid, initial_guess=initial_guess, weighting=weighting,
                                  max_order=max_order, executor=executor)
     meta = dict(model.metadata, noise_seed=seed, phase_seed=plan.seed,
