@@ -274,10 +274,11 @@ def campaign_batches(n_tasks: int, workers: int) -> list[range]:
     return [range(a, b) for a, b in zip(edges[:-1], edges[1:], strict=True) if b > a]
 
 
-SHARED_BATCH = 64
+SHARED_BATCH = 32
 """Fewest experiments per batch on a shared pool: a batch's fixed cost (Drake's bookkeeping per
 step, ~3 s) is that of ~70 experiments added to a batch, and a worker's first batch adds its
-imports, so smaller campaigns run as one batch in this process."""
+imports, so small campaigns (the quick run's 18) run as one batch in this process; the full run's
+84 run as two of 42 (measured 1-2 s faster than one of 84: docs/identification.md)."""
 
 
 def shared_batches(n_tasks: int, workers: int) -> int:
