@@ -30,6 +30,10 @@ from systems.arm_parameters import assist_arm
 from tests.design.hinf_common import pickled_map
 
 TS = 0.004
+RELAXED = DesignSpec(phase_margin_deg=20.0, crossover_hz=5.0, gain_margin_db=2.0, delay_margin_samples=0.3,
+                     max_sensitivity_db=12.0, max_complementary_db=12.0, disk_margin=0.3, min_decay_rate=0.05,
+                     settling_time_s=2.9)
+"""A spec far inside the frontier: SLSQP meets it within its first iterations."""
 
 
 @pytest.fixture(scope="module")
@@ -130,9 +134,7 @@ def test_closed_loop_poles_and_settling_match_python_control(inputs):
 def test_search_meets_a_relaxed_spec_quickly_and_reports_its_size(inputs):
     # a spec far inside the frontier: SLSQP meets it within its first iterations (measured 119
     # evaluations), and the dense verification agrees
-    relaxed = DesignSpec(phase_margin_deg=20.0, crossover_hz=5.0, gain_margin_db=2.0,
-                         delay_margin_samples=0.3, max_sensitivity_db=12.0, max_complementary_db=12.0,
-                         disk_margin=0.3, min_decay_rate=0.05, settling_time_s=2.9)
+    relaxed = RELAXED
     models = [siso_approximation(inputs.G0, j) for j in range(2)]
     r = tune_structured(inputs.models, models, inputs.resonance_range_hz, relaxed, TS)
     assert r.score == 0.0 and r.evaluations <= 500
@@ -196,9 +198,7 @@ def test_quadratic_roots_are_numpy_roots_bit_for_bit():
 def test_a_parallel_map_and_a_progress_report_change_no_result(inputs):
     # the joint searches on copies of the problem (as in worker processes), in another order,
     # with a progress report: the same shapes, count, score and report to the bit
-    relaxed = DesignSpec(phase_margin_deg=20.0, crossover_hz=5.0, gain_margin_db=2.0,
-                         delay_margin_samples=0.3, max_sensitivity_db=12.0, max_complementary_db=12.0,
-                         disk_margin=0.3, min_decay_rate=0.05, settling_time_s=2.9)
+    relaxed = RELAXED
     models = [siso_approximation(inputs.G0, j) for j in range(2)]
     serial = tune_structured(inputs.models, models, inputs.resonance_range_hz, relaxed, TS)
     calls = []
