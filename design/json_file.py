@@ -11,7 +11,7 @@ never a bool (JSON ``true`` equals 1 in Python).
 Layering (why this is the home and the only other one is systems/arm_parameters.py): design/ is
 pure numpy / python-control and diagrams/ imports it, so the loaders of both layers use this
 module (``IdentifiedModel.load``, ``read_manifest``, ``load_controllers``, ``DesignConfig.load``,
-``Scenario.load``, the command's ``--config`` through :func:`diagrams.inputs.load_json`).
+``DesignSpec.load``, ``Scenario.load``, the command's ``--config`` through :func:`diagrams.inputs.load_json`).
 systems/ and design/ never import each other, so ``ArmParameters.load`` (the one JSON file
 systems/ reads) keeps its own reading with the same messages. The checks of a command's input
 file before any loader runs (a folder, a device, size, NUL bytes, the option's name in front) are

@@ -28,6 +28,8 @@ import math
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
+from design.json_file import known_version, read_json
+
 FORMAT = "elastic-hinf/design-spec"
 
 _BOUNDS = {
@@ -131,7 +133,7 @@ class DesignSpec:
         d = dict(d)
         fmt = d.pop("format", FORMAT)
         version = d.pop("version", 1)
-        if fmt != FORMAT or isinstance(version, bool) or version != 1:
+        if fmt != FORMAT or not known_version(version, (1,)):
             raise ValueError(f"{source}: expected format {FORMAT!r} version 1, "
                              f"got {fmt!r} version {version!r}")
         names = {f.name for f in fields(cls)}
@@ -148,8 +150,4 @@ class DesignSpec:
     def load(cls, path) -> DesignSpec:
         """Read a spec file written by :meth:`save` or by hand."""
         path = Path(path)
-        try:
-            doc = json.loads(path.read_text())
-        except json.JSONDecodeError as err:
-            raise ValueError(f"{path}: not valid JSON: {err}") from err
-        return cls.from_dict(doc, source=str(path))
+        return cls.from_dict(read_json(path, invalid="{where}: not valid JSON: {err}"), source=str(path))
