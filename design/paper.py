@@ -43,3 +43,8 @@ TABLE_II = {
     "preview_hinf": {"S_max_db": 7.02, "T_max_db": 8.46},
 }
 """Table II: worst sigma_max of S and T over the uncertain sets, dB."""
+
+UNCERTAINTY = {"rigid": 0.10, "flexible": 0.30, "payload_kg": (0.0, 3.0)}
+"""Section V-A: the uncertain parameter sets, relative half-ranges of the rigid-body and the
+flexible (K, F_v, F_vm) parameters, and the tip payload range, kg (the sampler of
+:mod:`systems.uncertain_parameters` uses the same values; a test checks it)."""

@@ -11,6 +11,11 @@ part: the linearizations of the grey-box models fitted per configuration (eqs (1
 rigid model held fixed. ``elastic-hinf identify`` calls it (and writes the result into the
 identified model); :func:`model_design_inputs` with the true arm serves development, tests and
 benchmarks when no identified model is at hand.
+
+:func:`spread_models` builds the corner models of the spec's spread item
+(:func:`design.analysis.spread.spread_corners`): Sigma linearized at the nominal configuration
+for the arm with a heavier tip payload and its flexible parameters scaled, under the compensator
+of the arm as it is.
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ import numpy as np
 from design import paper
 from design.analysis.lti import freqresp
 from design.analysis.modal import elastic_modes_hz
+from design.analysis.spread import spread_corners
 from design.identification.uncertainty import spread_bound
 from diagrams.identification.model import elastic_vector, with_flexible
 from diagrams.loops.compensated_arm import linearize_compensated_arm
@@ -68,6 +74,41 @@ def configuration_models(rigid: ArmParameters, configurations, configuration_par
     cfgs = np.asarray(configurations, dtype=float)
     arms = _configuration_arms(rigid, cfgs, configuration_parameters)
     return _linearizations(arms[0], cfgs, arms)
+
+
+def spread_arm(arm: ArmParameters, corner) -> ArmParameters:
+    """``arm`` at one :class:`~design.analysis.spread.SpreadCorner`: tip payload
+    ``corner.payload_kg``, K scaled by ``corner.stiffness_factor``, F_v and F_vm by
+    ``corner.friction_factor``."""
+    def scaled(values, factor):
+        return tuple(float(v) * factor for v in values)
+
+    return arm.replace(payload=corner.payload_kg,
+                       stiffness=scaled(arm.stiffness, corner.stiffness_factor),
+                       link_friction=scaled(arm.link_friction, corner.friction_factor),
+                       motor_friction=scaled(arm.motor_friction, corner.friction_factor))
+
+
+def spread_models(arm: ArmParameters, spec, configuration=None) -> list:
+    """The continuous n x n G(s) of every corner of ``spec``'s spread item, in the order of
+    :func:`design.analysis.spread.spread_corners` for the payload ``arm`` carries (empty when the
+    item is off): Sigma linearized at
+    ``configuration`` (default the scenario's nominal, row 0) for :func:`spread_arm` of ``arm``,
+    under the compensator of ``arm`` (eq (4)). ``arm`` is the arm the design's nominal model
+    describes: the true arm for :func:`model_design_inputs`, the nominal fit (rigid model with row
+    0 of the configuration parameters) for an identified model."""
+    q0 = Scenario().configuration_array[0] if configuration is None else np.asarray(configuration, float)
+    return [linearize_compensated_arm(spread_arm(arm, c), q0, estimate=arm)
+            for c in spread_corners(spec, arm.payload)]
+
+
+def identified_spread_models(rigid: ArmParameters, configurations, configuration_parameters, spec) -> list:
+    """:func:`spread_models` of an identified model: ``rigid`` with the nominal (row 0) fit of
+    ``configuration_parameters``, at the nominal configuration (row 0 of ``configurations``), as
+    :func:`configuration_models` builds the nominal model."""
+    cfgs = np.asarray(configurations, dtype=float)
+    nominal = _configuration_arms(rigid, cfgs, configuration_parameters)[0]
+    return spread_models(nominal, spec, cfgs[0])
 
 
 def model_design_inputs(

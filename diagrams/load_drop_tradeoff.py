@@ -113,7 +113,8 @@ def check_bounds(bounds, name: str = "bounds") -> tuple[float, ...]:
 
 def load_drop_tradeoff(G0, w_delta, resonance_ranges, models, plant_params, estimate, *,
                        spec: DesignSpec | None = None, bounds=DECAY_BOUNDS,
-                       progress=None, experiments: Experiments | None = None) -> list[TradeoffPoint]:
+                       progress=None, experiments: Experiments | None = None,
+                       spread=()) -> list[TradeoffPoint]:
     """Design, verify and load-drop test one structured H_fb per decay bound (module docstring).
 
     Parameters
@@ -132,6 +133,9 @@ def load_drop_tradeoff(G0, w_delta, resonance_ranges, models, plant_params, esti
         Called with each finished point.
     experiments : Experiments, optional
         The load drop and the payload kept on (default ``Experiments()``).
+    spread : sequence of control.StateSpace
+        The spec's spread models (:func:`diagrams.design_inputs.spread_models`), designed for and
+        verified on; empty leaves the spread item out of both.
     """
     from design.analysis.verification import verify_feedback
     from design.control.structured_feedback import design_structured_controllers
@@ -143,9 +147,10 @@ def load_drop_tradeoff(G0, w_delta, resonance_ranges, models, plant_params, esti
     for b in check_bounds(bounds):
         t0 = time.perf_counter()
         design, tuning = design_structured_controllers(
-            G0, w_delta, resonance_ranges, models, replace(spec, min_decay_rate=b), structure="decentralized")
+            G0, w_delta, resonance_ranges, models, replace(spec, min_decay_rate=b), structure="decentralized",
+            spread=spread)
         elapsed = time.perf_counter() - t0
-        v = verify_feedback([j.feedback for j in design.joints], models, spec)
+        v = verify_feedback([j.feedback for j in design.joints], models, spec, spread=spread or None)
         nominal = v.margins[0]
         drop = [load_drop_experiment(design, payload=p, plant_params=plant_params, estimate=estimate,
                                      experiments=experiments)

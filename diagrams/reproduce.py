@@ -43,7 +43,7 @@ from design.control.pipeline import design_controllers
 from design.control.structured_feedback import design_structured_controllers
 from design.control.weights import default_config
 from diagrams.campaign import CampaignResult, run_batched_campaign
-from diagrams.design_inputs import configuration_models
+from diagrams.design_inputs import configuration_models, identified_spread_models
 from diagrams.experiments import (
     load_drop_experiment,
     output_step_experiment,
@@ -207,7 +207,7 @@ def run_all(out_dir, scenario: Scenario | None = None, *, max_workers: int | Non
         if scenario.tradeoff:
             with timer.stage("tradeoff"):
                 tradeoff = load_drop_tradeoff(model.G0, d.w_delta, model.resonance_range_hz, d.models, truth,
-                                              estimate, experiments=scenario.experiments)
+                                              estimate, experiments=scenario.experiments, spread=d.spread)
         (freq, t2), seconds = frequency.result()
         timer.record("monte_carlo_frequency", seconds)
         timed, seconds = timed_preview.result()
@@ -356,6 +356,7 @@ class _Designs:
     models: list
     w_delta: list
     report_lines: dict
+    spread: list = ()
 
     @property
     def pid(self):
@@ -383,20 +384,22 @@ def _design(out: Path, truth: ArmParameters, estimate: ArmParameters, model, run
     # the default route of `elastic-hinf design`: the structured H_fb tuned against the default
     # spec on the identified configurations (rigid model: the one identify held fixed)
     models = configuration_models(truth, model.configurations, model.configuration_parameters)
+    spread = identified_spread_models(truth, model.configurations, model.configuration_parameters,
+                                      DesignSpec())
     with search_progress(run.progress) as bar:
         design, _ = design_structured_controllers(
             model.G0, w_delta, model.resonance_range_hz, models, DesignSpec(),
-            anticipation=scenario.anticipation, structure=scenario.structure,
+            anticipation=scenario.anticipation, structure=scenario.structure, spread=spread,
             parallel_map=local_first_map(jobs.executor), progress=bar,
         )
     if design.sample_time != ts:  # pragma: no cover - the default config's Ts by construction
         raise RuntimeError(f"the design's Ts {design.sample_time} s is not the PID's {ts} s")
     verification = verify_feedback([j.feedback for j in design.joints], models, DesignSpec(),
-                                   cross=design.law.cross_feedback)
+                                   cross=design.law.cross_feedback, spread=spread)
     save_controllers(out / "design.json", from_design(design, nominal_configuration=model.configurations[0]))
     (design_four_block, design_frf), inversion, report_lines = side.result()
     return _Designs(design, verification, design_four_block, design_frf, inversion, models, w_delta,
-                    report_lines)
+                    report_lines, spread)
 
 
 def _experiments(design, inversion: _Inversion, truth: ArmParameters, estimate: ArmParameters,

@@ -14,11 +14,19 @@ The vocabulary is MATLAB ``systune``'s, since control engineers know it: require
   its own plant input (the compensator's acceleration input, i.e. an input torque disturbance
   through M_hat^-1) settles within ``band`` of its peak in ``settling_time_s``, on the sampled
   nominal loop.
+- ``spread`` (``TuningGoal.Sensitivity`` over a model array): the MIMO loop at the nominal
+  configuration stays stable, with sigma_max(S) and sigma_max(T) of eqs (28)-(31)'s feedback part,
+  S = (I + G H_fb)^-1, T = I - S, under their bounds, for the arm with an unknown tip payload up
+  to ``payload_kg`` and its flexible parameters off by ``parameter_spread`` (Section V-A): the
+  corner models of :func:`design.analysis.spread.spread_corners`, built from the arm by
+  :func:`diagrams.design_inputs.spread_models`.
 
 The defaults are the paper's Table I (PM >= 65 deg, crossover >= 20 Hz, GM >= 8 dB, delay margin
 >= 1.5 samples, max|S_y| <= 5 dB, max|T_y| <= 0.5 dB, rounded from the values of both joints), a
-disk margin of 1, poles above 1 Hz decaying at 2 1/s and a 0.5 s (5 %) step rejection. A spec file
-is the JSON of :meth:`DesignSpec.to_dict`; a file may give only the values it changes.
+disk margin of 1, poles above 1 Hz decaying at 2 1/s, a 0.5 s (5 %) step rejection, and the
+Section V-A spread (3 kg, +/-30 %) with Table II's preview H-infinity peaks, 7.02 dB and 8.46 dB,
+as the bounds. ``payload_kg = 0`` and ``parameter_spread = 0`` turn the spread item off. A spec
+file is the JSON of :meth:`DesignSpec.to_dict`; a file may give only the values it changes.
 """
 
 from __future__ import annotations
@@ -29,6 +37,7 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 from design.json_file import known_version, read_json
+from design import paper
 
 FORMAT = "elastic-hinf/design-spec"
 
@@ -43,6 +52,8 @@ _BOUNDS = {
     "disk_margin": ("every configuration", ">=", ""),
     "min_decay_rate": ("every configuration", ">=", "1/s"),
     "settling_time_s": ("nominal", "<=", "s"),
+    "max_sensitivity_spread_db": ("spread models", "<=", "dB"),
+    "max_complementary_spread_db": ("spread models", "<=", "dB"),
 }
 
 
@@ -80,6 +91,13 @@ class DesignSpec:
         Step input-disturbance settling time bound, s.
     settling_band : float
         Relative band of the settling time (0.05 = 5 % of the peak).
+    payload_kg : float
+        Heaviest tip payload the spread item covers, kg: the whole payload, from the arm's own up
+        (as the Section V-A sampler's).
+    parameter_spread : float
+        Relative spread of the flexible parameters K, F_v, F_vm the spread item covers.
+    max_sensitivity_spread_db, max_complementary_spread_db : float
+        Upper bounds of sigma_max(S) and sigma_max(T) of the MIMO loop on every spread model, dB.
     """
 
     phase_margin_deg: float = 65.0
@@ -93,16 +111,21 @@ class DesignSpec:
     decay_above_hz: float = 1.0
     settling_time_s: float = 0.5
     settling_band: float = 0.05
+    payload_kg: float = paper.UNCERTAINTY["payload_kg"][1]
+    parameter_spread: float = paper.UNCERTAINTY["flexible"]
+    max_sensitivity_spread_db: float = paper.TABLE_II["preview_hinf"]["S_max_db"]
+    max_complementary_spread_db: float = paper.TABLE_II["preview_hinf"]["T_max_db"]
 
     def __post_init__(self):
         for f in fields(self):
             name = f.name
-            if name in ("max_sensitivity_db", "max_complementary_db", "gain_margin_db"):
+            if name in ("max_sensitivity_db", "max_complementary_db", "gain_margin_db",
+                        "max_sensitivity_spread_db", "max_complementary_spread_db"):
                 _finite(name, getattr(self, name))
-            elif name == "settling_band":
-                v = _finite(name, self.settling_band, 0.0, strict=True)
+            elif name in ("settling_band", "parameter_spread"):
+                v = _finite(name, getattr(self, name), 0.0, strict=name == "settling_band")
                 if v >= 1:
-                    raise ValueError(f"design spec: settling_band must be < 1, got {v}")
+                    raise ValueError(f"design spec: {name} must be < 1, got {v}")
             else:
                 _finite(name, getattr(self, name), 0.0)
         if not self.phase_margin_deg < 180:
@@ -110,6 +133,11 @@ class DesignSpec:
         if not self.disk_margin < 2:
             raise ValueError(f"design spec: disk_margin must be < 2 (alpha >= 2 is unreachable), "
                              f"got {self.disk_margin}")
+
+    @property
+    def has_spread(self) -> bool:
+        """The spread item is on: a payload or a parameter spread to cover."""
+        return self.payload_kg > 0 or self.parameter_spread > 0
 
     @staticmethod
     def goal(name: str) -> tuple[str, str, str]:

@@ -15,7 +15,11 @@ the discrete controllers H_fb,j(z), unity negative feedback e = theta_ref - thet
   and its unstructured balanced disk margin 1/max sigma_max(S - I/2), S = (I + G diag(H))^-1;
 - step rejection: each motor angle's response to a unit step at its own plant input on the
   nominal MIMO loop, simulated at Ts for ``horizon_s``; the settling time is the first sample
-  after which |theta_j| stays within ``settling_band`` of its peak.
+  after which |theta_j| stays within ``settling_band`` of its peak;
+- the spread item, when the caller passes the spread models (:mod:`design.analysis.spread`): per
+  model, the MIMO loop's stability and the peaks of sigma_max(S) and sigma_max(T), S = (I + G K)^-1,
+  on a grid of their own (log, refined at the models' lightly damped poles and at their
+  closed-loop poles); an unstable loop has infinite peaks, as in Table II.
 
 The nominal configuration is the first model.
 """
@@ -45,6 +49,8 @@ class Miss:
     value: float
     limit: float
     comparison: str
+    model: str = ""
+    """Where, when not an identified configuration ("spread model k")."""
 
     @property
     def shortfall(self) -> float:
@@ -55,7 +61,9 @@ class Miss:
         """One line for a person: what, where, by how much."""
         where = "MIMO loop" if self.joint == 0 else f"joint {self.joint}"
         cfg = f"configuration {self.configuration + 1}"
-        if configurations is not None:
+        if self.model:
+            cfg = self.model
+        elif configurations is not None:
             q = np.asarray(configurations, dtype=float)[self.configuration]
             cfg += " (q = " + ", ".join(f"{v:+.3g}" for v in q) + " rad)"
         unit = DesignSpec.goal(self.name)[2] if self.name in DesignSpec.bound_names() else ""
@@ -90,6 +98,9 @@ class Verification:
         a target (``disk_margin``, miss ``loop_disk_margin``) only with a cross feedback: the
         spec's per-joint disk margin is the SISO loop's, as Table I, and a coupled K must keep it
         with the other loops closed too.
+    spread_sensitivity_db, spread_complementary_db : tuple of float
+        Peaks of sigma_max(S) and sigma_max(T) of the MIMO loop per spread model, dB (inf if that
+        loop is unstable); empty when no spread models were passed.
     """
 
     margins: tuple
@@ -100,6 +111,8 @@ class Verification:
     settling_time_s: tuple
     misses: tuple
     loop_disk_margin: tuple = ()
+    spread_sensitivity_db: tuple = ()
+    spread_complementary_db: tuple = ()
 
     @property
     def met(self) -> bool:
@@ -120,7 +133,7 @@ class Verification:
         scale = {"phase_margin_deg": 10.0, "crossover_hz": 5.0, "gain_margin_db": 2.0,
                  "delay_margin_samples": 0.3, "max_sensitivity_db": 1.0, "max_complementary_db": 0.5,
                  "disk_margin": 0.1, "loop_disk_margin": 0.1, "min_decay_rate": 1.0, "settling_time_s": 0.2,
-                 "stability": 0.01}
+                 "stability": 0.01, "max_sensitivity_spread_db": 1.0, "max_complementary_spread_db": 1.0}
         return max((m.shortfall / scale[m.name] if np.isfinite(m.shortfall) else 1e3 for m in self.misses),
                    default=0.0)
 
@@ -302,8 +315,48 @@ def _nominal_misses(nominal, settle, spec: DesignSpec) -> list:
     return misses
 
 
+def spread_peaks(spread_sampled, hdiag, ts: float) -> tuple[tuple, tuple]:
+    """Peaks (dB) of sigma_max(S) and sigma_max(T) of the MIMO loop G_d K per sampled spread model
+    (``hdiag`` the whole discrete K), inf for an unstable loop, on :func:`loop_grid` of the models
+    and K refined at every loop's closed-loop poles."""
+    from design.analysis.spread import sensitivity_peaks
+
+    n = hdiag.ninputs
+    closed = [np.linalg.eigvals(control.feedback(gd * hdiag, np.eye(n)).A) for gd in spread_sampled]
+    stable = [bool(np.abs(ev).max() < 1.0) for ev in closed]
+    ev = np.concatenate(closed).astype(complex)
+    w = loop_grid(list(spread_sampled) + [hdiag], ts, extra_poles=np.log(ev[np.abs(ev) > 0]) / ts)
+    gresp = np.array([np.moveaxis(freqresp(gd, w), 2, 0) for gd in spread_sampled])
+    s_db, t_db = sensitivity_peaks(gresp, np.moveaxis(freqresp(hdiag, w), 2, 0))
+    return (tuple(float(v) if st else np.inf for v, st in zip(s_db, stable, strict=True)),
+            tuple(float(v) if st else np.inf for v, st in zip(t_db, stable, strict=True)))
+
+
+def _check_spread(spread, n: int) -> list:
+    """``spread`` as control.StateSpace; ``ValueError`` unless each is continuous n x n."""
+    out = [control.ss(g) for g in spread]
+    for i, g in enumerate(out):
+        if g.isdtime(strict=True) or g.ninputs != n or g.noutputs != n:
+            raise ValueError(f"verify_feedback: spread model {i} must be continuous {n}x{n}, "
+                             f"got {g.noutputs}x{g.ninputs} dt={g.dt}")
+    return out
+
+
+def _spread_misses(s_db, t_db, spec: DesignSpec) -> list:
+    """Misses of the spread item: sigma_max(S) or sigma_max(T) above its bound on spread model k
+    (``configuration`` k, numbered from 1 in the text as the corners of
+    :func:`design.analysis.spread.spread_corners`)."""
+    misses = []
+    for k, (sv, tv) in enumerate(zip(s_db, t_db, strict=True)):
+        for name, v in (("max_sensitivity_spread_db", sv), ("max_complementary_spread_db", tv)):
+            lim = float(getattr(spec, name))
+            if not v <= lim:
+                misses.append(Miss(name, 0, k, float(v), lim, "<=", model=f"spread model {k + 1}"))
+    return misses
+
+
 def verify_feedback(feedback, models, spec: DesignSpec | None = None, *, n_grid: int = 20000,
-                    horizon_s: float = SETTLING_HORIZON_S, cross=None) -> Verification:
+                    horizon_s: float = SETTLING_HORIZON_S, cross=None, spread=None) -> Verification:
     """Check discrete per-joint feedback controllers on every configuration's sampled loop.
 
     Parameters
@@ -323,6 +376,12 @@ def verify_feedback(feedback, models, spec: DesignSpec | None = None, *, n_grid:
         in parallel with diag(H_fb,j): the MIMO checks (stability, decay, MIMO disk margin, step
         settling) and the loop-at-a-time disk margins run on the whole K. The SISO loops of
         Table I and the per-joint disk margins are the diagonal's, as in the paper.
+    spread : sequence of control.StateSpace, optional
+        Continuous n x n models of the spec's spread item, in the order of
+        :func:`design.analysis.spread.spread_corners` (:func:`diagrams.design_inputs.spread_models`
+        builds them): the MIMO loop with the whole K on each must keep sigma_max(S) and
+        sigma_max(T) under ``spec.max_sensitivity_spread_db`` and ``max_complementary_spread_db``
+        (misses of those names, at "spread model k"). None: the item is not checked.
     """
     spec = DesignSpec() if spec is None else spec
     feedback = [control.ss(h) for h in feedback]
@@ -361,6 +420,11 @@ def verify_feedback(feedback, models, spec: DesignSpec | None = None, *, n_grid:
             misses += [Miss("loop_disk_margin", j + 1, i, float(d), spec.disk_margin, ">=")
                        for j, d in enumerate(lat[-1]) if not d >= spec.disk_margin]
     misses += _nominal_misses(margins[0], settle, spec)
+    s_db = t_db = ()
+    if spread is not None and len(spread):
+        sampled_spread = [zoh(g, ts) for g in _check_spread(spread, len(feedback))]
+        s_db, t_db = spread_peaks(sampled_spread, hdiag, ts)
+        misses += _spread_misses(s_db, t_db, spec)
     return Verification(
         margins=tuple(margins),
         disk_margin=tuple(disks),
@@ -370,5 +434,7 @@ def verify_feedback(feedback, models, spec: DesignSpec | None = None, *, n_grid:
         settling_time_s=settle,
         misses=tuple(misses),
         loop_disk_margin=tuple(lat),
+        spread_sensitivity_db=s_db,
+        spread_complementary_db=t_db,
     )
 

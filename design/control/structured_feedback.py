@@ -14,7 +14,9 @@ are the crossover and dimensionless ratios (:class:`FeedbackShape`).
 Every tuning goal of :class:`~design.analysis.spec.DesignSpec` is an H-infinity or pole constraint on the
 sampled loops: the balanced disk margin 1/||S - 1/2||_inf at every configuration, max|S_y| and
 max|T_y|, the margins of every crossing, the decay of every MIMO closed-loop pole above
-``decay_above_hz``, and the step-rejection settling time. :func:`tune_structured` writes each as a
+``decay_above_hz``, the step-rejection settling time, and, on the spread models of the spec's
+spread item (:mod:`design.analysis.spread`), the MIMO loop's stability and its sigma_max(S),
+sigma_max(T) of eqs (28)-(31)'s feedback part. :func:`tune_structured` writes each as a
 signed goal, <= 0 when met with the slack of :data:`SLACK`, continuous in the parameters (the
 margins at crossings as the goal at every frequency minus a penalty growing with |20 log|L||;
 the crossover bound as max |L| above it; the settling as max |y(t)|/peak after the settling
@@ -31,7 +33,8 @@ as further variables and the loop-at-a-time disk margins as further goals.
 
 Starting points come from the identified model and the spec only: the crossover at 1.1 times the
 spec's, the lead and roll-off around it, the first biquad at the lowest antiresonance of
-G~_0j and the others at the centres of the identified resonance ranges; the best of 12 variants
+G~_0j and the others at the centres of the identified resonance ranges, and with spread models
+one more between their link-mode antiresonances (:func:`spread_zero_hz`); the best of 12 variants
 of crossover and lead ratios starts each joint (:func:`_best_start`).
 
 The search grid (:class:`_Problem`) runs from 1e-4 Hz to Nyquist, refined at every lightly damped
@@ -57,16 +60,20 @@ from design.mapping import mapper
 
 SLACK = {
     "phase_margin_deg": 1.0, "crossover_hz": 0.5, "gain_margin_db": 0.3, "delay_margin_samples": 0.1,
-    "max_sensitivity_db": 0.2, "max_complementary_db": 0.05, "disk_margin": 0.03, "min_decay_rate": 0.1,
-    "settling_time_s": 0.03,
+    "max_sensitivity_db": 0.2, "max_complementary_db": 0.05, "disk_margin": 0.03, "min_decay_rate": 0.03,
+    "settling_time_s": 0.01, "max_sensitivity_spread_db": 0.2, "max_complementary_spread_db": 0.2,
 }
 """Margin by which the tuning over-satisfies each goal on its coarse grid, in the goal's unit:
-the final verification runs on a 10x denser grid and must still pass."""
+the final verification runs on a 10x denser grid and must still pass. The decay and the settling
+time have no grid (the search computes the same closed-loop eigenvalues and the same step
+response as the verification): their slack only covers the controllers' other realization there,
+and a larger one made the search with the spread goals run 2100-4700 candidates instead of
+1500-1800 on the built-in arm (0.1 1/s and 0.03 s; docs/design.md, "Spread item")."""
 
 SCALE = {
     "phase_margin_deg": 10.0, "crossover_hz": 5.0, "gain_margin_db": 2.0, "delay_margin_samples": 0.3,
     "max_sensitivity_db": 1.0, "max_complementary_db": 0.5, "disk_margin": 0.1, "min_decay_rate": 1.0,
-    "settling_time_s": 0.2,
+    "settling_time_s": 0.2, "max_sensitivity_spread_db": 1.0, "max_complementary_spread_db": 1.0,
 }
 """Normalization of each violation (the scales of
 :meth:`design.analysis.verification.Verification.violation`)."""
@@ -159,6 +166,10 @@ Tustin and make a resonance there narrower than the log grid (measured: disk mar
 log grid, 0.937 at 121 Hz on a dense one)."""
 
 NYQUIST_POINTS = 400
+
+SPREAD_GRID_LOW_HZ = 0.01
+SPREAD_GRID_POINTS = 1000
+"""The spread goals' grid: this many log-spaced points from SPREAD_GRID_LOW_HZ (Hz) to Nyquist."""
 
 
 def _floors(size: int) -> np.ndarray:
@@ -335,8 +346,9 @@ def _closed_loop(gd: control.StateSpace, ctrls, ts: float, decay_above_hz: float
 class _Problem:
     """Precomputed sampled-loop data of every configuration for the search."""
 
-    def __init__(self, sampled_models, spec: DesignSpec, ts: float, n_freq: int):
+    def __init__(self, sampled_models, spec: DesignSpec, ts: float, n_freq: int, spread=()):
         self.models = [control.ss(g) for g in sampled_models]
+        self.spread = [control.ss(g) for g in spread]
         self.spec, self.ts = spec, ts
         # from 1e-4 Hz as loop_margins: the SISO loop with the other joint open has a |T_y| peak
         # near the slow rigid poles (~1e-3 Hz); refined at every lightly damped mode
@@ -348,12 +360,20 @@ class _Problem:
         self.zgrid = np.exp(1j * self.w * ts)
         from design.analysis.lti import freqresp
         self.g = [np.moveaxis(freqresp(g, self.w), 2, 0) for g in self.models]
+        # the spread goals on a log grid of their own (no refinement): 0.04 dB below the dense
+        # verification's peaks on the built-in arm's spread models, against 0.08 dB on the
+        # search grid refined at their poles, at a third of the points
+        f_lo, f_hi = np.log10(SPREAD_GRID_LOW_HZ), np.log10(0.4999 / ts)
+        self.spread_w = 2 * np.pi * np.logspace(f_lo, f_hi, SPREAD_GRID_POINTS)
+        self.spread_z = np.exp(1j * self.spread_w * ts)
+        self.spread_g = np.array([np.moveaxis(freqresp(g, self.spread_w), 2, 0) for g in self.spread])
         self.n = self.models[0].ninputs
         # as long as the verification's test: a tail beyond a shorter horizon went unseen (a
         # design settled in the search's 2 s and at 2.34 s in the verification's 3 s)
         self.settle_steps = int(round(max(SETTLING_HORIZON_S, 4 * spec.settling_time_s) / ts))
         self.stage, self.progress = "joint 1", None
         self._evaluations = 0
+        self._zpk = {}
         g0 = self.models[0]  # the plant of each joint's SISO loop, the nominal sampled G_jj
         self._joint_plants = [control.ss(g0.A, g0.B[:, [j]], g0.C[[j], :], g0.D[[j]][:, [j]], g0.dt)
                               for j in range(self.n)]
@@ -379,8 +399,15 @@ class _Problem:
         return self._joint_plants[joint]
 
     def controller(self, shape: FeedbackShape, joint: int):
-        zd, pd, kd = _discrete_zpk(shape, self.ts)
-        return zd, pd, kd * _loop_gain(shape, self.models[0], joint, self.ts, (zd, pd, kd))
+        """Joint ``joint``'s discrete (zeros, poles, gain) of ``shape``, remembered for the few
+        latest shapes: one candidate asks for it from every goal function (0.5 ms a call)."""
+        key = (shape, joint)
+        if key not in self._zpk:
+            if len(self._zpk) >= 4 * self.n:
+                self._zpk.clear()
+            zd, pd, kd = _discrete_zpk(shape, self.ts)
+            self._zpk[key] = (zd, pd, kd * _loop_gain(shape, self.models[0], joint, self.ts, (zd, pd, kd)))
+        return self._zpk[key]
 
     def joint_violations(self, shape: FeedbackShape, joint: int, with_poles: bool) -> tuple[list, dict]:
         spec = self.spec
@@ -419,14 +446,51 @@ class _Problem:
         :meth:`cross_matrices`), on the search grid."""
         from design.analysis.verification import loop_at_a_time_disk_margins
 
-        n, nf = self.n, self.w.size
+        k = self.feedback_response(shapes, cross_matrices)
+        return np.array([loop_at_a_time_disk_margins(g, k) for g in self.g])
+
+    def feedback_response(self, shapes, cross_matrices=None, zgrid=None) -> np.ndarray:
+        """K(z) on ``zgrid`` (default the search grid's e^{j w Ts}), (n_freq, n, n): diag(H_j) plus
+        the cross feedback (its discrete (A, B, C, D), :meth:`cross_matrices`) when given."""
+        zgrid = self.zgrid if zgrid is None else zgrid
+        n, nf = self.n, zgrid.size
         k = np.zeros((nf, n, n), dtype=complex)
         for j, s in enumerate(shapes):
-            k[:, j, j] = _zpk_response(*self.controller(s, j), self.zgrid)
-        A, B, C, D = cross_matrices
-        x = np.linalg.solve(self.zgrid[:, None, None] * np.eye(A.shape[0])[None] - A[None], B[None])
-        k += C[None] @ x + D[None]
-        return np.array([loop_at_a_time_disk_margins(g, k) for g in self.g])
+            k[:, j, j] = _zpk_response(*self.controller(s, j), zgrid)
+        if cross_matrices is not None:
+            A, B, C, D = cross_matrices
+            x = np.linalg.solve(zgrid[:, None, None] * np.eye(A.shape[0])[None] - A[None], B[None])
+            k += C[None] @ x + D[None]
+        return k
+
+    def spread_values(self, shapes, ctrls, cross_matrices) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per spread model (the spec's spread item, :mod:`design.analysis.spread`): the MIMO
+        loop's spectral radius and the peaks (dB) of sigma_max(S) and sigma_max(T) on the spread
+        goals' grid (:data:`SPREAD_GRID_POINTS`), for the per-joint discrete controllers ``ctrls``
+        of ``shapes`` and the cross feedback's ``cross_matrices`` (or None)."""
+        from design.analysis.spread import sensitivity_peaks
+
+        k = self.feedback_response(shapes, cross_matrices, self.spread_z)
+        s_db, t_db = sensitivity_peaks(self.spread_g, k)
+        Ac, Bc, Cc, Dc = _controller_matrices(ctrls, cross_matrices)
+        acl = [np.block([[g.A - g.B @ Dc @ g.C, g.B @ Cc], [-Bc @ g.C, Ac]]) for g in self.spread]
+        rho = np.abs(np.linalg.eigvals(np.array(acl))).max(axis=1)
+        return rho, s_db, t_db
+
+    def _spread_terms(self, values, signed: bool) -> list:
+        """The spread item's goals from :meth:`spread_values` (``signed``: :func:`_signed`, else the
+        violations of :func:`_shortfall`): stability, sigma_max(S) and sigma_max(T) on every spread
+        model."""
+        rho, s_db, t_db = values
+        out = []
+        for r, sv, tv in zip(rho, s_db, t_db, strict=True):
+            if signed:
+                out += [(r - 0.999) * 100.0, _signed("max_sensitivity_spread_db", sv, self.spec),
+                        _signed("max_complementary_spread_db", tv, self.spec)]
+            else:
+                out += [_instability(r), _shortfall("max_sensitivity_spread_db", sv, self.spec),
+                        _shortfall("max_complementary_spread_db", tv, self.spec)]
+        return out
 
     def mimo_violations(self, shapes, cross=None) -> tuple[list, dict]:
         spec = self.spec
@@ -443,7 +507,13 @@ class _Problem:
             if i == 0:
                 settle = st
                 v += [_shortfall("settling_time_s", t, spec) for t in st]
-        return v, {"min_decay_rate": min(decays), "settling_time_s": settle}
+        report = {"min_decay_rate": min(decays), "settling_time_s": settle}
+        if self.spread:
+            values = self.spread_values(shapes, ctrls, cx)
+            v += self._spread_terms(values, False)
+            report.update(spread_sensitivity_db=float(values[1].max()),
+                          spread_complementary_db=float(values[2].max()))
+        return v, report
 
 
     # ---- signed, continuous goal functions (<= 0 when met with slack) for SLSQP ----
@@ -503,6 +573,8 @@ class _Problem:
             g += [_signed("disk_margin", d, self.spec) for d in self.loop_disk_margins(shapes, cx).ravel()]
         for i, gd in enumerate(self.models):
             g += self._pole_goals(gd, ctrls, i == 0, cx)
+        if self.spread:
+            g += self._spread_terms(self.spread_values(shapes, ctrls, cx), True)
         return np.asarray(g, dtype=float)
 
 
@@ -657,11 +729,13 @@ SLSQP_ITERATIONS = {"joint": 200, "mimo": 200}
 finite-difference Jacobian: 13 evaluations per joint, 25 for two joints together)."""
 
 
-def initial_shape(model, resonance_ranges, spec: DesignSpec) -> FeedbackShape:
+def initial_shape(model, resonance_ranges, spec: DesignSpec,
+                  spread_zero_hz: float | None = None) -> FeedbackShape:
     """The search's starting point from the identified model and the spec only (module docstring).
 
     ``model`` is the joint's :class:`~design.control.siso_model.SisoModel`; ``resonance_ranges`` the
-    (modes, 2) ranges in Hz over the configurations.
+    (modes, 2) ranges in Hz over the configurations; ``spread_zero_hz`` (Hz), when given, adds a
+    neutral biquad there (:func:`spread_zero_hz`).
     """
     zeros = np.asarray(model.zeros, dtype=complex)
     light = zeros[(np.abs(zeros.imag) > 0) & (-zeros.real < 0.5 * np.abs(zeros))]
@@ -669,8 +743,34 @@ def initial_shape(model, resonance_ranges, spec: DesignSpec) -> FeedbackShape:
     f_anti = float(np.abs(light).min() / (2 * np.pi)) if light.size else float(0.8 * rr[0, 0])
     biquads = [(f_anti, 0.5, 0.5)]
     biquads += [(float(np.sqrt(lo * hi)), 0.5, 0.5) for lo, hi in rr[1:]]
+    if spread_zero_hz is not None:
+        biquads.append((float(spread_zero_hz), 0.5, 0.5))
     return FeedbackShape(crossover_hz=1.1 * spec.crossover_hz, integral_ratio=0.1, lead_zero_ratio=0.33,
                          lead_pole_ratio=3.0, filter_ratio=5.0, filter_damping=0.7, biquads=tuple(biquads))
+
+
+SPREAD_ZERO_BAND_HZ = (0.5, 15.0)
+"""Band searched for the spread models' link-mode antiresonance, Hz."""
+
+
+def spread_zero_hz(spread_models, joint: int) -> float | None:
+    """Where the spread item's biquad of ``joint`` starts: the geometric mean of the lowest and
+    the highest link-mode antiresonance of G_jj over the continuous ``spread_models`` (the least
+    damped complex zero in :data:`SPREAD_ZERO_BAND_HZ`, Hz); None without spread models.
+
+    With a heavy payload the antiresonance falls well below the nominal one (2.4-4.7 Hz over the
+    built-in arm's corners against 5.7 Hz), where the nominal biquads leave the loop gain low and
+    sigma_max(S) peaks; a biquad of its own lets the search raise it there (docs/design.md)."""
+    zs = []
+    for g in spread_models:
+        g = control.ss(g)
+        gjj = control.ss(g.A, g.B[:, [joint]], g.C[[joint], :], g.D[[joint]][:, [joint]])
+        z = np.asarray(control.zeros(gjj), dtype=complex)
+        f = np.abs(z) / (2 * np.pi)
+        pick = z[(f > SPREAD_ZERO_BAND_HZ[0]) & (f < SPREAD_ZERO_BAND_HZ[1]) & (z.imag > 0)]
+        if pick.size:
+            zs.append(float(np.abs(pick).min() / (2 * np.pi)))
+    return float(np.sqrt(min(zs) * max(zs))) if zs else None
 
 
 @dataclass(frozen=True)
@@ -727,15 +827,17 @@ def _joint_search(task) -> tuple[np.ndarray, int]:
 
 
 def _joint_stage(prob: _Problem, joint_models, resonance_ranges, evaluations: int, restarts: int,
-                 parallel_map=None) -> list:
+                 parallel_map=None, spread=()) -> list:
     """The joint stage of :func:`tune_structured`: :func:`_tune_joint` of every joint from its
-    :func:`initial_shape`, through ``parallel_map`` (default: one after the other, here); the
+    :func:`initial_shape` (with the spread item's biquad at :func:`spread_zero_hz` of the
+    continuous ``spread`` models, when given), through ``parallel_map`` (default: one after the other, here); the
     searches are independent. Returns the search vectors; ``prob.evaluations`` counts every
     joint's candidates, and the stage is ``"MIMO"`` afterwards."""
     # every task holds ``prob``: a worker gets a copy. A map that runs one task here while the
     # others are being sent changes only the counter and the stage (values of fixed attributes,
     # which a worker's search and count do not depend on)
-    tasks = [(prob, j, initial_shape(m, resonance_ranges, prob.spec), evaluations, restarts)
+    tasks = [(prob, j, initial_shape(m, resonance_ranges, prob.spec, spread_zero_hz(spread, j)),
+              evaluations, restarts)
              for j, m in enumerate(joint_models)]
     start = prob.evaluations
     done = mapper(parallel_map)(_joint_search, tasks)
@@ -784,13 +886,13 @@ def _tune_mimo(prob: _Problem, joint_vectors, evaluations: int, cross=None,
     return shapes, cx, score
 
 
-def _verified(shapes, sampled, models, spec: DesignSpec, ts: float) -> bool:
+def _verified(shapes, sampled, models, spec: DesignSpec, ts: float, spread=()) -> bool:
     """The diagonal H_fb of ``shapes`` meets ``spec`` in the dense verification (a search score
-    above 0 is measured with :data:`SLACK` on the coarser grid)."""
+    above 0 is measured with :data:`SLACK` on the coarser grid), the spread models included."""
     from design.analysis.verification import verify_feedback
 
     ctrls = [discrete_controller(s, sampled[0], j, ts) for j, s in enumerate(shapes)]
-    return verify_feedback(ctrls, models, spec).met
+    return verify_feedback(ctrls, models, spec, spread=spread or None).met
 
 
 def _cross_start(prob: _Problem, models, joint_vectors):
@@ -808,7 +910,7 @@ def _cross_start(prob: _Problem, models, joint_vectors):
 def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | None = None,
                     ts: float = paper.SAMPLE_TIME, *, n_freq: int = 1000, joint_evaluations: int = 1500,
                     mimo_evaluations: int = 2000, restarts: int = 1,
-                    cross_feedback: bool = False, parallel_map=None, progress=None) -> StructuredTuning:
+                    cross_feedback: bool = False, spread=(), parallel_map=None, progress=None) -> StructuredTuning:
     """Tune every joint's :class:`FeedbackShape` against ``spec`` (module docstring).
 
     Parameters
@@ -836,6 +938,11 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
         cross terms are a last resort: they couple the joints' disturbance responses below the
         link mode, which the spec does not see (docs/design.md, 'Link-mode cross feedback').
         False keeps H_fb diagonal (the paper's structure).
+    spread : sequence of control.StateSpace
+        Continuous n x n models of the spec's spread item at the nominal configuration
+        (:mod:`design.analysis.spread`; :func:`diagrams.design_inputs.spread_models` builds them):
+        their stability and sigma_max(S), sigma_max(T) bounds join the MIMO goals, and each joint
+        gets one more biquad, starting neutral at :func:`spread_zero_hz`. Empty: no spread goals.
     parallel_map : callable, optional
         ``parallel_map(fn, items) -> [fn(item) for item in items]``, in item order, possibly in
         worker processes (``fn`` and the items pickle): the joint stage's searches, one per joint,
@@ -850,16 +957,18 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
 
     spec = DesignSpec() if spec is None else spec
     sampled = [zoh(control.ss(g), ts) for g in models]
-    prob = _Problem(sampled, spec, ts, n_freq)
+    spread = [control.ss(g) for g in spread]
+    prob = _Problem(sampled, spec, ts, n_freq, [zoh(g, ts) for g in spread])
     n = prob.n
     if len(joint_models) != n:
         raise ValueError(f"tune_structured: {len(joint_models)} joint models for a {n}-joint plant")
     prob.progress = progress
-    shapes = _joint_stage(prob, joint_models, resonance_ranges, joint_evaluations, restarts, parallel_map)
+    shapes = _joint_stage(prob, joint_models, resonance_ranges, joint_evaluations, restarts, parallel_map,
+                          spread)
     # with the cross terms to fall back on, the diagonal stage gets SLSQP only, no Nelder-Mead
     # restart (on sampled arm 2016/0 the diagonal stage with its restart took 75 s and missed)
     final, cross, score = _tune_mimo(prob, shapes, mimo_evaluations, restarts=0 if cross_feedback else 1)
-    if cross_feedback and score > 0.0 and not _verified(final, sampled, models, spec, ts):
+    if cross_feedback and score > 0.0 and not _verified(final, sampled, models, spec, ts, spread):
         # the decentralized H_fb misses the spec: the link-mode cross terms, from the joint stage
         coupled = _tune_mimo(prob, shapes, mimo_evaluations, _cross_start(prob, models, shapes))
         if coupled[2] < score:
@@ -915,8 +1024,8 @@ def _structured_feedback(shape: FeedbackShape, nominal_sampled, model, w_delta, 
 
 def design_structured_controllers(G0, w_delta, resonance_ranges, models, spec: DesignSpec | None = None,
                                   config=None, anticipation: int = paper.ANTICIPATION,
-                                  structure: str = "decentralized", *, parallel_map=None, progress=None,
-                                  **budgets):
+                                  structure: str = "decentralized", spread=(), *, parallel_map=None,
+                                  progress=None, **budgets):
     """Structured H_fb of every joint tuned against ``spec`` on ``models`` (:func:`tune_structured`),
     then the paper's preview H_ff (Fig. 6) on each, as :func:`design.control.pipeline.design_controllers`.
 
@@ -924,8 +1033,8 @@ def design_structured_controllers(G0, w_delta, resonance_ranges, models, spec: D
     the identified configurations (nominal first); ``structure`` selects the paper's decentralized
     law (diagonal H_fb, per-joint H_ff) or the coupled one (the link-mode cross feedback of
     :mod:`design.control.cross_feedback` tuned with the diagonal, and the n x n preview H_ff of
-    :func:`design.control.pipeline.design_controllers` on that loop); ``budgets`` go to
-    :func:`tune_structured`. ``parallel_map`` (``map(fn, items) -> list``, possibly in worker
+    :func:`design.control.pipeline.design_controllers` on that loop); ``spread`` (the spec's spread
+    models) and ``budgets`` go to :func:`tune_structured`. ``parallel_map`` (``map(fn, items) -> list``, possibly in worker
     processes) runs the independent pieces of both (the joint stage's searches, the per-joint
     H_ff, the coupled H_ff's order candidates); ``progress`` is :func:`tune_structured`'s, called
     once more with the stage ``"preview H_ff"`` before the H_ff. Neither changes a result.
@@ -946,7 +1055,7 @@ def design_structured_controllers(G0, w_delta, resonance_ranges, models, spec: D
     with single_threaded_blas():
         joint_models = [siso_approximation(G0, j) for j in range(n)]
         tuning = tune_structured(models, joint_models, resonance_ranges, spec, ts,
-                                 cross_feedback=structure == "coupled", parallel_map=parallel_map,
+                                 cross_feedback=structure == "coupled", spread=spread, parallel_map=parallel_map,
                                  progress=progress, **budgets)
     if progress is not None:
         progress("preview H_ff", tuning.evaluations)

@@ -152,9 +152,10 @@ def print_coupled_tracking(design, G0) -> None:
                 f"joint {i + 1} {x:.3e}" for i, x in enumerate(e)))
 
 
-def print_verification(v, spec: DesignSpec, configurations) -> None:
-    """Table I at the nominal configuration and the worst over configurations, MIMO figures,
-    every miss."""
+def print_verification(v, spec: DesignSpec, configurations, corners=()) -> None:
+    """Table I at the nominal configuration and the worst over configurations, MIMO figures, the
+    spread models' peaks (``corners``: their :class:`~design.analysis.spread.SpreadCorner`), every
+    miss."""
     print(f"verification on the sampled loops of {len(v.margins)} identified configurations "
           "(nominal first):")
     head = ["joint", "where"] + [c for _, c in COLUMNS] + ["disk margin", "crossings (Hz)"]
@@ -174,6 +175,14 @@ def print_verification(v, spec: DesignSpec, configurations) -> None:
     print("loop at a time (broken at each plant input, the other loops closed), worst disk margin per joint: "
           + ", ".join(f"{min(d[j] for d in v.loop_disk_margin):.3g}" for j in range(len(v.margins[0]))))
     print("step input-disturbance settling (s): " + ", ".join(f"{t:.3g}" for t in v.settling_time_s))
+    if v.spread_sensitivity_db:
+        print(f"spread item (payload up to {spec.payload_kg:g} kg, K, F_v, F_vm spread "
+              f"{spec.parameter_spread:g}), MIMO loop at the nominal configuration, sigma_max(S) / "
+              "sigma_max(T) (dB) per spread model:")
+        peaks = zip(v.spread_sensitivity_db, v.spread_complementary_db, strict=True)
+        for k, (s_db, t_db) in enumerate(peaks):
+            what = f" ({corners[k].label()})" if len(corners) == len(v.spread_sensitivity_db) else ""
+            print(f"  spread model {k + 1}{what}: {s_db:.3g} / {t_db:.3g}")
     targets = ", ".join(f"{k} {DesignSpec.goal(k)[1]} {getattr(spec, k):g}" for k in DesignSpec.bound_names())
     print(f"targets: {targets}")
     if v.met:
@@ -345,8 +354,9 @@ def _check_settling_time(spec: DesignSpec, ts: float, source) -> None:
 
 
 def run(args) -> int:
+    from design.analysis.spread import spread_corners
     from design.identification.model import IdentifiedModel
-    from diagrams.design_inputs import configuration_models
+    from diagrams.design_inputs import configuration_models, identified_spread_models
 
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
@@ -361,8 +371,9 @@ def run(args) -> int:
     rigid = rigid_model(model, args.arm, args.model)
     config = design_config(model, args.config)
     models = configuration_models(rigid, model.configurations, model.configuration_parameters)
+    spread = identified_spread_models(rigid, model.configurations, model.configuration_parameters, spec)
     t0 = time.perf_counter()
-    design, tuning = _design(args, model, models, spec, config)
+    design, tuning = _design(args, model, models, spec, config, spread)
     elapsed = time.perf_counter() - t0
     if tuning is not None:
         _write_tuning(tuning, side["tuning.json"])
@@ -374,8 +385,9 @@ def run(args) -> int:
     if tuning is None:  # --feedback four-block: the tuning file of an earlier structured run is stale
         side["tuning.json"].unlink(missing_ok=True)  # (it exists only with --force: checked above)
     print(f"wrote {args.out}, {side['margins.csv']}, {side['tracking.csv']}")
-    v = verify_feedback([j.feedback for j in design.joints], models, spec, cross=design.law.cross_feedback)
-    print_verification(v, spec, model.configurations)
+    v = verify_feedback([j.feedback for j in design.joints], models, spec, cross=design.law.cross_feedback,
+                        spread=spread)
+    print_verification(v, spec, model.configurations, spread_corners(spec, rigid.payload))
     if not v.met and not args.allow_missed_targets:
         print(f"design: {len(v.misses)} target(s) of the spec missed; the controller file was written but "
               f"should not be shipped (exit status {EXIT_TARGETS_MISSED}; --allow-missed-targets accepts it)")
@@ -383,10 +395,11 @@ def run(args) -> int:
     return 0
 
 
-def _design(args, model, models, spec: DesignSpec, config: DesignConfig):
+def _design(args, model, models, spec: DesignSpec, config: DesignConfig, spread=()):
     """The design of ``--feedback`` and ``--structure``, its independent pieces on ``--workers``
     processes, with a progress bar of the structured search unless ``--quiet``; returns (design,
-    tuning or None)."""
+    tuning or None). The structured search pursues the spec's spread item on the ``spread``
+    models."""
     from diagrams.parallel import Jobs, local_first_map
     from diagrams.search_progress import search_progress
 
@@ -401,7 +414,7 @@ def _design(args, model, models, spec: DesignSpec, config: DesignConfig):
         with search_progress(False if args.quiet else None) as bar:
             return design_structured_controllers(
                 model.G0, model.w_delta, model.resonance_range_hz, models, spec, config, args.anticipation,
-                structure=args.structure, parallel_map=parallel_map, progress=bar)
+                structure=args.structure, spread=spread, parallel_map=parallel_map, progress=bar)
 
 
 def _write_tuning(tuning, path: Path) -> None:

@@ -49,3 +49,11 @@ def test_bad_arguments_raise():
                           ({"count": 2, "seed": -1}, "seed must be an integer >= 0, got -1")]:
         with pytest.raises(ValueError, match=match):
             sample_parameter_sets(assist_arm(), **kwargs)
+
+
+def test_default_ranges_are_the_papers():
+    from design import paper  # the one home of the paper's numbers (Section V-A)
+
+    r = UncertaintyRanges()
+    assert (r.rigid, r.flexible, r.payload_kg) == (paper.UNCERTAINTY["rigid"], paper.UNCERTAINTY["flexible"],
+                                                   paper.UNCERTAINTY["payload_kg"])
