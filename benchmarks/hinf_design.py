@@ -6,9 +6,9 @@ models are computed once, not timed):
 - the paper's four-block synthesis with the hand-tuned weights (verified-gamma bisection,
   isolation, reduction, Tustin) plus the preview feedforward: 3 runs (target <= 2 s);
 - the default of ``elastic-hinf design``: the structured H_fb tuned against the default spec on
-  the seven configurations and its spread models (:mod:`design.control.structured_feedback`,
-  :mod:`design.analysis.spread`) plus the same feedforward, then the spec verification: 1 run
-  (target <= 15 s). It prints the candidates evaluated and whether every target is met;
+  the seven configurations (:mod:`design.control.structured_feedback`) plus the same feedforward, then
+  the spec verification: 1 run (target <= 15 s). It prints the candidates evaluated and whether
+  every target is met;
 - the coupled n x n preview H_ff on the same H_fb (:mod:`design.control.coupled_preview`), and the whole
   default design (structured H_fb, per-joint and coupled H_ff): target <= 30 s.
 
@@ -30,8 +30,7 @@ from design.analysis.spec import DesignSpec  # noqa: E402
 from design.analysis.verification import verify_feedback  # noqa: E402
 from design.control.pipeline import design_controllers  # noqa: E402
 from design.control.structured_feedback import design_structured_controllers  # noqa: E402
-from diagrams.design_inputs import model_design_inputs, spread_models  # noqa: E402
-from systems.arm_parameters import assist_arm  # noqa: E402
+from diagrams.design_inputs import model_design_inputs  # noqa: E402
 
 
 def main() -> int:
@@ -53,10 +52,8 @@ def main() -> int:
     )
     spec = DesignSpec()
     w0, c0 = time.perf_counter(), time.process_time()
-    spread = spread_models(assist_arm(), spec)
-    d, tuning = design_structured_controllers(di.G0, di.w_delta, di.resonance_range_hz, di.models, spec,
-                                              spread=spread)
-    v = verify_feedback([j.feedback for j in d.joints], di.models, spec, spread=spread)
+    d, tuning = design_structured_controllers(di.G0, di.w_delta, di.resonance_range_hz, di.models, spec)
+    v = verify_feedback([j.feedback for j in d.joints], di.models, spec)
     wall, cpu = time.perf_counter() - w0, time.process_time() - c0
     print(
         f"tuned (structured) design of both joints with verification: wall {wall:.2f} s (target <= 15 s), "

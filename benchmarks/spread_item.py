@@ -1,10 +1,11 @@
 """Benchmark: the spec's spread item on the built-in arm, its design time and its Table II.
 
-The default spec bounds sigma_max(S) and sigma_max(T) of the MIMO loop at (0, 0) by Table II's
-7.02 / 8.46 dB on ten corner models of the Section V-A spread (payload up to 3 kg; K x 0.7-1.3,
+The spread item (off in the default spec; ``elastic-hinf spec --spread`` turns it on) bounds
+sigma_max(S) and sigma_max(T) of the MIMO loop at (0, 0) by Table II's 7.02 / 8.46 dB on ten corner
+models of the Section V-A spread (payload up to 3 kg; K x 0.7-1.3,
 F_v and F_vm x 0.7: :mod:`design.analysis.spread`). This designs the default structured H_fb with
 the coupled H_ff (``elastic-hinf design``'s route) on the built-in arm's Drake linearizations with
-the spread item and without it (``payload_kg = 0``, ``parameter_spread = 0``), verifies each
+the spread item (:meth:`DesignSpec.with_spread_item`) and without it (the default), verifies each
 against its spec, and prints the design time, the candidates, every target's status, the spread
 models' peaks and the worst |S|max / |T|max of eqs (28)-(31) over the 100 Table II sets of seed 0
 (:class:`diagrams.monte_carlo.sensitivity.SensitivityStudy`, the built-in arm as the estimate).
@@ -18,7 +19,6 @@ from __future__ import annotations
 
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -66,8 +66,8 @@ def run(spec: DesignSpec, name: str, di, arm) -> None:
 def main() -> int:
     arm = assist_arm()
     di = model_design_inputs()
-    run(DesignSpec(), "default spec (spread item on)", di, arm)
-    run(replace(DesignSpec(), payload_kg=0.0, parameter_spread=0.0), "spread item off", di, arm)
+    run(DesignSpec().with_spread_item(), "spread item on (spec --spread)", di, arm)
+    run(DesignSpec(), "default spec (spread item off)", di, arm)
     return 0
 
 

@@ -24,20 +24,24 @@ The vocabulary is MATLAB ``systune``'s, since control engineers know it: require
 The defaults are the paper's Table I (PM >= 65 deg, crossover >= 20 Hz, GM >= 8 dB, delay margin
 >= 1.5 samples, max|S_y| <= 5 dB, max|T_y| <= 0.5 dB, rounded from the values of both joints), a
 disk margin of 1, poles above 1 Hz decaying at 2 1/s, a 0.5 s (5 %) step rejection, and the
-Section V-A spread (3 kg, +/-30 %) with Table II's preview H-infinity peaks, 7.02 dB and 8.46 dB,
-as the bounds. ``payload_kg = 0`` and ``parameter_spread = 0`` turn the spread item off. A spec
-file is the JSON of :meth:`DesignSpec.to_dict`; a file may give only the values it changes.
+spread item off (``payload_kg = 0`` and ``parameter_spread = 0``), with Table II's preview
+H-infinity peaks, 7.02 dB and 8.46 dB, as its bounds. :meth:`DesignSpec.with_spread_item` (and
+``elastic-hinf spec --spread``) turns it on at the Section V-A spread, 3 kg and +/-30 %. It is off
+by default because of what it costs, measured in docs/design.md ("Spread item"): the load drop
+with 1 kg kept on settles in 2.84 s instead of 1.98 s on the built-in arm, and sampled arms
+take 2-4x longer to design (one of eight missed its settling time by 8 ms). A spec file is the
+JSON of :meth:`DesignSpec.to_dict`; a file may give only the values it changes.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 
-from design.json_file import known_version, read_json
 from design import paper
+from design.json_file import known_version, read_json
 
 FORMAT = "elastic-hinf/design-spec"
 
@@ -111,8 +115,8 @@ class DesignSpec:
     decay_above_hz: float = 1.0
     settling_time_s: float = 0.5
     settling_band: float = 0.05
-    payload_kg: float = paper.UNCERTAINTY["payload_kg"][1]
-    parameter_spread: float = paper.UNCERTAINTY["flexible"]
+    payload_kg: float = 0.0
+    parameter_spread: float = 0.0
     max_sensitivity_spread_db: float = paper.TABLE_II["preview_hinf"]["S_max_db"]
     max_complementary_spread_db: float = paper.TABLE_II["preview_hinf"]["T_max_db"]
 
@@ -133,6 +137,12 @@ class DesignSpec:
         if not self.disk_margin < 2:
             raise ValueError(f"design spec: disk_margin must be < 2 (alpha >= 2 is unreachable), "
                              f"got {self.disk_margin}")
+
+    def with_spread_item(self) -> DesignSpec:
+        """This spec with the spread item on at the Section V-A spread: the whole tip payload up to
+        3 kg and K, F_v, F_vm within +/-30 % (``paper.UNCERTAINTY``)."""
+        return replace(self, payload_kg=float(paper.UNCERTAINTY["payload_kg"][1]),
+                       parameter_spread=float(paper.UNCERTAINTY["flexible"]))
 
     @property
     def has_spread(self) -> bool:

@@ -60,15 +60,16 @@ from design.mapping import mapper
 
 SLACK = {
     "phase_margin_deg": 1.0, "crossover_hz": 0.5, "gain_margin_db": 0.3, "delay_margin_samples": 0.1,
-    "max_sensitivity_db": 0.2, "max_complementary_db": 0.05, "disk_margin": 0.03, "min_decay_rate": 0.03,
-    "settling_time_s": 0.01, "max_sensitivity_spread_db": 0.2, "max_complementary_spread_db": 0.2,
+    "max_sensitivity_db": 0.2, "max_complementary_db": 0.05, "disk_margin": 0.03, "min_decay_rate": 0.1,
+    "settling_time_s": 0.03, "max_sensitivity_spread_db": 0.2, "max_complementary_spread_db": 0.2,
 }
 """Margin by which the tuning over-satisfies each goal on its coarse grid, in the goal's unit:
 the final verification runs on a 10x denser grid and must still pass. The decay and the settling
 time have no grid (the search computes the same closed-loop eigenvalues and the same step
-response as the verification): their slack only covers the controllers' other realization there,
-and a larger one made the search with the spread goals run 2100-4700 candidates instead of
-1500-1800 on the built-in arm (0.1 1/s and 0.03 s; docs/design.md, "Spread item")."""
+response as the verification): their slack only covers the controllers' other realization there.
+Smaller ones (0.03 1/s and 0.01 s) made the search with the spread item run 1500-1800 candidates
+instead of 2100-4700 on the built-in arm, but they change the default design, which the spread
+item does not use (docs/design.md, "Spread item")."""
 
 SCALE = {
     "phase_margin_deg": 10.0, "crossover_hz": 5.0, "gain_margin_db": 2.0, "delay_margin_samples": 0.3,
@@ -662,7 +663,13 @@ def _best_start(goals, shape: FeedbackShape) -> np.ndarray:
 def _search(goals, score, x0, nm_evaluations: int, restarts: int, slsqp_iterations: int) -> np.ndarray:
     """SLSQP on the signed goals; while not met, Nelder-Mead on the hinge score from the best
     point and SLSQP again (``restarts`` times). Returns the candidate with the smallest largest
-    goal."""
+    goal. A step far out (a frequency of exp(800)) overflows to inf, which the goals score as
+    unmet: numpy's warnings about it are silenced here, where that is the expected outcome."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        return _search_unwarned(goals, score, x0, nm_evaluations, restarts, slsqp_iterations)
+
+
+def _search_unwarned(goals, score, x0, nm_evaluations: int, restarts: int, slsqp_iterations: int):
     def worst(x):
         try:
             v = np.asarray(goals(x), dtype=float)
@@ -830,8 +837,8 @@ def _joint_stage(prob: _Problem, joint_models, resonance_ranges, evaluations: in
                  parallel_map=None, spread=()) -> list:
     """The joint stage of :func:`tune_structured`: :func:`_tune_joint` of every joint from its
     :func:`initial_shape` (with the spread item's biquad at :func:`spread_zero_hz` of the
-    continuous ``spread`` models, when given), through ``parallel_map`` (default: one after the other, here); the
-    searches are independent. Returns the search vectors; ``prob.evaluations`` counts every
+    continuous ``spread`` models, when given), through ``parallel_map`` (default: one after the
+    other, here); the searches are independent. Returns the search vectors; ``prob.evaluations`` counts every
     joint's candidates, and the stage is ``"MIMO"`` afterwards."""
     # every task holds ``prob``: a worker gets a copy. A map that runs one task here while the
     # others are being sent changes only the counter and the stage (values of fixed attributes,
@@ -910,7 +917,8 @@ def _cross_start(prob: _Problem, models, joint_vectors):
 def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | None = None,
                     ts: float = paper.SAMPLE_TIME, *, n_freq: int = 1000, joint_evaluations: int = 1500,
                     mimo_evaluations: int = 2000, restarts: int = 1,
-                    cross_feedback: bool = False, spread=(), parallel_map=None, progress=None) -> StructuredTuning:
+                    cross_feedback: bool = False, spread=(), parallel_map=None,
+                    progress=None) -> StructuredTuning:
     """Tune every joint's :class:`FeedbackShape` against ``spec`` (module docstring).
 
     Parameters
@@ -1034,10 +1042,11 @@ def design_structured_controllers(G0, w_delta, resonance_ranges, models, spec: D
     law (diagonal H_fb, per-joint H_ff) or the coupled one (the link-mode cross feedback of
     :mod:`design.control.cross_feedback` tuned with the diagonal, and the n x n preview H_ff of
     :func:`design.control.pipeline.design_controllers` on that loop); ``spread`` (the spec's spread
-    models) and ``budgets`` go to :func:`tune_structured`. ``parallel_map`` (``map(fn, items) -> list``, possibly in worker
-    processes) runs the independent pieces of both (the joint stage's searches, the per-joint
-    H_ff, the coupled H_ff's order candidates); ``progress`` is :func:`tune_structured`'s, called
-    once more with the stage ``"preview H_ff"`` before the H_ff. Neither changes a result.
+    models) and ``budgets`` go to :func:`tune_structured`. ``parallel_map`` (``map(fn, items) ->
+    list``, possibly in worker processes) runs the independent pieces of both (the joint stage's
+    searches, the per-joint H_ff, the coupled H_ff's order candidates); ``progress`` is
+    :func:`tune_structured`'s, called once more with the stage ``"preview H_ff"`` before the H_ff.
+    Neither changes a result.
     """
     from design.blas import single_threaded_blas
     from design.control.discretize import zoh
@@ -1055,8 +1064,8 @@ def design_structured_controllers(G0, w_delta, resonance_ranges, models, spec: D
     with single_threaded_blas():
         joint_models = [siso_approximation(G0, j) for j in range(n)]
         tuning = tune_structured(models, joint_models, resonance_ranges, spec, ts,
-                                 cross_feedback=structure == "coupled", spread=spread, parallel_map=parallel_map,
-                                 progress=progress, **budgets)
+                                 cross_feedback=structure == "coupled", spread=spread,
+                                 parallel_map=parallel_map, progress=progress, **budgets)
     if progress is not None:
         progress("preview H_ff", tuning.evaluations)
     nominal = zoh(control.ss(models[0]), ts)

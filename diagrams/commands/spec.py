@@ -2,7 +2,9 @@
 
 The file is what ``elastic-hinf design --spec`` reads (:class:`design.analysis.spec.DesignSpec`): the
 paper's Table I at the nominal configuration, a balanced disk margin at every configuration, a
-decay rate of the MIMO loop's poles and a step-rejection time.
+decay rate of the MIMO loop's poles and a step-rejection time. ``--spread`` turns on the spread
+item at the Section V-A spread (:meth:`DesignSpec.with_spread_item`): Table II's bounds on the
+MIMO loop with an unknown payload up to 3 kg and K, F_v, F_vm within +/-30 %.
 """
 
 from __future__ import annotations
@@ -16,13 +18,18 @@ from diagrams.outputs import add_force_option, check_output_file, staged_file
 def register(sub) -> None:
     p = sub.add_parser("spec", help="write the default design spec (JSON) to edit")
     p.add_argument("--out", required=True, type=Path, help="spec file to write")
+    p.add_argument("--spread", action="store_true",
+                   help="turn on the spread item (Table II's bounds; payload up to 3 kg, "
+                        "K, F_v, F_vm +/-30 %%)")
     add_force_option(p)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     check_output_file(args.out, force=args.force)
+    spec = DesignSpec().with_spread_item() if args.spread else DesignSpec()
     with staged_file(args.out) as tmp:
-        DesignSpec().save(tmp)
-    print(f"wrote the default design spec to {args.out}")
+        spec.save(tmp)
+    what = "the default design spec with the spread item on" if args.spread else "the default design spec"
+    print(f"wrote {what} to {args.out}")
     return 0

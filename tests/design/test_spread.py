@@ -1,5 +1,7 @@
 """The spec's spread item: its corners, the peaks of sigma_max(S) and sigma_max(T), the verification."""
 
+from dataclasses import replace
+
 import control
 import numpy as np
 import pytest
@@ -11,10 +13,13 @@ from design.analysis.spread import SpreadCorner, sensitivity_peaks, spread_corne
 from design.analysis.verification import verify_feedback
 
 TS = 0.004
+SPREAD = DesignSpec().with_spread_item()
 
 
-def test_default_spread_is_section_v_a_with_table_ii_bounds():
-    s = DesignSpec()
+def test_spread_item_is_off_by_default_and_section_v_a_when_on():
+    assert not DesignSpec().has_spread and spread_corners(DesignSpec()) == ()
+    s = SPREAD
+    assert s.has_spread
     assert s.payload_kg == paper.UNCERTAINTY["payload_kg"][1]
     assert s.parameter_spread == paper.UNCERTAINTY["flexible"]
     t2 = paper.TABLE_II["preview_hinf"]
@@ -23,7 +28,7 @@ def test_default_spread_is_section_v_a_with_table_ii_bounds():
 
 
 def test_corners_follow_the_stiff_and_the_heavy_edge():
-    c = spread_corners(DesignSpec())
+    c = spread_corners(SPREAD)
     # stiff edge: K x 1.3 from 0.5 kg to 3 kg; heavy edge: 3 kg, K x 0.7, 0.85, 1.0, 1.15
     assert [x.payload_kg for x in c[:6]] == pytest.approx([0.5, 1.0, 1.5, 2.0, 2.5, 3.0])
     assert all(x.stiffness_factor == pytest.approx(1.3) for x in c[:6])
@@ -34,13 +39,13 @@ def test_corners_follow_the_stiff_and_the_heavy_edge():
 
 
 def test_corners_collapse_without_a_payload_or_a_spread():
-    assert spread_corners(DesignSpec(payload_kg=0.0, parameter_spread=0.0)) == ()
+    assert spread_corners(replace(SPREAD, payload_kg=0.0, parameter_spread=0.0)) == ()
     # no payload: the stiff edge collapses to one corner at 0 kg
-    c = spread_corners(DesignSpec(payload_kg=0.0))
+    c = spread_corners(replace(SPREAD, payload_kg=0.0))
     assert c == (SpreadCorner(0.0, 1.3, 0.7), SpreadCorner(0.0, 0.7, 0.7), SpreadCorner(0.0, 0.85, 0.7),
                  SpreadCorner(0.0, 1.0, 0.7), SpreadCorner(0.0, 1.15, 0.7))
     # no spread: the payloads alone, the heavy edge collapses onto its stiff end
-    c = spread_corners(DesignSpec(parameter_spread=0.0))
+    c = spread_corners(replace(SPREAD, parameter_spread=0.0))
     assert [x.payload_kg for x in c] == pytest.approx([0.5, 1.0, 1.5, 2.0, 2.5, 3.0])
 
 
@@ -84,8 +89,8 @@ def test_verification_of_spread_models_against_analytic_peaks():
 
 def test_corners_start_from_the_arms_own_payload():
     # Section V-A's payload is the whole tip payload: an arm carrying 0.9 kg spreads from there
-    c = spread_corners(DesignSpec(), own_payload_kg=0.9)
+    c = spread_corners(SPREAD, own_payload_kg=0.9)
     assert [x.payload_kg for x in c[:6]] == pytest.approx([0.9 + 2.1 * k / 6 for k in range(1, 7)])
     assert all(x.payload_kg == pytest.approx(3.0) for x in c[6:])
     # an arm already heavier than payload_kg: the payload stays its own
-    assert {x.payload_kg for x in spread_corners(DesignSpec(), own_payload_kg=4.0)} == {4.0}
+    assert {x.payload_kg for x in spread_corners(SPREAD, own_payload_kg=4.0)} == {4.0}

@@ -1,6 +1,6 @@
 """The default (structured) feedback design on the built-in arm's exact-linearization model,
 against the paper's four-block synthesis with the hand-tuned weights, both verified on the sampled
-loops of the seven configurations and the spread models with the default spec."""
+loops of the seven configurations with the default spec, and with the spread item on."""
 
 import pytest
 
@@ -18,17 +18,30 @@ pytestmark = pytest.mark.slow
 def verifications():
     di = model_design_inputs(assist_arm())
     spec = DesignSpec()
-    spread = spread_models(assist_arm(), spec)
     structured, tuning = design_structured_controllers(di.G0, di.w_delta, di.resonance_range_hz, di.models,
-                                                       spec, spread=spread)
+                                                       spec)
     four_block = design_controllers(di.G0, di.w_delta, di.resonance_range_hz)
-    return {name: verify_feedback([j.feedback for j in d.joints], di.models, spec, spread=spread)
+    return {name: verify_feedback([j.feedback for j in d.joints], di.models, spec)
             for name, d in (("structured", structured), ("four-block", four_block))}, structured, tuning
 
 
+@pytest.fixture(scope="module")
+def spread_verifications():
+    """The structured and the four-block H_fb verified with the spread item on (the Section V-A
+    spread, :meth:`DesignSpec.with_spread_item`), the structured one tuned with it."""
+    di = model_design_inputs(assist_arm())
+    spec = DesignSpec().with_spread_item()
+    spread = spread_models(assist_arm(), spec)
+    structured, _ = design_structured_controllers(di.G0, di.w_delta, di.resonance_range_hz, di.models,
+                                                  spec, spread=spread)
+    four_block = design_controllers(di.G0, di.w_delta, di.resonance_range_hz)
+    return {name: verify_feedback([j.feedback for j in d.joints], di.models, spec, spread=spread)
+            for name, d in (("structured", structured), ("four-block", four_block))}
+
+
 def test_structured_design_improves_on_the_four_block_design(verifications):
-    # measured (docs/design.md): structured every target met (settling 0.488 s, |T_y| 0.44 dB,
-    # slowest MIMO decay 2.06 1/s); four-block 9 misses (MIMO decay 0.92 1/s, settling 2.20 s)
+    # measured (docs/design.md): structured every target met (settling 0.468 s, |T_y| 0.45 dB,
+    # slowest MIMO decay 2.1 1/s); four-block 9 misses (MIMO decay 0.92 1/s, settling 2.20 s)
     v, _, _ = verifications
     s, f = v["structured"], v["four-block"]
     assert all(s.mimo_stable) and min(s.min_decay_rate) >= DesignSpec().min_decay_rate
@@ -53,11 +66,11 @@ def test_structured_design_meets_every_target_on_the_built_in_arm(verifications)
     assert v["structured"].met, [m.describe() for m in v["structured"].misses]
 
 
-def test_spread_item_bounds_table_ii_on_the_corners(verifications):
+def test_spread_item_bounds_table_ii_on_the_corners(spread_verifications):
     # measured (docs/design.md, "Spread item"): worst sigma_max(S) 6.81 dB, sigma_max(T) 7.29 dB on
     # the ten spread models against 7.02 / 8.46; the four-block H_fb 12-14 dB at 3 kg
-    v, _, _ = verifications
-    s, f = v["structured"], v["four-block"]
+    s, f = spread_verifications["structured"], spread_verifications["four-block"]
+    assert s.met, [m.describe() for m in s.misses]
     assert len(s.spread_sensitivity_db) == 10
     assert max(s.spread_sensitivity_db) <= DesignSpec().max_sensitivity_spread_db
     assert max(s.spread_complementary_db) <= DesignSpec().max_complementary_spread_db

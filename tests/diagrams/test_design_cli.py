@@ -50,8 +50,7 @@ def _relaxed_spec(path):
     """A spec every reasonable design meets: the exit status then depends on the verification only."""
     DesignSpec(phase_margin_deg=30.0, crossover_hz=5.0, gain_margin_db=3.0, delay_margin_samples=0.5,
                max_sensitivity_db=10.0, max_complementary_db=6.0, disk_margin=0.5, min_decay_rate=0.1,
-               settling_time_s=2.9, max_sensitivity_spread_db=20.0,
-               max_complementary_spread_db=20.0).save(path)
+               settling_time_s=2.9).save(path)
     return path
 
 
@@ -104,13 +103,7 @@ def test_infeasible_sample_time_gets_a_clear_message_and_the_exit_status(tmp_pat
     model = tmp_path / "model_20ms.json"
     exact_identified_model(ts=0.02).save(model)
     out = tmp_path / "design.json"
-    # without the spread item: at 20 ms every search ends with unstable loops (score 19, with it
-    # and without it), and the per-joint preview synthesis on such an H_fb then fails or not by the
-    # search's path (with the spread item's biquad: "no stabilizing H-infinity controller", exit 2)
-    spec = tmp_path / "spec.json"
-    spec.write_text(json.dumps({"payload_kg": 0.0, "parameter_spread": 0.0}))
-    status = main(["design", str(model), "--out", str(out), "--structure", "decentralized",
-                   "--spec", str(spec)])
+    status = main(["design", str(model), "--out", str(out), "--structure", "decentralized"])
     text = capsys.readouterr().out
     assert status == EXIT_TARGETS_MISSED
     assert "target(s) missed" in text and "exit status 3" in text
@@ -143,6 +136,13 @@ def test_spec_command_writes_the_default_spec(tmp_path):
     p = tmp_path / "spec.json"
     assert main(["spec", "--out", str(p)]) == 0
     assert DesignSpec.load(p) == DesignSpec()
+    # --spread: the spread item on at the Section V-A spread (3 kg, +/-30 %), Table II's bounds
+    q = tmp_path / "spread.json"
+    assert main(["spec", "--out", str(q), "--spread"]) == 0
+    s = DesignSpec.load(q)
+    assert s == DesignSpec().with_spread_item() and s.has_spread
+    assert (s.payload_kg, s.parameter_spread) == (3.0, 0.3)
+    assert (s.max_sensitivity_spread_db, s.max_complementary_spread_db) == (7.02, 8.46)
 
 
 def test_verification_uses_the_rigid_model_identify_recorded(model_file, tmp_path):

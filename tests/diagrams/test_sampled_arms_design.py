@@ -27,7 +27,7 @@ from design.analysis.spec import DesignSpec
 from design.analysis.verification import verify_feedback
 from design.control.controller_file import load_controllers
 from diagrams.commands.design import EXIT_TARGETS_MISSED
-from diagrams.design_inputs import configuration_models, identified_spread_models
+from diagrams.design_inputs import configuration_models
 from tests.support.sampled_arms import _cli_env, cli_command
 
 pytestmark = pytest.mark.slow
@@ -47,12 +47,9 @@ def designed(sampled_arm_runs):
         (run.workdir / "design.log").write_text(proc.stdout + proc.stderr)
         m = run.model
         models = configuration_models(run.declared, m.configurations, m.configuration_parameters)
-        spread = identified_spread_models(run.declared, m.configurations, m.configuration_parameters,
-                                          DesignSpec())
         cf = load_controllers(out)
         feedback = [j.feedback for j in cf.joints]
-        return proc.returncode, verify_feedback(feedback, models, DesignSpec(), cross=cf.cross_feedback,
-                                                spread=spread)
+        return proc.returncode, verify_feedback(feedback, models, DesignSpec(), cross=cf.cross_feedback)
 
     with ThreadPoolExecutor(max_workers=2) as pool:
         return list(pool.map(one, sampled_arm_runs))

@@ -22,7 +22,7 @@ def test_spread_arm_carries_the_corner():
 
 def test_spread_models_are_the_corners_linearized_under_the_arms_compensator():
     arm = assist_arm()
-    spec = DesignSpec()
+    spec = DesignSpec().with_spread_item()
     models = spread_models(arm, spec)
     corners = spread_corners(spec)
     assert len(models) == len(corners) == 10
@@ -31,13 +31,13 @@ def test_spread_models_are_the_corners_linearized_under_the_arms_compensator():
     ref = linearize_compensated_arm(spread_arm(arm, corners[6]), (0.0, 0.0), estimate=arm)
     w = 2 * np.pi * np.array([0.5, 2.0, 5.0])
     np.testing.assert_allclose(models[6](1j * w), ref(1j * w), rtol=1e-12)
-    assert spread_models(arm, DesignSpec(payload_kg=0.0, parameter_spread=0.0)) == []
+    assert spread_models(arm, DesignSpec()) == []
 
 
 def test_an_arm_with_a_payload_spreads_from_it():
     arm = assist_arm().with_payload(0.9)
-    models = spread_models(arm, DesignSpec())
-    assert len(models) == len(spread_corners(DesignSpec(), 0.9))
+    models = spread_models(arm, DesignSpec().with_spread_item())
+    assert len(models) == len(spread_corners(DesignSpec().with_spread_item(), 0.9))
     # the first stiff-edge corner is 0.35 kg above the arm's own payload, K 1.3x
-    c = spread_corners(DesignSpec(), 0.9)[0]
+    c = spread_corners(DesignSpec().with_spread_item(), 0.9)[0]
     assert c.payload_kg == pytest.approx(0.9 + 2.1 / 6)
