@@ -28,6 +28,7 @@ from design import paper
 from design.control.law import STRUCTURES, check_anticipation
 from design.identification.excitation import ExcitationPlan
 from design.json_file import known_version, read_json
+from design.sample_time import check_period
 from systems.references import LinkMotion, SinusoidSegment, hold
 
 FORMAT = "elastic-hinf/scenario"
@@ -466,7 +467,7 @@ class Scenario:
     experiments: Experiments = field(default_factory=Experiments)
 
     def __post_init__(self):
-        _set(self, "sample_time", _positive("sample_time", self.sample_time))
+        _set(self, "sample_time", check_period("sample_time", self.sample_time))
         _set(self, "anticipation", check_anticipation(self.anticipation, "anticipation"))
         configurations = _configurations("configurations", self.configurations, None)
         _set(self, "configurations", configurations)

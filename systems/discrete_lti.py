@@ -11,6 +11,7 @@ round-off in badly scaled Tustin realizations (docs/design.md).
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 import scipy.linalg
@@ -79,14 +80,17 @@ def mimo_matrices(name: str, system, n: int):
 
 
 def check_period(name: str, value) -> float:
-    """``value`` as a sample period in s: a finite number > 0 (``TypeError``/``ValueError`` naming
-    ``name`` otherwise)."""
-    if isinstance(value, bool):
+    """``value`` as a sample period in s: a real number, finite and > 0.
+
+    The one sample-time validator of systems/ (every Drake system and :class:`systems.pid.PidGains`
+    takes its ``sample_time`` through it). ``TypeError`` ``"NAME must be a number, got VALUE"`` for
+    a bool (``True`` is not a sample time) or a non-number (a string such as ``"0.004"`` too);
+    ``ValueError`` ``"NAME must be finite and > 0 s, got VALUE"`` for NaN, an infinity or a value
+    <= 0. An int is accepted.
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise TypeError(f"{name} must be a number, got {value!r}")
-    try:
-        ts = float(value)
-    except (TypeError, ValueError) as err:
-        raise TypeError(f"{name} must be a number, got {value!r}") from err
+    ts = float(value)
     if not math.isfinite(ts) or ts <= 0.0:
         raise ValueError(f"{name} must be finite and > 0 s, got {value!r}")
     return ts

@@ -28,6 +28,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from systems.arm_batch import arm_count, arm_selection
+from systems.discrete_lti import check_period
 
 
 class IdentificationController(LeafSystem):
@@ -60,14 +61,13 @@ class IdentificationController(LeafSystem):
         super().__init__()
         if not isinstance(n, int) or n < 1:
             raise ValueError(f"n must be an int >= 1, got {n!r}")
-        if not (isinstance(sample_time, (int, float)) and math.isfinite(sample_time) and sample_time > 0):
-            raise ValueError(f"sample_time must be > 0 s, got {sample_time!r}")
+        ts = check_period("sample_time", sample_time)
         if not isinstance(n_samples, int) or n_samples < 1:
             raise ValueError(f"n_samples must be an int >= 1, got {n_samples!r}")
         arms = arm_count("arms", arms)
         self._n = n
         self._arms = arms
-        self._ts = float(sample_time)
+        self._ts = ts
         self._n_samples = n_samples
         m = n * arms
         self.DeclareNumericParameter(BasicVector(np.zeros((4 * n + 1) * arms)))

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.signal
 
+from systems.discrete_lti import check_period
+
 
 @dataclass(frozen=True)
 class PidGains:
@@ -61,8 +63,7 @@ class PidGains:
 
     def discrete(self, sample_time: float):
         """(A, B, C, D) of R(z), the bilinear (Tustin) transform of R(s) at ``sample_time`` s."""
-        if not (math.isfinite(sample_time) and sample_time > 0.0):
-            raise ValueError(f"sample_time must be finite and > 0 s, got {sample_time!r}")
+        check_period("sample_time", sample_time)
         A, B, C, D, _ = scipy.signal.cont2discrete(self.continuous(), sample_time, method="bilinear")
         return A, B, C, D
 

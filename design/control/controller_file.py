@@ -50,6 +50,7 @@ import numpy as np
 
 from design.control.law import STRUCTURES, PreviewLaw, check_anticipation, check_configuration
 from design.json_file import known_version, read_json
+from design.sample_time import check_period
 
 FORMAT = "elastic-hinf/controller"
 VERSION = 4
@@ -223,9 +224,7 @@ def _check_doc(doc, source: str) -> None:
     unknown = set(doc) - required - optional
     if unknown:
         raise ValueError(f"{source}: unknown keys {sorted(unknown)}")
-    ts = doc["sample_time"]
-    if isinstance(ts, bool) or not isinstance(ts, (int, float)) or not math.isfinite(ts) or ts <= 0:
-        raise ValueError(f"{source}: sample_time must be a finite number > 0 s, got {ts!r}")
+    check_period(f"{source}: sample_time", doc["sample_time"])
     check_anticipation(doc["anticipation_samples"], f"{source}: anticipation_samples")
     if not isinstance(doc["joints"], list) or not doc["joints"]:
         raise ValueError(f"{source}: joints must be a non-empty list")

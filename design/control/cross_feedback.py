@@ -28,6 +28,7 @@ import numpy as np
 import scipy.signal as sig
 
 from design.control.structured_feedback import positive_finite
+from design.sample_time import check_period
 
 BAND_DAMPING = 0.5
 """zeta of the band-pass: wide enough to cover the spread of w_0 over the configurations (3.3-4.5
@@ -133,7 +134,7 @@ class CrossFeedback:
 
     def term_discrete(self, k: int, ts: float) -> tuple:
         """Tustin (A, B, C, D) of term ``k`` at sample time ``ts`` (s)."""
-        ts = positive_finite("ts", ts)
+        ts = check_period("ts", ts)
         Ad, Bd, Cd, Dd, _ = sig.cont2discrete(self.term_matrices(k), ts, method="bilinear")
         return Ad, Bd, Cd, Dd
 

@@ -15,18 +15,12 @@ import scipy.linalg as sla
 
 from design.analysis.lti import balanced_ss
 from design.control.law import check_anticipation
-
-
-def _check_ts(ts: float) -> float:
-    ts = float(ts)
-    if not np.isfinite(ts) or ts <= 0:
-        raise ValueError(f"sample time must be finite and > 0 s, got {ts}")
-    return ts
+from design.sample_time import check_period
 
 
 def tustin(sys, ts: float) -> control.StateSpace:
     """Tustin discretization of a continuous state space (no prewarping), dt = ``ts``."""
-    ts = _check_ts(ts)
+    ts = check_period("ts", ts)
     s = control.ss(sys)
     if s.isdtime(strict=True):
         raise ValueError("tustin expects a continuous-time system")
@@ -41,7 +35,7 @@ def tustin(sys, ts: float) -> control.StateSpace:
 
 def zoh(sys, ts: float) -> control.StateSpace:
     """Zero-order-hold discretization (exact for piecewise-constant inputs), dt = ``ts``."""
-    ts = _check_ts(ts)
+    ts = check_period("ts", ts)
     s = control.ss(sys)
     A, B, C, D = (np.asarray(m, dtype=float) for m in (s.A, s.B, s.C, s.D))
     n, m = B.shape
@@ -56,7 +50,7 @@ def delay_allpass(na: int, ts: float) -> control.StateSpace:
     a = -2/Ts, b = c = 2/sqrt(Ts), d = -1 (balanced); section k feeds section k+1. Na = 0 gives
     the static gain 1.
     """
-    ts = _check_ts(ts)
+    ts = check_period("ts", ts)
     na = check_anticipation(na, "anticipation Na")
     if na == 0:
         return control.ss([], [], [], [[1.0]])
@@ -78,7 +72,7 @@ def delay_allpass(na: int, ts: float) -> control.StateSpace:
 
 def discrete_delay(na: int, ts: float) -> control.StateSpace:
     """z^-Na as a shift register, dt = ``ts``."""
-    ts = _check_ts(ts)
+    ts = check_period("ts", ts)
     if na == 0:
         return control.ss([], [], [], [[1.0]], ts)
     A = np.eye(na, k=-1)

@@ -21,16 +21,10 @@ import control
 import numpy as np
 
 from design import paper
+from design.sample_time import check_period
 
 STRUCTURES = ("decentralized", "coupled")
 """Feedforward structures: per-joint SISO H_ff (the paper's), or one n x n H_ff."""
-
-
-def _sample_time(value, name: str) -> float:
-    number = not isinstance(value, bool) and isinstance(value, (int, float, np.floating))
-    if not number or not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be a finite number > 0 s, got {value!r}")
-    return float(value)
 
 
 def check_anticipation(value, name: str = "anticipation") -> int:
@@ -107,7 +101,7 @@ class PreviewLaw:
     cross_feedback: control.StateSpace | None = None
 
     def __post_init__(self):
-        ts = _sample_time(self.sample_time, "PreviewLaw.sample_time")
+        ts = check_period("PreviewLaw.sample_time", self.sample_time)
         check_anticipation(self.anticipation_samples, "PreviewLaw.anticipation_samples")
         fb = tuple(self.feedback)
         if not fb:

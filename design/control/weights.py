@@ -28,6 +28,7 @@ import numpy as np
 from design import paper
 from design.analysis.lti import balanced_ss, ss_from_zpk
 from design.json_file import read_json
+from design.sample_time import check_period
 
 
 def _positive(name: str, value, upper: float | None = None, strict_upper: bool = True) -> float:
@@ -255,7 +256,7 @@ class DesignConfig:
         object.__setattr__(self, "joints", tuple(self.joints))
         if not self.joints or not all(isinstance(j, JointDesignConfig) for j in self.joints):
             raise TypeError("DesignConfig.joints must be a non-empty sequence of JointDesignConfig")
-        _positive("DesignConfig.sample_time", self.sample_time)
+        object.__setattr__(self, "sample_time", check_period("DesignConfig.sample_time", self.sample_time))
 
     def to_dict(self) -> dict:
         """JSON-compatible dict (the ``--config`` file format)."""
@@ -286,7 +287,7 @@ class DesignConfig:
                 if bad:
                     raise ValueError(f"design config: joint {i}: unknown weight parameters {sorted(bad)}")
                 joints[i] = replace(joints[i], **src)
-        return cls(joints=tuple(joints), sample_time=float(d.get("sample_time", base.sample_time)))
+        return cls(joints=tuple(joints), sample_time=d.get("sample_time", base.sample_time))
 
     @classmethod
     def load(cls, path, n: int = 2) -> DesignConfig:

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from design.json_file import check_format, read_json
+from design.sample_time import check_period
 
 DATA_FORMAT = "elastic-hinf/identification-data"
 DATA_VERSION = 1
@@ -172,9 +173,7 @@ def read_manifest(folder) -> Manifest:
     content = d.get("content", "measurements")
     if content not in ("measurements", "references"):
         raise _err(path, f"'content' must be 'measurements' or 'references', got {content!r}")
-    ts = d["sample_time"]
-    if isinstance(ts, bool) or not isinstance(ts, (int, float)) or not math.isfinite(ts) or ts <= 0:
-        raise _err(path, f"'sample_time' must be a number > 0 (s), got {ts!r}")
+    ts = check_period(f"{path}: 'sample_time'", d["sample_time"])
     n_p = _int_field(path, d, "period_samples", 4)
     if n_p % 2:
         raise _err(path, f"'period_samples' must be even (N_p of eq (7)), got {n_p}")

@@ -27,6 +27,7 @@ import control
 import numpy as np
 
 from design.json_file import check_format, read_json
+from design.sample_time import check_period
 
 MODEL_FORMAT = "elastic-hinf/identified-model"
 MODEL_VERSION = 2
@@ -67,13 +68,6 @@ def _real_array(value, name, shape=None, ndim=None) -> np.ndarray:
         raise ValueError(f"IdentifiedModel.{name} must be finite, got non-finite entries")
     a.setflags(write=False)
     return a
-
-
-def _sample_time(ts, name) -> float:
-    """A sample time as a float: a finite number > 0 (s), not a bool."""
-    if isinstance(ts, bool) or not isinstance(ts, (int, float)) or not math.isfinite(ts) or ts <= 0:
-        raise ValueError(f"IdentifiedModel.{name} must be a finite float > 0 s, got {ts!r}")
-    return float(ts)
 
 
 def _configurations(value, name) -> np.ndarray:
@@ -273,7 +267,7 @@ class IdentifiedModel:
         """Check every field with the validator of its kind (each names the field) and store the
         arrays read-only; the first bad field raises."""
         setf = object.__setattr__  # frozen dataclass
-        setf(self, "sample_time", _sample_time(self.sample_time, "sample_time"))
+        setf(self, "sample_time", check_period("IdentifiedModel.sample_time", self.sample_time))
         cfg = _configurations(self.configurations, "configurations")
         setf(self, "configurations", cfg)
         n_config, n = cfg.shape

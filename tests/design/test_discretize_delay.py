@@ -60,5 +60,5 @@ def test_discrete_delay_and_bad_na():
     assert np.abs(markov(discrete_delay(5, TS), 10) - np.eye(10)[5]).max() == 0
     with pytest.raises(ValueError, match="Na"):
         delay_allpass(-1, TS)
-    with pytest.raises(ValueError, match="sample time"):
+    with pytest.raises(ValueError, match="ts must be a finite number > 0 s"):
         delay_allpass(3, 0.0)

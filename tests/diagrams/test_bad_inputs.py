@@ -196,7 +196,7 @@ BAD_VALUES = [  # id, command line, files {name: (original, key path, value) or 
      {}, BAD, "argument --seed: invalid int value: '1.9'"),
     # the identified model file
     ("model file: sample_time true", DESIGN_X, {"x.json": ("model.json", ["sample_time"], True)}, BAD,
-     "x.json: IdentifiedModel.sample_time must be a finite float > 0 s, got True"),
+     "x.json: IdentifiedModel.sample_time must be a finite number > 0 s, got True"),
     ("model file: sample_time 1e-300 (ran without end)", DESIGN_X,
      {"x.json": ("model.json", ["sample_time"], 1e-300)}, BAD,
      "x.json: sample_time 1e-300 s is below the shortest the design accepts"),

@@ -135,7 +135,7 @@ def test_unknown_keys_are_refused_by_name(doc, key):
 
 
 @pytest.mark.parametrize("doc, message", [
-    ({"sample_time": -0.004}, "sample_time must be > 0"),
+    ({"sample_time": -0.004}, "sample_time must be a finite number > 0 s"),
     ({"sample_time": "4 ms"}, "sample_time must be a finite number"),
     ({"anticipation": -1}, "anticipation must be an integer >= 0"),
     ({"anticipation": 2.5}, "anticipation must be an integer >= 0"),
@@ -182,8 +182,18 @@ def test_bad_values_are_refused_with_their_name(doc, message):
         Scenario.from_dict(doc)
 
 
+@pytest.mark.parametrize("value", [True, 0, -1, math.nan, math.inf, "0.004"], ids=repr)
+def test_the_sample_time_goes_through_designs_one_validator(value):
+    """Scenario's sample_time is checked by design.sample_time.check_period, in code and from a file."""
+    message = f"sample_time must be a finite number > 0 s, got {value!r}"
+    for make in (lambda: Scenario(sample_time=value), lambda: Scenario.from_dict({"sample_time": value})):
+        with pytest.raises(ValueError) as err:
+            make()
+        assert str(err.value).endswith(message)
+
+
 def test_a_scenario_built_in_code_is_checked_too():
-    with pytest.raises(ValueError, match="sample_time must be > 0"):
+    with pytest.raises(ValueError, match="sample_time must be a finite number > 0 s"):
         Scenario(sample_time=-1.0)
     with pytest.raises(ValueError, match="anticipation must be an integer >= 0"):
         replace(Scenario(), anticipation=-1)
@@ -242,7 +252,7 @@ def test_reproduce_refuses_a_bad_scenario_before_any_work(tmp_path, capsys):
     assert not out.exists()
     path.write_text(json.dumps({"sample_time": 0}))
     assert main(["reproduce", "--out", str(out), "--scenario", str(path)]) == EXIT_BAD_INPUT
-    assert "sample_time must be > 0" in capsys.readouterr().err
+    assert "sample_time must be a finite number > 0 s" in capsys.readouterr().err
     # the scenario file is an input: the output folder may not hold it
     assert main(["reproduce", "--out", str(tmp_path), "--scenario", str(path), "--force"]) == EXIT_BAD_INPUT
 
