@@ -227,8 +227,7 @@ def design_config(model, config_path=None) -> DesignConfig:
         return replace(default_config(model.n), sample_time=model.sample_time)
     doc = load_json(config_path, "--config")
     asked = doc.get("sample_time") if isinstance(doc, dict) else None
-    if asked is not None and (isinstance(asked, bool) or not isinstance(asked, (int, float))):
-        raise ValueError(f"--config {config_path}: sample_time must be a number (s), got {asked!r}")
+    # DesignConfig.from_dict checks a given sample_time (design.sample_time.check_period)
     config = load_input(lambda p: DesignConfig.from_dict(doc, n=model.n), config_path, "--config")
     if asked is not None and float(asked) != model.sample_time:
         raise ValueError(f"--config {config_path}: sample_time {float(asked):g} s differs from the model's "

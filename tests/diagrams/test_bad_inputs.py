@@ -252,9 +252,9 @@ BAD_VALUES = [  # id, command line, files {name: (original, key path, value) or 
      "--spec {d}/x.json: design spec: phase_margin_deg must be finite"),
     # --config (its messages named no file; "x" reached float())
     ("config: sample_time 'x'", CONFIG_C, {"c.json": ('{"sample_time": "x"}',)}, BAD,
-     "--config {d}/c.json: sample_time must be a number"),
+     "--config {d}/c.json: DesignConfig.sample_time must be a finite number > 0 s, got 'x'"),
     ("config: sample_time true (was read as 1 s)", CONFIG_C, {"c.json": ('{"sample_time": true}',)}, BAD,
-     "sample_time must be a number (s), got True"),
+     "--config {d}/c.json: DesignConfig.sample_time must be a finite number > 0 s, got True"),
     ("config: empty file", CONFIG_C, {"c.json": ("",)}, BAD, "--config {d}/c.json: not valid JSON"),
     ("config: joints 3", CONFIG_C, {"c.json": ('{"joints": 3}',)}, BAD,
      "--config {d}/c.json: design config: 'joints'"),
