@@ -286,6 +286,7 @@ def check_spec_for_model(spec: DesignSpec, model, spec_source) -> None:
     _check_crossover(spec, ts, spec_source)
     _check_delay_margin(spec, ts, spec_source)
     _check_settling_time(spec, ts, spec_source)
+    _check_sensitivity_peaks(spec, spec_source)
 
 
 def _check_crossover(spec: DesignSpec, ts: float, source) -> None:
@@ -297,6 +298,36 @@ def _check_crossover(spec: DesignSpec, ts: float, source) -> None:
     if not 0.0 < spec.crossover_hz < nyquist:
         raise ValueError(f"{source}: crossover_hz {spec.crossover_hz:g} Hz must lie in (0, {nyquist:g}) "
                          f"Hz, below the Nyquist frequency of the model's sample time {ts:g} s")
+
+
+def _check_sensitivity_peaks(spec: DesignSpec, source) -> None:
+    """``max_sensitivity_db`` above 0 dB and ``max_complementary_db`` (and the spread item's two
+    bounds, when it is on) at least 0 dB.
+
+    |S|: the sampled loop L = G_d H is strictly proper (G_d, the zero-order hold of the
+    compensated arm, has D = 0), so for a stable closed loop Bode's discrete-time sensitivity
+    integral holds (Sung and Hara 1988; Mohtadi 1990): (1/pi) int_0^pi ln|S(e^{j theta})| d theta
+    = sum of ln|p| over the open-loop poles |p| > 1, >= 0. The mean of ln|S| is >= 0, so
+    max|S| >= 1 (0 dB), and max|S| <= 1 would make |S| = 1 everywhere, S = 1 and L = 0, which has
+    no crossover at ``crossover_hz`` > 0. For the MIMO loop the same integral holds for ln|det S|,
+    and sigma_max(S)^n >= |det S|, so its peak is >= 0 dB as well.
+
+    |T|: every H_fb this command designs has a pole at z = 1 (the structured shape's integrator,
+    the four-block design's isolated integral; checked on both routes' controllers), so L(1) is
+    infinite and T(1) = L / (1 + L) = 1: max|T| >= 0 dB, and sigma_max(T(1)) = 1 for the MIMO
+    loop."""
+    checks = [("max_sensitivity_db", spec.max_sensitivity_db, True),
+              ("max_complementary_db", spec.max_complementary_db, False)]
+    if spec.has_spread:
+        checks += [("max_sensitivity_spread_db", spec.max_sensitivity_spread_db, False),
+                   ("max_complementary_spread_db", spec.max_complementary_spread_db, False)]
+    for name, value, strict in checks:
+        if value < 0.0 or (strict and value == 0.0):
+            why = ("Bode's sensitivity integral of a sampled loop makes max|S| exceed 0 dB"
+                   if "sensitivity" in name else
+                   "the integrator of every H_fb this command designs makes |T| 0 dB at DC")
+            bound = "> 0 dB" if strict else ">= 0 dB"
+            raise ValueError(f"{source}: {name} {value:g} dB is infeasible: it must be {bound} ({why})")
 
 
 def delay_margin_bound(spec: DesignSpec, ts: float) -> float:

@@ -207,3 +207,23 @@ def test_feasible_specs_are_never_refused_at_the_model_sample_time(ts):
     with pytest.raises(ValueError, match=rf"spec: settling_time_s .* is below {2 * ts:g} s, two samples"):
         check_spec_for_model(DesignSpec(settling_time_s=1.999 * ts, crossover_hz=base.crossover_hz), model,
                              "spec")
+
+
+@pytest.mark.parametrize("field, value, ok", [
+    ("max_sensitivity_spread_db", -0.1, False), ("max_complementary_spread_db", -0.1, False),
+    ("max_sensitivity_spread_db", 0.0, True), ("max_complementary_spread_db", 0.0, True)])
+def test_spread_bounds_below_0_db_are_refused_when_the_item_is_on(field, value, ok):
+    # sigma_max(S) >= |det S|^(1/n) and the mean of ln|det S| is >= 0 (Bode); T(1) = I (integrator)
+    from dataclasses import replace
+
+    from diagrams.commands.design import check_spec_for_model
+
+    model = exact_identified_model(ts=0.004)
+    on = replace(DesignSpec().with_spread_item(), **{field: value})
+    off = replace(DesignSpec(), **{field: value})
+    check_spec_for_model(off, model, "spec.json")  # the item off: its bounds are not used
+    if ok:
+        check_spec_for_model(on, model, "spec.json")
+    else:
+        with pytest.raises(ValueError, match=f"spec.json: {field} -0.1 dB is infeasible"):
+            check_spec_for_model(on, model, "spec.json")
