@@ -146,9 +146,10 @@ def load_drop_tradeoff(G0, w_delta, resonance_ranges, models, plant_params, esti
     points = []
     for b in check_bounds(bounds):
         t0 = time.perf_counter()
+        # each point is tuned to its bound alone: the spec's soft decay goal off
         design, tuning = design_structured_controllers(
-            G0, w_delta, resonance_ranges, models, replace(spec, min_decay_rate=b), structure="decentralized",
-            spread=spread)
+            G0, w_delta, resonance_ranges, models, replace(spec, min_decay_rate=b, soft_decay_rate=b),
+            structure="decentralized", spread=spread)
         elapsed = time.perf_counter() - t0
         v = verify_feedback([j.feedback for j in design.joints], models, spec, spread=spread or None)
         nominal = v.margins[0]

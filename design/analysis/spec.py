@@ -9,7 +9,10 @@ The vocabulary is MATLAB ``systune``'s, since control engineers know it: require
   margin of 1 tolerates gain changes of +/-9.5 dB and phase changes of +/-53 deg together.
 - ``poles`` (``TuningGoal.Poles``): every pole of the decentralized MIMO loop whose frequency is
   above ``decay_above_hz`` decays at least at ``min_decay_rate`` (1/s), at every configuration;
-  the MIMO loop must be stable.
+  the MIMO loop must be stable. ``soft_decay_rate`` is a soft goal on the same poles (systune's
+  soft requirements): once the search meets every hard goal, one more stage seeks the bound
+  raised to it, and its design is kept when it meets every target there. The verification and
+  the exit status know only ``min_decay_rate``.
 - ``step_rejection`` (``TuningGoal.StepRejection``): the response of each motor angle to a step at
   its own plant input (the compensator's acceleration input, i.e. an input torque disturbance
   through M_hat^-1) settles within ``band`` of its peak in ``settling_time_s``, on the sampled
@@ -23,7 +26,9 @@ The vocabulary is MATLAB ``systune``'s, since control engineers know it: require
 
 The defaults are the paper's Table I (PM >= 65 deg, crossover >= 20 Hz, GM >= 8 dB, delay margin
 >= 1.5 samples, max|S_y| <= 5 dB, max|T_y| <= 0.5 dB, rounded from the values of both joints), a
-disk margin of 1, poles above 1 Hz decaying at 2 1/s, a 0.5 s (5 %) step rejection, and the
+disk margin of 1, poles above 1 Hz decaying at 2 1/s (2.5 1/s sought as a soft goal: the link mode's
+5 % settling ln(20) / 2.5 = 1.2 s against 1.5 s, which Fig. 9's load drop follows; docs/design.md,
+"Soft decay goal"), a 0.5 s (5 %) step rejection, and the
 spread item off (``payload_kg = 0`` and ``parameter_spread = 0``), with Table II's preview
 H-infinity peaks, 7.02 dB and 8.46 dB, as its bounds. :meth:`DesignSpec.with_spread_item` (and
 ``elastic-hinf spec --spread``) turns it on at the Section V-A spread, 3 kg and +/-30 %. It is off
@@ -89,6 +94,9 @@ class DesignSpec:
     min_decay_rate : float
         Lower bound (1/s) of -Re(s) of every MIMO closed-loop pole above ``decay_above_hz``, at
         every configuration (s = ln(z)/Ts).
+    soft_decay_rate : float
+        Decay rate (1/s) the search seeks for the same poles once every hard goal is met; a
+        value at or below ``min_decay_rate`` turns the soft goal off.
     decay_above_hz : float
         Poles slower than this (rad/s / 2 pi, Hz) are exempt (integral action, rigid modes).
     settling_time_s : float
@@ -112,6 +120,7 @@ class DesignSpec:
     max_complementary_db: float = 0.5
     disk_margin: float = 1.0
     min_decay_rate: float = 2.0
+    soft_decay_rate: float = 2.5
     decay_above_hz: float = 1.0
     settling_time_s: float = 0.5
     settling_band: float = 0.05
@@ -137,6 +146,11 @@ class DesignSpec:
         if not self.disk_margin < 2:
             raise ValueError(f"design spec: disk_margin must be < 2 (alpha >= 2 is unreachable), "
                              f"got {self.disk_margin}")
+
+    @property
+    def has_soft_decay(self) -> bool:
+        """The search seeks ``soft_decay_rate`` first (it is above ``min_decay_rate``)."""
+        return self.soft_decay_rate > self.min_decay_rate
 
     def with_spread_item(self) -> DesignSpec:
         """This spec with the spread item on at the Section V-A spread: the whole tip payload up to

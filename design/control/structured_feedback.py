@@ -783,9 +783,10 @@ def spread_zero_hz(spread_models, joint: int) -> float | None:
 @dataclass(frozen=True)
 class StructuredTuning:
     """Result of :func:`tune_structured`: the shapes, the discrete controllers, the score left
-    (0 when every goal is met with :data:`SLACK` on the search grid), the evaluations and the
+    (0 when every goal is met with :data:`SLACK` on the search grid), the evaluations, the
     cross feedback (:class:`~design.control.cross_feedback.CrossFeedback`, None for a diagonal
-    H_fb)."""
+    H_fb) and the decay bound (1/s) the kept search ran with (the spec's ``soft_decay_rate`` or
+    ``min_decay_rate``; None from the hard-only search of :func:`_tune_at`)."""
 
     shapes: tuple
     controllers: tuple
@@ -793,10 +794,13 @@ class StructuredTuning:
     evaluations: int
     report: dict
     cross: object = None
+    decay_bound: float | None = None
 
     def to_dict(self) -> dict:
         out = {"shapes": [s.to_dict() for s in self.shapes], "score": self.score,
                "evaluations": self.evaluations}
+        if self.decay_bound is not None:
+            out["decay_bound_per_s"] = self.decay_bound
         if self.cross is not None:
             out["cross_feedback"] = self.cross.to_dict()
         return out
@@ -893,7 +897,18 @@ def _tune_mimo(prob: _Problem, joint_vectors, evaluations: int, cross=None,
     return shapes, cx, score
 
 
-def _verified(shapes, sampled, models, spec: DesignSpec, ts: float, spread=()) -> bool:
+def _verified(tuning: StructuredTuning, models, spec: DesignSpec, ts: float, spread=()) -> bool:
+    """``tuning``'s H_fb (its cross terms included) meets ``spec`` in the dense verification of
+    :func:`design.analysis.verification.verify_feedback` on the continuous ``models`` and
+    ``spread`` models."""
+    from design.analysis.verification import verify_feedback
+
+    cross = None if tuning.cross is None else tuning.cross.discrete(ts)
+    spread = [control.ss(g) for g in spread]
+    return verify_feedback(list(tuning.controllers), models, spec, cross=cross, spread=spread or None).met
+
+
+def _verified_diagonal(shapes, sampled, models, spec: DesignSpec, ts: float, spread=()) -> bool:
     """The diagonal H_fb of ``shapes`` meets ``spec`` in the dense verification (a search score
     above 0 is measured with :data:`SLACK` on the coarser grid), the spread models included."""
     from design.analysis.verification import verify_feedback
@@ -920,6 +935,13 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
                     cross_feedback: bool = False, spread=(), parallel_map=None,
                     progress=None) -> StructuredTuning:
     """Tune every joint's :class:`FeedbackShape` against ``spec`` (module docstring).
+
+    With the spec's soft decay goal (``soft_decay_rate`` above ``min_decay_rate``), a design that
+    meets every hard goal goes through one more MIMO stage with the poles' decay bound raised to
+    ``soft_decay_rate`` (:func:`_soft_decay_stage`); the refined design replaces it when that
+    stage meets every goal at the raised bound. The hard search and its result are those of the
+    spec without the soft goal. The result's ``decay_bound`` says which bound the kept design was
+    tuned to; the evaluations count both stages.
 
     Parameters
     ----------
@@ -961,9 +983,60 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
         with the count so far and the stage (``"joint 1"``, ..., ``"MIMO"``; a joint searched in a
         worker is counted when it returns). It changes no result.
     """
+    spec = DesignSpec() if spec is None else spec
+    hard = replace(spec, soft_decay_rate=spec.min_decay_rate)  # the soft goal off
+    tuning = _tune_at(models, joint_models, resonance_ranges, hard, ts=ts, n_freq=n_freq,
+                      joint_evaluations=joint_evaluations, mimo_evaluations=mimo_evaluations,
+                      restarts=restarts, cross_feedback=cross_feedback, spread=spread,
+                      parallel_map=parallel_map, progress=progress)
+    tuning = replace(tuning, decay_bound=hard.min_decay_rate)
+    if not spec.has_soft_decay or tuning.score > 0.0:
+        return tuning
+    refined = _soft_decay_stage(tuning, models, replace(hard, min_decay_rate=spec.soft_decay_rate), ts,
+                                n_freq, mimo_evaluations, spread, progress)
+    return tuning if refined is None else refined
+
+
+def _soft_decay_stage(tuning: StructuredTuning, models, soft: DesignSpec, ts: float, n_freq: int,
+                      evaluations: int, spread, progress) -> StructuredTuning | None:
+    """The soft decay goal of :func:`tune_structured`: the MIMO stage (SLSQP, no Nelder-Mead
+    restart) against ``soft``, the spec with the decay bound raised to its soft goal, from the
+    design ``tuning`` that met the hard goals, its cross terms (if any) kept as variables. Returns
+    the refined design if its search met every goal and the dense verification confirms it at the
+    soft bound, else None.
+
+    Measured (docs/design.md, "Soft decay goal"): from the hard design, this stage reached 2.5
+    1/s on `reproduce`'s identified model in 664 candidates (3.8 s) where a whole search with the
+    bound 2.5 from the joint stage took 4337; on sampled arms 2016/5 and 2016/7 such a whole search
+    missed after 25000-28000 candidates (about 240 s)."""
     from design.control.discretize import zoh
 
-    spec = DesignSpec() if spec is None else spec
+    sampled = [zoh(control.ss(g), ts) for g in models]
+    spread = [control.ss(g) for g in spread]
+    prob = _Problem(sampled, soft, ts, n_freq, [zoh(g, ts) for g in spread])
+    prob.stage = "soft decay goal"
+    if progress is not None:
+        prob.progress = lambda stage, k: progress(stage, tuning.evaluations + k)
+    vectors = [s.vector() for s in tuning.shapes]
+    shapes, cross, score = _tune_mimo(prob, vectors, evaluations, cross=tuning.cross, restarts=0)
+    evaluated = tuning.evaluations + prob.evaluations
+    controllers = tuple(discrete_controller(s, sampled[0], j, ts) for j, s in enumerate(shapes))
+    refined = StructuredTuning(
+        shapes=tuple(shapes), controllers=controllers, score=float(score), evaluations=evaluated,
+        report={"joints": [prob.joint_violations(s, j, False)[1] for j, s in enumerate(shapes)],
+                "mimo": prob.mimo_violations(shapes, cross)[1]},
+        cross=cross, decay_bound=soft.min_decay_rate)
+    if score > 0.0 or not _verified(refined, models, soft, ts, spread):
+        return None
+    return refined
+
+
+def _tune_at(models, joint_models, resonance_ranges, spec: DesignSpec, *, ts: float, n_freq: int,
+             joint_evaluations: int, mimo_evaluations: int, restarts: int, cross_feedback: bool,
+             spread, parallel_map, progress) -> StructuredTuning:
+    """:func:`tune_structured` against ``spec``'s hard goals alone (its soft decay goal ignored)."""
+    from design.control.discretize import zoh
+
     sampled = [zoh(control.ss(g), ts) for g in models]
     spread = [control.ss(g) for g in spread]
     prob = _Problem(sampled, spec, ts, n_freq, [zoh(g, ts) for g in spread])
@@ -976,7 +1049,7 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
     # with the cross terms to fall back on, the diagonal stage gets SLSQP only, no Nelder-Mead
     # restart (on sampled arm 2016/0 the diagonal stage with its restart took 75 s and missed)
     final, cross, score = _tune_mimo(prob, shapes, mimo_evaluations, restarts=0 if cross_feedback else 1)
-    if cross_feedback and score > 0.0 and not _verified(final, sampled, models, spec, ts, spread):
+    if cross_feedback and score > 0.0 and not _verified_diagonal(final, sampled, models, spec, ts, spread):
         # the decentralized H_fb misses the spec: the link-mode cross terms, from the joint stage
         coupled = _tune_mimo(prob, shapes, mimo_evaluations, _cross_start(prob, models, shapes))
         if coupled[2] < score:

@@ -406,7 +406,7 @@ def run(args) -> int:
     design, tuning = _design(args, model, models, spec, config, spread)
     elapsed = time.perf_counter() - t0
     if tuning is not None:
-        _write_tuning(tuning, side["tuning.json"])
+        _write_tuning(tuning, side["tuning.json"], spec)
     _write_table_one(design, elapsed, side["margins.csv"])
     _write_tracking(design, side["tracking.csv"])
     print_coupled_tracking(design, model.G0)
@@ -447,10 +447,13 @@ def _design(args, model, models, spec: DesignSpec, config: DesignConfig, spread=
                 structure=args.structure, spread=spread, parallel_map=parallel_map, progress=bar)
 
 
-def _write_tuning(tuning, path: Path) -> None:
+def _write_tuning(tuning, path: Path, spec: DesignSpec) -> None:
     """Print the structured H_fb's search and parameters, and write them to ``path`` (JSON)."""
     print(f"structured H_fb tuned against the spec: {tuning.evaluations} candidates evaluated, "
           f"search score {tuning.score:.3g} (0: every goal met with the search slack)")
+    if tuning.decay_bound is not None:
+        print(f"  tuned with the MIMO poles' decay bound {tuning.decay_bound:g} 1/s (the spec's soft "
+              f"decay goal {spec.soft_decay_rate:g} 1/s, its hard bound {spec.min_decay_rate:g} 1/s)")
     for j, shape in enumerate(tuning.shapes):
         print(f"  joint {j + 1}: " + ", ".join(f"{k} {_fmt(v) if not isinstance(v, list) else v}"
                                                 for k, v in shape.to_dict().items()))
