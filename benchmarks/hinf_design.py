@@ -7,7 +7,8 @@ models are computed once, not timed):
   isolation, reduction, Tustin) plus the preview feedforward: 3 runs (target <= 2 s);
 - the default of ``elastic-hinf design``: the structured H_fb tuned against the default spec on
   the seven configurations (:mod:`design.control.structured_feedback`) plus the same feedforward, then
-  the spec verification: 1 run (target <= 15 s). It prints the candidates evaluated and whether
+  the spec verification: 1 run (target <= 15 s). It prints the candidates evaluated, the decay
+  bound the kept design was tuned to (the soft goal's or the hard one) and whether
   every target is met;
 - the coupled n x n preview H_ff on the same H_fb (:mod:`design.control.coupled_preview`), and the whole
   default design (structured H_fb, per-joint and coupled H_ff): target <= 30 s.
@@ -58,7 +59,9 @@ def main() -> int:
     print(
         f"tuned (structured) design of both joints with verification: wall {wall:.2f} s (target <= 15 s), "
         f"cpu {cpu:.2f} s, {tuning.evaluations} candidates evaluated, "
-        f"{'every target met' if v.met else f'{len(v.misses)} target(s) missed'}"
+        f"{'every target met' if v.met else f'{len(v.misses)} target(s) missed'}; tuned to the decay bound "
+        f"{tuning.decay_bound:g} 1/s (soft goal {spec.soft_decay_rate:g}), slowest MIMO decay "
+        f"{min(v.min_decay_rate):.3f} 1/s"
     )
     from design.blas import single_threaded_blas
     from design.control.coupled_preview import design_coupled_feedforward

@@ -992,18 +992,18 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
     tuning = replace(tuning, decay_bound=hard.min_decay_rate)
     if not spec.has_soft_decay or tuning.score > 0.0:
         return tuning
-    refined = _soft_decay_stage(tuning, models, replace(hard, min_decay_rate=spec.soft_decay_rate), ts,
-                                n_freq, mimo_evaluations, spread, progress)
-    return tuning if refined is None else refined
+    refined, evaluated = _soft_decay_stage(tuning, models, replace(hard, min_decay_rate=spec.soft_decay_rate),
+                                           ts, n_freq, mimo_evaluations, spread, progress)
+    return replace(tuning, evaluations=evaluated) if refined is None else refined
 
 
 def _soft_decay_stage(tuning: StructuredTuning, models, soft: DesignSpec, ts: float, n_freq: int,
-                      evaluations: int, spread, progress) -> StructuredTuning | None:
+                      evaluations: int, spread, progress) -> tuple[StructuredTuning | None, int]:
     """The soft decay goal of :func:`tune_structured`: the MIMO stage (SLSQP, no Nelder-Mead
     restart) against ``soft``, the spec with the decay bound raised to its soft goal, from the
     design ``tuning`` that met the hard goals, its cross terms (if any) kept as variables. Returns
     the refined design if its search met every goal and the dense verification confirms it at the
-    soft bound, else None.
+    soft bound, else None, and the candidates evaluated by both stages.
 
     Measured (docs/design.md, "Soft decay goal"): from the hard design, this stage reached 2.5
     1/s on `reproduce`'s identified model in 664 candidates (3.8 s) where a whole search with the
@@ -1027,8 +1027,8 @@ def _soft_decay_stage(tuning: StructuredTuning, models, soft: DesignSpec, ts: fl
                 "mimo": prob.mimo_violations(shapes, cross)[1]},
         cross=cross, decay_bound=soft.min_decay_rate)
     if score > 0.0 or not _verified(refined, models, soft, ts, spread):
-        return None
-    return refined
+        return None, evaluated
+    return refined, evaluated
 
 
 def _tune_at(models, joint_models, resonance_ranges, spec: DesignSpec, *, ts: float, n_freq: int,

@@ -28,9 +28,11 @@ def verifications():
 @pytest.fixture(scope="module")
 def spread_verifications():
     """The structured and the four-block H_fb verified with the spread item on (the Section V-A
-    spread, :meth:`DesignSpec.with_spread_item`), the structured one tuned with it."""
+    spread, :meth:`DesignSpec.with_spread_item`), the structured one tuned with it. The soft
+    decay goal is off here, as when the item was measured (with it the fixture took 73 s against
+    19 s in the suite)."""
     di = model_design_inputs(assist_arm())
-    spec = DesignSpec().with_spread_item()
+    spec = DesignSpec(soft_decay_rate=DesignSpec().min_decay_rate).with_spread_item()
     spread = spread_models(assist_arm(), spec)
     structured, _ = design_structured_controllers(di.G0, di.w_delta, di.resonance_range_hz, di.models,
                                                   spec, spread=spread)

@@ -32,8 +32,9 @@ from tests.design.hinf_common import pickled_map
 TS = 0.004
 RELAXED = DesignSpec(phase_margin_deg=20.0, crossover_hz=5.0, gain_margin_db=2.0, delay_margin_samples=0.3,
                      max_sensitivity_db=12.0, max_complementary_db=12.0, disk_margin=0.3, min_decay_rate=0.05,
-                     settling_time_s=2.9)
-"""A spec far inside the frontier: SLSQP meets it within its first iterations."""
+                     settling_time_s=2.9, soft_decay_rate=0.05)
+"""A spec far inside the frontier: SLSQP meets it within its first iterations (the soft decay goal
+off)."""
 
 
 @pytest.fixture(scope="module")
@@ -219,3 +220,35 @@ def test_a_parallel_map_and_a_progress_report_change_no_result(inputs):
     assert [c for _, c in here] == sorted(c for _, c in here) and here[-1][1] == serial.evaluations
     assert {c for _, c in here} == set(range(1, serial.evaluations + 1))
     assert [s for s, _ in here if s != "MIMO"][:1] == ["joint 1"] and "joint 2" in {s for s, _ in here}
+
+
+def test_soft_decay_goal_refines_a_met_design_or_keeps_it_bit_for_bit(inputs):
+    # the soft goal runs one more MIMO stage from the design that met the hard goals; it keeps
+    # the refined design only when it meets every goal at the raised bound (dense verification)
+    from dataclasses import replace
+
+    models = [siso_approximation(inputs.G0, j) for j in range(2)]
+    hard = tune_structured(inputs.models, models, inputs.resonance_range_hz, RELAXED, TS)
+    v_hard = verify_feedback(hard.controllers, inputs.models, RELAXED)
+    assert hard.decay_bound == RELAXED.min_decay_rate and v_hard.met
+    goal = SOFT_GOAL_PER_S
+    assert min(v_hard.min_decay_rate) < goal  # else the soft stage would have nothing to do
+    soft = tune_structured(inputs.models, models, inputs.resonance_range_hz,
+                           replace(RELAXED, soft_decay_rate=goal), TS)
+    v_soft = verify_feedback(soft.controllers, inputs.models, replace(RELAXED, min_decay_rate=goal))
+    assert soft.decay_bound == goal and v_soft.met and min(v_soft.min_decay_rate) >= goal
+    assert soft.evaluations > hard.evaluations
+    # an unreachable soft goal: the stage runs, misses, and the hard design stays, to the bit
+    kept = tune_structured(inputs.models, models, inputs.resonance_range_hz,
+                           replace(RELAXED, soft_decay_rate=UNREACHABLE_DECAY_PER_S), TS)
+    assert kept.decay_bound == RELAXED.min_decay_rate and kept.evaluations > hard.evaluations
+    assert [s.vector().tobytes() for s in kept.shapes] == [s.vector().tobytes() for s in hard.shapes]
+
+
+SOFT_GOAL_PER_S = 5.0
+"""A soft decay goal (1/s) above the relaxed hard design's slowest decay and within reach."""
+
+UNREACHABLE_DECAY_PER_S = 500.0
+"""A decay rate (1/s) far beyond this search: 100x the soft goal above; the link mode's
+transmission zeros, which a stiff motor loop pins the pole to, decay at about 1.25 1/s
+(docs/design.md)."""

@@ -34,10 +34,10 @@ COUPLED, PER_JOINT = "preview H-inf", "preview H-inf, per-joint H_ff (paper)"
 @pytest.mark.slow
 def test_coupled_preview_beats_the_inversion_based_loop_at_high_frequency(quick_run):
     """Nominal arm, designed from the identified model: the coupled preview loop's max |e| on the
-    2 Hz part is below 0.7x the perfect-model inversion-based loop's (measured 0.38 / 0.13), the
-    0.2 Hz part of joint 1 within 2x (0.48), and the paper's per-joint H_ff (Fig. 4 as published,
-    without the remainder feedforward) is worse on both parts and joints (measured 3.76 / 65.3
-    low, 3.26 / 6.31 high)."""
+    2 Hz part is below 0.7x the perfect-model inversion-based loop's (measured 0.14 / 0.14 with the
+    spec's soft decay goal), the 0.2 Hz part of joint 1 within 2x (0.64), and the paper's per-joint
+    H_ff (Fig. 4 as published, without the remainder feedforward) is worse on both parts and joints
+    (measured 4.22 / 70.2 low, 3.43 / 6.65 high)."""
     t = _versus_inversion(quick_run)
     assert max(t[(COUPLED, 0.0, "high")]) <= 0.7, t
     assert t[(COUPLED, 0.0, "low")][0] <= 2.0, t
@@ -48,7 +48,7 @@ def test_coupled_preview_beats_the_inversion_based_loop_at_high_frequency(quick_
 @pytest.mark.slow
 def test_coupled_preview_low_part_within_twice_the_inversion_based_loop(quick_run):
     """Issue 10's nominal low-part target, per joint: <= 2x the perfect-model inversion-based loop.
-    Measured 0.48 / 0.70 with the nonlinear remainder feedforward of the coupled loop (1.42 /
+    Measured 0.64 / 0.81 with the nonlinear remainder feedforward of the coupled loop (1.42 /
     2.97 without it: the excess was second order in the amplitude,
     tests/diagrams/test_tracking_nonlinearity.py)."""
     assert max(_versus_inversion(quick_run)[(COUPLED, 0.0, "low")]) <= 2.0
@@ -56,11 +56,27 @@ def test_coupled_preview_low_part_within_twice_the_inversion_based_loop(quick_ru
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="issue 10's payload target (high part <= 0.7x the inversion-"
-                   "based loop with the same 1 kg) is missed: 1.07 / 1.18 measured; the payload's model "
+                   "based loop with the same 1 kg) is missed: 1.08 / 1.23 measured; the payload's model "
                    "error reaches e through S_y of the feedback, which no feedforward changes; the PID "
                    "rejects torque disturbances 1.9x / 1.6x better at 2 Hz (docs/design.md)")
 def test_coupled_preview_with_payload_beats_the_inversion_based_loop(quick_run):
     assert max(_versus_inversion(quick_run)[(COUPLED, 1.0, "high")]) <= 0.7
+
+
+LOAD_DROP_TARGETS_S = {0.0: 1.3, 1.0: 2.6}
+"""Fig. 9 targets of the design issue (5 % settling of the 1 kg load drop on the nonlinear arm, s):
+1.3 s nominal, and faster than the 2.6 s measured before with 1 kg kept on. Measured with the
+spec's soft decay goal: 1.224 s and 2.26 s (without it 1.42 s and 2.28 s; docs/design.md)."""
+
+
+@pytest.mark.slow
+def test_load_drop_meets_the_fig_9_targets(quick_run):
+    rows = list(csv.DictReader(open(quick_run / "tables" / "experiment2_load_drop.csv")))
+    settle = {float(r["payload kept on (kg)"]): float(r["5 % settling time (s)"])
+              for r in rows if r["controller"] == COUPLED}
+    assert set(settle) == set(LOAD_DROP_TARGETS_S)
+    for payload, bound in LOAD_DROP_TARGETS_S.items():
+        assert settle[payload] <= bound, (payload, settle)
 
 
 @pytest.mark.slow
