@@ -1143,6 +1143,19 @@ def design_structured_controllers(G0, w_delta, resonance_ranges, models, spec: D
         progress("preview H_ff", tuning.evaluations)
     nominal = zoh(control.ss(models[0]), ts)
     feedback = [partial(_structured_feedback, tuning.shapes[j], nominal) for j in range(n)]
-    design = design_controllers(G0, w_delta, resonance_ranges, config, anticipation, feedback=feedback,
-                                structure=structure, cross=tuning.cross, parallel_map=parallel_map)
+    try:
+        design = design_controllers(G0, w_delta, resonance_ranges, config, anticipation, feedback=feedback,
+                                    structure=structure, cross=tuning.cross, parallel_map=parallel_map)
+    except ValueError as err:  # the H_ff synthesis on the tuned H_fb (Fig. 6): not the user's input
+        met = ("it met every goal" if tuning.score == 0.0
+               else f"it missed the spec, search score {tuning.score:.3g}")
+        raise PreviewSynthesisError(
+            f"the preview H_ff synthesis failed on the structured H_fb the search found ({met}, "
+            f"{tuning.evaluations} candidates): {err}; no controller was written") from err
     return design, tuning
+
+
+class PreviewSynthesisError(RuntimeError):
+    """The preview H_ff (Fig. 6, eqs (26)-(27)) could not be synthesized on the tuned H_fb: the
+    design failed on valid input (measured: a spec whose search ends with unstable loops, such as
+    the default spec at Ts = 20 ms with the spread item, leaves no stabilizing H_ff)."""

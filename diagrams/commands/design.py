@@ -33,7 +33,10 @@ exit status tells a script whether to ship it:
 - 0: every target met (or ``--allow-missed-targets``);
 - 3 (:data:`EXIT_TARGETS_MISSED`): targets missed;
 - 2: bad input (unreadable model, spec or weights file, or a spec no sampled loop can meet at the
-  model's sample time: :func:`check_spec_for_model`).
+  model's sample time: :func:`check_spec_for_model`);
+- 4: the design failed on valid input: the preview H_ff could not be synthesized on the H_fb the
+  structured search found (:class:`~design.control.structured_feedback.PreviewSynthesisError`);
+  no controller file is written.
 """
 
 from __future__ import annotations
@@ -315,7 +318,8 @@ def _check_sensitivity_peaks(spec: DesignSpec, source) -> None:
     |T|: every H_fb this command designs has a pole at z = 1 (the structured shape's integrator,
     the four-block design's isolated integral; checked on both routes' controllers), so L(1) is
     infinite and T(1) = L / (1 + L) = 1: max|T| >= 0 dB, and sigma_max(T(1)) = 1 for the MIMO
-    loop."""
+    loop. (Measured before the refusal: ``max_sensitivity_db`` -1 ran 439 s of search and exited
+    3.)"""
     checks = [("max_sensitivity_db", spec.max_sensitivity_db, True),
               ("max_complementary_db", spec.max_complementary_db, False)]
     if spec.has_spread:
@@ -397,11 +401,16 @@ def run(args) -> int:
     spec = DesignSpec() if args.spec is None else load_input(DesignSpec.load, args.spec, "--spec")
     model = load_input(IdentifiedModel.load, args.model)
     check_designable(model, args.model)
-    check_spec_for_model(spec, model, f"--spec {args.spec}" if args.spec else "the default spec")
+    check_spec_for_model(spec, model, spec_source(args))
     rigid = rigid_model(model, args.arm, args.model)
     config = design_config(model, args.config)
     models = configuration_models(rigid, model.configurations, model.configuration_parameters)
-    spread = identified_spread_models(rigid, model.configurations, model.configuration_parameters, spec)
+    try:
+        spread = identified_spread_models(rigid, model.configurations, model.configuration_parameters, spec)
+    except ValueError as err:  # a corner Drake cannot linearize (measured: payload_kg 1e6 kg)
+        raise ValueError(f"{spec_source(args)}: the spread item's corner models (payload_kg "
+                         f"{spec.payload_kg:g} kg, parameter_spread {spec.parameter_spread:g}): "
+                         f"{err}") from err
     t0 = time.perf_counter()
     design, tuning = _design(args, model, models, spec, config, spread)
     elapsed = time.perf_counter() - t0
@@ -423,6 +432,11 @@ def run(args) -> int:
               f"should not be shipped (exit status {EXIT_TARGETS_MISSED}; --allow-missed-targets accepts it)")
         return EXIT_TARGETS_MISSED
     return 0
+
+
+def spec_source(args) -> str:
+    """Where the spec came from, for a message: ``--spec FILE`` or ``the default spec``."""
+    return f"--spec {args.spec}" if args.spec else "the default spec"
 
 
 def _design(args, model, models, spec: DesignSpec, config: DesignConfig, spread=()):

@@ -245,6 +245,10 @@ BAD_VALUES = [  # id, command line, files {name: (original, key path, value) or 
     ("spec: settling_time_s 1 ms, below two samples (missed after 38 s of design)", SPEC_X,
      {"x.json": ("spec.json", ["settling_time_s"], 0.001)}, BAD,
      "--spec {d}/x.json: settling_time_s 0.001 s is below 0.008 s, two samples of 0.004 s"),
+    ("spec: spread item payload_kg 1e6 (a corner Drake cannot linearize; the message named no field)",
+     SPEC_X, {"x.json": ('{"payload_kg": 1e6, "parameter_spread": 0.3}',)}, BAD,
+     "--spec {d}/x.json: the spread item's corner models (payload_kg 1e+06 kg, parameter_spread 0.3): "
+     "cannot linearize the compensated arm"),
     ("spec: max_sensitivity_db -1 (Bode's integral: max|S| > 0 dB)", SPEC_X,
      {"x.json": ("spec.json", ["max_sensitivity_db"], -1.0)}, BAD,
      "--spec {d}/x.json: max_sensitivity_db -1 dB is infeasible: it must be > 0 dB (Bode's"),

@@ -227,3 +227,25 @@ def test_spread_bounds_below_0_db_are_refused_when_the_item_is_on(field, value, 
     else:
         with pytest.raises(ValueError, match=f"spec.json: {field} -0.1 dB is infeasible"):
             check_spec_for_model(on, model, "spec.json")
+
+
+def test_preview_synthesis_failure_after_a_failed_search_is_a_failed_run(tmp_path, capsys):
+    # regression: at Ts = 20 ms with the spread item the structured search ends with unstable
+    # loops, and the preview H_ff synthesis on that H_fb finds no stabilizing controller; that was
+    # "error: no stabilizing H-infinity controller ... the weights ... are incompatible" with the
+    # bad-input status 2, although no input was bad. Now: the run failed (4), one line that says
+    # the search missed, and no controller file.
+    from diagrams.cli import EXIT_RUN_FAILED
+
+    model = tmp_path / "model_20ms.json"
+    exact_identified_model(ts=0.02).save(model)
+    spec = tmp_path / "spread.json"
+    DesignSpec().with_spread_item().save(spec)
+    out = tmp_path / "design.json"
+    status = main(["design", str(model), "--out", str(out), "--structure", "decentralized",
+                   "--spec", str(spec), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == EXIT_RUN_FAILED, err
+    assert len(err) == 1 and "the preview H_ff synthesis failed on the structured H_fb" in err[0]
+    assert "it missed the spec, search score" in err[0] and "no controller was written" in err[0]
+    assert not out.exists()
