@@ -731,9 +731,13 @@ def _minimax(goals, x0, max_iterations: int) -> tuple[np.ndarray, float]:
     return best[0], max(0.0, best[1])
 
 
-SLSQP_ITERATIONS = {"joint": 200, "mimo": 200}
+SLSQP_ITERATIONS = {"joint": 200, "mimo": 200, "soft": 80}
 """Iteration budget of each SLSQP run of the joint and the MIMO stage (each iteration costs one
-finite-difference Jacobian: 13 evaluations per joint, 25 for two joints together)."""
+finite-difference Jacobian: 13 evaluations per joint, 25 for two joints together), and of the
+soft decay stage: where it met its goal it took 503-1266 candidates, about 20-50 iterations
+(`reproduce`'s model, the Drake linearizations, sampled arms 2016/5 and 2016/7); with the MIMO
+stage's 200 a stage that misses runs up to ~5000 candidates for nothing (docs/design.md, "Soft
+decay goal")."""
 
 
 def initial_shape(model, resonance_ranges, spec: DesignSpec,
@@ -858,7 +862,7 @@ def _joint_stage(prob: _Problem, joint_models, resonance_ranges, evaluations: in
 
 
 def _tune_mimo(prob: _Problem, joint_vectors, evaluations: int, cross=None,
-               restarts: int = 1) -> tuple[list, object, float]:
+               restarts: int = 1, iterations: int = SLSQP_ITERATIONS["mimo"]) -> tuple[list, object, float]:
     """The MIMO stage of :func:`tune_structured`: :func:`_search` (one restart) on every joint's
     goals and the MIMO goals together, from the joint stage's vectors ``joint_vectors`` and, when
     ``cross`` (a :class:`~design.control.cross_feedback.CrossFeedback`) is given, with its gains
@@ -891,7 +895,7 @@ def _tune_mimo(prob: _Problem, joint_vectors, evaluations: int, cross=None,
         return np.concatenate(per_joint + [prob.mimo_goals(sh, cx)])
 
     x0 = np.concatenate(list(joint_vectors) + ([] if cross is None else [cross.vector()]))
-    xall = _search(all_goals, full_cost, x0, evaluations, restarts, SLSQP_ITERATIONS["mimo"])
+    xall = _search(all_goals, full_cost, x0, evaluations, restarts, iterations)
     score = max(0.0, float(np.max(all_goals(xall))))
     shapes, cx = split(xall)
     return shapes, cx, score
@@ -937,11 +941,11 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
     """Tune every joint's :class:`FeedbackShape` against ``spec`` (module docstring).
 
     With the spec's soft decay goal (``soft_decay_rate`` above ``min_decay_rate``), a design that
-    meets every hard goal goes through one more MIMO stage with the poles' decay bound raised to
-    ``soft_decay_rate`` (:func:`_soft_decay_stage`); the refined design replaces it when that
-    stage meets every goal at the raised bound. The hard search and its result are those of the
-    spec without the soft goal. The result's ``decay_bound`` says which bound the kept design was
-    tuned to; the evaluations count both stages.
+    meets every hard goal in the dense verification goes through one more MIMO stage with the
+    poles' decay bound raised to ``soft_decay_rate`` (:func:`_soft_decay_stage`); the refined
+    design replaces it when that stage meets every goal at the raised bound. The hard search and
+    its result are those of the spec without the soft goal. The result's ``decay_bound`` says
+    which bound the kept design was tuned to; the evaluations count both stages.
 
     Parameters
     ----------
@@ -990,7 +994,8 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
                       restarts=restarts, cross_feedback=cross_feedback, spread=spread,
                       parallel_map=parallel_map, progress=progress)
     tuning = replace(tuning, decay_bound=hard.min_decay_rate)
-    if not spec.has_soft_decay or tuning.score > 0.0:
+    # a search score of 0 is every goal met with the slack; above 0 the dense verification decides
+    if not spec.has_soft_decay or (tuning.score > 0.0 and not _verified(tuning, models, hard, ts, spread)):
         return tuning
     refined, evaluated = _soft_decay_stage(tuning, models, replace(hard, min_decay_rate=spec.soft_decay_rate),
                                            ts, n_freq, mimo_evaluations, spread, progress)
@@ -1001,9 +1006,10 @@ def _soft_decay_stage(tuning: StructuredTuning, models, soft: DesignSpec, ts: fl
                       evaluations: int, spread, progress) -> tuple[StructuredTuning | None, int]:
     """The soft decay goal of :func:`tune_structured`: the MIMO stage (SLSQP, no Nelder-Mead
     restart) against ``soft``, the spec with the decay bound raised to its soft goal, from the
-    design ``tuning`` that met the hard goals, its cross terms (if any) kept as variables. Returns
-    the refined design if its search met every goal and the dense verification confirms it at the
-    soft bound, else None, and the candidates evaluated by both stages.
+    design ``tuning`` that met the hard goals (dense verification), its cross terms (if any) kept
+    as variables. Returns the refined design if its search met every goal and the dense
+    verification confirms it at the soft bound, else None, and the candidates evaluated by both
+    stages.
 
     Measured (docs/design.md, "Soft decay goal"): from the hard design, this stage reached 2.5
     1/s on `reproduce`'s identified model in 664 candidates (3.8 s) where a whole search with the
@@ -1018,7 +1024,8 @@ def _soft_decay_stage(tuning: StructuredTuning, models, soft: DesignSpec, ts: fl
     if progress is not None:
         prob.progress = lambda stage, k: progress(stage, tuning.evaluations + k)
     vectors = [s.vector() for s in tuning.shapes]
-    shapes, cross, score = _tune_mimo(prob, vectors, evaluations, cross=tuning.cross, restarts=0)
+    shapes, cross, score = _tune_mimo(prob, vectors, evaluations, cross=tuning.cross, restarts=0,
+                                      iterations=SLSQP_ITERATIONS["soft"])
     evaluated = tuning.evaluations + prob.evaluations
     controllers = tuple(discrete_controller(s, sampled[0], j, ts) for j, s in enumerate(shapes))
     refined = StructuredTuning(
