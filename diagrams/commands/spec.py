@@ -2,7 +2,8 @@
 
 The file is what ``elastic-hinf design --spec`` reads (:class:`design.analysis.spec.DesignSpec`): the
 paper's Table I at the nominal configuration, a balanced disk margin at every configuration, a
-decay rate of the MIMO loop's poles and a step-rejection time. ``--spread`` turns on the spread
+decay rate of the MIMO loop's poles (2 1/s, with 2.5 1/s as a soft goal the search seeks once
+the rest is met) and a step-rejection time. ``--spread`` turns on the spread
 item at the Section V-A spread (:meth:`DesignSpec.with_spread_item`): Table II's bounds on the
 MIMO loop with an unknown payload up to 3 kg and K, F_v, F_vm within +/-30 %.
 """

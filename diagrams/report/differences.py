@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from design.analysis.margins import TARGETS, meets_targets
+from design.analysis.spec import DesignSpec
 from diagrams.experiments import payload_targets, versus_inversion
 from diagrams.load_drop_tradeoff import summary as tradeoff_summary
 from diagrams.monte_carlo.studies import PAPER_TABLE_II
@@ -54,14 +55,16 @@ def _load_drop_settling(r) -> list[str]:
     ld_p1 = r.load_drop[("preview_hinf", p1)].settling_time
     if not max(ld_p, ld_p1) > 1.0:  # "not >": a NaN adds no bullet
         return []
+    spec = DesignSpec()  # the spec reproduce designs to
     return [
         f"- Fig. 9: the load drop settles (5 %) in {ld_p:.2f} s (nominal) and {ld_p1:.2f} s "
         f"({p1:g} kg kept on), not within 1 s, although the motor-side step rejection of the nominal "
         "loop settles in " + ", ".join(f"{t:.2f}" for t in r.verification.settling_time_s) + " s: the "
         "tip's link mode, the transmission zero of the 2x2 G that a stiff motor loop pins the "
         "pole to, decays at about 1.25 1/s nominal and 0.57 1/s with 1 kg (docs/design.md). The "
-        "search stops at the first design meeting the spec's decay bound of the MIMO poles; a higher "
-        "bound makes the load drop faster at a price in margins: "
+        f"design's slowest MIMO pole decays at {min(r.verification.min_decay_rate):.2f} 1/s (the spec: "
+        f"at least {spec.min_decay_rate:g} 1/s, {spec.soft_decay_rate:g} 1/s sought as a soft goal once "
+        "every other target is met); a higher bound makes the load drop faster at a price in margins: "
         + ("; ".join(tradeoff_summary(r.tradeoff)) + " (the trade-off table above)." if r.tradeoff else
            "`elastic-hinf reproduce --tradeoff` measures it.")
     ]

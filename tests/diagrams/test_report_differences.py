@@ -32,3 +32,47 @@ def test_several_slow_sets_give_their_payload_range():
 
 def test_nothing_is_said_when_every_set_settles():
     assert _output_step_sets(_Result([_Outcome(2.9, 0.9)])) == []
+
+
+class _Settling:
+    def __init__(self, t):
+        self.settling_time = t
+
+
+class _Experiments:
+    payload = 1.0
+
+
+class _Scenario:
+    experiments = _Experiments()
+
+
+class _Verification:
+    settling_time_s = (0.468, 0.468)
+
+    def __init__(self, decay):
+        self.min_decay_rate = decay
+
+
+class _LoadDropResult:
+    """The fields the Fig. 9 prose reads: the load drop's settling per payload kept on, the
+    scenario's payload, the verification's step settling and MIMO decay, no trade-off run."""
+
+    scenario = _Scenario()
+    tradeoff = ()
+
+    def __init__(self, nominal_s, kept_s, decay):
+        self.load_drop = {("preview_hinf", 0.0): _Settling(nominal_s),
+                          ("preview_hinf", 1.0): _Settling(kept_s)}
+        self.verification = _Verification(decay)
+
+
+def test_load_drop_prose_states_the_design_decay_and_the_soft_goal():
+    from diagrams.report.differences import _load_drop_settling
+
+    (line,) = _load_drop_settling(_LoadDropResult(1.216, 2.116, (2.63, 2.61, 2.64)))
+    assert "settles (5 %) in 1.22 s (nominal) and 2.12 s (1 kg kept on), not within 1 s" in line
+    assert ("slowest MIMO pole decays at 2.61 1/s (the spec: at least 2 1/s, 2.5 1/s sought as a soft "
+            "goal") in line
+    assert "`elastic-hinf reproduce --tradeoff` measures it." in line
+    assert _load_drop_settling(_LoadDropResult(0.9, 0.95, (3.1,))) == []  # within 1 s: nothing to say
