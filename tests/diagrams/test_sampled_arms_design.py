@@ -12,7 +12,9 @@ does; on the other seven the diagonal MIMO stage missed and the link-mode cross 
 (arms 1 and 2 met the spec with a diagonal H_fb in an earlier build, by a hair: the search is
 rounding-sensitive). Before the cross terms, 5 of 8 arms missed the link-mode decay (worst 1.69
 1/s), |T_y| (0.66 dB), the nominal PM (61.96 deg) or the settling (0.76 s). The loop-at-a-time
-disk margins (each plant input broken, the other loop closed) are >= 1 as well.
+disk margins (each plant input broken, the other loop closed) are >= 1 as well. With the spec's
+soft decay goal (2.5 1/s, docs/design.md "Soft decay goal"): every arm still meets every target,
+32-157 s per arm, the soft goal reached on arms 0, 2, 3, 5 and 6.
 
 The search's path is sensitive to rounding (a different BLAS threading changed which arms
 met), so the stability and violation bounds of the first test carry room.
@@ -51,8 +53,19 @@ def designed(sampled_arm_runs):
         feedback = [j.feedback for j in cf.joints]
         return proc.returncode, verify_feedback(feedback, models, DesignSpec(), cross=cf.cross_feedback)
 
+    # two designs at a time, the longest first, so that no long one runs alone at the end
+    # (measured design times in the suite, s: arm 7 110, 5 77, 0 76, 2 64, 3 53, 1 52, 6 47, 4 27;
+    # in arm order the last one, arm 7, ran alone for 2 minutes)
+    runs = list(sampled_arm_runs)
+    order = sorted(range(len(runs)), key=lambda k: LONGEST_FIRST.index(k) if k in LONGEST_FIRST else k)
     with ThreadPoolExecutor(max_workers=2) as pool:
-        return list(pool.map(one, sampled_arm_runs))
+        futures = {k: pool.submit(one, runs[k]) for k in order}
+        return [futures[k].result() for k in range(len(runs))]
+
+
+LONGEST_FIRST = (7, 5, 0, 2, 3, 1, 6, 4)
+"""The acceptance arms by their measured design time, longest first (only the order in which the
+designs start; every arm is designed and checked)."""
 
 
 def test_exit_status_tells_whether_the_spec_is_met(designed):
