@@ -766,8 +766,9 @@ SPREAD_ZERO_BAND_HZ = (0.5, 15.0)
 
 def spread_zero_hz(spread_models, joint: int) -> float | None:
     """Where the spread item's biquad of ``joint`` starts: the geometric mean of the lowest and
-    the highest link-mode antiresonance of G_jj over the continuous ``spread_models`` (the least
-    damped complex zero in :data:`SPREAD_ZERO_BAND_HZ`, Hz); None without spread models.
+    the highest link-mode antiresonance of G_jj over the continuous ``spread_models`` (the
+    lowest-frequency complex zero of each in :data:`SPREAD_ZERO_BAND_HZ`, Hz); None without
+    spread models.
 
     With a heavy payload the antiresonance falls well below the nominal one (2.4-4.7 Hz over the
     built-in arm's corners against 5.7 Hz), where the nominal biquads leave the loop gain low and
