@@ -903,23 +903,27 @@ def _tune_mimo(prob: _Problem, joint_vectors, evaluations: int, cross=None,
 
 
 def _verified(tuning: StructuredTuning, models, spec: DesignSpec, ts: float, spread=()) -> bool:
-    """``tuning``'s H_fb (its cross terms included) meets ``spec`` in the dense verification of
-    :func:`design.analysis.verification.verify_feedback` on the continuous ``models`` and
-    ``spread`` models."""
-    from design.analysis.verification import verify_feedback
-
+    """``tuning``'s H_fb (its cross terms included) meets ``spec`` in the dense verification
+    (:func:`_meets`)."""
     cross = None if tuning.cross is None else tuning.cross.discrete(ts)
-    spread = [control.ss(g) for g in spread]
-    return verify_feedback(list(tuning.controllers), models, spec, cross=cross, spread=spread or None).met
+    return _meets(list(tuning.controllers), models, spec, spread, cross)
 
 
 def _verified_diagonal(shapes, sampled, models, spec: DesignSpec, ts: float, spread=()) -> bool:
-    """The diagonal H_fb of ``shapes`` meets ``spec`` in the dense verification (a search score
-    above 0 is measured with :data:`SLACK` on the coarser grid), the spread models included."""
+    """The diagonal H_fb of ``shapes`` meets ``spec`` in the dense verification (:func:`_meets`; a
+    search score above 0 is measured with :data:`SLACK` on the coarser grid)."""
+    return _meets([discrete_controller(s, sampled[0], j, ts) for j, s in enumerate(shapes)], models, spec,
+                  spread)
+
+
+def _meets(controllers, models, spec: DesignSpec, spread, cross=None) -> bool:
+    """:func:`design.analysis.verification.verify_feedback` of the discrete ``controllers`` (and
+    the discrete ``cross`` feedback, if any) on the continuous ``models`` and ``spread`` models
+    finds every target met."""
     from design.analysis.verification import verify_feedback
 
-    ctrls = [discrete_controller(s, sampled[0], j, ts) for j, s in enumerate(shapes)]
-    return verify_feedback(ctrls, models, spec, spread=spread or None).met
+    spread = [control.ss(g) for g in spread]
+    return verify_feedback(controllers, models, spec, cross=cross, spread=spread or None).met
 
 
 def _cross_start(prob: _Problem, models, joint_vectors):
