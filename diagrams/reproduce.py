@@ -141,6 +141,9 @@ class RunResults:
     tradeoff: list = field(default_factory=list)
     """:class:`~diagrams.load_drop_tradeoff.TradeoffPoint` per decay bound (empty unless
     ``scenario.tradeoff``)."""
+    table2_paper_route: object = None
+    """Table II of the paper's route (four-block H_fb, per-joint H_ff: ``design_four_block``) on
+    the same sets; its ``preview_hinf`` row (None when every set failed)."""
     report_lines: dict = field(default_factory=dict)
     """Report sections already written (their figures and tables are in the output folder):
     section function name -> its lines (:data:`EARLY_SECTIONS`, rendered beside the design)."""
@@ -198,7 +201,7 @@ def run_all(out_dir, scenario: Scenario | None = None, *, max_workers: int | Non
         # this process runs the preview experiments; their stage times are their own spans
         timed_preview = jobs.background(_timed, _time_study, d.design, None, estimate, tsets,
                                         scenario.experiments, ("preview_hinf",), jobs, progress)
-        frequency = jobs.background(_timed, _frequency_study, d.design, d.pid, estimate, fsets,
+        frequency = jobs.background(_timed, _frequency_study, d.design, d.four_block, d.pid, estimate, fsets,
                                     d.inversion.plant_sides, run, jobs)
         with timer.stage("experiments"):
             tracking, load_drop, output_step = _experiments(d.design, d.inversion, truth, estimate, scenario,
@@ -208,7 +211,7 @@ def run_all(out_dir, scenario: Scenario | None = None, *, max_workers: int | Non
             with timer.stage("tradeoff"):
                 tradeoff = load_drop_tradeoff(model.G0, d.w_delta, model.resonance_range_hz, d.models, truth,
                                               estimate, experiments=scenario.experiments, spread=d.spread)
-        (freq, t2), seconds = frequency.result()
+        (freq, t2, t2_paper), seconds = frequency.result()
         timer.record("monte_carlo_frequency", seconds)
         timed, seconds = timed_preview.result()
         timed = _join_campaigns(d.inversion.timed, timed)
@@ -239,6 +242,7 @@ def run_all(out_dir, scenario: Scenario | None = None, *, max_workers: int | Non
         frequency_payloads=[p.payload for p in fsets],
         tradeoff=tradeoff,
         report_lines=d.report_lines,
+        table2_paper_route=t2_paper,
     )
 
 
@@ -440,21 +444,30 @@ def _experiments(design, inversion: _Inversion, truth: ArmParameters, estimate: 
     return tracking, load_drop, output_step
 
 
-def _frequency_study(design, pid, estimate: ArmParameters, fsets, plant_sides, run: _Run, jobs: Jobs):
-    """Stage 4a: Table II over the frequency-domain sets ``fsets`` from their plant sides (computed
-    beside the design), one batch per worker of ``jobs`` (one worker: one batch here); returns
-    (campaign, Table II), each failure naming its set."""
+def _combine(design, pid, estimate: ArmParameters, plant_sides, run: _Run, jobs: Jobs) -> CampaignResult:
+    """Eqs (28)-(31) of ``design`` on every set's plant side, one batch per worker of ``jobs`` (one
+    worker: one batch here)."""
     study = SensitivityStudy(design, pid, estimate)
     if jobs.parallel:  # a few ms per set: one task per set would unpickle the study per set
-        done = run_batched_campaign(study.combine_batch, plant_sides, jobs.executor, max_workers=jobs.workers,
+        return run_batched_campaign(study.combine_batch, plant_sides, jobs.executor, max_workers=jobs.workers,
                                     progress=run.progress, description="Table II set batches")
-    else:
-        with ThreadPoolExecutor(1) as local:
-            done = run_batched_campaign(study.combine_batch, plant_sides, local, batch_size=len(plant_sides),
-                                        progress=False)
+    with ThreadPoolExecutor(1) as local:
+        return run_batched_campaign(study.combine_batch, plant_sides, local, batch_size=len(plant_sides),
+                                    progress=False)
+
+
+def _frequency_study(design, paper_route, pid, estimate: ArmParameters, fsets, plant_sides, run: _Run,
+                     jobs: Jobs):
+    """Stage 4a: Table II over the frequency-domain sets ``fsets`` from their plant sides (computed
+    beside the design); returns (campaign, Table II, Table II of ``paper_route``), each failure
+    naming its set. ``paper_route`` is the paper's four-block H_fb with its per-joint H_ff on the
+    same sets (its ``preview_hinf`` row; about 1.6 s of one core for 100 sets)."""
+    done = _combine(design, pid, estimate, plant_sides, run, jobs)
     freq = CampaignResult(done.results, [replace(f, item=repr(fsets[f.index])) for f in done.failures])
     t2 = table_ii(freq.succeeded, failed=len(freq.failures))
-    return freq, t2
+    paper = _combine(paper_route, pid, estimate, plant_sides, run, jobs)
+    t2_paper = table_ii(paper.succeeded, failed=len(paper.failures)) if paper.succeeded else None
+    return freq, t2, t2_paper
 
 
 def _time_study(design, pid, estimate: ArmParameters, tsets, experiments, methods, jobs: Jobs | None = None,

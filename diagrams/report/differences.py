@@ -122,10 +122,25 @@ def _table_ii_preview(r) -> list[str]:
     tail = "" if not light else (
         f"; over the {len(light)} sets with at most 1 kg the worst is "
         f"{max(x.s2_peak_db for x in light):.1f} / {max(x.t2_peak_db for x in light):.1f} dB")
+    paper = "" if r.table2_paper_route is None else _paper_route_peaks(r.table2_paper_route)
     return [f"- Table II: the preview loop's worst |S|max / |T|max ({pre_s:.1f} / {pre_t:.1f} dB) exceed "
             f"the paper's {pp['S_max_db']} / {pp['T_max_db']} dB. The worst set carries {worst[1]:.2f} kg"
             f"{tail}. The design's W_Delta (spread over the identified configurations of the nominal "
-            "arm) does not cover the Section V-A payloads of up to 3 kg."]
+            "arm) does not cover the Section V-A payloads of up to 3 kg; the spec's optional spread "
+            "item does (`elastic-hinf spec --spread`, docs/design.md, 'Spread item')." + paper]
+
+
+def _paper_route_peaks(t2) -> str:
+    """The paper's own design on the same sets, for the Table II difference."""
+    row = t2.rows["preview_hinf"]
+    unstable = row["S_max_db"]["unstable_sets"]
+    peaks = (f"gives {row['S_max_db']['worst']:.1f} / {row['T_max_db']['worst']:.1f} dB" if not unstable else
+             f"is unstable in {unstable} of {t2.sets} sets (its per-joint H_fb, designed on the SISO "
+             "G~_0i, can leave the MIMO loop unstable: `elastic-hinf design model.json --feedback "
+             "four-block` verifies it)")
+    return (" The paper's own route on the same model and sets (the four-block H_fb with the "
+            f"hand-tuned weights and the per-joint H_ff: Table I's four-block rows) {peaks}; its H_fb "
+            "does not meet the spec the default is tuned against (docs/design.md, 'Spec, verification').")
 
 
 def _output_step_sets(r) -> list[str]:
@@ -142,7 +157,8 @@ def _output_step_sets(r) -> list[str]:
             f"output step (table above); {slower}, the others at most {max(fast, default=0.0):.2f} kg. "
             "The spec the H_fb is tuned and "
             "verified against covers the identified configurations of the nominal arm, not the Section "
-            "V-A payload spread (0-3 kg); a spec over payload variants is the next step (docs/design.md)."]
+            "V-A payload spread (0-3 kg); the spec's optional spread item adds Table II's bounds on "
+            "corner models of that spread (`elastic-hinf spec --spread`; docs/design.md, 'Spread item')."]
 
 
 def _identification_bound() -> list[str]:

@@ -15,14 +15,25 @@ def monte_carlo_section(r, figs: Path, tabs: Path) -> list[str]:
     return _table_ii(r, figs, tabs) + _advantage(r.table2) + _time_domain(r, figs, tabs) + _failures(r)
 
 
-def _table_ii_rows(t2) -> list[list]:
-    """Table II rows: per method, our worst / median / spread of the peaks beside the paper's."""
+PAPER_ROUTE_LABEL = "preview H-inf, the paper's route (four-block H_fb, per-joint H_ff)"
+"""Table II's row of the paper's own design (``--feedback four-block --structure decentralized``)."""
+
+
+def _table_ii_rows(t2, paper_route=None) -> list[list]:
+    """Table II rows: per method, our worst / median / spread of the peaks beside the paper's; with
+    ``paper_route`` (a Table II of the paper's design on the same sets), its preview row too."""
     rows2 = []
-    for c in METHODS:
-        row = t2.rows[c]
+    methods = [(LABEL[c], c, t2.rows[c]) for c in METHODS]
+    if paper_route is not None:
+        row = paper_route.rows["preview_hinf"]
+        unstable = row["S_max_db"]["unstable_sets"]
+        tail = f", unstable in {unstable} of {paper_route.sets} sets" if unstable else ""
+        label = PAPER_ROUTE_LABEL + tail
+        methods.append((label, "preview_hinf", row))
+    for label, c, row in methods:
         rows2.append(
             [
-                LABEL[c],
+                label,
                 row["S_max_db"]["worst"],
                 PAPER_TABLE_II[c]["S_max_db"],
                 row["S_max_db"]["median"],
@@ -42,7 +53,7 @@ def _table_ii(r, figs: Path, tabs: Path) -> list[str]:
     """The section's heading, the uncertain sets and Table II (``table2.csv``)."""
     t2 = r.table2
     plot_sensitivity_envelopes(r.sensitivity_results, figs / "table2_envelopes.png")
-    rows2 = _table_ii_rows(t2)
+    rows2 = _table_ii_rows(t2, r.table2_paper_route)
     header = [
         "method",
         "worst |S|max (dB)",

@@ -76,3 +76,34 @@ def test_load_drop_prose_states_the_design_decay_and_the_soft_goal():
             "goal") in line
     assert "`elastic-hinf reproduce --tradeoff` measures it." in line
     assert _load_drop_settling(_LoadDropResult(0.9, 0.95, (3.1,))) == []  # within 1 s: nothing to say
+
+
+def _table_ii(worst_s, worst_t, unstable, sets=100):
+    """A Table II stand-in with only the preview row the paper-route prose reads."""
+    from diagrams.monte_carlo.studies import TableII
+
+    def cell(w):
+        return {"worst": w, "median": w - 2.0, "best": w - 5.0, "spread": 5.0, "unstable_sets": unstable}
+    row = {"S_max_db": cell(worst_s), "T_max_db": cell(worst_t), "S_band_db": cell(worst_s),
+           "T_band_db": cell(worst_t)}
+    return TableII({"preview_hinf": row, "inversion_based": row}, sets, 0)
+
+
+def test_paper_route_prose_gives_its_peaks_or_its_unstable_sets():
+    from diagrams.report.differences import _paper_route_peaks
+
+    assert "gives 8.1 / 8.3 dB" in _paper_route_peaks(_table_ii(8.098, 8.341, 0))
+    line = _paper_route_peaks(_table_ii(float("inf"), float("inf"), 100))
+    assert "is unstable in 100 of 100 sets" in line and "inf /" not in line
+
+
+def test_table_ii_has_the_paper_route_row_with_its_unstable_count():
+    from diagrams.report.monte_carlo import PAPER_ROUTE_LABEL, _table_ii_rows
+
+    ours, paper = _table_ii(9.5, 9.9, 0), _table_ii(float("inf"), float("inf"), 37)
+    rows = _table_ii_rows(ours, paper)
+    assert [r[0] for r in rows] == ["inversion-based (PID)", "preview H-inf",
+                                    PAPER_ROUTE_LABEL + ", unstable in 37 of 100 sets"]
+    # the paper's own column beside it is the preview H-inf's Table II (7.02 / 8.46 dB)
+    assert rows[2][2] == 7.02 and rows[2][6] == 8.46
+    assert len(_table_ii_rows(ours)) == 2

@@ -90,6 +90,11 @@ def test_reproduce_quick_writes_every_linked_file(quick_run):
     assert "Spec verification of the structured H_fb (default spec, 3 identified configurations): " \
         "every target met." in report
     assert "(ours, structured)" in report and "(ours, four-block)" in report
+    # Table II of the paper's own route (four-block H_fb, per-joint H_ff) on the same sets
+    table2 = list(csv.reader(open(out / "tables" / "table2.csv")))
+    assert [r[0].split(",")[0] for r in table2[1:]] == ["inversion-based (PID)", "preview H-inf",
+                                                         "preview H-inf"]
+    assert "the paper's route (four-block H_fb" in table2[3][0]
     links = re.findall(r"\]\(((?:figures|tables)/[^)]+)\)", report)
     assert len(links) >= 15
     for link in links:
