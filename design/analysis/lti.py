@@ -124,15 +124,7 @@ def minimal_balanced(sys, rtol: float = 1e-12) -> control.StateSpace:
         raise ValueError("minimal_balanced needs a stable system")
     _, (sc, _) = sla.matrix_balance(A, permute=False, separate=True)
     A, B, C = A * (1 / sc)[:, None] * sc[None, :], B / sc[:, None], C * sc[None, :]
-    if discrete:
-        P = sla.solve_discrete_lyapunov(A, B @ B.T)
-        Q = sla.solve_discrete_lyapunov(A.T, C.T @ C)
-    else:
-        P = sla.solve_continuous_lyapunov(A, -B @ B.T)
-        Q = sla.solve_continuous_lyapunov(A.T, -C.T @ C)
-    Lp = _psd_factor((P + P.T) / 2)
-    Lq = _psd_factor((Q + Q.T) / 2)
-    U, sv, Vt = np.linalg.svd(Lq.T @ Lp)
+    Lp, Lq, U, sv, Vt = _gramian_svd(A, B, C, discrete)
     r = int(np.sum(sv > rtol * sv[0]))
     s_half = np.diag(sv[:r] ** -0.5)
     T = Lp @ Vt[:r].T @ s_half
@@ -152,18 +144,23 @@ def minimal_balanced(sys, rtol: float = 1e-12) -> control.StateSpace:
     return balanced_ss(s)
 
 
-def _balancing_transform(A, B, C, discrete):
+def _gramian_svd(A, B, C, discrete):
+    """Factors Lp Lp^T = P, Lq Lq^T = Q of the controllability and observability Gramians and the
+    SVD U diag(sv) Vt of Lq^T Lp: sv are the Hankel singular values, descending."""
     if discrete:
         P = sla.solve_discrete_lyapunov(A, B @ B.T)
         Q = sla.solve_discrete_lyapunov(A.T, C.T @ C)
     else:
         P = sla.solve_continuous_lyapunov(A, -B @ B.T)
         Q = sla.solve_continuous_lyapunov(A.T, -C.T @ C)
-    P = (P + P.T) / 2
-    Q = (Q + Q.T) / 2
-    Lp = _psd_factor(P)
-    Lq = _psd_factor(Q)
+    Lp = _psd_factor((P + P.T) / 2)
+    Lq = _psd_factor((Q + Q.T) / 2)
     U, sv, Vt = np.linalg.svd(Lq.T @ Lp)
+    return Lp, Lq, U, sv, Vt
+
+
+def _balancing_transform(A, B, C, discrete):
+    Lp, Lq, U, sv, Vt = _gramian_svd(A, B, C, discrete)
     if sv.min() <= 1e-13 * sv.max():
         raise ValueError("non-minimal realization")
     s_half = np.diag(sv**-0.5)
