@@ -95,12 +95,7 @@ def rigid_terms_2link(v, q1, q2, dq1, dq2):
     straight from a Drake Context without building a dataclass. Returns
     ``(m11, m12, m22, h1, h2, g1, g2)``: the entries of M_L, C dq and tau_G.
     """
-    l1, l2, m1, m2, c1, c2, i1, i2 = v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7]
-    mp = v[16]
-    g = v[17]
-    a2 = m2 * c2 * c2 + mp * l2 * l2 + i2
-    b = m2 * l1 * c2 + mp * l1 * l2
-    a1 = m1 * c1 * c1 + i1 + (m2 + mp) * l1 * l1
+    a1, a2, b, gravity1, gravity2 = _parameter_sums_2link(v)
     cq2 = math.cos(q2)
     sq2 = math.sin(q2)
     m11 = a1 + a2 + 2.0 * b * cq2
@@ -110,9 +105,26 @@ def rigid_terms_2link(v, q1, q2, dq1, dq2):
     h1 = -hs * (2.0 * dq1 * dq2 + dq2 * dq2)
     h2 = hs * dq1 * dq1
     c12 = math.cos(q1 + q2)
-    g2 = (m2 * c2 + mp * l2) * g * c12
-    g1 = (m1 * c1 + (m2 + mp) * l1) * g * math.cos(q1) + g2
+    g2 = gravity2 * c12
+    g1 = gravity1 * math.cos(q1) + g2
     return m11, m12, m22, h1, h2, g1, g2
+
+
+def _parameter_sums_2link(v):
+    """The parameter-only sums of the 2-link M_L and tau_G: a1, a2, b (kg m^2) with
+    M_L = [[a1 + a2 + 2 b cos q2, a2 + b cos q2], [., a2]], and the gravity coefficients of joints 1
+    and 2 (N m), tau_G = [gravity1 cos q1 + gravity2 cos(q1 + q2), gravity2 cos(q1 + q2)].
+
+    ``v`` holds the entries of :meth:`ArmParameters.to_vector`: Python floats, or rows of one entry
+    per arm (numpy arrays).
+    """
+    l1, l2, m1, m2, c1, c2, i1, i2 = v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7]
+    mp = v[16]
+    g = v[17]
+    a2 = m2 * c2 * c2 + mp * l2 * l2 + i2
+    b = m2 * l1 * c2 + mp * l1 * l2
+    a1 = m1 * c1 * c1 + i1 + (m2 + mp) * l1 * l1
+    return a1, a2, b, (m1 * c1 + (m2 + mp) * l1) * g, (m2 * c2 + mp * l2) * g
 
 
 def rigid_coefficients_2link(v) -> np.ndarray:
@@ -122,13 +134,8 @@ def rigid_coefficients_2link(v) -> np.ndarray:
     (6, N) rows [a1 + a2, 2 b, a2, b, gravity coefficient of joint 1, of joint 2] (kg m^2, N m),
     each computed exactly as :func:`rigid_terms_2link` computes it.
     """
-    l1, l2, m1, m2, c1, c2, i1, i2 = v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7]
-    mp = v[16]
-    g = v[17]
-    a2 = m2 * c2 * c2 + mp * l2 * l2 + i2
-    b = m2 * l1 * c2 + mp * l1 * l2
-    a1 = m1 * c1 * c1 + i1 + (m2 + mp) * l1 * l1
-    return np.stack([a1 + a2, 2.0 * b, a2, b, (m1 * c1 + (m2 + mp) * l1) * g, (m2 * c2 + mp * l2) * g])
+    a1, a2, b, gravity1, gravity2 = _parameter_sums_2link(v)
+    return np.stack([a1 + a2, 2.0 * b, a2, b, gravity1, gravity2])
 
 
 def rigid_terms_2link_batch(c, q1, q2, dq1, dq2):
