@@ -55,6 +55,45 @@ def store_estimate(context, estimate: ArmParameters, n: int) -> None:
     context.get_mutable_numeric_parameter(0).SetFromVector(estimate.to_vector())
 
 
+class ArmParameterBatch(ArmBatchSizes):
+    """Mixin of the systems whose numeric parameter 0 holds one :class:`ArmParameters` per arm of
+    a batch (the plant, :class:`~systems.rigid_compensator.RigidCompensator`): the arms'
+    :meth:`ArmParameters.to_vector` one after the other."""
+
+    def _declare_arm_parameters(self, T, name: str, params, arms) -> None:
+        """Check ``params`` (``TypeError`` naming ``name``) and ``arms``; store n and N, the float
+        paths ``_fast`` (n = 2, one arm: scalar math) and ``_batch`` (n = 2, N > 1: numpy over the
+        arms), and declare numeric parameter 0 with ``params`` for every arm."""
+        if not isinstance(params, ArmParameters):
+            raise TypeError(f"{name} must be ArmParameters, got {type(params).__name__}")
+        arms = arm_count("arms", arms)
+        n = params.n
+        self._n = n
+        self._arms = arms
+        self._fast = T is float and n == 2 and arms == 1
+        self._batch = T is float and n == 2 and arms > 1
+        self.DeclareNumericParameter(BasicVector_[T](np.tile(params.to_vector(), arms)))
+
+    def _arm_parameters(self, context, arm: int) -> ArmParameters:
+        """The parameters of arm ``arm`` held in ``context``."""
+        (a,) = arm_selection("arm", arm, self._arms)
+        size = ArmParameters.vector_size(self._n)
+        return _as_float_parameters(context.get_numeric_parameter(0).get_value()[a * size:(a + 1) * size],
+                                    self._n)
+
+    def _store_arm_parameters(self, context, params: ArmParameters, arm: int | None) -> None:
+        """Write ``params`` (already checked: n joints) into ``context`` for arm ``arm`` (None:
+        every arm)."""
+        selected = arm_selection("arm", arm, self._arms)
+        if len(selected) == self._arms:
+            values = np.tile(params.to_vector(), self._arms)
+        else:
+            size = ArmParameters.vector_size(self._n)
+            values = np.array(context.get_numeric_parameter(0).get_value())
+            values[selected.start * size:selected.stop * size] = params.to_vector()
+        context.get_mutable_numeric_parameter(0).SetFromVector(values)
+
+
 @TemplateSystem.define("ElasticJointPlant_", T_list=(float, AutoDiffXd))
 def ElasticJointPlant_(T):
     """Scalar-type template of :class:`ElasticJointPlant` (float and AutoDiffXd).
@@ -68,7 +107,7 @@ def ElasticJointPlant_(T):
     the pybind11 ``LeafSystem_[T]`` hierarchy without making any method shorter.
     """
 
-    class Impl(ArmBatchSizes, LeafSystem_[T]):
+    class Impl(ArmParameterBatch, LeafSystem_[T]):
         """Elastic-joint arm, eqs (1)-(2), with viscous friction.
 
         Parameters
@@ -90,16 +129,9 @@ def ElasticJointPlant_(T):
 
         def _construct(self, params: ArmParameters, arms: int = 1, converter=None):
             LeafSystem_[T].__init__(self, converter)
-            if not isinstance(params, ArmParameters):
-                raise TypeError(f"params must be ArmParameters, got {type(params).__name__}")
-            arms = arm_count("arms", arms)
-            n = params.n
-            self._n = n
-            self._arms = arms
+            self._declare_arm_parameters(T, "params", params, arms)
+            n, arms = self._n, self._arms
             self._default_params = params
-            self._fast = T is float and n == 2 and arms == 1
-            self._batch = T is float and n == 2 and arms > 1
-            self.DeclareNumericParameter(BasicVector_[T](np.tile(params.to_vector(), arms)))
             if self._batch:
                 # the parameter-only sums of eq (1) and the rows of J, K, F_v, F_vm per arm: a cache
                 # entry of the Context, recomputed when a parameter changes
@@ -133,10 +165,7 @@ def ElasticJointPlant_(T):
 
         def get_arm_parameters(self, context, arm: int = 0) -> ArmParameters:
             """The parameters of arm ``arm`` held in ``context``."""
-            (a,) = arm_selection("arm", arm, self._arms)
-            size = ArmParameters.vector_size(self._n)
-            return _as_float_parameters(context.get_numeric_parameter(0).get_value()[a * size:(a + 1) * size],
-                                        self._n)
+            return self._arm_parameters(context, arm)
 
         def set_arm_parameters(self, context, params: ArmParameters, arm: int | None = None) -> None:
             """Store ``params`` in ``context`` for arm ``arm`` (None: every arm; same n as at
@@ -145,15 +174,7 @@ def ElasticJointPlant_(T):
                 raise TypeError(f"params must be ArmParameters, got {type(params).__name__}")
             if params.n != self._n:
                 raise ValueError(f"params has n={params.n} joints, this plant has {self._n}")
-            selected = arm_selection("arm", arm, self._arms)
-            if len(selected) == self._arms:
-                values = np.tile(params.to_vector(), self._arms)
-                context.get_mutable_numeric_parameter(0).SetFromVector(values)
-                return
-            size = ArmParameters.vector_size(self._n)
-            values = np.array(context.get_numeric_parameter(0).get_value())
-            values[selected.start * size:selected.stop * size] = params.to_vector()
-            context.get_mutable_numeric_parameter(0).SetFromVector(values)
+            self._store_arm_parameters(context, params, arm)
 
         def set_state(self, context, q, theta, dq=None, dtheta=None) -> None:
             """Set [q, theta, dq, dtheta] in ``context`` (velocities default to zero).

@@ -16,12 +16,11 @@ from __future__ import annotations
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
+from pydrake.systems.framework import LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from systems.arm_batch import ArmBatchSizes, arm_count, arm_selection
 from systems.arm_parameters import ArmParameters
-from systems.elastic_joint_plant import _as_float_parameters
+from systems.elastic_joint_plant import ArmParameterBatch, _as_float_parameters
 from systems.rigid_body import (
     rigid_coefficients_2link,
     rigid_terms,
@@ -38,7 +37,7 @@ def RigidCompensator_(T):
     why a Drake ``TemplateSystem`` defines its ``LeafSystem_[T]`` class inside the function.
     """
 
-    class Impl(ArmBatchSizes, LeafSystem_[T]):
+    class Impl(ArmParameterBatch, LeafSystem_[T]):
         """Eq (4): tau = M_hat(theta) u + H_hat(theta, dtheta).
 
         Parameters
@@ -58,16 +57,9 @@ def RigidCompensator_(T):
 
         def _construct(self, estimate: ArmParameters, arms: int = 1, converter=None):
             LeafSystem_[T].__init__(self, converter)
-            if not isinstance(estimate, ArmParameters):
-                raise TypeError(f"estimate must be ArmParameters, got {type(estimate).__name__}")
-            arms = arm_count("arms", arms)
-            n = estimate.n
-            self._n = n
-            self._arms = arms
+            self._declare_arm_parameters(T, "estimate", estimate, arms)
+            n, arms = self._n, self._arms
             self._estimate = estimate
-            self._fast = T is float and n == 2 and arms == 1
-            self._batch = T is float and n == 2 and arms > 1
-            self.DeclareNumericParameter(BasicVector_[T](np.tile(estimate.to_vector(), arms)))
             if self._batch:
                 # the parameter-only sums of eq (4) and J per arm, recomputed when a parameter changes
                 self._coefficients = self.DeclareCacheEntry(
@@ -86,22 +78,13 @@ def RigidCompensator_(T):
 
         def get_estimate(self, context, arm: int = 0) -> ArmParameters:
             """The estimated parameters of arm ``arm`` held in ``context``."""
-            (a,) = arm_selection("arm", arm, self._arms)
-            size = ArmParameters.vector_size(self._n)
-            return _as_float_parameters(context.get_numeric_parameter(0).get_value()[a * size:(a + 1) * size],
-                                        self._n)
+            return self._arm_parameters(context, arm)
 
         def set_estimate(self, context, estimate: ArmParameters, arm: int | None = None) -> None:
             """Store a different estimated arm in ``context`` for arm ``arm`` (None: every arm)."""
             if not isinstance(estimate, ArmParameters) or estimate.n != self._n:
                 raise ValueError(f"estimate must be ArmParameters with n={self._n}, got {estimate!r}")
-            selected = arm_selection("arm", arm, self._arms)
-            size = ArmParameters.vector_size(self._n)
-            values = np.tile(estimate.to_vector(), self._arms)
-            if len(selected) < self._arms:
-                values = np.array(context.get_numeric_parameter(0).get_value())
-                values[selected.start * size:selected.stop * size] = estimate.to_vector()
-            context.get_mutable_numeric_parameter(0).SetFromVector(values)
+            self._store_arm_parameters(context, estimate, arm)
 
         def _calc_torque(self, context, output):
             if self._fast:
