@@ -91,17 +91,10 @@ def design_feedback(
     resonance_hz : (float, float)
         Resonance range covered by W_notch, Hz.
     cfg : JointDesignConfig
+        Its W_I pole lies below the integrator shift (checked when it is built).
     ts : float
         Sample time, s.
     """
-    w_pole = cfg.eps_i * 2 * np.pi * cfg.w_i_hz
-    if not w_pole < cfg.integrator_shift:
-        raise ValueError(
-            f"joint {model.joint + 1}: the W_I pole eps_i w_I = {w_pole:.4g} rad/s must lie below "
-            f"the integrator shift {cfg.integrator_shift:.4g} rad/s "
-            "(otherwise the isolated loop gets a slow unstable pole); "
-            "lower eps_i or raise integrator_shift"
-        )
     G = model.system(cfg.integrator_shift)
     sigma = 1.0 / abs(freqresp(G, [2 * np.pi * SCALING_FREQUENCY_HZ])[0, 0, 0])
     W = feedback_weights(cfg, w_delta, resonance_hz)
@@ -115,7 +108,7 @@ def design_feedback(
     H = control.ss(syn.controller.A, syn.controller.B, syn.controller.C * sigma, syn.controller.D * sigma)
     if is_stable(H):
         H = minimal_balanced(H)  # drops numerically non-minimal states (HSV < 1e-12 of the largest)
-    iso = isolate_integrator(H, target=-cfg.eps_i * 2 * np.pi * cfg.w_i_hz)
+    iso = isolate_integrator(H, target=-cfg.w_i_pole)
     # an H-infinity controller may be unstable: reduce its stable part, keep the rest whole
     stable, unstable = split_stable(iso.rest)
     keep = cfg.feedback_order - 1 - unstable.nstates

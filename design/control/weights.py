@@ -230,15 +230,20 @@ class JointDesignConfig:
             raise ValueError(
                 f"JointDesignConfig.feedforward_order must be >= 1, got {self.feedforward_order}"
             )
-        w_pole = self.eps_i * 2 * math.pi * self.w_i_hz
-        if not w_pole < self.integrator_shift:
+        if not self.w_i_pole < self.integrator_shift:
             raise ValueError(
-                f"JointDesignConfig: the W_I pole eps_i w_I = {w_pole:.4g} rad/s must lie below "
+                f"JointDesignConfig: the W_I pole eps_i w_I = {self.w_i_pole:.4g} rad/s must lie below "
                 f"integrator_shift = {self.integrator_shift:.4g} rad/s (else the isolated loop has a slow "
-                "unstable pole)"
+                "unstable pole); lower eps_i or raise integrator_shift"
             )
         if self.notch_widen < 1:
             raise ValueError(f"JointDesignConfig.notch_widen must be >= 1, got {self.notch_widen}")
+
+    @property
+    def w_i_pole(self) -> float:
+        """eps_I w_I, rad/s: the pole of W_I that the optimal H_fb copies and the design isolates
+        as the exact integrator; below ``integrator_shift``."""
+        return self.eps_i * 2 * math.pi * self.w_i_hz
 
 
 def _default_joints() -> tuple:
