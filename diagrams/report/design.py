@@ -6,7 +6,7 @@ from pathlib import Path
 
 from design import paper
 from design.analysis.margins import PAPER_TABLE_I
-from diagrams.report.tables import margin_row, markdown_table, write_csv
+from diagrams.report.tables import margin_row, report_table
 
 
 def design_section(r, figs: Path, tabs: Path) -> list[str]:
@@ -43,7 +43,6 @@ def _table_one(r, tabs: Path) -> list[str]:
         "max |S_y| (dB)",
         "max |T_y| (dB)",
     ]
-    write_csv(tabs / "table1_margins.csv", header, t1_rows)
     return [
         "## Section IV-A: H-infinity design (Table I)",
         "",
@@ -58,7 +57,7 @@ def _table_one(r, tabs: Path) -> list[str]:
         "controller's R(z) on the nominal arm G' (Section V-A: gains chosen to approach H_fb's "
         "robustness and bandwidth).",
         "",
-    ] + markdown_table(header, t1_rows)
+    ] + report_table(tabs / "table1_margins.csv", header, t1_rows)
 
 
 def _verification(r) -> list[str]:
@@ -101,14 +100,13 @@ def _orders_and_gamma(d, tabs: Path) -> list[str]:
         "H_ff order",
     ]
     orders = paper.ORDERS
-    write_csv(tabs / "design_orders_gamma.csv", header, g_rows)
     return [
         f"Orders and gamma (paper: H_fb {orders['feedback'][0]} -> {orders['feedback'][1]}, "
         f"H_ff {orders['feedforward'][0]} -> {orders['feedforward'][1]}; "
         "gamma itself is no target: "
         "scaling the weights scales it):",
         "",
-    ] + markdown_table(header, g_rows)
+    ] + report_table(tabs / "design_orders_gamma.csv", header, g_rows)
 
 
 def _coupled_feedforward(d) -> list[str]:
@@ -144,6 +142,5 @@ def _nominal_tracking(d, tabs: Path) -> list[str]:
         "feedback only (rad)",
         "ZOH inverse-model feedforward (rad)",
     ]
-    write_csv(tabs / "nominal_tracking.csv", header, tr_rows)
     return (["Nominal linear steady-state error amplitudes (discrete loop):", ""]
-            + markdown_table(header, tr_rows))
+            + report_table(tabs / "nominal_tracking.csv", header, tr_rows))

@@ -14,7 +14,7 @@ from diagrams.experiments import CONTROLLER_LABELS as LABEL
 from diagrams.experiments import payload_targets, versus_inversion
 from diagrams.monte_carlo.studies import METHODS
 from diagrams.plotting import plt
-from diagrams.report.tables import markdown_table, write_csv
+from diagrams.report.tables import report_table
 from diagrams.report.tradeoff import tradeoff_section
 
 
@@ -75,8 +75,7 @@ def _experiment_1(r, figs: Path, tabs: Path) -> list[str]:
         "![Fig. 8 with the inversion-based controller](figures/fig8_both.png)",
         "",
     ]
-    L += markdown_table(header, ex_rows)
-    write_csv(tabs / "experiment1_metrics.csv", header, ex_rows)
+    L += report_table(tabs / "experiment1_metrics.csv", header, ex_rows)
     return L + [f"Targets: {targets.summary()}", ""]
 
 
@@ -95,8 +94,7 @@ def _versus_inversion(r, tabs: Path) -> list[str]:
         "high-frequency ones, Figs 8 and 11):",
         "",
     ]
-    L += markdown_table(header, vs_rows)
-    write_csv(tabs / "experiment1_versus_inversion.csv", header, vs_rows)
+    L += report_table(tabs / "experiment1_versus_inversion.csv", header, vs_rows)
     return L
 
 
@@ -115,8 +113,7 @@ def _load_drop(r, figs: Path, tabs: Path) -> list[str]:
         "![Fig. 9](figures/fig9_load_drop.png)",
         "",
     ]
-    L += markdown_table(header, ld_rows)
-    write_csv(tabs / "experiment2_load_drop.csv", header, ld_rows)
+    L += report_table(tabs / "experiment2_load_drop.csv", header, ld_rows)
     return L
 
 
@@ -129,11 +126,10 @@ def _output_step(r, figs: Path, tabs: Path) -> list[str]:
         [LABEL[c], res.settling_time, res.overshoot_percent, res.peak_other_joint] for c, res in os_.items()
     ]
     header = ["controller", "5 % settling (s)", "overshoot (%)", "peak |theta_1 - ref| (rad)"]
-    write_csv(tabs / "output_step_nominal.csv", header, st_rows)
     step = r.scenario.experiments.output_step
     return [
         f"Section V-C output step ({step.amplitude:g} rad on joint {step.joint + 1}, nominal arm):",
         "",
         "![output step, nominal](figures/output_step_nominal.png)",
         "",
-    ] + markdown_table(header, st_rows)
+    ] + report_table(tabs / "output_step_nominal.csv", header, st_rows)

@@ -9,7 +9,7 @@ import numpy as np
 from design import paper
 from diagrams.identification.plots import fig2_data, fig2_plot, uncertainty_data, uncertainty_plot
 from diagrams.plotting import save_figure
-from diagrams.report.tables import markdown_table, write_csv
+from diagrams.report.tables import report_table
 
 
 def identification_section(r, figs: Path, tabs: Path) -> list[str]:
@@ -63,6 +63,5 @@ def _parameter_table(r, tabs: Path) -> list[str]:
                 ]
             )
     header = ["parameter", "paper (identified)", "our truth", "our estimate", "std. error", "error (%)"]
-    write_csv(tabs / "identified_parameters.csv", header, ident_rows)
     return (["Grey-box fit at the nominal configuration (eqs (15)-(16)):", ""]
-            + markdown_table(header, ident_rows))
+            + report_table(tabs / "identified_parameters.csv", header, ident_rows))

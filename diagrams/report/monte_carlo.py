@@ -7,7 +7,7 @@ from pathlib import Path
 from diagrams.experiments import CONTROLLER_LABELS as LABEL
 from diagrams.monte_carlo.plots import plot_fig11, plot_fig12, plot_sensitivity_envelopes
 from diagrams.monte_carlo.studies import BAND_HZ, METHODS, PAPER_TABLE_II
-from diagrams.report.tables import markdown_table, write_csv
+from diagrams.report.tables import report_table
 
 
 def monte_carlo_section(r, figs: Path, tabs: Path) -> list[str]:
@@ -67,8 +67,7 @@ def _table_ii(r, figs: Path, tabs: Path) -> list[str]:
         "",
         "### Table II (eqs (28)-(31), linearized at (0, 0), MIMO sigma_max)",
         "",
-    ] + markdown_table(header, rows2)
-    write_csv(tabs / "table2.csv", header, rows2)
+    ] + report_table(tabs / "table2.csv", header, rows2)
     return L
 
 
@@ -143,8 +142,7 @@ def _time_domain_tracking(r, tabs: Path) -> list[str]:
         "RMS e median (rad)",
         "RMS e worst (rad)",
     ]
-    write_csv(tabs / "time_domain_tracking.csv", header, td_rows)
-    return markdown_table(header, td_rows)
+    return report_table(tabs / "time_domain_tracking.csv", header, td_rows)
 
 
 def _time_domain_output_step(r, tabs: Path) -> list[str]:
@@ -167,8 +165,7 @@ def _time_domain_output_step(r, tabs: Path) -> list[str]:
         "sets settled within 1 s",
         "overshoot median (%)",
     ]
-    L = markdown_table(header, st_rows)
-    write_csv(tabs / "time_domain_output_step.csv", header, st_rows)
+    L = report_table(tabs / "time_domain_output_step.csv", header, st_rows)
     ok = r.time_summary["preview_hinf"]["step_settling_s"]
     return L + [
         "Target: the disturbance settles (5 %) within 1 s for every set with the preview H-inf "

@@ -49,3 +49,10 @@ def write_csv(path, header, rows) -> None:
         w = csv.writer(fh)
         w.writerow(header)
         w.writerows(rows)
+
+
+def report_table(path, header, rows) -> list[str]:
+    """A table of the report: ``header`` and ``rows`` written to the CSV file ``path`` and
+    returned as the lines of its Markdown table."""
+    write_csv(path, header, rows)
+    return markdown_table(header, rows)

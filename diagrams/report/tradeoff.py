@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from diagrams.load_drop_tradeoff import plot_tradeoff
 from diagrams.load_drop_tradeoff import summary as tradeoff_summary
-from diagrams.report.tables import markdown_table, write_csv
+from diagrams.report.tables import report_table
 
 
 def tradeoff_section(points, figs, tabs) -> list[str]:
@@ -20,6 +20,5 @@ def tradeoff_section(points, figs, tabs) -> list[str]:
            "the MIMO poles raised, every other goal as in the spec, each design verified at every "
            "configuration and its load drop simulated on the nonlinear arm (docs/design.md, 'Load drop "
            "against the margins'):", "", "![Fig. 9 trade-off](figures/fig9_tradeoff.png)", ""]
-    out += markdown_table(header, [[r[k] for k in header] for r in rows])
-    write_csv(tabs / "fig9_tradeoff.csv", header, [[r[k] for k in header] for r in rows])
+    out += report_table(tabs / "fig9_tradeoff.csv", header, [[r[k] for k in header] for r in rows])
     return out + [""] + [f"- {line}." for line in tradeoff_summary(points)] + [""]
