@@ -96,7 +96,7 @@ def write_resonance_table(m: ModelResponse, path) -> list[dict]:
 
 def plot_model_bode(m: ModelResponse, path=None):
     """2 x 2 grid of |G_ij| in dB against Hz, one line per configuration (cf. the paper's Fig. 2)."""
-    from diagrams.plotting import plt
+    from diagrams.plotting import label_grid, plt, save_figure
 
     n = m.configurations.shape[1]
     fig, axes = plt.subplots(n, n, figsize=(10, 7), sharex=True, squeeze=False)
@@ -106,21 +106,10 @@ def plot_model_bode(m: ModelResponse, path=None):
             for j in range(n):
                 axes[i, j].semilogx(m.frequencies_hz, 20 * np.log10(np.abs(m.response[k, :, i, j])),
                                     lw=1.6 if k == 0 else 0.9, color="k" if k == 0 else None, label=label)
-    for i in range(n):
-        for j in range(n):
-            ax = axes[i, j]
-            ax.set_title(f"G{i + 1}{j + 1}")
-            ax.grid(True, which="both", alpha=0.3)
-            if i == n - 1:
-                ax.set_xlabel("frequency (Hz)")
-            if j == 0:
-                ax.set_ylabel("magnitude (dB, rad per rad/s^2)")
+    label_grid(axes, lambda i, j: f"G{i + 1}{j + 1}", "frequency (Hz)", "magnitude (dB, rad per rad/s^2)")
     axes[0, 0].legend(fontsize=6)
     fig.tight_layout()
-    if path is not None:
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-    return fig
+    return save_figure(fig, path)
 
 
 def write_model_report(params: ArmParameters, out_dir) -> Path:

@@ -1,4 +1,5 @@
-"""The one matplotlib set-up of the package: the non-interactive Agg backend and figure saving.
+"""The one matplotlib set-up of the package: the non-interactive Agg backend, figure saving and
+the labels of a grid of frequency responses.
 
 Every figure module imports ``plt`` from here, so the backend is chosen once, before pyplot is
 first imported, whichever module a script imports first.
@@ -23,4 +24,20 @@ def save_figure(fig, path=None):
     return fig
 
 
-__all__ = ["DPI", "plt", "save_figure"]
+def label_grid(axes, title, xlabel: str, ylabel: str) -> None:
+    """Label an n x n grid of frequency-response axes (row i: output i, column j: input j): the
+    title ``title(i, j)`` and a log-scale grid on each, ``xlabel`` under the last row, ``ylabel``
+    beside the first column."""
+    n = len(axes)
+    for i in range(n):
+        for j in range(n):
+            ax = axes[i][j]
+            ax.set_title(title(i, j))
+            ax.grid(True, which="both", alpha=0.3)
+            if i == n - 1:
+                ax.set_xlabel(xlabel)
+            if j == 0:
+                ax.set_ylabel(ylabel)
+
+
+__all__ = ["DPI", "label_grid", "plt", "save_figure"]

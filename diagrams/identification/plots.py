@@ -14,7 +14,7 @@ import numpy as np
 
 from design.identification.model import IdentifiedModel
 from diagrams.identification.model import zoh_frequency_response
-from diagrams.plotting import plt
+from diagrams.plotting import label_grid, plt
 
 
 def _db(x):
@@ -72,12 +72,8 @@ def fig2_plot(data: Fig2Data):
                         label="$\\hat\\sigma_{\\hat G_0}$" if (a, b) == (0, 0) else None)
             ax.semilogx(data.model_frequencies, data.model_db[:, a, b], "-", color="k", lw=1.2,
                         label="$G_0$" if (a, b) == (0, 0) else None)
-            ax.set_title(f"$G_{{{a + 1}{b + 1}}}$: $u_{b + 1}$ to $\\theta_{a + 1}$")
-            ax.grid(True, which="both", alpha=0.3)
-            if b == 0:
-                ax.set_ylabel("magnitude, dB")
-            if a == n - 1:
-                ax.set_xlabel("frequency, Hz")
+    label_grid(axes, lambda a, b: f"$G_{{{a + 1}{b + 1}}}$: $u_{b + 1}$ to $\\theta_{a + 1}$",
+               "frequency, Hz", "magnitude, dB")
     axes[0][0].legend(fontsize=7, ncol=2)
     fig.tight_layout()
     return fig
@@ -154,12 +150,7 @@ def uncertainty_plot(data: UncertaintyData):
             ax.semilogx(data.model_frequencies, data.w_delta_frf_db[:, a, b], "--", lw=1, color="0.5",
                         label="$W_{\\Delta,FRF}$")
             ax.semilogx(data.model_frequencies, data.w_delta_db[:, a, b], "-", color="k", label="$W_\\Delta$")
-            ax.set_title(f"element {a + 1}{b + 1}")
-            ax.grid(True, which="both", alpha=0.3)
-            if a == n - 1:
-                ax.set_xlabel("frequency, Hz")
-            if b == 0:
-                ax.set_ylabel("magnitude, dB")
+    label_grid(axes, lambda a, b: f"element {a + 1}{b + 1}", "frequency, Hz", "magnitude, dB")
     axes[0][0].legend(fontsize=7)
     fig.tight_layout()
     return fig
