@@ -11,14 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from design.identification.data import ExperimentInfo, Manifest, write_csv, write_manifest
-from diagrams.identification.options import (
-    add_plan_arguments,
-    configurations_from_args,
-    plan_from_args,
-)
-from diagrams.inputs import load_input
+from diagrams.identification.options import add_plan_arguments, campaign_inputs
 from diagrams.outputs import add_force_option, check_output_folder, staged_folder
-from systems.arm_parameters import ArmParameters, assist_arm
 
 
 def register(sub) -> None:
@@ -29,28 +23,10 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-MAX_EXPERIMENT_SAMPLES = 2**22
-"""Most samples of one experiment (``--periods`` x ``--period-samples``; 8192 by default): 4.7 h at
-4 ms, a CSV of ~400 MB. ``--period-samples 1000000000000`` once ended in "MemoryError: Unable to
-allocate 1.44 TiB"."""
-
-
-def check_experiment_size(args) -> None:
-    """``ValueError`` naming the options when one experiment would exceed
-    :data:`MAX_EXPERIMENT_SAMPLES` samples."""
-    samples = args.periods * args.period_samples
-    if samples > MAX_EXPERIMENT_SAMPLES:
-        raise ValueError(f"--periods {args.periods} x --period-samples {args.period_samples} = {samples} "
-                         f"samples per experiment, more than the {MAX_EXPERIMENT_SAMPLES} accepted")
-
-
 def run(args) -> int:
     check_output_folder(args.out, inputs=[args.arm], force=args.force)
-    check_experiment_size(args)
-    arm = assist_arm() if args.arm is None else load_input(ArmParameters.load, args.arm, "--arm")
+    arm, configs, plan = campaign_inputs(args)
     n = arm.n
-    configs = configurations_from_args(args, n)
-    plan = plan_from_args(args, n)
     if not 0 <= args.discard_periods < args.periods:
         raise ValueError(f"need 0 <= --discard-periods < --periods, got "
                          f"{args.discard_periods}, {args.periods}")

@@ -16,14 +16,8 @@ from diagrams.identification.experiments import (
     MeasurementNoise,
     record_campaign,
 )
-from diagrams.identification.options import (
-    add_plan_arguments,
-    configurations_from_args,
-    plan_from_args,
-)
-from diagrams.inputs import load_input
+from diagrams.identification.options import add_plan_arguments, campaign_inputs
 from diagrams.outputs import add_force_option, check_output_folder, staged_folder
-from systems.arm_parameters import ArmParameters, assist_arm
 
 
 def register(sub) -> None:
@@ -40,17 +34,12 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from diagrams.commands.excite import check_experiment_size
-
     check_output_folder(args.out, inputs=[args.arm], force=args.force)
-    check_experiment_size(args)
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
-    arm = assist_arm() if args.arm is None else load_input(ArmParameters.load, args.arm, "--arm")
-    plan = plan_from_args(args, arm.n)
+    arm, configs, plan = campaign_inputs(args)
     noise = MeasurementNoise(args.counts_per_rev, args.noise_std)
-    campaign = Campaign(arm, configurations_from_args(args, arm.n), plan, args.periods,
-                        args.discard_periods, noise, args.seed)
+    campaign = Campaign(arm, configs, plan, args.periods, args.discard_periods, noise, args.seed)
     t0 = time.perf_counter()
     with staged_folder(args.out, last=("manifest.json",)) as out:
         manifest = record_campaign(campaign, out, max_workers=args.workers)

@@ -17,10 +17,9 @@ import numpy as np
 from design.identification.greybox import WEIGHTINGS
 from design.identification.model import SE_WARNING_FRACTION
 from diagrams.identification.model import elastic_vector
+from diagrams.identification.options import arm_from_args
 from diagrams.identification.pipeline import identify_from_folder
-from diagrams.inputs import load_input
 from diagrams.outputs import add_force_option, check_output_file, staged_file
-from systems.arm_parameters import ArmParameters, assist_arm
 
 
 def register(sub) -> None:
@@ -55,7 +54,7 @@ def run(args) -> int:
         raise ValueError(f"--start-scale must lie in [{lo:g}, {hi:g}], got {args.start_scale}")
     inputs = [args.arm] + (list(folder.iterdir()) if folder.is_dir() else [])
     check_output_file(args.out, inputs=inputs, force=args.force)
-    rigid = assist_arm() if args.arm is None else load_input(ArmParameters.load, args.arm, "--arm")
+    rigid = arm_from_args(args)
     model = identify_from_folder(args.folder, rigid, initial_guess=args.start_scale * elastic_vector(rigid),
                                  max_order=args.max_order, weighting=args.weighting)
     with staged_file(args.out) as tmp:

@@ -48,13 +48,13 @@ ran without end."""
 def check_scenario_budget(scenario, source: str) -> None:
     """``ValueError`` naming ``source`` and the field when the run of ``scenario`` would not end:
     sizes above :data:`MAX_SIZES`, identification experiments of more than
-    :data:`diagrams.commands.excite.MAX_EXPERIMENT_SAMPLES` samples (``periods`` 1e9 once ended in
+    :data:`diagrams.identification.options.MAX_EXPERIMENT_SAMPLES` samples (``periods`` 1e9 once ended in
     "MemoryError: Unable to allocate 59.6 TiB"), experiments 1-3 longer than a simulation
     accepts. Checked before any work."""
     from dataclasses import fields
 
     from design.identification.excitation import ExcitationPlan
-    from diagrams.commands.excite import MAX_EXPERIMENT_SAMPLES
+    from diagrams.identification.options import MAX_EXPERIMENT_SAMPLES
     from diagrams.loops.closed_loop import check_duration
 
     key = "quick_sizes" if scenario.quick else "sizes"

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from design.identification.excitation import ExcitationPlan
+from diagrams.inputs import load_input
 from diagrams.scenario import Scenario
 from systems.arm_parameters import ArmParameters, assist_arm
 
@@ -35,9 +36,32 @@ def add_plan_arguments(p) -> None:
     p.add_argument("--seed", type=int, default=defaults.seed, help="seed of the random phases (and noise)")
 
 
+MAX_EXPERIMENT_SAMPLES = 2**22
+"""Most samples of one experiment (``--periods`` x ``--period-samples``; 8192 by default): 4.7 h at
+4 ms, a CSV of ~400 MB. ``--period-samples 1000000000000`` once ended in "MemoryError: Unable to
+allocate 1.44 TiB"."""
+
+
+def check_experiment_size(args) -> None:
+    """``ValueError`` naming the options when one experiment would exceed
+    :data:`MAX_EXPERIMENT_SAMPLES` samples."""
+    samples = args.periods * args.period_samples
+    if samples > MAX_EXPERIMENT_SAMPLES:
+        raise ValueError(f"--periods {args.periods} x --period-samples {args.period_samples} = {samples} "
+                         f"samples per experiment, more than the {MAX_EXPERIMENT_SAMPLES} accepted")
+
+
 def arm_from_args(args) -> ArmParameters:
-    """The arm of ``--arm`` (validated) or the built-in one."""
-    return assist_arm() if args.arm is None else ArmParameters.load(args.arm)
+    """The arm of ``--arm`` (checked, its errors naming the option) or the built-in one."""
+    return assist_arm() if args.arm is None else load_input(ArmParameters.load, args.arm, "--arm")
+
+
+def campaign_inputs(args) -> tuple[ArmParameters, np.ndarray, ExcitationPlan]:
+    """The arm, q_0 per configuration (rad) and the ExcitationPlan of the options, once the size
+    of one experiment is checked."""
+    check_experiment_size(args)
+    arm = arm_from_args(args)
+    return arm, configurations_from_args(args, arm.n), plan_from_args(args, arm.n)
 
 
 def configurations_from_args(args, n: int) -> np.ndarray:
