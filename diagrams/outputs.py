@@ -12,6 +12,8 @@ that looks complete after a failed run.
   manifest, at the end), and the files an earlier run of a command recorded in
   :data:`RECORD_NAME` that this run did not write are deleted (the stale files it owns; files it
   did not write are never touched). On an error the staging folder is deleted.
+- :func:`add_file_command` and :func:`save_file` are the parser and the writing of a command
+  that writes one file (``arm``, ``scenario``, ``spec``).
 """
 
 from __future__ import annotations
@@ -32,6 +34,23 @@ def add_force_option(parser) -> None:
     parser.add_argument("--force", action="store_true",
                         help="replace existing outputs (a folder's stale files of an earlier run are "
                              "deleted; other files are left alone)")
+
+
+def add_file_command(sub, name: str, help: str, out_help: str):
+    """The parser of a sub-command that writes one file: a required ``--out`` (``out_help``) and
+    ``--force``; the command adds its own options and ``set_defaults``."""
+    p = sub.add_parser(name, help=help)
+    p.add_argument("--out", required=True, type=Path, help=out_help)
+    add_force_option(p)
+    return p
+
+
+def save_file(path, save, force: bool = False) -> None:
+    """``save(tmp)`` into a :func:`staged_file` of ``path``, once :func:`check_output_file` (no
+    inputs) accepts it."""
+    check_output_file(path, force=force)
+    with staged_file(path) as tmp:
+        save(tmp)
 
 
 def _resolved(p) -> Path:

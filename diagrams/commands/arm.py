@@ -2,22 +2,16 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
-from diagrams.outputs import add_force_option, check_output_file, staged_file
+from diagrams.outputs import add_file_command, save_file
 from systems.arm_parameters import assist_arm
 
 
 def register(sub) -> None:
-    p = sub.add_parser("arm", help="write the default ArmParameters as JSON (edit it for your robot)")
-    p.add_argument("--out", required=True, type=Path, help="output JSON file")
-    add_force_option(p)
-    p.set_defaults(func=run)
+    add_file_command(sub, "arm", "write the default ArmParameters as JSON (edit it for your robot)",
+                     "output JSON file").set_defaults(func=run)
 
 
 def run(args) -> int:
-    check_output_file(args.out, force=args.force)
-    with staged_file(args.out) as tmp:
-        assist_arm().save(tmp)
+    save_file(args.out, assist_arm().save, force=args.force)
     print(f"wrote {args.out}")
     return 0

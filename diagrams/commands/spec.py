@@ -10,27 +10,21 @@ MIMO loop with an unknown payload up to 3 kg and K, F_v, F_vm within +/-30 %.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 from design.analysis.spec import DesignSpec
-from diagrams.outputs import add_force_option, check_output_file, staged_file
+from diagrams.outputs import add_file_command, save_file
 
 
 def register(sub) -> None:
-    p = sub.add_parser("spec", help="write the default design spec (JSON) to edit")
-    p.add_argument("--out", required=True, type=Path, help="spec file to write")
+    p = add_file_command(sub, "spec", "write the default design spec (JSON) to edit", "spec file to write")
     p.add_argument("--spread", action="store_true",
                    help="turn on the spread item (Table II's bounds; payload up to 3 kg, "
                         "K, F_v, F_vm +/-30 %%)")
-    add_force_option(p)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    check_output_file(args.out, force=args.force)
     spec = DesignSpec().with_spread_item() if args.spread else DesignSpec()
-    with staged_file(args.out) as tmp:
-        spec.save(tmp)
+    save_file(args.out, spec.save, force=args.force)
     what = "the default design spec with the spread item on" if args.spread else "the default design spec"
     print(f"wrote {what} to {args.out}")
     return 0
