@@ -45,12 +45,13 @@ def add_file_command(sub, name: str, help: str, out_help: str):
     return p
 
 
-def save_file(path, save, force: bool = False) -> None:
+def save_file(path, save, what: str, force: bool = False) -> None:
     """``save(tmp)`` into a :func:`staged_file` of ``path``, once :func:`check_output_file` (no
-    inputs) accepts it."""
+    inputs) accepts it; then print "wrote ``what`` to ``path``"."""
     check_output_file(path, force=force)
     with staged_file(path) as tmp:
         save(tmp)
+    print(f"wrote {what} to {path}")
 
 
 def _resolved(p) -> Path:

@@ -12,6 +12,5 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    save_file(args.out, assist_arm().save, force=args.force)
-    print(f"wrote {args.out}")
+    save_file(args.out, assist_arm().save, "the built-in arm's parameters", force=args.force)
     return 0

@@ -19,6 +19,5 @@ def register(sub) -> None:
 def run(args) -> int:
     from diagrams.scenario import Scenario
 
-    save_file(args.out, Scenario().save, force=args.force)
-    print(f"wrote the default scenario to {args.out}")
+    save_file(args.out, Scenario().save, "the default scenario", force=args.force)
     return 0

@@ -24,7 +24,6 @@ def register(sub) -> None:
 
 def run(args) -> int:
     spec = DesignSpec().with_spread_item() if args.spread else DesignSpec()
-    save_file(args.out, spec.save, force=args.force)
     what = "the default design spec with the spread item on" if args.spread else "the default design spec"
-    print(f"wrote {what} to {args.out}")
+    save_file(args.out, spec.save, what, force=args.force)
     return 0
