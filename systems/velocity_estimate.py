@@ -32,9 +32,9 @@ class BackwardDifferenceVelocity(Diagram):
     Parameters
     ----------
     n : int
-        Number of joints (>= 1).
+        Number of joints (>= 1): the width of both ports.
     sample_time : float
-        Ts, s (> 0).
+        Ts, s (> 0): the zero-order hold's period and the difference's denominator.
     arms : int
         Number of independent arms N (default 1); the ports then hold N n angles.
     """

@@ -4,9 +4,25 @@ from __future__ import annotations
 
 import datetime
 import platform
+from importlib import metadata
 from pathlib import Path
 
 from diagrams.report.tables import markdown_table, write_csv
+
+NUMERIC_PACKAGES = ("numpy", "scipy", "control", "slycot", "drake")
+"""The packages whose last bits a run's numbers depend on: the structured search follows its
+rounding, so another version can give another design from the same seed (docs/design.md,
+"Reproducibility across installs")."""
+
+
+def package_versions() -> str:
+    """``numpy 2.5.5, scipy 1.18.1, ...`` of :data:`NUMERIC_PACKAGES` as installed."""
+    def version(name):
+        try:
+            return metadata.version(name)
+        except metadata.PackageNotFoundError:
+            return "not installed"
+    return ", ".join(f"{name} {version(name)}" for name in NUMERIC_PACKAGES)
 
 
 def overview_section(r, tabs: Path, wall_time_s: float) -> list[str]:
@@ -26,7 +42,7 @@ def overview_section(r, tabs: Path, wall_time_s: float) -> list[str]:
     L += [
         f"Generated {datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds')} by "
         f"`elastic-hinf reproduce{' --quick' if s.quick else ''} --seed {s.seed}`; Python "
-        f"{platform.python_version()}; total wall time {wall_time_s:.1f} s.",
+        f"{platform.python_version()}; {package_versions()}; total wall time {wall_time_s:.1f} s.",
         "",
     ]
     L += [

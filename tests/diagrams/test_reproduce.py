@@ -84,6 +84,11 @@ def test_reproduce_quick_writes_every_linked_file(quick_run):
     out = quick_run
     report = (out / "report.md").read_text()
     assert "Quick run" in report and "--seed 3" in report
+    # the installed versions the numbers depend on, as the packages themselves report them
+    import control
+    import numpy
+    import scipy
+    assert f"numpy {numpy.__version__}, scipy {scipy.__version__}, control {control.__version__}" in report
     # the design is the route of `elastic-hinf design`, verified against the spec in the report
     # the built-in arm designed from its own identified model meets the default spec (measured:
     # also with the full 7-configuration campaign, `reproduce --seed 0`; docs/design.md)
