@@ -21,6 +21,7 @@ def differences_section(r, figs: Path, tabs: Path) -> list[str]:
     L += _versus_inversion_misses(r)
     L += _table_ii_preview(r)
     L += _output_step_sets(r)
+    L += _uncertain_sets_targets(r)
     L += _identification_bound()
     L += _table_ii_inversion(r)
     return L + [""]
@@ -103,9 +104,46 @@ def _versus_inversion_misses(r) -> list[str]:
             + "; ".join(f"{case}, {part} part, joint {j}: {x:.2f}x (target <= {b:g}x)"
                         for case, _, part, j, x, b, _ in missed)
             + ". A payload is a model error only the feedback sees: the inversion-based PID rejects "
-            "torque disturbances better at 0.2-2 Hz, at the price of its Table II peaks; a nominal "
+            "torque disturbances better at 0.2-2 Hz, at the price of its Table II peaks. "
+            + S_Y_LIMIT + " A nominal "
             "miss on the low part is a linear error of the design (the second-order one is removed "
             "by the remainder feedforward; docs/design.md, 'Nonlinear remainder feedforward')."]
+
+
+S_Y_LIMIT = ("The payload errors follow the H_fb's loop gain at 0.2-2 Hz: measured on the quick run's "
+             "model, 0.7x on the high part needs about 3x the integral corner (7 dB less |S_jj| at "
+             "2 Hz), which breaks Table I's |T_y| <= 0.5 dB (1.77 dB) and PM >= 65 deg (58.7 deg), "
+             "and a search with that sensitivity as a further goal found no design that meets it "
+             "and the spec (docs/design.md, 'What the coupled H_ff does not fix').")
+"""Why the payload and uncertain-set targets are out of reach of an H_fb that meets Table I."""
+
+UNCERTAIN_SET_TARGETS = {"high": ("max_abs_error_worst", "worst", 0.7),
+                         "low": ("max_abs_error_median", "median", 1.5)}
+"""The Figs 11-12 targets against the inversion-based loop: part -> (statistic, its name, bound)."""
+
+
+def _uncertain_sets_targets(r) -> list[str]:
+    """Figs 11-12: the preview loop's worst high-part and median low-part max |e| over the
+    uncertain sets against the inversion-based loop's, where they miss their bounds."""
+    summary = r.time_summary
+    if not ("preview_hinf" in summary and "inversion_based" in summary):
+        return []
+    missed = []
+    for part, (stat, name, bound) in UNCERTAIN_SET_TARGETS.items():
+        pre = summary["preview_hinf"]["tracking"].get(part, {}).get(stat)
+        inv = summary["inversion_based"]["tracking"].get(part, {}).get(stat)
+        if pre is None or inv is None:
+            continue
+        ratios = [p / i for p, i in zip(pre, inv, strict=True)]
+        if max(ratios) > bound:
+            missed.append(f"{part} part {name} max |e| " + " / ".join(f"{x:.2f}x" for x in ratios)
+                          + f" (joint 1 / 2; target <= {bound:g}x)")
+    if not missed:
+        return []
+    sets = summary["preview_hinf"]["step_settling_s"]["sets"]
+    return [f"- Figs 11-12 over the {sets} uncertain sets, preview against inversion-based: "
+            + "; ".join(missed) + ". Each set's error is its payload's and parameters' model error "
+            "seen through S_y, as for the payload of experiment 1. " + S_Y_LIMIT]
 
 
 def _table_ii_preview(r) -> list[str]:

@@ -107,3 +107,27 @@ def test_table_ii_has_the_paper_route_row_with_its_unstable_count():
     # the paper's own column beside it is the preview H-inf's Table II (7.02 / 8.46 dB)
     assert rows[2][2] == 7.02 and rows[2][6] == 8.46
     assert len(_table_ii_rows(ours)) == 2
+
+
+class _SetsResult:
+    """The time-domain summary the Figs 11-12 prose reads, inversion-based numbers of
+    `reproduce --seed 0` (worst high part 0.018 / 0.12 rad, median low part 4.66e-4 / 2.96e-3 rad)."""
+
+    def __init__(self, high_worst, low_median):
+        inv = {"high": {"max_abs_error_worst": [0.018, 0.12]},
+               "low": {"max_abs_error_median": [4.66e-4, 2.96e-3]}}
+        pre = {"high": {"max_abs_error_worst": high_worst}, "low": {"max_abs_error_median": low_median}}
+        self.time_summary = {"preview_hinf": {"tracking": pre, "step_settling_s": {"sets": 20}},
+                             "inversion_based": {"tracking": inv}}
+
+
+def test_uncertain_set_misses_are_named_with_their_ratios_and_bounds():
+    from diagrams.report.differences import _uncertain_sets_targets
+
+    # reproduce --seed 0's preview numbers: 0.018 / 0.125 rad worst high, 1.03e-3 / 6.81e-3 median low
+    line = _uncertain_sets_targets(_SetsResult([0.018, 0.125], [1.03e-3, 6.81e-3]))[0]
+    assert "over the 20 uncertain sets" in line
+    assert "high part worst max |e| 1.00x / 1.04x (joint 1 / 2; target <= 0.7x)" in line
+    assert "low part median max |e| 2.21x / 2.30x (joint 1 / 2; target <= 1.5x)" in line
+    # met on both parts: nothing to say
+    assert _uncertain_sets_targets(_SetsResult([0.0125, 0.083], [6.9e-4, 4.4e-3])) == []
