@@ -23,12 +23,19 @@ def plot_motor_references(result, path=None):
     return save_figure(fig, path)
 
 
+def _joint_axes(n: int, figsize):
+    """One row of axes per joint (``n`` >= 1), sharing the time axis."""
+    fig, axes = plt.subplots(n, 1, figsize=figsize, sharex=True, squeeze=False)
+    return fig, list(axes[:, 0])
+
+
 def plot_tracking_errors(results, path=None, experiments: Experiments | None = None):
     """Fig. 8 / Fig. 11: motor tracking error e = theta_ref - theta per joint, one line per result
     (labelled by controller and payload), the parts of ``experiments`` (default ``Experiments()``)
     shaded."""
     experiments = Experiments() if experiments is None else experiments
-    fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+    results = list(results)
+    fig, axes = _joint_axes(results[0].log.motor_error().shape[1], (8, 5))
     for r in results:
         label = f"{LABELS.get(r.controller, r.controller)}, payload {r.payload:g} kg"
         e = r.log.motor_error()
@@ -66,7 +73,8 @@ def plot_load_drop(results, path=None, experiments: Experiments | None = None):
 
 def plot_output_step(results, path=None):
     """Fig. 12: measured motor angles minus reference after the 0.1 rad output step on joint 2."""
-    fig, axes = plt.subplots(2, 1, figsize=(7, 4.5), sharex=True)
+    results = list(results)
+    fig, axes = _joint_axes(results[0].deviation.shape[1], (7, 4.5))
     for r in results:
         label = (f"{LABELS.get(r.controller, r.controller)} (5 %: {r.settling_time:.3f} s, "
                  f"overshoot {r.overshoot_percent:.1f} %)")
@@ -75,7 +83,7 @@ def plot_output_step(results, path=None):
     for i, ax in enumerate(axes):
         ax.set_ylabel(f"theta_{i + 1} - theta_d (rad)")
     axes[-1].set_xlabel("t - t_step (s)")
-    axes[1].legend(fontsize=7)
+    axes[-1].legend(fontsize=7)
     axes[0].set_title("Section V-C: 0.1 rad output step on joint 2")
     fig.tight_layout()
     return save_figure(fig, path)

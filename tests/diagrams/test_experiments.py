@@ -175,3 +175,30 @@ def test_payload_targets_reported(hinf_design, pid):
     with pytest.raises(ValueError, match="inversion_payload"):
         payload_targets(p0, p1, p1)
 
+
+
+class _Log:
+    def __init__(self, times, error):
+        self.times, self._error = times, error
+
+    def motor_error(self):
+        return self._error
+
+
+class _Run:
+    """The fields the Fig. 8 / Fig. 12 plots read of a tracking or output-step result."""
+
+    controller, payload, settling_time, overshoot_percent = "preview_hinf", 0.0, 0.5, 3.0
+
+    def __init__(self, times, error):
+        self.times, self.deviation, self.log = times, error, _Log(times, error)
+
+
+def test_joint_plots_draw_one_row_per_joint_of_a_three_joint_result():
+    """The Fig. 8 and Fig. 12 plots size their rows from the result, not from a 2-joint arm."""
+    t = np.linspace(0.0, 1.0, 50)
+    run = _Run(t, np.stack([np.sin(t), np.cos(t), t], axis=1))
+    for fn, scale in ((plot_tracking_errors, 1e3), (plot_output_step, 1.0)):  # Fig. 8 in mrad
+        fig = fn([run])
+        assert len(fig.axes) == 3
+        np.testing.assert_array_equal(fig.axes[2].lines[0].get_ydata(), t * scale)
