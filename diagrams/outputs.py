@@ -60,10 +60,17 @@ def _check_writable(path: Path, folder: Path, option: str) -> None:
 
 
 def check_output_file(path, inputs=(), force: bool = False, option: str = "--out") -> Path:
-    """``path`` as a Path; ``ValueError`` naming ``option`` if it is an input, a folder, an existing
-    file without ``force``, something else than a regular file (a device such as /dev/null, a
-    pipe: never replaced), or in a place this process cannot write in."""
+    """``path`` as a Path; ``ValueError`` naming ``option`` if it is a symbolic link, an input, a
+    folder, an existing file without ``force``, something else than a regular file (a device such
+    as /dev/null, a pipe: never replaced), or in a place this process cannot write in.
+
+    A symbolic link is refused, even with ``force``: the file is renamed into place, which would
+    replace the link itself, not write to what it names (``arm --out /dev/stdout --force``, a
+    link to /proc/self/fd/1, replaced /dev/stdout by a regular file; the check of the link's
+    target could not see the pipe behind that /proc link)."""
     path = Path(path)
+    if os.path.islink(path):
+        raise ValueError(f"{option} {path} is a symbolic link (to {os.readlink(path)}); name the file itself")
     target = _resolved(path)
     if target in _inputs(inputs):
         raise ValueError(f"{option} {path} is one of this command's inputs; write to another file")
@@ -82,6 +89,9 @@ def check_output_folder(path, inputs=(), force: bool = False, option: str = "--o
     input, or if it is a non-empty folder without ``force``."""
     path = Path(path)
     target = _resolved(path)
+    if os.path.islink(path) and not target.is_dir():
+        raise ValueError(f"{option} {path} is a symbolic link to {os.readlink(path)}, not to a folder; "
+                         "name the folder itself")
     if target.exists() and not target.is_dir():
         raise ValueError(f"{option} {path} is a file; give a folder")
     for i in _inputs(inputs):
@@ -89,7 +99,7 @@ def check_output_folder(path, inputs=(), force: bool = False, option: str = "--o
             raise ValueError(f"{option} {path} holds the input {i}; write to another folder")
     if target.is_dir() and any(target.iterdir()) and not force:
         raise ValueError(f"{option} {path} is not empty; --force replaces the files this command writes")
-    _check_writable(path, path.parent, option)  # the staging folder is made next to it
+    _check_writable(path, target.parent, option)  # the staging folder is made next to it
     if target.is_dir():
         _check_writable(path, target, option)
     return path
@@ -140,9 +150,10 @@ def staged_folder(path, last=()):
     """Yield a staging folder for the output folder ``path`` (module docstring).
 
     ``last`` are file names (relative to the folder) moved in after every other file, e.g. a
-    manifest that says the data are complete.
+    manifest that says the data are complete. A symbolic link to a folder is staged next to the
+    folder it names (the files are renamed, which works within one file system only).
     """
-    path = Path(path)
+    path = _resolved(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent))
     try:
