@@ -50,7 +50,15 @@ def configurations_from_args(args, n: int) -> np.ndarray:
 
 
 def plan_from_args(args, n: int) -> ExcitationPlan:
-    """The ExcitationPlan of the options (two-mass priors of the built-in arm for n = 2)."""
+    """The ExcitationPlan of the options (two-mass priors of the built-in arm for n = 2).
+
+    ``--realizations`` above the cap ``reproduce`` applies to a scenario's (its ``MAX_SIZES``) is
+    refused: ``excite --realizations 1000000000`` ran without end, writing no file."""
+    from diagrams.commands.reproduce import MAX_SIZES
+
+    cap = MAX_SIZES["realizations"]
+    if args.realizations > cap:
+        raise ValueError(f"--realizations {args.realizations} is more than the {cap} a run accepts")
     kwargs = dict(n_joints=n, period_samples=args.period_samples, sample_time=args.sample_time,
                   f_min=args.f_min, f_max=args.f_max, n_realizations=args.realizations,
                   input_rms=(args.input_rms,) * n, kp=(args.kp,) * n, kd=(args.kd,) * n, seed=args.seed)
