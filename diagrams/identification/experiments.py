@@ -187,12 +187,15 @@ def run_experiments(plant_params: ArmParameters, configurations, references, kp,
     outcomes = []
     for a in range(arms):
         xa = x[:, a].reshape(-1)
-        if not np.all(np.isfinite(xa)):
-            outcomes.append(RuntimeError(f"identification experiment diverged by t = {N * sample_time} s, "
-                                         f"state {xa}"))
-            continue
         cols = slice(a * n, (a + 1) * n)
         r, theta, u = (rec[1 + b * m:1 + (b + 1) * m][cols].T for b in range(3))
+        if not np.all(np.isfinite(xa)):
+            bad = ~(np.isfinite(theta).all(axis=1) & np.isfinite(u).all(axis=1))
+            when = (f"at t = {t[int(np.argmax(bad))]:.6g} s (its first logged sample of u or theta that "
+                    "is not finite)" if bad.any() else f"by t = {N * sample_time:.6g} s")
+            outcomes.append(RuntimeError(f"identification experiment diverged {when}; state at the end, "
+                                         f"t = {N * sample_time:.6g} s: {xa}"))
+            continue
         outcomes.append((t, r, u, theta))
     return outcomes
 
