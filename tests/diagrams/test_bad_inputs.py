@@ -179,6 +179,16 @@ BAD_VALUES = [  # id, command line, files {name: (original, key path, value) or 
      "--arm {d}/x.json: cannot linearize the compensated arm"),
     ("arm: version true", MODEL_ARM, {"x.json": ("arm.json", ["version"], True)}, BAD,
      "unknown format/version"),
+    ("model: stiffness 1e-9 (was numpy 'inhomogeneous shape')", MODEL_ARM,
+     {"x.json": ("arm.json", ["stiffness"], [1e-9, 645.0])}, BAD,
+     "--arm {d}/x.json: the arm has 1 resonances at q0 = [0.0, 0.0] rad but 2 at"),
+    ("arm: true as a mass (was 1 kg)", MODEL_ARM, {"x.json": ("arm.json", ["masses"], [True, 1.4])}, BAD,
+     "x.json: ArmParameters.masses[0] must be a number, got True"),
+    ("arm: '1' as a payload (was 1 kg)", MODEL_ARM, {"x.json": ("arm.json", ["payload"], "1")}, BAD,
+     "x.json: ArmParameters.payload must be a number, got '1'"),
+    ("arm: a centre of mass outside its link", MODEL_ARM,
+     {"x.json": ("arm.json", ["centers_of_mass"], [5.0, 0.14])}, BAD,
+     "x.json: ArmParameters.centers_of_mass[0] = 5.0 m lies outside its link"),
     # options
     ("identify --start-scale inf", [*IDENTIFY, "--start-scale", "inf"], {}, BAD,
      "--start-scale must lie in [0.001, 1000], got inf"),
@@ -192,6 +202,16 @@ BAD_VALUES = [  # id, command line, files {name: (original, key path, value) or 
      ["excite", "--out", "{d}/out", "--period-samples", "1000000000000", "--configurations", "nominal"], {},
      BAD,
      "samples per experiment, more than the 4194304 accepted"),
+    ("excite --realizations 1e9 (ran without end)",
+     ["excite", "--out", "{d}/out", "--realizations", "1000000000"], {}, BAD,
+     "--realizations 1000000000 is more than the 100 a run accepts"),
+    ("experiment --realizations 1e9", [*EXPERIMENT, "--realizations", "1000000000"], {}, BAD,
+     "--realizations 1000000000 is more than the 100 a run accepts"),
+    ("design --anticipation 100000 (tried to allocate 74.5 GiB)",
+     ["design", "{d}/model.json", "--out", "{d}/out.json", "--anticipation", "100000"], {}, BAD,
+     "anticipation 100000 samples exceeds the largest accepted, 64"),
+    ("design --config sample_time 0.02 for a model of 4 ms", CONFIG_C, {"c.json": ('{"sample_time": 0.02}',)},
+     BAD, "sample_time 0.02 s differs from the model's sample time 0.004 s"),
     ("excite --seed 1.9: one line, not the usage block", ["excite", "--out", "{d}/out", "--seed", "1.9"],
      {}, BAD, "argument --seed: invalid int value: '1.9'"),
     # the identified model file
@@ -284,13 +304,29 @@ BAD_VALUES = [  # id, command line, files {name: (original, key path, value) or 
      ["simulate", "{d}/x.json", "--out", "{d}/out", "--experiments", "3"],
      {"x.json": ("design.json", ["joints", 0, "feedback", "A"], H_FB_1E308)}, FAILED,
      "SimulationDivergedError"),
+    ("controller: sample_time edited to 2 ms (was simulated at 2 ms)",
+     ["simulate", "{d}/x.json", "--out", "{d}/out", "--experiments", "3"],
+     {"x.json": ("design4.json", ["sample_time"], 0.002)}, BAD,
+     "x.json: sample_time 0.002 s disagrees with the matrices: joint 0's H_fb pole recorded at"),
+    ("controller: anticipation_samples 100000 (the reference never reached the loop)",
+     ["simulate", "{d}/x.json", "--out", "{d}/out", "--experiments", "3"],
+     {"x.json": ("design.json", ["anticipation_samples"], 100000)}, BAD,
+     "x.json: anticipation_samples 100000 samples exceeds the largest accepted, 64"),
+    ("controller: anticipation_samples 2.7 (refused, not truncated)",
+     ["simulate", "{d}/x.json", "--out", "{d}/out", "--experiments", "3"],
+     {"x.json": ("design.json", ["anticipation_samples"], 2.7)}, BAD,
+     "x.json: anticipation_samples must be an integer >= 0 samples, got 2.7"),
+    ("simulate --arm with 3 joints for a 2-joint controller file", [*SIMULATE, "--arm", "{d}/arm3.json"], {},
+     BAD, "arm3.json has 3 joints, the controller file"),
     ("replay: H_fb of 1e308 (wrote a u.csv of inf)",
      ["replay", "{d}/x.json", "{d}/log.csv", "--out", "{d}/out", "--python"],
      {"x.json": ("design.json", ["joints", 0, "feedback", "A"], H_FB_1E308)}, FAILED,
      "ReplayDivergedError: {d}/x.json on {d}/log.csv: u is not finite from line 13"),
     ("experiment: a diverging arm, one process (6 lines of RuntimeWarning before)",
      [*EXPERIMENT, "--arm", "{d}/x.json", "--workers", "1"], {"x.json": ("arm.json", ["stiffness"], STIFF)},
-     FAILED, "CampaignError: identification experiment configuration 0"),
+     FAILED, "CampaignError: identification experiment configuration 0 (q0 = [0.0, 0.0] rad), joint 1, "
+     "realization 0: RuntimeError: identification experiment diverged at t = 0.004 s (its first logged "
+     "sample of u or theta that is not finite); state at the end, t = 2.048 s: [nan"),
     ("experiment: a diverging arm, two worker processes (their warnings too)",
      [*EXPERIMENT, "--arm", "{d}/x.json", "--workers", "2"], {"x.json": ("arm.json", ["stiffness"], STIFF)},
      FAILED, "identification experiment diverged"),
@@ -403,7 +439,66 @@ def _csv_a_folder(data):
     (data / "c0_j0_r1.csv").mkdir()
 
 
+def _set_column(path, name, line, value):
+    """Column ``name`` of the CSV ``path`` set to ``value`` at ``line`` (1-based, the header is 1;
+    None: every line)."""
+    lines = path.read_text().splitlines()
+    c = lines[0].split(",").index(name)
+    for i in range(1, len(lines)) if line is None else [line - 1]:
+        cells = lines[i].split(",")
+        cells[c] = value
+        lines[i] = ",".join(cells)
+    path.write_text("\n".join(lines) + "\n")
+
+
+def _manifest_edit(**changes):
+    def edit(data):
+        m = json.loads((data / "manifest.json").read_text())
+        for key, value in changes.items():
+            if key == "file_3":
+                m["experiments"][3]["file"] = value
+            else:
+                m[key] = value
+        if m["period_samples"] > 256:  # one period of 512 in the 512-sample files: nothing to discard
+            for e in m["experiments"]:
+                e["discard_periods"] = 0
+        (data / "manifest.json").write_text(json.dumps(m))
+    return edit
+
+
+def _secret(data):
+    secret = data.parent / "secret.csv"
+    secret.write_text("root:x:0:0:TOP-SECRET\n")
+    return secret
+
+
+def _csv_linked_out(data):
+    (data / "c0_j1_r1.csv").unlink()
+    (data / "c0_j1_r1.csv").symlink_to(_secret(data))
+
+
 DATA_CASES = [  # id, change to the folder, message
+    # each gave a plausible identification before its check (period_samples 256 for 512: K1 = 3351
+    # against 699.7 with fit_success true; one u of 1e12 or theta all zero in one file: F_vm1 = 2.1
+    # and 4.4 against ~41, no warning); the module cases: tests/design/test_identification_data.py
+    ("period_samples half the reference's (K1 = 3351, fit_success true)", _manifest_edit(period_samples=128),
+     "c0_j0_r0.csv: line 195, column 'r_1': the reference is not periodic with the manifest's "
+     "period_samples 128"),
+    ("period_samples twice the reference's", _manifest_edit(period_samples=512),
+     "c0_j0_r0.csv: column 'r_1': 0.0 % of the reference's energy is at odd lines of period_samples 512"),
+    ("one u sample of 1e12", lambda data: _set_column(data / "c0_j1_r1.csv", "u_2", 9, "1e12"),
+     "c0_j1_r1.csv: line 9, column 'u_2': value 1000000000000.0 is an outlier"),
+    ("theta all zero in one file (a dead channel)",
+     lambda data: _set_column(data / "c0_j0_r1.csv", "theta_2", None, "0"),
+     "c0_j0_r1.csv: column 'theta_2': constant value 0.0 on every line (a dead channel)"),
+    ("the excited reference all zero (was 'the reference carries no energy', no file)",
+     lambda data: _set_column(data / "c0_j0_r0.csv", "r_1", None, "0"),
+     "c0_j0_r0.csv: column 'r_1': the excited joint's reference is zero everywhere"),
+    ("a data CSV linked to a file outside the folder", _csv_linked_out,
+     "c0_j1_r1.csv: points outside the data folder"),
+    ("a manifest entry naming a file outside the folder",
+     lambda data: (_secret(data), _manifest_edit(file_3="../secret.csv")(data)),
+     "experiments[3]: 'file' must be a plain file name inside the folder, got '../secret.csv'"),
     ("a listed CSV is a folder (was 'file not found')", _csv_a_folder,
      "c0_j0_r1.csv: is a folder, expected a CSV file"),
     ("manifest.json not UTF-8 (was 'utf-8' codec can't decode)",
@@ -423,7 +518,27 @@ def test_a_bad_data_folder_is_refused_naming_the_file(work, capfd, data_files, c
     change(data)
     status, err = _run(["identify", data, "--out", "{d}/out.json"], work, capfd)
     assert status == EXIT_BAD_INPUT and len(err) == 1 and message in err[0], err
+    assert "TOP-SECRET" not in err[0]  # a file outside the folder is never echoed
     assert not (work / "out.json").exists()
+
+
+def test_identify_warns_about_a_standard_error_above_its_fraction_of_the_estimate(work, capfd, data_files):
+    # two periods of 256 samples at one configuration hardly determine F_vm: the standard errors
+    # of both joints exceed SE_WARNING_FRACTION (0.5) of their estimates, and identify says so
+    from design.identification.model import SE_WARNING_FRACTION, IdentifiedModel
+
+    data = work / "data"
+    data.mkdir()
+    for name, content in data_files.items():
+        (data / name).write_bytes(content)
+    assert main(["identify", str(data), "--out", str(work / "m.json")]) == 0
+    out = capfd.readouterr().out
+    warned = [line for line in out.splitlines() if line.startswith("warning: ")]
+    model = IdentifiedModel.load(work / "m.json")
+    expected = [f"warning: {name} of joint {i + 1}: standard error {ratio:.2f} x its estimate (more than "
+                f"{SE_WARNING_FRACTION:g}): the data hardly determine it"
+                for name, i, ratio in model.poorly_determined()]
+    assert expected and [w[:len(e)] for w, e in zip(warned, expected, strict=True)] == expected, out
 
 
 # ----- cases a table row cannot set up ----------------------------------------------------------------
@@ -436,6 +551,38 @@ def test_a_device_or_pipe_is_never_replaced_even_with_force(work, capfd):
     status, err = _run(["arm", "--out", fifo, "--force"], work, capfd)
     assert status == EXIT_BAD_INPUT and len(err) == 1 and "is not a regular file" in err[0], err
     assert fifo.is_fifo()
+
+
+LINKED_OUTPUTS = [  # id, command line whose --out is {d}/link, what the link names
+    ("arm --out /dev/stdout-like: a link to a pipe, with --force (replaced /dev/stdout by a file)",
+     ["arm", "--out", "{d}/link", "--force"], "pipe"),
+    ("spec --out a link to a file, with --force (the link was replaced, not the file)",
+     ["spec", "--out", "{d}/link", "--force"], "file"),
+    ("design --out a dangling link", ["design", "{d}/model.json", "--out", "{d}/link"], "missing"),
+    ("model --out a link to a file", ["model", "--out", "{d}/link"], "file"),
+    ("simulate --out a dangling link (mkdir failed after the simulation)",
+     ["simulate", "{d}/design.json", "--out", "{d}/link", "--force"], "missing"),
+]
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs named pipes")
+@pytest.mark.parametrize("argv, names", [c[1:] for c in LINKED_OUTPUTS], ids=[c[0] for c in LINKED_OUTPUTS])
+def test_an_output_that_is_a_symbolic_link_is_refused_and_kept(work, capfd, argv, names):
+    # `arm --out /dev/stdout --force` (a link to /proc/self/fd/1, a pipe) renamed its file over the
+    # link: /dev/stdout became a regular file
+    target = work / f"target-{names}"
+    if names == "pipe":
+        os.mkfifo(target)
+    elif names == "file":
+        target.write_text("mine")
+    (work / "link").symlink_to(target)
+    status, err = _run(argv, work, capfd)
+    assert status == EXIT_BAD_INPUT and len(err) == 1, err
+    assert f"--out {work / 'link'} is a symbolic link" in err[0], err
+    assert (work / "link").is_symlink() and os.readlink(work / "link") == str(target)
+    assert names != "file" or target.read_text() == "mine"
+    assert names != "missing" or not target.exists()
+    assert not list(work.glob(".link*")) and not list(work.glob(".elastic-hinf*"))
 
 
 def test_an_unwritable_output_folder_is_refused_before_any_work(work, capfd, monkeypatch):
@@ -507,6 +654,45 @@ def test_an_error_nobody_foresaw_is_one_line_too(work, capfd, monkeypatch):
         main(["arm", "--out", str(work / "a.json")])
 
 
+def _diverged():
+    from diagrams.loops.closed_loop import SimulationDivergedError
+
+    return SimulationDivergedError(1.25, np.arange(8) * 1e10, "non-finite state")
+
+
+RAISED = [  # id, what the command raises, exit status, the one line (after "elastic-hinf arm: ")
+    ("a read-only output folder", lambda: OSError(30, "Read-only file system", "/ro/x.json"), EXIT_BAD_INPUT,
+     "error: /ro/x.json: Read-only file system"),
+    ("a folder given as an input file", lambda: IsADirectoryError(21, "Is a directory", "in.json"),
+     EXIT_BAD_INPUT, "error: in.json: Is a directory"),
+    ("a missing output folder", lambda: FileNotFoundError(2, "No such file or directory", "/gone/x"),
+     EXIT_BAD_INPUT, "error: /gone/x: No such file or directory"),
+    ("memory ran out (numpy's message)",
+     lambda: MemoryError("Unable to allocate 74.5 GiB for an array with shape (100000, 100000)"),
+     EXIT_RUN_FAILED, "failed: MemoryError: Unable to allocate 74.5 GiB for an array"),
+    ("memory ran out (no message)", MemoryError, EXIT_RUN_FAILED, "failed: MemoryError"),
+    ("a diverged simulation keeps its time and state", _diverged, EXIT_RUN_FAILED,
+     "failed: SimulationDivergedError: simulation diverged at t = 1.25 s (non-finite state); plant state "
+     "[q, theta, dq, dtheta] = [0.e+00 1.e+10 2.e+10"),
+    ("a project error over several lines", lambda: ValueError("FILE: field\n  value 3"), EXIT_BAD_INPUT,
+     "error: FILE: field value 3"),
+    ("Ctrl-C", KeyboardInterrupt, 130, "interrupted (no output was written or replaced)"),
+]
+
+
+@pytest.mark.parametrize("make, status, message", [c[1:] for c in RAISED], ids=[c[0] for c in RAISED])
+def test_main_maps_every_error_to_one_line_and_its_exit_status(work, capfd, monkeypatch, make, status,
+                                                               message):
+    import diagrams.commands.arm as arm_command
+
+    def raising(args):
+        raise make()
+
+    monkeypatch.setattr(arm_command, "run", raising)
+    got, err = _run(["arm", "--out", "{d}/a.json"], work, capfd)
+    assert got == status and len(err) == 1 and err[0].startswith(f"elastic-hinf arm: {message}"), err
+
+
 def test_warnings_show_after_success_and_are_dropped_on_failure(work, capfd, monkeypatch):
     import warnings
 
@@ -549,7 +735,7 @@ def bad_input_count() -> int:
     from tests.diagrams.test_safe_outputs import REFUSED
 
     return (len(FILE_CASES) + len(BAD_VALUES) + len(DATA_CASES) + len(WARNED) + len(REFUSED)
-            + 1 + 3 + 1)  # SET_UP_BY_HAND: 1 + 3 + 1 command lines
+            + len(LINKED_OUTPUTS) + 1 + 3 + 1)  # SET_UP_BY_HAND: 1 + 3 + 1 command lines
 
 
 def test_docs_state_the_number_of_bad_inputs():

@@ -4,6 +4,7 @@ import csv
 import json
 import re
 
+import numpy as np
 import pytest
 
 from design.analysis.spec import DesignSpec
@@ -207,6 +208,38 @@ def test_feasible_specs_are_never_refused_at_the_model_sample_time(ts):
     with pytest.raises(ValueError, match=rf"spec: settling_time_s .* is below {2 * ts:g} s, two samples"):
         check_spec_for_model(DesignSpec(settling_time_s=1.999 * ts, crossover_hz=base.crossover_hz), model,
                              "spec")
+
+
+@pytest.mark.parametrize("ts", [0.004, 0.002])
+def test_a_crossover_just_below_nyquist_is_not_refused(ts):
+    """``crossover_hz`` 120 Hz at 4 ms (Nyquist 125 Hz) is hard, not provably infeasible, so the
+    spec check lets it through (measured: 133 s of search at load 5, then exit 4, "the preview
+    H_ff synthesis failed on the structured H_fb the search found (it missed the spec ...); no
+    controller was written", one line).
+
+    The bound proposed for it, pi f_c Ts > 180 deg - phase_margin_deg ("the ZOH's half-sample
+    delay eats the phase margin"), is no proof: the ZOH's lag is a lag of the plant G_d, and a
+    sampled controller can give the loop any value at one frequency. For theta = w_c Ts in
+    (0, pi) the FIR H(z) = a + b z^-1 with real a, b reaches any complex H(e^{j theta}) (two real
+    equations, determinant -sin theta != 0), so L = G_d H can cross 0 dB at f_c with any phase,
+    65 deg of margin included. (Below Nyquist pi f_c Ts < 90 deg, so that bound could not bind for
+    a phase_margin_deg under 90 deg anyway.) Shown here on the ZOH double integrator, the
+    compensated arm's rigid-body part."""
+    from types import SimpleNamespace
+
+    from diagrams.commands.design import check_spec_for_model
+
+    fc = 0.48 / ts  # 96 % of Nyquist
+    check_spec_for_model(DesignSpec(crossover_hz=fc), SimpleNamespace(sample_time=ts), "spec")
+    theta = 2 * np.pi * fc * ts
+    z = np.exp(1j * theta)
+    g = ts**2 * (z + 1) / (2 * (z - 1) ** 2)  # ZOH of 1/s^2
+    pm = np.deg2rad(65.0)
+    want = np.exp(1j * (pm - np.pi)) / g  # |L| = 1 at f_c, arg L = -180 deg + PM
+    a, b = np.linalg.solve([[1.0, np.cos(theta)], [0.0, -np.sin(theta)]], [want.real, want.imag])
+    L = g * (a + b / z)
+    assert abs(L) == pytest.approx(1.0, rel=1e-12)
+    assert np.pi - abs(np.angle(L)) == pytest.approx(pm, rel=1e-12)
 
 
 @pytest.mark.parametrize("field, value, ok", [

@@ -30,6 +30,16 @@ REFUSED = [
     (["export", "{d}/data/x.json", "--out", "{d}/data", "--force"], "holds the input"),
     (["replay", "{d}/design.json", "{d}/data/log.csv", "--out", "{d}/data", "--force"], "holds the input"),
     (["reproduce", "--out", "{d}/data"], "is not empty; --force"),
+    # every other command that writes: its existing output file or non-empty folder
+    (["spec", "--out", "{d}/old.json"], "old.json exists; --force replaces it"),
+    (["scenario", "--out", "{d}/old.json"], "old.json exists; --force replaces it"),
+    (["identify", "{d}/data", "--out", "{d}/old.json"], "old.json exists; --force replaces it"),
+    (["model", "--out", "{d}/data"], "is not empty; --force"),
+    (["experiment", "--out", "{d}/data"], "is not empty; --force"),
+    (["simulate", "{d}/model.json", "--out", "{d}/data"], "is not empty; --force"),
+    (["export", "{d}/model.json", "--out", "{d}/data"], "is not empty; --force"),
+    (["replay", "{d}/model.json", "{d}/old.json", "--out", "{d}/data"], "is not empty; --force"),
+    (["tradeoff", "{d}/model.json", "--out", "{d}/data"], "is not empty; --force"),
 ]
 
 
@@ -111,3 +121,17 @@ def test_checks_accept_new_paths_and_forced_replacements(tmp_path):
     assert check_output_file(tmp_path / "old.json", force=True) == tmp_path / "old.json"
     assert check_output_folder(tmp_path / "new") == tmp_path / "new"
     assert check_output_folder(tmp_path, force=True) == tmp_path
+
+
+def test_a_link_to_a_folder_is_written_through_and_staged_beside_its_target(tmp_path):
+    # the staging folder was made next to the link: on another file system the renames would fail
+    (tmp_path / "real").mkdir()
+    (tmp_path / "links").mkdir()
+    link = tmp_path / "links" / "out"
+    link.symlink_to(tmp_path / "real")
+    assert check_output_folder(link) == link
+    with staged_folder(link) as stage:
+        assert stage.parent == tmp_path
+        (stage / "a.csv").write_text("1")
+    assert link.is_symlink() and (tmp_path / "real" / "a.csv").read_text() == "1"
+    assert sorted(p.name for p in (tmp_path / "links").iterdir()) == ["out"]
