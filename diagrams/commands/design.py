@@ -414,18 +414,21 @@ def run(args) -> int:
     t0 = time.perf_counter()
     design, tuning = _design(args, model, models, spec, config, spread)
     elapsed = time.perf_counter() - t0
+    # what can still fail comes before the first file: a crash in the verification left a
+    # complete-looking controller file behind an exit status of 1
+    controllers = from_design(design, nominal_configuration=model.configurations[0])
+    v = verify_feedback([j.feedback for j in design.joints], models, spec, cross=design.law.cross_feedback,
+                        spread=spread)
     if tuning is not None:
         _write_tuning(tuning, side["tuning.json"], spec)
     _write_table_one(design, elapsed, side["margins.csv"])
     _write_tracking(design, side["tracking.csv"])
     print_coupled_tracking(design, model.G0)
     with staged_file(args.out) as tmp:  # the controller file last: its side files are complete
-        save_controllers(tmp, from_design(design, nominal_configuration=model.configurations[0]))
+        save_controllers(tmp, controllers)
     if tuning is None:  # --feedback four-block: the tuning file of an earlier structured run is stale
         side["tuning.json"].unlink(missing_ok=True)  # (it exists only with --force: checked above)
     print(f"wrote {args.out}, {side['margins.csv']}, {side['tracking.csv']}")
-    v = verify_feedback([j.feedback for j in design.joints], models, spec, cross=design.law.cross_feedback,
-                        spread=spread)
     print_verification(v, spec, model.configurations, spread_corners(spec, rigid.payload))
     if not v.met and not args.allow_missed_targets:
         print(f"design: {len(v.misses)} target(s) of the spec missed; the controller file was written but "
