@@ -744,20 +744,44 @@ def test_docs_state_the_number_of_bad_inputs():
     assert stated and int(stated.group(1)) == bad_input_count(), (stated, bad_input_count())
 
 
-def test_design_force_removes_its_stale_tuning_file(work, capfd, monkeypatch):
-    # a four-block design over a structured one left the old <out>_tuning.json next to the new file
+def _stub_design(monkeypatch):
+    """``design`` with its synthesis, tables and verification stubbed (they are not the point)."""
     from types import SimpleNamespace
 
     import diagrams.commands.design as design_command
 
     stub = SimpleNamespace(joints=[], sample_time=0.004, anticipation_samples=7, coupled=None,
                            law=SimpleNamespace(cross_feedback=None))
-    monkeypatch.setattr(design_command, "_design", lambda *a: (stub, None))  # the synthesis: not the point
-    for name in ("_write_table_one", "_write_tracking", "print_coupled_tracking", "print_verification"):
+    monkeypatch.setattr(design_command, "_design", lambda *a: (stub, None))
+    for name in ("print_coupled_tracking", "print_verification"):
         monkeypatch.setattr(design_command, name, lambda *a: None)
+    monkeypatch.setattr(design_command, "_write_table_one", lambda d, e, path: Path(path).write_text("t"))
+    monkeypatch.setattr(design_command, "_write_tracking", lambda d, path: Path(path).write_text("t"))
     monkeypatch.setattr(design_command, "from_design", lambda *a, **k: None)
     monkeypatch.setattr(design_command, "save_controllers", lambda path, cf: Path(path).write_text("{}"))
     monkeypatch.setattr(design_command, "verify_feedback", lambda *a, **k: SimpleNamespace(met=True))
+    return design_command
+
+
+@pytest.mark.parametrize("failing", ["verify_feedback", "from_design"])
+def test_design_that_fails_after_its_search_writes_no_file(work, capfd, monkeypatch, failing):
+    # the verification ran after the controller file was written: a crash there (exit 1) left a
+    # complete-looking design.json and its side files
+    design_command = _stub_design(monkeypatch)
+
+    def crash(*a, **k):
+        raise KeyError("a bug")
+
+    monkeypatch.setattr(design_command, failing, crash)
+    monkeypatch.delenv("ELASTIC_HINF_TRACEBACK", raising=False)
+    status, err = _run(["design", "{d}/model.json", "--out", "{d}/new.json"], work, capfd)
+    assert status == EXIT_INTERNAL_ERROR and len(err) == 1 and "KeyError: 'a bug'" in err[0], err
+    assert not list(work.glob("new*")) and not list(work.glob(".new*"))
+
+
+def test_design_force_removes_its_stale_tuning_file(work, capfd, monkeypatch):
+    # a four-block design over a structured one left the old <out>_tuning.json next to the new file
+    _stub_design(monkeypatch)
     for name in ("d.json", "d_tuning.json", "d_margins.csv", "d_tracking.csv"):
         (work / name).write_text("old")
     argv = ["design", "{d}/model.json", "--out", "{d}/d.json", "--feedback", "four-block"]

@@ -63,15 +63,19 @@ def test_outputs_that_would_clobber_are_refused_before_any_work(work, capsys, ar
     assert after == before  # nothing written, nothing removed
 
 
-def test_force_replaces_only_the_files_the_command_wrote(tmp_path, capsys):
+@pytest.mark.parametrize("command", ["excite", "experiment"])
+def test_force_replaces_only_the_files_the_command_wrote(tmp_path, capsys, command):
+    # experiment over an old folder left its stale CSVs (80 of them), which identify then mixed in
     out = tmp_path / "refs"
     small = ["--period-samples", "256", "--configurations", "nominal", "--periods", "2"]
-    assert main(["excite", "--out", str(out), "--realizations", "3", *small]) == 0
+    if command == "experiment":
+        small += ["--workers", "1"]
+    assert main([command, "--out", str(out), "--realizations", "3", *small]) == 0
     first = sorted(p.name for p in out.glob("*.csv"))
     assert len(first) == 6  # 2 joints x 3 realizations
     (out / "notes.txt").write_text("mine")
-    assert main(["excite", "--out", str(out), "--realizations", "2", *small]) == EXIT_BAD_INPUT
-    assert main(["excite", "--out", str(out), "--realizations", "2", "--force", *small]) == 0
+    assert main([command, "--out", str(out), "--realizations", "2", *small]) == EXIT_BAD_INPUT
+    assert main([command, "--out", str(out), "--realizations", "2", "--force", *small]) == 0
     second = sorted(p.name for p in out.glob("*.csv"))
     assert second == [n for n in first if "_r2" not in n]  # the stale realization-2 files are gone
     assert (out / "notes.txt").read_text() == "mine"  # not the command's: left alone
