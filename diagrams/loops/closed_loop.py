@@ -71,10 +71,13 @@ def check_duration(duration, sample_time: float, name: str = "duration") -> floa
 
 
 MAX_STEPS_PER_SAMPLE = 2000
-"""Step budget of an error-controlled simulation, per sample period Ts: a run that needs more stops
-with :class:`SimulationDivergedError` instead of running for hours (Drake's own floor, a step of
-1e-14 s, allows 4e11 steps per sample). Measured on experiment 1 with the inversion-based loop:
-6.7 steps per sample at accuracy 1e-8, 27.9 at 1e-10."""
+"""Step budget of an error-controlled simulation within one sample period Ts: a run that takes more
+steps without reaching the next sample instant stops with :class:`SimulationDivergedError` instead
+of running for hours (Drake's own floor, a step of 1e-14 s, allows 4e11 steps per sample).
+Measured on experiment 1 with the inversion-based loop: 6.7 steps per sample at accuracy 1e-8,
+27.9 at 1e-10; a step of that loop costs ~190 us, so a stalled run stops within ~0.4 s. (The
+budget was once the whole run's, 2000 x its samples: a run stalled late in experiment 1 went on
+for up to 7.5 million steps, ~24 min, before it stopped.)"""
 
 
 @dataclass(frozen=True)
@@ -240,7 +243,7 @@ class ClosedLoop:
         self._start_at_rest(context, theta0, [q0], [plant_params], estimate)
         simulator = self._simulator(context, integrator)
         if not integrator.fixed_step:
-            self._limit_steps(simulator, integrator, duration)
+            self._limit_steps(simulator, integrator)
         simulator.Initialize()
         self._advance_checked(simulator, context, plant_ctx, duration, check_every, angle_bound,
                               velocity_bound)
@@ -263,19 +266,24 @@ class ClosedLoop:
             sys.set_step(sys.GetMyMutableContextFromRoot(context), *output_step)
         return tip_mass
 
-    def _limit_steps(self, simulator, integrator: IntegratorConfig, duration: float) -> None:
+    def _limit_steps(self, simulator, integrator: IntegratorConfig) -> None:
         """Error control at ``integrator.accuracy`` and a monitor failing the run after its step budget."""
         integ = simulator.get_mutable_integrator()
         integ.set_target_accuracy(integrator.accuracy)
         # an error-controlled run that makes no progress (steps shrinking while the state runs
-        # away inside a chunk) stops after a step budget, checked after every step
-        budget = int(MAX_STEPS_PER_SAMPLE * duration / self.sample_time) + MAX_STEPS_PER_SAMPLE
+        # away inside a chunk) stops after a step budget per sample period, checked after every step
+        ts = self.sample_time
+        window = {"sample": -1, "first_step": 0}
 
-        def monitor(_):
-            if integ.get_num_steps_taken() > budget:
-                return EventStatus.Failed(self.diagram, f"more than {budget} integrator steps "
-                                          f"({MAX_STEPS_PER_SAMPLE} per sample): the error-controlled "
-                                          "run makes no progress")
+        def monitor(root_context):
+            k = math.floor(root_context.get_time() / ts)
+            taken = integ.get_num_steps_taken()
+            if k != window["sample"]:
+                window["sample"], window["first_step"] = k, taken
+            elif taken - window["first_step"] > MAX_STEPS_PER_SAMPLE:
+                return EventStatus.Failed(self.diagram, f"more than {MAX_STEPS_PER_SAMPLE} integrator steps "
+                                          f"within the sample period from t = {k * ts:.6g} s (the budget per "
+                                          "sample): the error-controlled run makes no progress")
             return EventStatus.DidNothing()
 
         simulator.set_monitor(monitor)

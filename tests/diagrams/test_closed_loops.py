@@ -6,6 +6,7 @@ interface as issue 4's ControllerDesign); tests that need the real H-infinity de
 test_experiments.py.
 """
 
+import re
 from dataclasses import replace
 
 import numpy as np
@@ -154,7 +155,8 @@ def test_bad_builder_arguments(arm, design):
 
 def test_an_error_controlled_run_that_makes_no_progress_stops(monkeypatch):
     # a budget of 2 steps per sample, below the 27.9 this run takes at accuracy 1e-10 (measured),
-    # stands in for a run whose steps shrink without progress
+    # stands in for a run whose steps shrink without progress: it stops in the first sample
+    # period that needs more, not after 2 x the run's samples (the budget was once the whole run's)
     import diagrams.loops.closed_loop as cl
     from diagrams.experiments import build_tracking_loop
     from diagrams.loops.closed_loop import SimulationDivergedError
@@ -164,5 +166,9 @@ def test_an_error_controlled_run_that_makes_no_progress_stops(monkeypatch):
     arm = assist_arm()
     loop = build_tracking_loop(tune_pid(arm), arm)
     monkeypatch.setattr(cl, "MAX_STEPS_PER_SAMPLE", 2)
-    with pytest.raises(SimulationDivergedError, match=r"more than 1002 integrator steps \(2 per sample\)"):
+    message = (r"more than 2 integrator steps within the sample period from t = ([0-9.]+) s \(the budget "
+               r"per sample\): the error-controlled run makes no progress")
+    with pytest.raises(SimulationDivergedError, match=message) as info:
         loop.run(2.0, integrator=ACCURATE)
+    start = float(re.search(message, str(info.value)).group(1))  # the sample period it stopped in
+    assert start <= info.value.time < start + 0.004
