@@ -89,6 +89,13 @@ class ExcitationPlan:
                 raise TypeError("g_ident entries must be callables G(s)")
             object.__setattr__(self, name, v)
         odd_lines(self.period_samples, self.sample_time, self.f_min, self.f_max)  # validates the band
+        try:  # the level of the input spectrum (``input_spectrum``): 1e300 failed there, an internal error
+            level = max(self.input_rms) ** 2 * self.period_samples
+        except OverflowError:
+            level = math.inf
+        if not math.isfinite(level):
+            raise ValueError(f"input_rms {max(self.input_rms):g} rad/s^2 is out of range: its spectrum level "
+                             f"input_rms^2 x period_samples {self.period_samples} overflows a float")
 
     @property
     def lines(self) -> np.ndarray:
