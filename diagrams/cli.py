@@ -12,7 +12,9 @@ import argparse
 import importlib
 import os
 import pkgutil
+import signal
 import sys
+import threading
 import warnings
 
 import diagrams.commands
@@ -69,6 +71,32 @@ def _one_line(err: BaseException) -> str:
     return " ".join(str(err).split()) or type(err).__name__
 
 
+EXIT_TERMINATED = 128 + signal.SIGTERM
+"""Exit status after a SIGTERM (143): the run stops as after Ctrl-C (130), no output written."""
+
+
+class _Terminated(BaseException):
+    """Raised in the main thread by SIGTERM, so every staging ``finally`` runs (as for Ctrl-C)."""
+
+
+def _raise_terminated(signum, frame):
+    # the worker processes first: a pool's shutdown would otherwise wait for their running jobs
+    # (~30 s of an identification batch, measured), the staging folder still on disk
+    import multiprocessing
+
+    for child in multiprocessing.active_children():
+        child.terminate()
+    raise _Terminated
+
+
+def _on_sigterm():
+    """Install :func:`_raise_terminated` for SIGTERM in the main thread; returns the handler it
+    replaced (None where signals cannot be set: another thread)."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, _raise_terminated)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script: one line on standard error and a documented exit status
     (:data:`EXIT_BAD_INPUT`, :data:`EXIT_RUN_FAILED`, :data:`EXIT_INTERNAL_ERROR`) instead of a
@@ -88,6 +116,7 @@ def main(argv: list[str] | None = None) -> int:
     saved = os.environ.get("PYTHONWARNINGS")
     os.environ["PYTHONWARNINGS"] = ",".join(([saved] if saved else [])
                                             + [f"ignore:{m}:RuntimeWarning" for m in FLOATING_POINT_WARNINGS])
+    previous = _on_sigterm()
     try:
         with warnings.catch_warnings(record=True) as caught:
             status = int(args.func(args) or 0)
@@ -104,6 +133,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{who}: interrupted (no output was written or replaced)", file=sys.stderr)
         return 130
+    except _Terminated:
+        print(f"{who}: terminated (no output was written or replaced)", file=sys.stderr)
+        return EXIT_TERMINATED
     except Exception as err:
         if os.environ.get("ELASTIC_HINF_TRACEBACK"):
             raise
@@ -111,6 +143,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{type(err).__name__}: {_one_line(err)}", file=sys.stderr)
         return EXIT_INTERNAL_ERROR
     finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
         if saved is None:
             os.environ.pop("PYTHONWARNINGS", None)
         else:

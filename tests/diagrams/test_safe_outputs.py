@@ -139,3 +139,34 @@ def test_a_link_to_a_folder_is_written_through_and_staged_beside_its_target(tmp_
         (stage / "a.csv").write_text("1")
     assert link.is_symlink() and (tmp_path / "real" / "a.csv").read_text() == "1"
     assert sorted(p.name for p in (tmp_path / "links").iterdir()) == ["out"]
+
+
+def test_sigterm_stops_a_run_leaving_no_staging_folder_and_no_worker(tmp_path):
+    """SIGTERM during `experiment` (workers running): exit 143 within a few seconds, one line, no
+    output and no hidden staging folder left (it was left behind: only Ctrl-C was handled); the
+    workers are stopped first (measured 0.47 s to exit; without that the pool's shutdown waited
+    ~30 s for their jobs)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
+    proc = subprocess.Popen([sys.executable, "-m", "diagrams.cli", "experiment", "--out", "data",
+                             "--configurations", "nominal", "--realizations", "2", "--workers", "2"],
+                            cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not list(tmp_path.glob(".data.*.partial")) and time.monotonic() < deadline:
+        assert proc.poll() is None, proc.stderr.read()
+        time.sleep(0.1)
+    assert list(tmp_path.glob(".data.*.partial")), "the run never staged its output"
+    time.sleep(1.0)  # the workers are simulating
+    proc.send_signal(signal.SIGTERM)
+    # a hang guard, not a speed target: waiting for the workers' jobs took ~30 s
+    _, err = proc.communicate(timeout=20)
+    assert proc.returncode == 128 + signal.SIGTERM
+    assert err.strip().splitlines() == [
+        "elastic-hinf experiment: terminated (no output was written or replaced)"]
+    assert list(tmp_path.iterdir()) == []
