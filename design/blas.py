@@ -38,6 +38,31 @@ def _handles():
     return out
 
 
+_CORE = ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename", "openblas_get_corename")
+
+
+def blas_core() -> str | None:
+    """The kernel family the first loaded OpenBLAS picked for this CPU (e.g. ``Haswell``,
+    ``SkylakeX``; its DYNAMIC_ARCH builds choose at load time, and the kernels round differently),
+    or None without one."""
+    try:
+        with open("/proc/self/maps") as fh:
+            paths = sorted(set(re.findall(r"(/\S*openblas\S*\.so\S*)", fh.read())))
+    except OSError:
+        return None
+    for p in paths:
+        try:
+            lib = ctypes.CDLL(p)
+        except OSError:
+            continue
+        for name in _CORE:
+            if hasattr(lib, name):
+                fn = getattr(lib, name)
+                fn.restype = ctypes.c_char_p
+                return fn().decode()
+    return None
+
+
 def blas_threads() -> int | None:
     """The thread count of the first loaded OpenBLAS, or None without one."""
     handles = _handles()

@@ -16,13 +16,20 @@ rounding, so another version can give another design from the same seed (docs/de
 
 
 def package_versions() -> str:
-    """``numpy 2.5.5, scipy 1.18.1, ...`` of :data:`NUMERIC_PACKAGES` as installed."""
+    """``numpy 2.5.5, scipy 1.18.1, ...`` of :data:`NUMERIC_PACKAGES` as installed, and the
+    OpenBLAS kernel family this CPU got (the same install rounds differently on another CPU)."""
     def version(name):
         try:
             return metadata.version(name)
         except metadata.PackageNotFoundError:
             return "not installed"
-    return ", ".join(f"{name} {version(name)}" for name in NUMERIC_PACKAGES)
+    import numpy  # noqa: F401 - loads the OpenBLAS whose kernels are named
+
+    from design.blas import blas_core
+
+    core = blas_core()
+    return ", ".join(f"{name} {version(name)}" for name in NUMERIC_PACKAGES) + (
+        f" (OpenBLAS kernels {core})" if core else "")
 
 
 def overview_section(r, tabs: Path, wall_time_s: float) -> list[str]:
