@@ -19,7 +19,8 @@ _NAMES = ("scipy_openblas_set_num_threads64_", "scipy_openblas_set_num_threads",
 _GET = ("scipy_openblas_get_num_threads64_", "scipy_openblas_get_num_threads", "openblas_get_num_threads")
 
 
-def _handles():
+def _libraries() -> list:
+    """Every OpenBLAS this process has loaded (numpy's, scipy's, slycot's), as ctypes libraries."""
     try:
         with open("/proc/self/maps") as fh:
             paths = set(re.findall(r"(/\S*openblas\S*\.so\S*)", fh.read()))
@@ -28,9 +29,15 @@ def _handles():
     out = []
     for p in sorted(paths):
         try:
-            lib = ctypes.CDLL(p)
+            out.append(ctypes.CDLL(p))
         except OSError:
             continue
+    return out
+
+
+def _handles():
+    out = []
+    for lib in _libraries():
         for s, g in zip(_NAMES, _GET, strict=True):
             if hasattr(lib, s) and hasattr(lib, g):
                 out.append((getattr(lib, s), getattr(lib, g)))
@@ -45,16 +52,7 @@ def blas_core() -> str | None:
     """The kernel family the first loaded OpenBLAS picked for this CPU (e.g. ``Haswell``,
     ``SkylakeX``; its DYNAMIC_ARCH builds choose at load time, and the kernels round differently),
     or None without one."""
-    try:
-        with open("/proc/self/maps") as fh:
-            paths = sorted(set(re.findall(r"(/\S*openblas\S*\.so\S*)", fh.read())))
-    except OSError:
-        return None
-    for p in paths:
-        try:
-            lib = ctypes.CDLL(p)
-        except OSError:
-            continue
+    for lib in _libraries():
         for name in _CORE:
             if hasattr(lib, name):
                 fn = getattr(lib, name)
