@@ -45,6 +45,7 @@ dense verification (:func:`design.analysis.verification.verify_feedback`) then m
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass, replace
 from functools import partial
 
@@ -374,7 +375,10 @@ class _Problem:
         self.settle_steps = int(round(max(SETTLING_HORIZON_S, 4 * spec.settling_time_s) / ts))
         self.stage, self.progress = "joint 1", None
         self._evaluations = 0
-        self._zpk = {}
+        # the latest controllers and per-joint goals, by (shape, joint, ...): a finite-difference
+        # Jacobian of the MIMO stage moves one joint's variables at a time, so the other joints'
+        # values are those of the base point (computed again, they are the same bits)
+        self._memo = _Memo(8 * self.n)
         g0 = self.models[0]  # the plant of each joint's SISO loop, the nominal sampled G_jj
         self._joint_plants = [control.ss(g0.A, g0.B[:, [j]], g0.C[[j], :], g0.D[[j]][:, [j]], g0.dt)
                               for j in range(self.n)]
@@ -402,15 +406,25 @@ class _Problem:
     def controller(self, shape: FeedbackShape, joint: int):
         """Joint ``joint``'s discrete (zeros, poles, gain) of ``shape``, remembered for the few
         latest shapes: one candidate asks for it from every goal function (0.5 ms a call)."""
-        key = (shape, joint)
-        if key not in self._zpk:
-            if len(self._zpk) >= 4 * self.n:
-                self._zpk.clear()
-            zd, pd, kd = _discrete_zpk(shape, self.ts)
-            self._zpk[key] = (zd, pd, kd * _loop_gain(shape, self.models[0], joint, self.ts, (zd, pd, kd)))
-        return self._zpk[key]
+        return self._memo.get(("zpk", shape, joint), lambda: self._controller(shape, joint))
+
+    def _controller(self, shape: FeedbackShape, joint: int):
+        zd, pd, kd = _discrete_zpk(shape, self.ts)
+        return zd, pd, kd * _loop_gain(shape, self.models[0], joint, self.ts, (zd, pd, kd))
+
+    def controller_ss(self, shape: FeedbackShape, joint: int):
+        """:meth:`controller` as ``scipy.signal.zpk2ss``'s (A, B, C, D), remembered likewise (1.4
+        ms a call, most of it in ``zpk2tf``)."""
+        return self._memo.get(("ss", shape, joint), lambda: sig.zpk2ss(*self.controller(shape, joint)))
 
     def joint_violations(self, shape: FeedbackShape, joint: int, with_poles: bool) -> tuple[list, dict]:
+        """Joint ``joint``'s violations (:func:`_shortfall`) on every configuration's SISO loop and
+        its report, remembered for the latest shapes (a copy is returned)."""
+        v, report = self._memo.get(("violations", shape, joint, with_poles),
+                                   lambda: self._joint_violations(shape, joint, with_poles))
+        return list(v), dict(report)
+
+    def _joint_violations(self, shape: FeedbackShape, joint: int, with_poles: bool) -> tuple[list, dict]:
         spec = self.spec
         zd, pd, kd = self.controller(shape, joint)
         h = _zpk_response(zd, pd, kd, self.zgrid)
@@ -427,7 +441,8 @@ class _Problem:
                 report["disk_margin"] = min(report["disk_margin"], m["disk_margin"])
         if with_poles:
             gjj = self.joint_plant(joint)
-            rho, decay, settle = _closed_loop(gjj, [sig.zpk2ss(zd, pd, kd)], self.ts, spec.decay_above_hz,
+            rho, decay, settle = _closed_loop(gjj, [self.controller_ss(shape, joint)], self.ts,
+                                              spec.decay_above_hz,
                                               self.settle_steps, spec.settling_band)
             v += [_instability(rho), _shortfall("min_decay_rate", decay, spec),
                   _shortfall("settling_time_s", settle[0], spec)]
@@ -495,7 +510,7 @@ class _Problem:
 
     def mimo_violations(self, shapes, cross=None) -> tuple[list, dict]:
         spec = self.spec
-        ctrls = [sig.zpk2ss(*self.controller(s, j)) for j, s in enumerate(shapes)]
+        ctrls = [self.controller_ss(s, j) for j, s in enumerate(shapes)]
         cx = self.cross_matrices(cross)
         v, decays, settle = [], [], None
         if cross is not None:
@@ -519,6 +534,12 @@ class _Problem:
 
     # ---- signed, continuous goal functions (<= 0 when met with slack) for SLSQP ----
     def joint_goals(self, shape: FeedbackShape, joint: int, with_poles: bool) -> np.ndarray:
+        """Joint ``joint``'s signed goals (:func:`_signed`), remembered for the latest shapes (a
+        copy is returned)."""
+        return self._memo.get(("goals", shape, joint, with_poles),
+                              lambda: self._joint_goals(shape, joint, with_poles)).copy()
+
+    def _joint_goals(self, shape: FeedbackShape, joint: int, with_poles: bool) -> np.ndarray:
         spec, w, ts = self.spec, self.w, self.ts
         zd, pd, kd = self.controller(shape, joint)
         h = _zpk_response(zd, pd, kd, self.zgrid)
@@ -547,7 +568,7 @@ class _Problem:
             ]
         if with_poles:
             gjj = self.joint_plant(joint)
-            g += self._pole_goals(gjj, [sig.zpk2ss(zd, pd, kd)], True)
+            g += self._pole_goals(gjj, [self.controller_ss(shape, joint)], True)
         return np.asarray(g, dtype=float)
 
     def _pole_goals(self, gd, ctrls, settle: bool, cross=None) -> list:
@@ -567,7 +588,7 @@ class _Problem:
         return g
 
     def mimo_goals(self, shapes, cross=None) -> np.ndarray:
-        ctrls = [sig.zpk2ss(*self.controller(s, j)) for j, s in enumerate(shapes)]
+        ctrls = [self.controller_ss(s, j) for j, s in enumerate(shapes)]
         cx = self.cross_matrices(cross)
         g = []
         if cross is not None:  # the cross terms must not buy decay with the loop-at-a-time margins
@@ -577,6 +598,24 @@ class _Problem:
         if self.spread:
             g += self._spread_terms(self.spread_values(shapes, ctrls, cx), True)
         return np.asarray(g, dtype=float)
+
+
+class _Memo:
+    """The values of the ``size`` latest keys asked for (least recently used dropped first)."""
+
+    def __init__(self, size: int):
+        self.size, self._values = int(size), OrderedDict()
+
+    def get(self, key, compute):
+        """The value of ``key``, ``compute()`` if it is not remembered."""
+        values = self._values
+        if key in values:
+            values.move_to_end(key)
+            return values[key]
+        value = values[key] = compute()
+        if len(values) > self.size:
+            values.popitem(last=False)
+        return value
 
 
 def _signed(name: str, value, spec: DesignSpec):

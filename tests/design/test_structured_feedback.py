@@ -252,3 +252,37 @@ UNREACHABLE_DECAY_PER_S = 500.0
 """A decay rate (1/s) far beyond this search: 100x the soft goal above; the link mode's
 transmission zeros, which a stiff motor loop pins the pole to, decay at about 1.25 1/s
 (docs/design.md)."""
+
+
+def test_remembered_goals_are_the_recomputed_ones_and_copies(inputs):
+    # the search remembers the latest per-joint goals and controllers (a finite-difference step of
+    # the MIMO stage moves one joint): each remembered value must be the fresh computation's bits,
+    # and a caller that changes what it got must not change what the next caller gets
+    gd = zoh(inputs.models[0], TS)
+    p = _Problem([gd], DesignSpec(), TS, 100)
+    shapes = [_shape(inputs, j) for j in range(2)]
+    first = [p.joint_goals(s, j, True) for j, s in enumerate(shapes)]
+    violations = p.joint_violations(shapes[0], 0, True)
+    for g in first:
+        g[:] = np.nan
+    violations[0][:] = []
+    violations[1].clear()
+    fresh = _Problem([gd], DesignSpec(), TS, 100)
+    for j, s in enumerate(shapes):
+        np.testing.assert_array_equal(p.joint_goals(s, j, True), fresh.joint_goals(s, j, True))
+        for a, b in zip(p.controller_ss(s, j), fresh.controller_ss(s, j), strict=True):
+            np.testing.assert_array_equal(a, b)
+    assert p.joint_violations(shapes[0], 0, True) == fresh.joint_violations(shapes[0], 0, True)
+
+
+def test_memo_keeps_the_latest_keys():
+    from design.control.structured_feedback import _Memo
+
+    memo, calls = _Memo(2), []
+
+    def value(k):
+        return memo.get(k, lambda: calls.append(k) or k * 10)
+
+    assert [value(1), value(2), value(1), value(3), value(1), value(2)] == [10, 20, 10, 30, 10, 20]
+    # 2 was the least recently used when 3 came in; 1, asked again, stayed
+    assert calls == [1, 2, 3, 2]
