@@ -25,8 +25,10 @@ minimizes its largest normalized goal. Where SLSQP stalls at a kink, Nelder-Mead
 score (largest violation plus a tenth of their sum) restarts it. The search runs joint by joint
 first (the nominal SISO loop's poles and step response stand in for the MIMO ones), then on all
 joints together with the MIMO goals, and stops at the first candidate that meets every goal.
-The joints' searches of the first stage are independent: a ``parallel_map`` (:mod:`design.mapping`)
-may run them in worker processes, with the same result; a ``progress`` callback sees the count.
+The joints' searches of the first stage are independent, and so are the evaluations of each
+SLSQP Jacobian of the MIMO stages (:mod:`design.control.minimax`): a ``parallel_map``
+(:mod:`design.mapping`) may run them in worker processes, with the same result and count; a
+``progress`` callback sees the count.
 When the MIMO stage of the diagonal H_fb misses, and the caller allows it (``cross_feedback``),
 the MIMO stage runs again with the link-mode cross terms of :mod:`design.control.cross_feedback`
 as further variables and the loop-at-a-time disk margins as further goals.
@@ -51,12 +53,12 @@ from functools import partial
 
 import control
 import numpy as np
-import scipy.optimize as so
 import scipy.signal as sig
 
 from design import paper
 from design.analysis.margins import sampled_loop_margins
 from design.analysis.spec import DesignSpec
+from design.control import minimax
 from design.mapping import mapper
 
 SLACK = {
@@ -644,36 +646,6 @@ def _instability(rho: float) -> float:
 
 
 
-def _score(v) -> float:
-    a = np.asarray(v, dtype=float)
-    if not a.size:
-        return 0.0
-    return float(a.max() + 0.1 * a.sum())
-
-
-class _Met(Exception):
-    def __init__(self, x):
-        super().__init__("met")
-        self.x = x
-
-
-def _minimize(fun, x0, max_evaluations: int) -> tuple[np.ndarray, float]:
-    """Nelder-Mead on ``fun`` until it reaches 0 (every goal met with slack) or the budget ends."""
-
-    def wrapped(x):
-        c = fun(x)
-        if c <= 0.0:
-            raise _Met(np.array(x))
-        return c
-
-    try:
-        opts = {"maxfev": int(max_evaluations), "xatol": 1e-4, "fatol": 1e-6, "adaptive": True}
-        r = so.minimize(wrapped, x0, method="Nelder-Mead", options=opts)
-        return np.asarray(r.x), float(r.fun)
-    except _Met as met:
-        return met.x, 0.0
-
-
 START_CROSSOVER_FACTORS = (0.8, 1.0, 1.3)
 START_LEAD_ZERO_RATIOS = (0.1, 0.33)
 START_LEAD_POLE_RATIOS = (3.0, 10.0)
@@ -697,77 +669,6 @@ def _best_start(goals, shape: FeedbackShape) -> np.ndarray:
                 if np.isfinite(v) and v < best[0]:
                     best = (v, x)
     return best[1]
-
-
-def _search(goals, score, x0, nm_evaluations: int, restarts: int, slsqp_iterations: int) -> np.ndarray:
-    """SLSQP on the signed goals; while not met, Nelder-Mead on the hinge score from the best
-    point and SLSQP again (``restarts`` times). Returns the candidate with the smallest largest
-    goal. A step far out (a frequency of exp(800)) overflows to inf, which the goals score as
-    unmet: numpy's warnings about it are silenced here, where that is the expected outcome."""
-    with np.errstate(over="ignore", invalid="ignore"):
-        return _search_unwarned(goals, score, x0, nm_evaluations, restarts, slsqp_iterations)
-
-
-def _search_unwarned(goals, score, x0, nm_evaluations: int, restarts: int, slsqp_iterations: int):
-    def worst(x):
-        try:
-            v = np.asarray(goals(x), dtype=float)
-        except (ValueError, np.linalg.LinAlgError):
-            return np.inf
-        return float(v.max()) if np.all(np.isfinite(v)) else np.inf
-
-    x, c = _minimax(goals, x0, slsqp_iterations)
-    best = min((worst(np.asarray(x0, dtype=float)), 0, np.asarray(x0, dtype=float)), (worst(x), 1, x),
-               key=lambda e: e[0])
-    for k in range(max(0, int(restarts))):
-        if best[0] <= 0.0:
-            break
-        xn, _ = _minimize(score, best[2], nm_evaluations)
-        xs, _ = _minimax(goals, xn, slsqp_iterations)
-        best = min(best, (worst(xn), 2 + 2 * k, xn), (worst(xs), 3 + 2 * k, xs), key=lambda e: e[0])
-    return best[2]
-
-
-def _minimax(goals, x0, max_iterations: int) -> tuple[np.ndarray, float]:
-    """min over x of max_i goals(x)_i by SLSQP on the epigraph (x, t): min t, goals(x) <= t.
-
-    Returns the best x seen and its max goal; stops early once max goal <= 0."""
-    best = [np.asarray(x0, dtype=float), np.inf]
-    cache = {}
-
-    def g(x):
-        key = x.tobytes()
-        if key not in cache:
-            try:
-                v = np.asarray(goals(x), dtype=float)
-            except (ValueError, np.linalg.LinAlgError):
-                v = None
-            if v is None or not np.all(np.isfinite(v)):
-                v = np.full(cache_size[0] or 1, 1e3)
-            cache_size[0] = v.size
-            cache.clear()
-            cache[key] = v
-            m = float(v.max())
-            if m < best[1]:
-                best[0], best[1] = np.array(x), m
-            if m <= 0.0:
-                raise _Met(np.array(x))
-        return cache[key]
-
-    cache_size = [0]
-    try:
-        g0 = g(np.asarray(x0, dtype=float))
-    except _Met as met:
-        return met.x, 0.0
-    z0 = np.concatenate([x0, [float(g0.max())]])
-    cons = {"type": "ineq", "fun": lambda z: z[-1] - g(z[:-1])}
-    try:
-        so.minimize(lambda z: z[-1], z0, method="SLSQP", constraints=[cons],
-                    jac=lambda z: np.r_[np.zeros(z.size - 1), 1.0],
-                    options={"maxiter": int(max_iterations), "ftol": 1e-6, "eps": 1e-4})
-    except _Met as met:
-        return met.x, 0.0
-    return best[0], max(0.0, best[1])
 
 
 SLSQP_ITERATIONS = {"joint": 200, "mimo": 200, "soft": 80}
@@ -851,14 +752,15 @@ class StructuredTuning:
 
 
 def _tune_joint(prob: _Problem, j: int, start: FeedbackShape, evaluations: int, restarts: int) -> np.ndarray:
-    """The joint stage of :func:`tune_structured` for joint ``j``: :func:`_search` from the best of
-    the variants of ``start`` (:func:`_best_start`) on joint j's goals alone, its nominal SISO
-    loop's poles and step response standing in for the MIMO ones. Returns the search vector."""
+    """The joint stage of :func:`tune_structured` for joint ``j``:
+    :func:`~design.control.minimax.search` from the best of the variants of ``start``
+    (:func:`_best_start`) on joint j's goals alone, its nominal SISO loop's poles and step
+    response standing in for the MIMO ones. Returns the search vector."""
 
     def joint_cost(xv):
         prob.evaluations += 1
         try:
-            return _score(prob.joint_violations(FeedbackShape.from_vector(xv), j, True)[0])
+            return minimax.score(prob.joint_violations(FeedbackShape.from_vector(xv), j, True)[0])
         except (ValueError, np.linalg.LinAlgError):
             return 1e3
 
@@ -867,7 +769,7 @@ def _tune_joint(prob: _Problem, j: int, start: FeedbackShape, evaluations: int, 
         return prob.joint_goals(FeedbackShape.from_vector(xv), j, True)
 
     x = _best_start(goals, start)
-    return _search(goals, joint_cost, x, evaluations, restarts, SLSQP_ITERATIONS["joint"])
+    return minimax.search(goals, joint_cost, x, evaluations, restarts, SLSQP_ITERATIONS["joint"])
 
 
 def _joint_search(task) -> tuple[np.ndarray, int]:
@@ -902,43 +804,65 @@ def _joint_stage(prob: _Problem, joint_models, resonance_ranges, evaluations: in
 
 
 def _tune_mimo(prob: _Problem, joint_vectors, evaluations: int, cross=None,
-               restarts: int = 1, iterations: int = SLSQP_ITERATIONS["mimo"]) -> tuple[list, object, float]:
-    """The MIMO stage of :func:`tune_structured`: :func:`_search` (one restart) on every joint's
-    goals and the MIMO goals together, from the joint stage's vectors ``joint_vectors`` and, when
-    ``cross`` (a :class:`~design.control.cross_feedback.CrossFeedback`) is given, with its gains
-    as further variables. Returns the shapes, the cross feedback (or None) and the largest goal
-    left (0 when every goal is met with :data:`SLACK`)."""
-    n = prob.n
-    sizes = [len(x) for x in joint_vectors]
-    cuts = np.cumsum([0] + sizes)
-
-    def split(xall):
-        shapes = [FeedbackShape.from_vector(xall[cuts[j]:cuts[j + 1]]) for j in range(n)]
-        return shapes, (None if cross is None else cross.with_vector(xall[cuts[-1]:]))
+               restarts: int = 1, iterations: int = SLSQP_ITERATIONS["mimo"],
+               parallel_map=None) -> tuple[list, object, float]:
+    """The MIMO stage of :func:`tune_structured`: :func:`~design.control.minimax.search` (one
+    restart) on every joint's goals and the MIMO goals together, from the joint stage's vectors
+    ``joint_vectors`` and, when ``cross`` (a :class:`~design.control.cross_feedback.CrossFeedback`)
+    is given, with its gains as further variables. Returns the shapes, the cross feedback (or None)
+    and the largest goal left (0 when every goal is met with :data:`SLACK`). With a
+    ``parallel_map``, the evaluations of each SLSQP Jacobian run through it
+    (:class:`~design.control.minimax.PrefetchedGoals`), the result and the count unchanged."""
+    cuts = tuple(int(c) for c in np.cumsum([0] + [len(x) for x in joint_vectors]))
 
     def full_cost(xall):
         prob.evaluations += 1
         try:
-            sh, cx = split(xall)
+            sh, cx = _split_mimo(prob.n, cuts, cross, xall)
             v = []
             for j, s in enumerate(sh):
                 v += prob.joint_violations(s, j, False)[0]
             v += prob.mimo_violations(sh, cx)[0]
-            return _score(v)
+            return minimax.score(v)
         except (ValueError, np.linalg.LinAlgError):
             return 1e3
 
-    def all_goals(xv):
+    def count():
         prob.evaluations += 1
-        sh, cx = split(xv)
-        per_joint = [prob.joint_goals(s_, j, False) for j, s_ in enumerate(sh)]
-        return np.concatenate(per_joint + [prob.mimo_goals(sh, cx)])
 
+    def all_goals(xv):
+        count()
+        return _mimo_goal_values(prob, cuts, cross, xv)
+
+    goals = all_goals
+    if parallel_map is not None:
+        goals = minimax.PrefetchedGoals(partial(_mimo_goal_values, prob, cuts, cross), _mimo_goal_chunk,
+                                (prob, cuts, cross), parallel_map, count)
     x0 = np.concatenate(list(joint_vectors) + ([] if cross is None else [cross.vector()]))
-    xall = _search(all_goals, full_cost, x0, evaluations, restarts, iterations)
+    xall = minimax.search(goals, full_cost, x0, evaluations, restarts, iterations)
     score = max(0.0, float(np.max(all_goals(xall))))
-    shapes, cx = split(xall)
+    shapes, cx = _split_mimo(prob.n, cuts, cross, xall)
     return shapes, cx, score
+
+
+def _split_mimo(n: int, cuts, cross, xall) -> tuple[list, object]:
+    """The n joints' shapes and the cross feedback (or None) of the MIMO stage's vector."""
+    shapes = [FeedbackShape.from_vector(xall[cuts[j]:cuts[j + 1]]) for j in range(n)]
+    return shapes, (None if cross is None else cross.with_vector(xall[cuts[-1]:]))
+
+
+def _mimo_goal_values(prob: _Problem, cuts, cross, xall) -> np.ndarray:
+    """Every joint's signed goals and the MIMO goals at the MIMO stage's vector ``xall``."""
+    shapes, cx = _split_mimo(prob.n, cuts, cross, xall)
+    per_joint = [prob.joint_goals(s, j, False) for j, s in enumerate(shapes)]
+    return np.concatenate(per_joint + [prob.mimo_goals(shapes, cx)])
+
+
+def _mimo_goal_chunk(task) -> list:
+    """:func:`_mimo_goal_values` at every vector of ``task`` = ((problem, cuts, cross), vectors), for
+    :class:`~design.control.minimax.PrefetchedGoals` (module-level: it may run in a worker)."""
+    (prob, cuts, cross), xs = task
+    return minimax.chunk_of_values(partial(_mimo_goal_values, prob, cuts, cross), xs)
 
 
 def _verified(tuning: StructuredTuning, models, spec: DesignSpec, ts: float, spread=()) -> bool:
@@ -1024,8 +948,8 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
     parallel_map : callable, optional
         ``parallel_map(fn, items) -> [fn(item) for item in items]``, in item order, possibly in
         worker processes (``fn`` and the items pickle): the joint stage's searches, one per joint,
-        are independent and go through it. Default: one after the other, here. The result is the
-        same either way.
+        and the evaluations of each Jacobian of the MIMO stages are independent and go through it.
+        Default: one after the other, here. The result is the same either way.
     progress : callable, optional
         ``progress(stage, evaluations)``, called in this process at every candidate evaluated here
         with the count so far and the stage (``"joint 1"``, ..., ``"MIMO"``; a joint searched in a
@@ -1042,12 +966,13 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
     if not spec.has_soft_decay or (tuning.score > 0.0 and not _verified(tuning, models, hard, ts, spread)):
         return tuning
     refined, evaluated = _soft_decay_stage(tuning, models, replace(hard, min_decay_rate=spec.soft_decay_rate),
-                                           ts, n_freq, mimo_evaluations, spread, progress)
+                                           ts, n_freq, mimo_evaluations, spread, progress, parallel_map)
     return replace(tuning, evaluations=evaluated) if refined is None else refined
 
 
 def _soft_decay_stage(tuning: StructuredTuning, models, soft: DesignSpec, ts: float, n_freq: int,
-                      evaluations: int, spread, progress) -> tuple[StructuredTuning | None, int]:
+                      evaluations: int, spread, progress,
+                      parallel_map=None) -> tuple[StructuredTuning | None, int]:
     """The soft decay goal of :func:`tune_structured`: the MIMO stage (SLSQP, no Nelder-Mead
     restart) against ``soft``, the spec with the decay bound raised to its soft goal, from the
     design ``tuning`` that met the hard goals (dense verification), its cross terms (if any) kept
@@ -1069,7 +994,7 @@ def _soft_decay_stage(tuning: StructuredTuning, models, soft: DesignSpec, ts: fl
         prob.progress = lambda stage, k: progress(stage, tuning.evaluations + k)
     vectors = [s.vector() for s in tuning.shapes]
     shapes, cross, score = _tune_mimo(prob, vectors, evaluations, cross=tuning.cross, restarts=0,
-                                      iterations=SLSQP_ITERATIONS["soft"])
+                                      iterations=SLSQP_ITERATIONS["soft"], parallel_map=parallel_map)
     evaluated = tuning.evaluations + prob.evaluations
     controllers = tuple(discrete_controller(s, sampled[0], j, ts) for j, s in enumerate(shapes))
     refined = StructuredTuning(
@@ -1099,10 +1024,12 @@ def _tune_at(models, joint_models, resonance_ranges, spec: DesignSpec, *, ts: fl
                           spread)
     # with the cross terms to fall back on, the diagonal stage gets SLSQP only, no Nelder-Mead
     # restart (on sampled arm 2016/0 the diagonal stage with its restart took 75 s and missed)
-    final, cross, score = _tune_mimo(prob, shapes, mimo_evaluations, restarts=0 if cross_feedback else 1)
+    final, cross, score = _tune_mimo(prob, shapes, mimo_evaluations, restarts=0 if cross_feedback else 1,
+                                     parallel_map=parallel_map)
     if cross_feedback and score > 0.0 and not _verified_diagonal(final, sampled, models, spec, ts, spread):
         # the decentralized H_fb misses the spec: the link-mode cross terms, from the joint stage
-        coupled = _tune_mimo(prob, shapes, mimo_evaluations, _cross_start(prob, models, shapes))
+        coupled = _tune_mimo(prob, shapes, mimo_evaluations, _cross_start(prob, models, shapes),
+                             parallel_map=parallel_map)
         if coupled[2] < score:
             final, cross, score = coupled
     report = {"joints": [prob.joint_violations(s, j, False)[1] for j, s in enumerate(final)],
