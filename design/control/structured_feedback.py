@@ -290,6 +290,15 @@ def _controller_matrices(ctrls, cross=None) -> tuple:
     return Ac, Bc, Cc, Dc
 
 
+def _blocks(a, b, c, d) -> np.ndarray:
+    """``np.block([[a, b], [c, d]])`` for 2-D float blocks, without its checks (the search builds
+    one closed loop per configuration and candidate)."""
+    out = np.empty((a.shape[0] + c.shape[0], a.shape[1] + b.shape[1]))
+    r, k = a.shape
+    out[:r, :k], out[:r, k:], out[r:, :k], out[r:, k:] = a, b, c, d
+    return out
+
+
 def _step_states(A: np.ndarray, B: np.ndarray, steps: int) -> np.ndarray:
     """(steps, states, inputs) x_0 = 0, ..., x_{steps-1} of x_{k+1} = A x_k + B (one column of B
     per input step).
@@ -317,7 +326,7 @@ def _closed_loop(gd: control.StateSpace, ctrls, ts: float, decay_above_hz: float
     nin = len(ctrls)
     Ac, Bc, Cc, Dc = _controller_matrices(ctrls, cross)
     m = Ac.shape[0]
-    Acl = np.block([[A - B @ Dc @ C, B @ Cc], [-Bc @ C, Ac]])
+    Acl = _blocks(A - B @ Dc @ C, B @ Cc, -Bc @ C, Ac)
     ev = np.linalg.eigvals(Acl)
     s = np.log(ev.astype(complex)) / ts
     fast = np.abs(s) / (2 * np.pi) > decay_above_hz
@@ -491,7 +500,7 @@ class _Problem:
         k = self.feedback_response(shapes, cross_matrices, self.spread_z)
         s_db, t_db = sensitivity_peaks(self.spread_g, k)
         Ac, Bc, Cc, Dc = _controller_matrices(ctrls, cross_matrices)
-        acl = [np.block([[g.A - g.B @ Dc @ g.C, g.B @ Cc], [-Bc @ g.C, Ac]]) for g in self.spread]
+        acl = [_blocks(g.A - g.B @ Dc @ g.C, g.B @ Cc, -Bc @ g.C, Ac) for g in self.spread]
         rho = np.abs(np.linalg.eigvals(np.array(acl))).max(axis=1)
         return rho, s_db, t_db
 
