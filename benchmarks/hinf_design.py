@@ -9,7 +9,9 @@ models are computed once, not timed):
   the seven configurations (:mod:`design.control.structured_feedback`) plus the same feedforward, then
   the spec verification: 1 run (target <= 15 s). It prints the candidates evaluated, the decay
   bound the kept design was tuned to (the soft goal's or the hard one) and whether
-  every target is met;
+  every target is met; then the same search on a pool of 2 workers, as ``design`` runs it
+  (the joints' searches and each SLSQP Jacobian of the MIMO stages in parallel), which must give
+  the same shapes bit for bit;
 - the coupled n x n preview H_ff on the same H_fb (:mod:`design.control.coupled_preview`), and the whole
   default design (structured H_fb, per-joint and coupled H_ff): target <= 30 s.
 
@@ -65,6 +67,23 @@ def main() -> int:
     )
     from design.blas import single_threaded_blas
     from design.control.coupled_preview import design_coupled_feedforward
+    from diagrams.parallel import Jobs, local_first_map
+
+    # as `elastic-hinf design` runs it: the joints' searches and each Jacobian of the MIMO stages
+    # through a pool of 2 workers (design.control.minimax), the same design bit for bit
+    with Jobs(2) as jobs:
+        w0, c0 = time.perf_counter(), time.process_time()
+        with single_threaded_blas():
+            dp, tp = design_structured_controllers(di.G0, di.w_delta, di.resonance_range_hz, di.models, spec,
+                                                   parallel_map=local_first_map(jobs.executor))
+        pooled = time.perf_counter() - w0
+    same = tp.evaluations == tuning.evaluations and all(
+        a.vector().tobytes() == b.vector().tobytes() for a, b in zip(tp.shapes, tuning.shapes, strict=True))
+    print(
+        f"tuned (structured) design on a pool of 2 workers: wall {pooled:.2f} s (target <= 15 s), "
+        f"cpu of this process {time.process_time() - c0:.2f} s, {tp.evaluations} candidates, "
+        f"{'the same shapes bit for bit' if same else 'ANOTHER DESIGN'}"
+    )
 
     w1 = time.perf_counter()
     # single-threaded BLAS, as design.control.pipeline.design_controllers runs it: called bare, the
@@ -76,7 +95,7 @@ def main() -> int:
         f"coupled preview H_ff ({c.full.nstates} -> {c.discrete.nstates} states, gamma "
         f"{c.synthesis.gamma_verified:.3g}, {c.synthesis.iterations} levels): wall {coupled:.2f} s; "
         f"whole default design (structured H_fb, both H_ff structures, verification): wall "
-        f"{wall + coupled:.2f} s (target <= 30 s)"
+        f"{wall + coupled:.2f} s, with the pooled H_fb {pooled + coupled:.2f} s (target <= 30 s)"
     )
     return 0
 
