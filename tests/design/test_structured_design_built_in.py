@@ -9,6 +9,7 @@ from design.analysis.verification import verify_feedback
 from design.control.pipeline import design_controllers
 from design.control.structured_feedback import design_structured_controllers
 from diagrams.design_inputs import model_design_inputs, spread_models
+from diagrams.parallel import Jobs, local_first_map
 from systems.arm_parameters import assist_arm
 
 pytestmark = pytest.mark.slow
@@ -18,8 +19,11 @@ pytestmark = pytest.mark.slow
 def verifications():
     di = model_design_inputs(assist_arm())
     spec = DesignSpec()
-    structured, tuning = design_structured_controllers(di.G0, di.w_delta, di.resonance_range_hz, di.models,
-                                                       spec)
+    # on 2 workers as `design` runs it (the same design bit for bit: benchmarks/hinf_design.py)
+    with Jobs(2) as jobs:
+        structured, tuning = design_structured_controllers(
+            di.G0, di.w_delta, di.resonance_range_hz, di.models, spec,
+            parallel_map=local_first_map(jobs.executor))
     four_block = design_controllers(di.G0, di.w_delta, di.resonance_range_hz)
     return {name: verify_feedback([j.feedback for j in d.joints], di.models, spec)
             for name, d in (("structured", structured), ("four-block", four_block))}, structured, tuning
@@ -34,8 +38,10 @@ def spread_verifications():
     di = model_design_inputs(assist_arm())
     spec = DesignSpec(soft_decay_rate=DesignSpec().min_decay_rate).with_spread_item()
     spread = spread_models(assist_arm(), spec)
-    structured, _ = design_structured_controllers(di.G0, di.w_delta, di.resonance_range_hz, di.models,
-                                                  spec, spread=spread)
+    with Jobs(2) as jobs:
+        structured, _ = design_structured_controllers(
+            di.G0, di.w_delta, di.resonance_range_hz, di.models, spec, spread=spread,
+            parallel_map=local_first_map(jobs.executor))
     four_block = design_controllers(di.G0, di.w_delta, di.resonance_range_hz)
     return {name: verify_feedback([j.feedback for j in d.joints], di.models, spec, spread=spread)
             for name, d in (("structured", structured), ("four-block", four_block))}

@@ -238,9 +238,14 @@ def test_soft_decay_goal_refines_a_met_design_or_keeps_it_bit_for_bit(inputs):
     v_soft = verify_feedback(soft.controllers, inputs.models, replace(RELAXED, min_decay_rate=goal))
     assert soft.decay_bound == goal and v_soft.met and min(v_soft.min_decay_rate) >= goal
     assert soft.evaluations > hard.evaluations
-    # an unreachable soft goal: the stage runs, misses, and the hard design stays, to the bit
-    kept = tune_structured(inputs.models, models, inputs.resonance_range_hz,
-                           replace(RELAXED, soft_decay_rate=UNREACHABLE_DECAY_PER_S), TS)
+    # an unreachable soft goal: the stage runs, misses, and the hard design stays, to the bit; its
+    # Jacobians on 2 worker processes (the longest stage of this test), the hard design serial
+    from diagrams.parallel import Jobs, local_first_map
+
+    with Jobs(2) as jobs:
+        kept = tune_structured(inputs.models, models, inputs.resonance_range_hz,
+                               replace(RELAXED, soft_decay_rate=UNREACHABLE_DECAY_PER_S), TS,
+                               parallel_map=local_first_map(jobs.executor))
     assert kept.decay_bound == RELAXED.min_decay_rate and kept.evaluations > hard.evaluations
     assert [s.vector().tobytes() for s in kept.shapes] == [s.vector().tobytes() for s in hard.shapes]
 

@@ -10,11 +10,9 @@ design: preview max |e| at most 2x the inversion-based loop's, per joint and par
 | weights undivided (before) | 5.99 / 0.91 | 1.41 / 0.10 | measured |
 | asserted | <= 2 | <= 2 | the coupling-aware design's nominal target |
 
-The arm's feedback misses some spec targets (docs/design.md, acceptance arms), so the design runs
-with ``--allow-missed-targets``; the tracking target is the feedforward's.
+The design is the one of the design acceptance (tests/diagrams/test_sampled_arms_design.py),
+whatever its exit status: the tracking target is the feedforward's.
 """
-
-import subprocess
 
 import numpy as np
 import pytest
@@ -22,21 +20,18 @@ import pytest
 from design.control.controller_file import load_controllers
 from diagrams.experiments import build_tracking_loop, run_tracking
 from diagrams.pid_tuning import tune_pid
-from tests.support.sampled_arms import _cli_env, cli_command
 
 pytestmark = pytest.mark.slow
 
 RATIO_BOUND = 2.0
 
 
-def test_coupled_preview_tracks_within_2x_of_the_inversion_based_loop(sampled_arm_runs, tmp_path):
-    run = sampled_arm_runs[0]
-    out = tmp_path / "design.json"
-    cmd = [*cli_command(), "design", str(run.model_path), "--arm", str(run.declared_path),
-           "--out", str(out), "--allow-missed-targets"]
-    proc = subprocess.run(cmd, cwd=tmp_path, env=_cli_env(), capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-    design = load_controllers(out)
+def test_coupled_preview_tracks_within_2x_of_the_inversion_based_loop(sampled_arm_designs):
+    # the design of the acceptance run (exit status 0 or 3: the file is written either way, and
+    # --allow-missed-targets changes only the status)
+    run = sampled_arm_designs[0].run
+    assert run.index == 0
+    design = load_controllers(sampled_arm_designs[0].design_path)
     assert design.structure == "coupled" and design.nominal_configuration == (0.0, 0.0)
     arm = run.true_arm
     pid = tune_pid(arm, sample_time=design.sample_time)

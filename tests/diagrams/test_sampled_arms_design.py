@@ -1,10 +1,11 @@
 """``elastic-hinf design`` on arms the project never saw, identified through the user's commands.
 
-The acceptance arms of :mod:`tests.support.sampled_arms` (seed 2016, 8 arms, payload 0-1 kg,
-taken through ``experiment`` and ``identify --arm``) go through ``elastic-hinf design MODEL
---arm declared.json`` with the default (structured) feedback and the default spec, no option
-changed between arms. The verification is then recomputed here from the written controller file
-on the per-configuration models, independently of the command's own printout.
+The first acceptance arms of :mod:`tests.support.sampled_arms` (seed 2016, payload 0-1 kg,
+taken through ``experiment`` and ``identify --arm``; 3 of the 8 by default, all 8 with
+``ELASTIC_HINF_DESIGN_ARMS=8``) go through ``elastic-hinf design MODEL --arm declared.json``
+with the default (structured) feedback and the default spec, no option changed between arms.
+The verification is then recomputed here from the written controller file on the
+per-configuration models, independently of the command's own printout.
 
 Measured (docs/design.md, "Link-mode cross feedback"; default budgets, 2 designs at a time on 2
 busy cores, 50-220 s per arm): every arm meets every target. On arm 4 the decentralized H_fb
@@ -14,14 +15,14 @@ rounding-sensitive). Before the cross terms, 5 of 8 arms missed the link-mode de
 1/s), |T_y| (0.66 dB), the nominal PM (61.96 deg) or the settling (0.76 s). The loop-at-a-time
 disk margins (each plant input broken, the other loop closed) are >= 1 as well. With the spec's
 soft decay goal (2.5 1/s, docs/design.md "Soft decay goal"): every arm still meets every target,
-32-157 s per arm, the soft goal reached on arms 0, 2, 3, 5 and 6.
+32-157 s per arm, the soft goal reached on arms 0, 2, 3, 5 and 6. In the CI run of 2026-12-22 (a
+2.2x slower machine, all 8 arms): every arm met every target, 6580-32791 candidates per arm, the
+soft goal reached on arms 0, 1, 3, 5 and 6; the 8 designs took 1058 s of the suite, which is why
+the default suite designs the first 3 only.
 
 The search's path is sensitive to rounding (a different BLAS threading changed which arms
 met), so the stability and violation bounds of the first test carry room.
 """
-
-import subprocess
-from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
@@ -30,7 +31,7 @@ from design.analysis.verification import verify_feedback
 from design.control.controller_file import load_controllers
 from diagrams.commands.design import EXIT_TARGETS_MISSED
 from diagrams.design_inputs import configuration_models
-from tests.support.sampled_arms import _cli_env, cli_command
+from tests.support.sampled_arms import design_arm_count
 
 pytestmark = pytest.mark.slow
 
@@ -39,33 +40,20 @@ DISK_MARGIN_FLOOR = 0.95
 
 
 @pytest.fixture(scope="module")
-def designed(sampled_arm_runs):
-    def one(run):
-        out = run.workdir / "design.json"
-        # the default structure: the coupled law, whose H_fb may carry the link-mode cross terms
-        cmd = [*cli_command(), "design", str(run.model_path), "--arm", str(run.declared_path),
-               "--out", str(out)]
-        proc = subprocess.run(cmd, cwd=run.workdir, env=_cli_env(), capture_output=True, text=True)
-        (run.workdir / "design.log").write_text(proc.stdout + proc.stderr)
-        m = run.model
-        models = configuration_models(run.declared, m.configurations, m.configuration_parameters)
-        cf = load_controllers(out)
+def designed(sampled_arm_designs):
+    """(exit status, verification recomputed here from the written file) per designed arm."""
+    out = []
+    for d in sampled_arm_designs:
+        m = d.run.model
+        models = configuration_models(d.run.declared, m.configurations, m.configuration_parameters)
+        cf = load_controllers(d.design_path)
         feedback = [j.feedback for j in cf.joints]
-        return proc.returncode, verify_feedback(feedback, models, DesignSpec(), cross=cf.cross_feedback)
-
-    # two designs at a time, the longest first, so that no long one runs alone at the end
-    # (measured design times in the suite, s: arm 7 110, 5 77, 0 76, 2 64, 3 53, 1 52, 6 47, 4 27;
-    # in arm order the last one, arm 7, ran alone for 2 minutes)
-    runs = list(sampled_arm_runs)
-    order = sorted(range(len(runs)), key=lambda k: LONGEST_FIRST.index(k) if k in LONGEST_FIRST else k)
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        futures = {k: pool.submit(one, runs[k]) for k in order}
-        return [futures[k].result() for k in range(len(runs))]
+        out.append((d.status, verify_feedback(feedback, models, DesignSpec(), cross=cf.cross_feedback)))
+    return out
 
 
-LONGEST_FIRST = (7, 5, 0, 2, 3, 1, 6, 4)
-"""The acceptance arms by their measured design time, longest first (only the order in which the
-designs start; every arm is designed and checked)."""
+def test_the_designed_arms_are_the_first_acceptance_arms(sampled_arm_designs):
+    assert [d.run.index for d in sampled_arm_designs] == list(range(design_arm_count()))
 
 
 def test_exit_status_tells_whether_the_spec_is_met(designed):

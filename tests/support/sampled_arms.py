@@ -211,3 +211,82 @@ def identify_sampled_arms(root, *, seed: int = SEED, indices=range(N_ARMS), work
 
     with ThreadPoolExecutor(max_workers=max(1, int(workers))) as pool:
         return list(pool.map(one, indices))
+
+
+#: How many of the acceptance arms (the first by index) the suite designs with ``elastic-hinf
+#: design``; the environment variable ``ELASTIC_HINF_DESIGN_ARMS`` (1 to N_ARMS) changes it, e.g.
+#: to N_ARMS for the thorough acceptance. One design costs 6600-32800 candidates, 60-280 s of a
+#: core on the 2-core CI machine (docs/design.md, "Acceptance arms"); 3 arms keep the suite's share
+#: at about 6 minutes.
+DESIGN_ARMS_DEFAULT = 3
+
+#: The acceptance arms by their measured design time, longest first (candidates in the CI run of
+#: 2026-12-22: arm 7 32791, 3 18317, 2 18031, 5 16677, 0 15448, 6 10668, 1 8401, 4 6580); only the
+#: order in which the designs start, so that no long one runs alone at the end.
+LONGEST_FIRST = (7, 3, 2, 5, 0, 6, 1, 4)
+
+
+def design_arm_count() -> int:
+    """:data:`DESIGN_ARMS_DEFAULT`, or ``ELASTIC_HINF_DESIGN_ARMS`` when set (1 to N_ARMS)."""
+    raw = os.environ.get("ELASTIC_HINF_DESIGN_ARMS")
+    if raw is None:
+        return DESIGN_ARMS_DEFAULT
+    try:
+        count = int(raw)
+    except ValueError:
+        raise ValueError(f"ELASTIC_HINF_DESIGN_ARMS must be an integer from 1 to {N_ARMS}, "
+                         f"got {raw!r}") from None
+    if not 1 <= count <= N_ARMS:
+        raise ValueError(f"ELASTIC_HINF_DESIGN_ARMS must be from 1 to {N_ARMS}, got {count}")
+    return count
+
+
+@dataclass(frozen=True)
+class SampledArmDesign:
+    """``elastic-hinf design MODEL --arm declared.json --out design.json`` of one sampled arm, with
+    the default structure and spec (no option changed between arms).
+
+    Attributes
+    ----------
+    run : SampledArmRun
+    status : int
+        The command's exit status (0 every target met, 3 a target missed).
+    design_path : Path
+        The controller file it wrote.
+    seconds : float
+        Wall time of the command.
+    """
+
+    run: SampledArmRun
+    status: int
+    design_path: Path
+    seconds: float
+
+
+def design_sampled_arm(run: SampledArmRun) -> SampledArmDesign:
+    """Run ``elastic-hinf design`` on ``run``'s model with its declared arm (``design.log`` keeps
+    the printout). A status other than 0 or 3 (targets missed, file written) raises."""
+    from diagrams.commands.design import EXIT_TARGETS_MISSED
+
+    out = run.workdir / "design.json"
+    cmd = [*cli_command(), "design", str(run.model_path), "--arm", str(run.declared_path), "--out", str(out)]
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, cwd=run.workdir, env=_cli_env(), capture_output=True, text=True)
+    seconds = time.perf_counter() - t0
+    (run.workdir / "design.log").write_text(f"$ {' '.join(cmd)}\n{proc.stdout}{proc.stderr}")
+    if proc.returncode not in (0, EXIT_TARGETS_MISSED) or not out.exists():
+        raise RuntimeError(f"{' '.join(cmd)} exited with {proc.returncode} after {seconds:.1f} s:\n"
+                           f"{proc.stdout[-3000:]}{proc.stderr[-3000:]}")
+    return SampledArmDesign(run=run, status=proc.returncode, design_path=out, seconds=seconds)
+
+
+def design_sampled_arms(runs, count: int | None = None, workers: int = 2) -> list[SampledArmDesign]:
+    """:func:`design_sampled_arm` of the first ``count`` (default :func:`design_arm_count`) of
+    ``runs``, ``workers`` designs at a time, the longest first (:data:`LONGEST_FIRST`); results in
+    the order of ``runs``. A session-scoped fixture calls this once."""
+    runs = list(runs)[:design_arm_count() if count is None else int(count)]
+    rank = {arm: r for r, arm in enumerate(LONGEST_FIRST)}
+    order = sorted(range(len(runs)), key=lambda k: rank.get(runs[k].index, len(rank)))
+    with ThreadPoolExecutor(max_workers=max(1, int(workers))) as pool:
+        futures = {k: pool.submit(design_sampled_arm, runs[k]) for k in order}
+        return [futures[k].result() for k in range(len(runs))]
