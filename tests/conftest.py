@@ -1,6 +1,34 @@
-"""Session fixtures shared by the test packages."""
+"""Session fixtures shared by the test packages, and how the suite is split over processes.
+
+The suite runs on 2 pytest-xdist workers (``-n 2 --dist loadgroup`` in pyproject.toml): every
+test module is one group, run whole by one worker, so that a module's fixtures are computed once;
+the sampled-arm modules form one group (their session fixtures, the acceptance arms' campaigns and
+designs, are computed once), scheduled first since it is the longest. ``-n 0`` runs everything in
+one process, in the same order.
+"""
 
 import pytest
+
+SAMPLED_ARM_GROUP = "sampled_arms"
+SAMPLED_ARM_MODULES = frozenset({
+    "tests.diagrams.test_sampled_arms_design",
+    "tests.diagrams.test_sampled_arm_tracking",
+    "tests.diagrams.test_sampled_arms_identification",
+})
+"""The modules that share the session fixtures of the acceptance arms."""
+
+
+def _group(item) -> str:
+    module = getattr(item, "module", None)
+    name = module.__name__ if module is not None else item.nodeid.split("::")[0]
+    return SAMPLED_ARM_GROUP if name in SAMPLED_ARM_MODULES else name
+
+
+def pytest_collection_modifyitems(config, items):
+    # one xdist group per module (the sampled-arm modules together), the sampled-arm group first
+    for item in items:
+        item.add_marker(pytest.mark.xdist_group(_group(item)))
+    items.sort(key=lambda item: _group(item) != SAMPLED_ARM_GROUP)
 
 
 @pytest.fixture(scope="session")
