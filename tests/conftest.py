@@ -4,10 +4,19 @@ The suite runs on 2 pytest-xdist workers (``-n 2 --dist loadgroup`` in pyproject
 test module is one group, run whole by one worker, so that a module's fixtures are computed once;
 the sampled-arm modules form one group (their session fixtures, the acceptance arms' campaigns and
 designs, are computed once), scheduled first since it is the longest. ``-n 0`` runs everything in
-one process, in the same order.
+one process, in the same order. The workers (and what they start) run OpenBLAS on one thread.
 """
 
+import os
+import sys
+
 import pytest
+
+if os.environ.get("PYTEST_XDIST_WORKER") and "numpy" not in sys.modules:
+    # two workers, each with its own subprocesses and pools, on 2 cores: OpenBLAS's threads
+    # (2 per process by default, busy-waiting) then took the coupled H_ff tests from 80 s to 463 s
+    # in one suite run; every design already runs its BLAS on one thread (design.blas)
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 SAMPLED_ARM_GROUP = "sampled_arms"
 SAMPLED_ARM_MODULES = frozenset({
