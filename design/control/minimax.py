@@ -17,6 +17,10 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.optimize as so
+
+# SLSQP's own finite differences (scipy.optimize._slsqp_py): the pooled Jacobian must be its
+# Jacobian to the bit, and only this private function takes a map of its evaluations (``workers``).
+# tests/design/test_minimax.py and the design command's 1-against-2-workers test catch a change.
 from scipy.optimize._numdiff import approx_derivative
 
 from design.mapping import mapper

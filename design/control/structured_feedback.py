@@ -453,8 +453,7 @@ class _Problem:
         if with_poles:
             gjj = self.joint_plant(joint)
             rho, decay, settle = _closed_loop(gjj, [self.controller_ss(shape, joint)], self.ts,
-                                              spec.decay_above_hz,
-                                              self.settle_steps, spec.settling_band)
+                                              spec.decay_above_hz, self.settle_steps, spec.settling_band)
             v += [_instability(rho), _shortfall("min_decay_rate", decay, spec),
                   _shortfall("settling_time_s", settle[0], spec)]
             report.update(min_decay_rate=decay, settling_time_s=settle[0])
