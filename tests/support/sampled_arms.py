@@ -144,15 +144,17 @@ class SampledArmRun:
             for q in self.model.configurations])
 
 
-def _run(cmd: list[str], cwd: Path, log: Path) -> float:
+def _run(cmd: list[str], cwd: Path, log: Path, accepted: tuple[int, ...] = (0,)) -> tuple[float, int]:
+    """Run ``cmd`` in ``cwd`` (its printout to ``log``); (wall time s, exit status), or
+    RuntimeError with the printout unless the status is one of ``accepted``."""
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, cwd=cwd, env=_cli_env(), capture_output=True, text=True)
     seconds = time.perf_counter() - t0
     log.write_text(f"$ {' '.join(cmd)}\n{proc.stdout}{proc.stderr}")
-    if proc.returncode != 0:
+    if proc.returncode not in accepted:
         raise RuntimeError(f"{' '.join(cmd)} exited with {proc.returncode} after {seconds:.1f} s:\n"
-                           f"{proc.stdout}{proc.stderr}")
-    return seconds
+                           f"{proc.stdout[-3000:]}{proc.stderr[-3000:]}")
+    return seconds, proc.returncode
 
 
 def identify_sampled_arm(seed: int, index: int, workdir, *, plan: tuple[str, ...] = REDUCED_PLAN,
@@ -186,8 +188,8 @@ def identify_sampled_arm(seed: int, index: int, workdir, *, plan: tuple[str, ...
     declared.save(declared_path)
     model_path.unlink(missing_ok=True)
     shutil.rmtree(data_dir, ignore_errors=True)
-    t_exp = _run(experiment, work, work / "experiment.log")
-    t_id = _run(identify, work, work / "identify.log")
+    t_exp, _ = _run(experiment, work, work / "experiment.log")
+    t_id, _ = _run(identify, work, work / "identify.log")
     record_path.write_text(json.dumps({"commands": commands, "experiment_seconds": t_exp,
                                        "identify_seconds": t_id}, indent=2))
     return SampledArmRun(seed=seed, index=index, workdir=work, arm_path=arm_path,
@@ -270,14 +272,10 @@ def design_sampled_arm(run: SampledArmRun) -> SampledArmDesign:
 
     out = run.workdir / "design.json"
     cmd = [*cli_command(), "design", str(run.model_path), "--arm", str(run.declared_path), "--out", str(out)]
-    t0 = time.perf_counter()
-    proc = subprocess.run(cmd, cwd=run.workdir, env=_cli_env(), capture_output=True, text=True)
-    seconds = time.perf_counter() - t0
-    (run.workdir / "design.log").write_text(f"$ {' '.join(cmd)}\n{proc.stdout}{proc.stderr}")
-    if proc.returncode not in (0, EXIT_TARGETS_MISSED) or not out.exists():
-        raise RuntimeError(f"{' '.join(cmd)} exited with {proc.returncode} after {seconds:.1f} s:\n"
-                           f"{proc.stdout[-3000:]}{proc.stderr[-3000:]}")
-    return SampledArmDesign(run=run, status=proc.returncode, design_path=out, seconds=seconds)
+    seconds, status = _run(cmd, run.workdir, run.workdir / "design.log", accepted=(0, EXIT_TARGETS_MISSED))
+    if not out.exists():
+        raise RuntimeError(f"{' '.join(cmd)} exited with {status} and wrote no {out}")
+    return SampledArmDesign(run=run, status=status, design_path=out, seconds=seconds)
 
 
 def design_sampled_arms(runs, count: int | None = None, workers: int = 2) -> list[SampledArmDesign]:
