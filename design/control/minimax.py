@@ -67,11 +67,18 @@ class PrefetchedGoals:
         ``parallel_map(fn, items)`` of :mod:`design.mapping`.
     count : callable
         Called once per candidate served.
+    chunks : int
+        How many pieces a Jacobian's points are split into (default :data:`JACOBIAN_CHUNKS`; 1
+        with no ``parallel_map``: one ``chunk_values`` call here, which may evaluate its points
+        together).
     """
 
-    def __init__(self, values, chunk_values, context, parallel_map, count):
+    def __init__(self, values, chunk_values, context, parallel_map, count, chunks: int = JACOBIAN_CHUNKS):
         self.values, self.chunk_values, self.context = values, chunk_values, context
         self.map, self.count = mapper(parallel_map), count
+        self.chunks = int(chunks)
+        if self.chunks < 1:
+            raise ValueError(f"chunks must be an integer >= 1, got {chunks!r}")
         self._ahead: dict = {}
 
     def __call__(self, x):
@@ -84,11 +91,11 @@ class PrefetchedGoals:
         return v
 
     def prefetch(self, xs, known=None) -> None:
-        """Compute the values at ``xs`` (1-D arrays) in :data:`JACOBIAN_CHUNKS` pieces; ``known``
-        maps ``x.tobytes()`` to values already at hand."""
+        """Compute the values at ``xs`` (1-D arrays) in :attr:`chunks` pieces; ``known`` maps
+        ``x.tobytes()`` to values already at hand."""
         self._ahead = dict(known or {})
         todo = [x for x in xs if x.tobytes() not in self._ahead]
-        parts = [p for p in np.array_split(np.arange(len(todo)), JACOBIAN_CHUNKS) if p.size]
+        parts = [p for p in np.array_split(np.arange(len(todo)), self.chunks) if p.size]
         done = self.map(self.chunk_values, [(self.context, [todo[i] for i in p]) for p in parts])
         for x, v in zip(todo, [v for chunk in done for v in chunk], strict=True):
             self._ahead[x.tobytes()] = v

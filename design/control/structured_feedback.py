@@ -58,7 +58,7 @@ import scipy.signal as sig
 from design import paper
 from design.analysis.margins import sampled_loop_margins
 from design.analysis.spec import DesignSpec
-from design.control import minimax
+from design.control import minimax, step_response
 from design.mapping import mapper
 
 SLACK = {
@@ -206,6 +206,44 @@ def _quadratic_roots(pairs) -> list:
     return list(np.linalg.eigvals(companion).astype(complex))
 
 
+def _poly(roots: np.ndarray) -> np.ndarray:
+    """The monic polynomial of ``roots`` (1-D complex) as ``scipy.signal``'s ``poly`` computes it
+    (the same ``np.convolve`` of each factor [1, -r], real when the roots are conjugate pairs)."""
+    if roots.shape[0] == 0:
+        return np.asarray(1.0)
+    one = np.ones_like(roots[0])
+    a = np.ones((1,), dtype=roots.dtype)
+    for r in roots:
+        a = np.convolve(a, np.array([one, -r]), mode="full")
+    if np.iscomplexobj(a) and np.all(np.sort(roots.imag) == np.sort(np.conj(roots).imag)):
+        a = a.real.copy()
+    return a
+
+
+def _zpk2ss(z: np.ndarray, p: np.ndarray, k: float) -> tuple:
+    """``scipy.signal.zpk2ss(z, p, k)`` (the controllable canonical form of ``tf2ss``) for a
+    proper discrete controller with complex ``z``, ``p`` of conjugate pairs or real, computed by
+    the same operations without scipy's array-API layers: bit for bit its matrices
+    (tests/design/test_structured_feedback.py), 0.4 against 1.5 ms a call. Any other case
+    (a leading numerator coefficient within 1e-14 of zero, complex coefficients, a constant
+    denominator) goes to scipy."""
+    b = np.multiply(np.asarray([k], dtype=float), _poly(z))
+    a = np.atleast_1d(_poly(p))
+    if (np.iscomplexobj(b) or np.iscomplexobj(a) or b.ndim != 1 or a.shape[0] < 2 or b.shape[0] > a.shape[0]
+            or a[0] == 0 or not abs(b[0] / a[0]) > 1e-14):
+        return sig.zpk2ss(z, p, k)
+    num, den = b / a[0], a / a[0]
+    K = den.shape[0]
+    num = np.concatenate([np.zeros(K - num.shape[0]), num])
+    A = np.zeros((K - 1, K - 1))
+    A[0] = -den[1:]
+    A[np.arange(1, K - 1), np.arange(K - 2)] = 1.0
+    B = np.zeros((K - 1, 1))
+    B[0, 0] = 1.0
+    C = (num[1:] - num[0] * den[1:])[np.newaxis]
+    return A, B, C, np.array([[num[0]]])
+
+
 def continuous_zpk(shape: FeedbackShape) -> tuple[np.ndarray, np.ndarray]:
     """Zeros and poles (rad/s) of H_j(s) without its gain; the pole at 0 is the integrator."""
     wc = 2 * np.pi * shape.crossover_hz
@@ -299,29 +337,20 @@ def _blocks(a, b, c, d) -> np.ndarray:
     return out
 
 
-def _step_states(A: np.ndarray, B: np.ndarray, steps: int) -> np.ndarray:
-    """(steps, states, inputs) x_0 = 0, ..., x_{steps-1} of x_{k+1} = A x_k + B (one column of B
-    per input step).
-
-    Each sample is ``A @ x + B`` to the bit: ``A.dot`` makes the same BLAS call as ``@`` (gemv
-    for one input, a 1-D state; gemm for more) with less overhead per call (1.4x faster on the
-    search's loops; a column-by-column gemv for two inputs differed in the last bits)."""
-    one = B.shape[1] == 1
-    x = np.zeros(B.shape[0] if one else B.shape)
-    b = B[:, 0].copy() if one else B.copy()
-    xs = np.empty((steps, *x.shape))
-    dot = A.dot
-    for k in range(steps):
-        xs[k] = x
-        x = dot(x) + b
-    return xs.reshape(steps, *B.shape)
-
-
 def _closed_loop(gd: control.StateSpace, ctrls, ts: float, decay_above_hz: float, settle_steps: int,
                  band: float, responses: bool = False, cross=None):
     """Spectral radius, slowest decay above ``decay_above_hz`` (1/s) and, if ``settle_steps``,
     each joint's step-rejection settling time (s) of u = -(diag(H) + C_x) theta + d, ``cross``
-    the discrete cross feedback C_x's (A, B, C, D) or None."""
+    the discrete cross feedback C_x's (A, B, C, D) or None (with ``responses``, the responses
+    y (settle_steps, joints) instead of the settling times)."""
+    return step_response.run_one(_closed_loop_steps(gd, ctrls, ts, decay_above_hz, settle_steps, band,
+                                                    responses, cross))
+
+
+def _closed_loop_steps(gd: control.StateSpace, ctrls, ts: float, decay_above_hz: float, settle_steps: int,
+                       band: float, responses: bool = False, cross=None):
+    """:func:`_closed_loop` as a goal generator of :mod:`design.control.step_response` (it yields
+    its step request, so that many candidates' responses can be simulated together)."""
     A, B, C = (np.asarray(m, dtype=float) for m in (gd.A, gd.B, gd.C))
     nin = len(ctrls)
     Ac, Bc, Cc, Dc = _controller_matrices(ctrls, cross)
@@ -340,7 +369,8 @@ def _closed_loop(gd: control.StateSpace, ctrls, ts: float, decay_above_hz: float
     # sample-by-sample einsum (checked on 300 random loops), 2.6x faster. A blocked recursion
     # (x_{s+i} = A^i x_s + S_i B) agreeing to 3e-15 was faster still but moved the built-in arm's
     # search path from 3977 candidates to 12028 (the path is rounding-sensitive, docs/design.md)
-    Y = np.einsum("ij,kji->ki", Ccl[:nin], _step_states(Acl, Bcl[:, :nin], settle_steps))
+    states = yield step_response.StepRequest(Acl, Bcl[:, :nin], settle_steps)
+    Y = np.einsum("ij,kji->ki", Ccl[:nin], states)
     if responses:
         return rho, decay, Y
     settle = []
@@ -426,7 +456,7 @@ class _Problem:
     def controller_ss(self, shape: FeedbackShape, joint: int):
         """:meth:`controller` as ``scipy.signal.zpk2ss``'s (A, B, C, D), remembered likewise (1.4
         ms a call, most of it in ``zpk2tf``)."""
-        return self._memo.get(("ss", shape, joint), lambda: sig.zpk2ss(*self.controller(shape, joint)))
+        return self._memo.get(("ss", shape, joint), lambda: _zpk2ss(*self.controller(shape, joint)))
 
     def joint_violations(self, shape: FeedbackShape, joint: int, with_poles: bool) -> tuple[list, dict]:
         """Joint ``joint``'s violations (:func:`_shortfall`) on every configuration's SISO loop and
@@ -546,10 +576,27 @@ class _Problem:
     def joint_goals(self, shape: FeedbackShape, joint: int, with_poles: bool) -> np.ndarray:
         """Joint ``joint``'s signed goals (:func:`_signed`), remembered for the latest shapes (a
         copy is returned)."""
-        return self._memo.get(("goals", shape, joint, with_poles),
-                              lambda: self._joint_goals(shape, joint, with_poles)).copy()
+        def compute():
+            return step_response.run_one(self._joint_goals(shape, joint, with_poles))
 
-    def _joint_goals(self, shape: FeedbackShape, joint: int, with_poles: bool) -> np.ndarray:
+        return self._memo.get(("goals", shape, joint, with_poles), compute).copy()
+
+    def joint_goals_many(self, shapes, joint: int, with_poles: bool) -> list:
+        """:meth:`joint_goals` of every shape (a ValueError or LinAlgError in place of the goals it
+        raised), the step responses of those not remembered simulated together
+        (:func:`~design.control.step_response.run_many`): the same bits as one by one."""
+        keys = [("goals", s, joint, with_poles) for s in shapes]
+        values = {i: v for i, k in enumerate(keys) if (v := self._memo.lookup(k)) is not None}
+        todo = [i for i in range(len(keys)) if i not in values]
+        computed = step_response.run_many([self._joint_goals(shapes[i], joint, with_poles) for i in todo])
+        for i, v in zip(todo, computed, strict=True):
+            values[i] = v
+            if not isinstance(v, Exception):
+                self._memo.put(keys[i], v)
+        return [v if isinstance(v, Exception) else v.copy() for _, v in sorted(values.items())]
+
+    def _joint_goals(self, shape: FeedbackShape, joint: int, with_poles: bool):
+        """:meth:`joint_goals` as a goal generator (:mod:`design.control.step_response`)."""
         spec, w, ts = self.spec, self.w, self.ts
         zd, pd, kd = self.controller(shape, joint)
         h = _zpk_response(zd, pd, kd, self.zgrid)
@@ -578,14 +625,18 @@ class _Problem:
             ]
         if with_poles:
             gjj = self.joint_plant(joint)
-            g += self._pole_goals(gjj, [self.controller_ss(shape, joint)], True)
+            g += yield from self._pole_goals_steps(gjj, [self.controller_ss(shape, joint)], True)
         return np.asarray(g, dtype=float)
 
     def _pole_goals(self, gd, ctrls, settle: bool, cross=None) -> list:
+        """The signed goals of the closed loop's poles and, if ``settle``, of its step responses."""
+        return step_response.run_one(self._pole_goals_steps(gd, ctrls, settle, cross))
+
+    def _pole_goals_steps(self, gd, ctrls, settle: bool, cross=None):
         spec = self.spec
-        rho, decay, y = _closed_loop(gd, ctrls, self.ts, spec.decay_above_hz,
-                                     self.settle_steps if settle else 0, spec.settling_band, responses=True,
-                                     cross=cross)
+        rho, decay, y = yield from _closed_loop_steps(gd, ctrls, self.ts, spec.decay_above_hz,
+                                                      self.settle_steps if settle else 0, spec.settling_band,
+                                                      responses=True, cross=cross)
         g = [(rho - 0.999) * 100.0, _signed("min_decay_rate", decay, spec)]
         if settle:
             # from sample 1 at least: a bound within the slack would give k <= 0, and a[k:] would
@@ -598,13 +649,19 @@ class _Problem:
         return g
 
     def mimo_goals(self, shapes, cross=None) -> np.ndarray:
+        """The MIMO loop's signed goals: the loop-at-a-time disk margins with cross terms, the
+        poles at every configuration, the nominal step responses, the spread item's goals."""
+        return step_response.run_one(self._mimo_goals(shapes, cross))
+
+    def _mimo_goals(self, shapes, cross=None):
+        """:meth:`mimo_goals` as a goal generator (:mod:`design.control.step_response`)."""
         ctrls = [self.controller_ss(s, j) for j, s in enumerate(shapes)]
         cx = self.cross_matrices(cross)
         g = []
         if cross is not None:  # the cross terms must not buy decay with the loop-at-a-time margins
             g += [_signed("disk_margin", d, self.spec) for d in self.loop_disk_margins(shapes, cx).ravel()]
         for i, gd in enumerate(self.models):
-            g += self._pole_goals(gd, ctrls, i == 0, cx)
+            g += yield from self._pole_goals_steps(gd, ctrls, i == 0, cx)
         if self.spread:
             g += self._spread_terms(self.spread_values(shapes, ctrls, cx), True)
         return np.asarray(g, dtype=float)
@@ -618,14 +675,27 @@ class _Memo:
 
     def get(self, key, compute):
         """The value of ``key``, ``compute()`` if it is not remembered."""
+        value = self.lookup(key)
+        if value is None:
+            value = compute()
+            self.put(key, value)
+        return value
+
+    def lookup(self, key):
+        """The value of ``key``, or None if it is not remembered."""
         values = self._values
-        if key in values:
-            values.move_to_end(key)
-            return values[key]
-        value = values[key] = compute()
+        if key not in values:
+            return None
+        values.move_to_end(key)
+        return values[key]
+
+    def put(self, key, value) -> None:
+        """Remember ``value`` (not None) for ``key``."""
+        values = self._values
+        values[key] = value
+        values.move_to_end(key)
         if len(values) > self.size:
             values.popitem(last=False)
-        return value
 
 
 def _signed(name: str, value, spec: DesignSpec):
@@ -772,12 +842,35 @@ def _tune_joint(prob: _Problem, j: int, start: FeedbackShape, evaluations: int, 
         except (ValueError, np.linalg.LinAlgError):
             return 1e3
 
-    def goals(xv):
+    def count():
         prob.evaluations += 1
-        return prob.joint_goals(FeedbackShape.from_vector(xv), j, True)
 
+    # each Jacobian's points evaluated together, here (their step responses in one simulation)
+    goals = minimax.PrefetchedGoals(partial(_joint_goal_values, prob, j), _joint_goal_chunk, (prob, j), None,
+                                    count, chunks=1)
     x = _best_start(goals, start)
     return minimax.search(goals, joint_cost, x, evaluations, restarts, SLSQP_ITERATIONS["joint"])
+
+
+def _joint_goal_values(prob: _Problem, j: int, xv) -> np.ndarray:
+    """Joint ``j``'s signed goals (with its SISO loop's poles and step response) at the vector ``xv``."""
+    return prob.joint_goals(FeedbackShape.from_vector(xv), j, True)
+
+
+def _joint_goal_chunk(task) -> list:
+    """:func:`_joint_goal_values` at every vector of ``task`` = ((problem, joint), vectors), a
+    ValueError or LinAlgError in place of the value it raised, the step responses simulated
+    together (:meth:`_Problem.joint_goals_many`), for :class:`~design.control.minimax.PrefetchedGoals`."""
+    (prob, j), xs = task
+    shapes = []
+    for x in xs:
+        try:
+            shapes.append(FeedbackShape.from_vector(x))
+        except ValueError as e:
+            shapes.append(e)
+    with np.errstate(over="ignore", invalid="ignore"):
+        values = iter(prob.joint_goals_many([s for s in shapes if not isinstance(s, Exception)], j, True))
+    return [s if isinstance(s, Exception) else next(values) for s in shapes]
 
 
 def _joint_search(task) -> tuple[np.ndarray, int]:
@@ -842,10 +935,11 @@ def _tune_mimo(prob: _Problem, joint_vectors, evaluations: int, cross=None,
         count()
         return _mimo_goal_values(prob, cuts, cross, xv)
 
-    goals = all_goals
-    if parallel_map is not None:
-        goals = minimax.PrefetchedGoals(partial(_mimo_goal_values, prob, cuts, cross), _mimo_goal_chunk,
-                                (prob, cuts, cross), parallel_map, count)
+    # each Jacobian's points evaluated ahead, in chunks on the workers of ``parallel_map`` or here
+    # in one, each chunk's step responses in one simulation
+    goals = minimax.PrefetchedGoals(partial(_mimo_goal_values, prob, cuts, cross), _mimo_goal_chunk,
+                                    (prob, cuts, cross), parallel_map, count,
+                                    chunks=1 if parallel_map is None else minimax.JACOBIAN_CHUNKS)
     x0 = np.concatenate(list(joint_vectors) + ([] if cross is None else [cross.vector()]))
     xall = minimax.search(goals, full_cost, x0, evaluations, restarts, iterations)
     score = max(0.0, float(np.max(all_goals(xall))))
@@ -861,16 +955,25 @@ def _split_mimo(n: int, cuts, cross, xall) -> tuple[list, object]:
 
 def _mimo_goal_values(prob: _Problem, cuts, cross, xall) -> np.ndarray:
     """Every joint's signed goals and the MIMO goals at the MIMO stage's vector ``xall``."""
+    return step_response.run_one(_mimo_goal_steps(prob, cuts, cross, xall))
+
+
+def _mimo_goal_steps(prob: _Problem, cuts, cross, xall):
+    """:func:`_mimo_goal_values` as a goal generator (:mod:`design.control.step_response`)."""
     shapes, cx = _split_mimo(prob.n, cuts, cross, xall)
     per_joint = [prob.joint_goals(s, j, False) for j, s in enumerate(shapes)]
-    return np.concatenate(per_joint + [prob.mimo_goals(shapes, cx)])
+    mimo = yield from prob._mimo_goals(shapes, cx)
+    return np.concatenate(per_joint + [mimo])
 
 
 def _mimo_goal_chunk(task) -> list:
-    """:func:`_mimo_goal_values` at every vector of ``task`` = ((problem, cuts, cross), vectors), for
-    :class:`~design.control.minimax.PrefetchedGoals` (module-level: it may run in a worker)."""
+    """:func:`_mimo_goal_values` at every vector of ``task`` = ((problem, cuts, cross), vectors), a
+    ValueError or LinAlgError in place of the value it raised, the step responses simulated
+    together, for :class:`~design.control.minimax.PrefetchedGoals` (module-level: it may run in a
+    worker)."""
     (prob, cuts, cross), xs = task
-    return minimax.chunk_of_values(partial(_mimo_goal_values, prob, cuts, cross), xs)
+    with np.errstate(over="ignore", invalid="ignore"):
+        return step_response.run_many([_mimo_goal_steps(prob, cuts, cross, x) for x in xs])
 
 
 def _verified(tuning: StructuredTuning, models, spec: DesignSpec, ts: float, spread=()) -> bool:

@@ -17,7 +17,6 @@ from design.control.structured_feedback import (
     _closed_loop,
     _Problem,
     _quadratic_roots,
-    _step_states,
     _zpk_response,
     continuous_zpk,
     discrete_controller,
@@ -171,22 +170,6 @@ def test_a_settling_bound_inside_the_slack_is_not_met_by_the_tail(inputs):
         assert len(settle_goals) == 2 and min(settle_goals) > 1.0
 
 
-def test_step_states_are_the_matmul_recursion_bit_for_bit():
-    # the search path is rounding-sensitive: the step response of every candidate must be the
-    # sample-by-sample ``A @ x + B`` to the last bit, for one input (gemv) and two (gemm)
-    rng = np.random.default_rng(5)
-    for n, nin in ((16, 1), (23, 2), (9, 1)):
-        a = rng.normal(size=(n, n))
-        a *= 0.98 / np.abs(np.linalg.eigvals(a)).max()
-        b = np.vstack([rng.normal(size=(n // 2, nin)), np.zeros((n - n // 2, nin))])
-        x, ref = np.zeros((n, nin)), np.empty((300, n, nin))
-        for k in range(300):
-            ref[k] = x
-            x = a @ x + b
-        got = _step_states(a, b[:, :nin], 300)
-        assert got.shape == ref.shape and got.tobytes() == ref.tobytes()
-
-
 def test_quadratic_roots_are_numpy_roots_bit_for_bit():
     # complex pairs, real pairs (damping > 1) and a repeated root, in one LAPACK call
     pairs = [(2 * np.pi * 5.0, 0.05), (30.0, 0.7), (12.0, 1.0), (7.0, 3.5), (1e-3, 0.2), (400.0, 0.051)]
@@ -291,3 +274,61 @@ def test_memo_keeps_the_latest_keys():
     assert [value(1), value(2), value(1), value(3), value(1), value(2)] == [10, 20, 10, 30, 10, 20]
     # 2 was the least recently used when 3 came in; 1, asked again, stayed
     assert calls == [1, 2, 3, 2]
+
+
+def _perturbed_shapes(inputs, joint, count, seed):
+    # shapes around the search's start, as a Jacobian and a line search visit them
+    base = _shape(inputs, joint).vector()
+    rng = np.random.default_rng(seed)
+    return [FeedbackShape.from_vector(base + rng.normal(scale=0.3, size=base.size)) for _ in range(count)]
+
+
+def test_controller_realization_is_scipy_zpk2ss_bit_for_bit(inputs):
+    # the search's own zpk2ss (scipy's operations without its array-API layers) must give
+    # scipy's matrices to the bit: the closed loops' eigenvalues and step responses depend on them
+    import warnings
+
+    import scipy.signal as sig
+
+    from design.control.structured_feedback import _zpk2ss
+
+    p = _Problem([zoh(inputs.models[0], TS)], DesignSpec(), TS, 100)
+    for j in range(2):
+        for s in _perturbed_shapes(inputs, j, 40, 7 + j):
+            zpk = p.controller(s, j)
+            for a, b in zip(_zpk2ss(*zpk), sig.zpk2ss(*zpk), strict=True):
+                assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+    # the cases it leaves to scipy: a gain within 1e-14 of zero (scipy trims and warns), no zeros
+    zd, pd, kd = p.controller(_shape(inputs, 0), 0)
+    for args in ((zd, pd, 1e-15), (np.array([], dtype=complex), pd, kd)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", sig.BadCoefficients)
+            ours, ref = _zpk2ss(*args), sig.zpk2ss(*args)
+        for a, b in zip(ours, ref, strict=True):
+            assert a.shape == b.shape and a.tobytes() == b.tobytes()
+
+
+def test_goals_evaluated_together_are_the_goals_one_by_one(inputs):
+    # a Jacobian's points are evaluated together (their step responses in one simulation): each
+    # point's goals must be the bits of its evaluation alone, with and without the memo's values
+    gd = [zoh(g, TS) for g in inputs.models[:3]]
+    for j in range(2):
+        shapes = _perturbed_shapes(inputs, j, 9, 3 + j)
+        alone = [_Problem(gd, DesignSpec(), TS, 200).joint_goals(s, j, True) for s in shapes]
+        p = _Problem(gd, DesignSpec(), TS, 200)
+        p.joint_goals(shapes[4], j, True)  # one of them remembered
+        together = p.joint_goals_many(shapes, j, True)
+        for a, b in zip(alone, together, strict=True):
+            assert a.tobytes() == b.tobytes()
+    # the MIMO stage's values (every joint's goals and the MIMO loop's, two-input step response)
+    from design.control.structured_feedback import _mimo_goal_chunk, _mimo_goal_values
+
+    p = _Problem(gd, DesignSpec(), TS, 200)
+    x0 = np.concatenate([_shape(inputs, j).vector() for j in range(2)])
+    cuts = (0, x0.size // 2, x0.size)
+    xs = [x0 + 1e-4 * np.eye(x0.size)[k] for k in range(6)] + [np.full(x0.size, np.nan)]
+    together = _mimo_goal_chunk(((p, cuts, None), xs))
+    assert isinstance(together[-1], ValueError)  # a bad point is its own error, the others go on
+    for x, v in zip(xs[:-1], together[:-1], strict=True):
+        fresh = _Problem(gd, DesignSpec(), TS, 200)
+        assert _mimo_goal_values(fresh, cuts, None, x).tobytes() == v.tobytes()
