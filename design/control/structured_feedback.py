@@ -31,7 +31,10 @@ SLSQP Jacobian of the MIMO stages (:mod:`design.control.minimax`): a ``parallel_
 ``progress`` callback sees the count.
 When the MIMO stage of the diagonal H_fb misses, and the caller allows it (``cross_feedback``),
 the MIMO stage runs again with the link-mode cross terms of :mod:`design.control.cross_feedback`
-as further variables and the loop-at-a-time disk margins as further goals.
+as further variables and the loop-at-a-time disk margins as further goals. When the search ends
+with a miss that the dense verification confirms, one more MIMO stage (the polish,
+:func:`relaxed_spec`) lets the goals the verification found met give up most of their slack to
+the missed ones, and its design is kept only if the verification then finds the spec met.
 
 Starting points come from the identified model and the spec only: the crossover at 1.1 times the
 spec's, the lead and roll-off around it, the first biquad at the lowest antiresonance of
@@ -979,8 +982,13 @@ def _mimo_goal_chunk(task) -> list:
 def _verified(tuning: StructuredTuning, models, spec: DesignSpec, ts: float, spread=()) -> bool:
     """``tuning``'s H_fb (its cross terms included) meets ``spec`` in the dense verification
     (:func:`_meets`)."""
+    return _verification(tuning, models, spec, ts, spread).met
+
+
+def _verification(tuning: StructuredTuning, models, spec: DesignSpec, ts: float, spread=()):
+    """The dense verification (:func:`_meets`) of ``tuning``'s H_fb, its cross terms included."""
     cross = None if tuning.cross is None else tuning.cross.discrete(ts)
-    return _meets(list(tuning.controllers), models, spec, spread, cross)
+    return _verify(list(tuning.controllers), models, spec, spread, cross)
 
 
 def _verified_diagonal(shapes, sampled, models, spec: DesignSpec, ts: float, spread=()) -> bool:
@@ -994,10 +1002,15 @@ def _meets(controllers, models, spec: DesignSpec, spread, cross=None) -> bool:
     """:func:`design.analysis.verification.verify_feedback` of the discrete ``controllers`` (and
     the discrete ``cross`` feedback, if any) on the continuous ``models`` and ``spread`` models
     finds every target met."""
+    return _verify(controllers, models, spec, spread, cross).met
+
+
+def _verify(controllers, models, spec: DesignSpec, spread, cross=None):
+    """:func:`design.analysis.verification.verify_feedback` of :func:`_meets`."""
     from design.analysis.verification import verify_feedback
 
     spread = [control.ss(g) for g in spread]
-    return verify_feedback(controllers, models, spec, cross=cross, spread=spread or None).met
+    return verify_feedback(controllers, models, spec, cross=cross, spread=spread or None)
 
 
 def _cross_start(prob: _Problem, models, joint_vectors):
@@ -1019,12 +1032,17 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
                     progress=None) -> StructuredTuning:
     """Tune every joint's :class:`FeedbackShape` against ``spec`` (module docstring).
 
-    With the spec's soft decay goal (``soft_decay_rate`` above ``min_decay_rate``), a design that
-    meets every hard goal in the dense verification goes through one more MIMO stage with the
-    poles' decay bound raised to ``soft_decay_rate`` (:func:`_soft_decay_stage`); the refined
-    design replaces it when that stage meets every goal at the raised bound. The hard search and
-    its result are those of the spec without the soft goal. The result's ``decay_bound`` says
-    which bound the kept design was tuned to; the evaluations count both stages.
+    A design whose search ends above 0 and that the dense verification finds to miss a target goes
+    through one more MIMO stage, the polish (:func:`_refine` against :func:`relaxed_spec`): the
+    goals the verification found met keep :data:`POLISH_SLACK_FRACTION` of their slack, the
+    missed ones all of it; the polished design replaces it when its search meets every goal and
+    the verification confirms the hard spec. With the spec's soft decay goal (``soft_decay_rate``
+    above ``min_decay_rate``), a design that meets every hard goal in the dense verification goes
+    through one more MIMO stage with the poles' decay bound raised to ``soft_decay_rate``
+    (:func:`_refine`); the refined design replaces it when that stage meets every goal at the
+    raised bound. The hard search and its result are those of the spec without the soft goal.
+    The result's ``decay_bound`` says which bound the kept design was tuned to; the evaluations
+    count every stage.
 
     Parameters
     ----------
@@ -1074,33 +1092,75 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
                       parallel_map=parallel_map, progress=progress)
     tuning = replace(tuning, decay_bound=hard.min_decay_rate)
     # a search score of 0 is every goal met with the slack; above 0 the dense verification decides
-    if not spec.has_soft_decay or (tuning.score > 0.0 and not _verified(tuning, models, hard, ts, spread)):
+    if tuning.score > 0.0:
+        check = _verification(tuning, models, hard, ts, spread)
+        if not check.met:
+            polished, evaluated = _refine(tuning, models, relaxed_spec(hard, check.misses), hard, "polish",
+                                          ts, n_freq, mimo_evaluations, spread, progress, parallel_map)
+            if polished is None:
+                return replace(tuning, evaluations=evaluated)
+            tuning = polished
+    if not spec.has_soft_decay:
         return tuning
-    refined, evaluated = _soft_decay_stage(tuning, models, replace(hard, min_decay_rate=spec.soft_decay_rate),
-                                           ts, n_freq, mimo_evaluations, spread, progress, parallel_map)
+    soft = replace(hard, min_decay_rate=spec.soft_decay_rate)
+    refined, evaluated = _refine(tuning, models, soft, soft, "soft decay goal", ts, n_freq, mimo_evaluations,
+                                 spread, progress, parallel_map)
     return replace(tuning, evaluations=evaluated) if refined is None else refined
 
 
-def _soft_decay_stage(tuning: StructuredTuning, models, soft: DesignSpec, ts: float, n_freq: int,
-                      evaluations: int, spread, progress,
-                      parallel_map=None) -> tuple[StructuredTuning | None, int]:
-    """The soft decay goal of :func:`tune_structured`: the MIMO stage (SLSQP, no Nelder-Mead
-    restart) against ``soft``, the spec with the decay bound raised to its soft goal, from the
-    design ``tuning`` that met the hard goals (dense verification), its cross terms (if any) kept
-    as variables. Returns the refined design if its search met every goal and the dense
-    verification confirms it at the soft bound, else None, and the candidates evaluated by both
-    stages.
+POLISH_SLACK_FRACTION = 0.25
+"""The polish stage's slack of every goal the dense verification found met, as a fraction of its
+:data:`SLACK` (the missed goals keep theirs). Measured on the one near miss of the sampled arms
+9090/0-7 (docs/design.md, "Polish stage"): from its search's end, single-threaded BLAS, the
+polish met every goal with 0, 0.1, 0.2 and 0.25 (405-778 candidates) and stopped short with 0.5
+(SLSQP converged at a score above 0 after 1982)."""
 
-    Measured (docs/design.md, "Soft decay goal"): from the hard design, this stage reached 2.5
-    1/s on `reproduce`'s identified model in 664 candidates (3.8 s) where a whole search with the
-    bound 2.5 from the joint stage took 4337; on sampled arms 2016/5 and 2016/7 such a whole search
-    missed after 25000-28000 candidates (about 240 s)."""
+
+def relaxed_spec(spec: DesignSpec, misses) -> DesignSpec:
+    """``spec`` with every bound that none of ``misses`` (the dense verification's
+    :class:`~design.analysis.verification.Miss` list) names moved toward its goal's met side by
+    ``1 - POLISH_SLACK_FRACTION`` of its :data:`SLACK`: searched against, its goals keep that
+    fraction of their slack, the missed ones all of theirs. A loop-at-a-time disk margin miss
+    names ``disk_margin``'s bound; an instability keeps every bound."""
+    missed = {"disk_margin" if m.name == "loop_disk_margin" else m.name for m in misses}
+    if "stability" in missed:
+        return spec
+    moved = {}
+    for name, slack in SLACK.items():
+        if name in missed:
+            continue
+        shift = (1.0 - POLISH_SLACK_FRACTION) * slack
+        moved[name] = getattr(spec, name) + (-shift if DesignSpec.goal(name)[1] == ">=" else shift)
+    relaxed = replace(spec, **moved)
+    # the decay goal's soft bound follows its hard one (the soft goal stays off)
+    return replace(relaxed, soft_decay_rate=min(relaxed.min_decay_rate, spec.soft_decay_rate))
+
+
+def _refine(tuning: StructuredTuning, models, search: DesignSpec, accept: DesignSpec, stage: str, ts: float,
+            n_freq: int, evaluations: int, spread, progress,
+            parallel_map=None) -> tuple[StructuredTuning | None, int]:
+    """One more MIMO stage of :func:`tune_structured` (SLSQP, no Nelder-Mead restart) against the
+    spec ``search``, from the design ``tuning``, its cross terms (if any) kept as variables.
+    Returns the refined design if its search met every goal and the dense verification confirms
+    it against ``accept``, else None, and the candidates evaluated by both stages.
+
+    Two stages use it:
+
+    - the soft decay goal (``search`` = ``accept``: the spec with the decay bound raised to its
+      soft goal), from a design that met the hard goals. Measured (docs/design.md, "Soft decay
+      goal"): from the hard design, this stage reached 2.5 1/s on `reproduce`'s identified model
+      in 664 candidates (3.8 s) where a whole search with the bound 2.5 from the joint stage took
+      4337; on sampled arms 2016/5 and 2016/7 such a whole search missed after 25000-28000
+      candidates (about 240 s);
+    - the polish (``search`` = :func:`relaxed_spec` of the hard spec, ``accept`` the hard spec),
+      from a design the dense verification found to miss: the goals it found met give up three
+      quarters of their slack to the missed ones (docs/design.md, "Polish stage")."""
     from design.control.discretize import zoh
 
     sampled = [zoh(control.ss(g), ts) for g in models]
     spread = [control.ss(g) for g in spread]
-    prob = _Problem(sampled, soft, ts, n_freq, [zoh(g, ts) for g in spread])
-    prob.stage = "soft decay goal"
+    prob = _Problem(sampled, search, ts, n_freq, [zoh(g, ts) for g in spread])
+    prob.stage = stage
     if progress is not None:
         prob.progress = lambda stage, k: progress(stage, tuning.evaluations + k)
     vectors = [s.vector() for s in tuning.shapes]
@@ -1112,8 +1172,8 @@ def _soft_decay_stage(tuning: StructuredTuning, models, soft: DesignSpec, ts: fl
         shapes=tuple(shapes), controllers=controllers, score=float(score), evaluations=evaluated,
         report={"joints": [prob.joint_violations(s, j, False)[1] for j, s in enumerate(shapes)],
                 "mimo": prob.mimo_violations(shapes, cross)[1]},
-        cross=cross, decay_bound=soft.min_decay_rate)
-    if score > 0.0 or not _verified(refined, models, soft, ts, spread):
+        cross=cross, decay_bound=accept.min_decay_rate)
+    if score > 0.0 or not _verified(refined, models, accept, ts, spread):
         return None, evaluated
     return refined, evaluated
 

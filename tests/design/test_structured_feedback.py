@@ -8,7 +8,7 @@ from numpy.testing import assert_allclose
 from design.analysis.lti import freqresp
 from design.analysis.margins import loop_margins, sampled_loop_margins
 from design.analysis.spec import DesignSpec
-from design.analysis.verification import settling_time, verify_feedback
+from design.analysis.verification import Miss, settling_time, verify_feedback
 from design.control.discretize import zoh
 from design.control.siso_model import siso_approximation
 from design.control.structured_feedback import (
@@ -22,6 +22,7 @@ from design.control.structured_feedback import (
     discrete_controller,
     initial_shape,
     isolated_controller,
+    relaxed_spec,
     tune_structured,
 )
 from diagrams.design_inputs import model_design_inputs
@@ -231,6 +232,38 @@ def test_soft_decay_goal_refines_a_met_design_or_keeps_it_bit_for_bit(inputs):
                                parallel_map=local_first_map(jobs.executor))
     assert kept.decay_bound == RELAXED.min_decay_rate and kept.evaluations > hard.evaluations
     assert [s.vector().tobytes() for s in kept.shapes] == [s.vector().tobytes() for s in hard.shapes]
+
+
+POLISHED_BOUNDS = [
+    # (bound, default spec, its search slack, relaxed when met: default -/+ 3/4 of the slack)
+    ("phase_margin_deg", 65.0, 1.0, 64.25),
+    ("crossover_hz", 20.0, 0.5, 19.625),
+    ("gain_margin_db", 8.0, 0.3, 7.775),
+    ("delay_margin_samples", 1.5, 0.1, 1.425),
+    ("max_sensitivity_db", 5.0, 0.2, 5.15),
+    ("max_complementary_db", 0.5, 0.05, 0.5375),
+    ("min_decay_rate", 2.0, 0.1, 1.925),
+]
+"""Source: design.control.structured_feedback.SLACK and POLISH_SLACK_FRACTION = 0.25 (exact
+arithmetic up to rounding: atol 1e-12 in the bound's unit)."""
+
+
+def test_polish_spec_gives_up_most_of_the_slack_of_met_goals_and_none_of_the_missed():
+    from design.control.structured_feedback import SLACK
+
+    spec = DesignSpec()
+    missed = [Miss("settling_time_s", 1, 0, 0.816, 0.5, "<="),
+              Miss("loop_disk_margin", 2, 3, 0.98, 1.0, ">=")]
+    relaxed = relaxed_spec(spec, missed)
+    for name, default, slack, expected in POLISHED_BOUNDS:
+        assert getattr(spec, name) == default and SLACK[name] == slack
+        assert_allclose(getattr(relaxed, name), expected, atol=1e-12, err_msg=name)
+    # the missed goals keep their bounds, so the search still asks for their whole slack
+    assert relaxed.settling_time_s == spec.settling_time_s and relaxed.disk_margin == spec.disk_margin
+    assert not relaxed.has_soft_decay  # the polish is a hard-goal stage
+    assert relaxed.settling_band == spec.settling_band and relaxed.decay_above_hz == spec.decay_above_hz
+    # an unstable loop: nothing to trade, every bound stays
+    assert relaxed_spec(spec, [Miss("stability", 0, 2, 0.0, 1.0, ">=")]) == spec
 
 
 SOFT_GOAL_PER_S = 5.0
