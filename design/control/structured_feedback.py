@@ -1032,8 +1032,9 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
                     progress=None) -> StructuredTuning:
     """Tune every joint's :class:`FeedbackShape` against ``spec`` (module docstring).
 
-    A design whose search ends above 0 and that the dense verification finds to miss a target goes
-    through one more MIMO stage, the polish (:func:`_refine` against :func:`relaxed_spec`): the
+    A design whose search ends above 0 and that the dense verification finds to miss a target (its
+    loops stable) goes through one more MIMO stage, the polish (:func:`_refine` against
+    :func:`relaxed_spec`): the
     goals the verification found met keep :data:`POLISH_SLACK_FRACTION` of their slack, the
     missed ones all of it; the polished design replaces it when its search meets every goal and
     the verification confirms the hard spec. With the spec's soft decay goal (``soft_decay_rate``
@@ -1095,8 +1096,11 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
     if tuning.score > 0.0:
         check = _verification(tuning, models, hard, ts, spread)
         if not check.met:
-            polished, evaluated = _refine(tuning, models, relaxed_spec(hard, check.misses), hard, "polish",
-                                          ts, n_freq, mimo_evaluations, spread, progress, parallel_map)
+            relaxed = relaxed_spec(hard, check.misses)
+            if relaxed == hard:  # an unstable loop: no slack to trade
+                return tuning
+            polished, evaluated = _refine(tuning, models, relaxed, hard, "polish", ts, n_freq,
+                                          mimo_evaluations, spread, progress, parallel_map)
             if polished is None:
                 return replace(tuning, evaluations=evaluated)
             tuning = polished
