@@ -50,6 +50,7 @@ dense verification (:func:`design.analysis.verification.verify_feedback`) then m
 
 from __future__ import annotations
 
+import warnings
 from collections import OrderedDict
 from dataclasses import dataclass, replace
 from functools import partial
@@ -234,7 +235,13 @@ def _zpk2ss(z: np.ndarray, p: np.ndarray, k: float) -> tuple:
     a = np.atleast_1d(_poly(p))
     if (np.iscomplexobj(b) or np.iscomplexobj(a) or b.ndim != 1 or a.shape[0] < 2 or b.shape[0] > a.shape[0]
             or a[0] == 0 or not abs(b[0] / a[0]) > 1e-14):
-        return sig.zpk2ss(z, p, k)
+        with warnings.catch_warnings():
+            # scipy strips a leading numerator coefficient within 1e-14 of zero and warns that the
+            # result "may be meaningless": here that is a candidate of the search, scored by its
+            # loops like any other, and the kept design is verified on its own (the warning
+            # reached users after "every target met" on 2 of 16 fresh sampled arms)
+            warnings.simplefilter("ignore", sig.BadCoefficients)
+            return sig.zpk2ss(z, p, k)
     num, den = b / a[0], a / a[0]
     K = den.shape[0]
     num = np.concatenate([np.zeros(K - num.shape[0]), num])

@@ -316,6 +316,27 @@ def _perturbed_shapes(inputs, joint, count, seed):
     return [FeedbackShape.from_vector(base + rng.normal(scale=0.3, size=base.size)) for _ in range(count)]
 
 
+def test_a_candidate_with_a_vanishing_leading_numerator_is_realized_without_scipys_warning():
+    # found on fresh sampled arms 9090/3 and 31337/1: scipy's BadCoefficients warning of one
+    # search candidate reached the user after "every target met"; the realization is scipy's
+    import warnings
+
+    import scipy.signal as sig
+
+    from design.control.structured_feedback import _zpk2ss
+
+    z = np.array([0.9, 0.5 + 0.1j, 0.5 - 0.1j])
+    p = np.array([1.0, 0.2, 0.3 + 0.2j, 0.3 - 0.2j])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        expected = sig.zpk2ss(z, p, 1e-15)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        got = _zpk2ss(z, p, 1e-15)
+    for a, b in zip(got, expected, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
 def test_controller_realization_is_scipy_zpk2ss_bit_for_bit(inputs):
     # the search's own zpk2ss (scipy's operations without its array-API layers) must give
     # scipy's matrices to the bit: the closed loops' eigenvalues and step responses depend on them
