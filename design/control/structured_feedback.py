@@ -986,34 +986,22 @@ def _mimo_goal_chunk(task) -> list:
         return step_response.run_many([_mimo_goal_steps(prob, cuts, cross, x) for x in xs])
 
 
-def _verified(tuning: StructuredTuning, models, spec: DesignSpec, ts: float, spread=()) -> bool:
-    """``tuning``'s H_fb (its cross terms included) meets ``spec`` in the dense verification
-    (:func:`_meets`)."""
-    return _verification(tuning, models, spec, ts, spread).met
-
-
 def _verification(tuning: StructuredTuning, models, spec: DesignSpec, ts: float, spread=()):
-    """The dense verification (:func:`_meets`) of ``tuning``'s H_fb, its cross terms included."""
+    """The dense verification (:func:`_verify`) of ``tuning``'s H_fb, its cross terms included."""
     cross = None if tuning.cross is None else tuning.cross.discrete(ts)
     return _verify(list(tuning.controllers), models, spec, spread, cross)
 
 
 def _verified_diagonal(shapes, sampled, models, spec: DesignSpec, ts: float, spread=()) -> bool:
-    """The diagonal H_fb of ``shapes`` meets ``spec`` in the dense verification (:func:`_meets`; a
+    """The diagonal H_fb of ``shapes`` meets ``spec`` in the dense verification (:func:`_verify`; a
     search score above 0 is measured with :data:`SLACK` on the coarser grid)."""
-    return _meets([discrete_controller(s, sampled[0], j, ts) for j, s in enumerate(shapes)], models, spec,
-                  spread)
-
-
-def _meets(controllers, models, spec: DesignSpec, spread, cross=None) -> bool:
-    """:func:`design.analysis.verification.verify_feedback` of the discrete ``controllers`` (and
-    the discrete ``cross`` feedback, if any) on the continuous ``models`` and ``spread`` models
-    finds every target met."""
-    return _verify(controllers, models, spec, spread, cross).met
+    return _verify([discrete_controller(s, sampled[0], j, ts) for j, s in enumerate(shapes)], models, spec,
+                   spread).met
 
 
 def _verify(controllers, models, spec: DesignSpec, spread, cross=None):
-    """:func:`design.analysis.verification.verify_feedback` of :func:`_meets`."""
+    """:func:`design.analysis.verification.verify_feedback` of the discrete ``controllers`` (and
+    the discrete ``cross`` feedback, if any) on the continuous ``models`` and ``spread`` models."""
     from design.analysis.verification import verify_feedback
 
     spread = [control.ss(g) for g in spread]
@@ -1184,7 +1172,7 @@ def _refine(tuning: StructuredTuning, models, search: DesignSpec, accept: Design
         report={"joints": [prob.joint_violations(s, j, False)[1] for j, s in enumerate(shapes)],
                 "mimo": prob.mimo_violations(shapes, cross)[1]},
         cross=cross, decay_bound=accept.min_decay_rate)
-    if score > 0.0 or not _verified(refined, models, accept, ts, spread):
+    if score > 0.0 or not _verification(refined, models, accept, ts, spread).met:
         return None, evaluated
     return refined, evaluated
 
