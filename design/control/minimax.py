@@ -105,19 +105,6 @@ class PrefetchedGoals:
         self._ahead = {}
 
 
-def chunk_of_values(values, xs) -> list:
-    """``[values(x) for x in xs]``, a ValueError or LinAlgError in place of the value it raised,
-    with numpy's overflow warnings off as in :func:`search` (for a ``chunk_values``)."""
-    out = []
-    with np.errstate(over="ignore", invalid="ignore"):
-        for x in xs:
-            try:
-                out.append(values(x))
-            except (ValueError, np.linalg.LinAlgError) as e:
-                out.append(e)
-    return out
-
-
 def nelder_mead(fun, x0, max_evaluations: int) -> tuple[np.ndarray, float]:
     """Nelder-Mead on ``fun`` until it reaches 0 (every goal met with slack) or the budget ends."""
 

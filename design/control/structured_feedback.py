@@ -638,11 +638,9 @@ class _Problem:
             g += yield from self._pole_goals_steps(gjj, [self.controller_ss(shape, joint)], True)
         return np.asarray(g, dtype=float)
 
-    def _pole_goals(self, gd, ctrls, settle: bool, cross=None) -> list:
-        """The signed goals of the closed loop's poles and, if ``settle``, of its step responses."""
-        return step_response.run_one(self._pole_goals_steps(gd, ctrls, settle, cross))
-
     def _pole_goals_steps(self, gd, ctrls, settle: bool, cross=None):
+        """The signed goals of the closed loop's poles and, if ``settle``, of its step responses, as a
+        goal generator (:mod:`design.control.step_response`)."""
         spec = self.spec
         rho, decay, y = yield from _closed_loop_steps(gd, ctrls, self.ts, spec.decay_above_hz,
                                                       self.settle_steps if settle else 0, spec.settling_band,
@@ -658,13 +656,10 @@ class _Problem:
                 g.append((a[k:].max() / peak - spec.settling_band) / spec.settling_band if peak > 0 else 1e3)
         return g
 
-    def mimo_goals(self, shapes, cross=None) -> np.ndarray:
-        """The MIMO loop's signed goals: the loop-at-a-time disk margins with cross terms, the
-        poles at every configuration, the nominal step responses, the spread item's goals."""
-        return step_response.run_one(self._mimo_goals(shapes, cross))
-
     def _mimo_goals(self, shapes, cross=None):
-        """:meth:`mimo_goals` as a goal generator (:mod:`design.control.step_response`)."""
+        """The MIMO loop's signed goals, as a goal generator (:mod:`design.control.step_response`):
+        the loop-at-a-time disk margins with cross terms, the poles at every configuration, the
+        nominal step responses, the spread item's goals."""
         ctrls = [self.controller_ss(s, j) for j, s in enumerate(shapes)]
         cx = self.cross_matrices(cross)
         g = []

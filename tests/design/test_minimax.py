@@ -24,8 +24,15 @@ def _goals(scale, x):
 
 
 def _chunk(task):
+    # a chunk_values of PrefetchedGoals: the ValueError in place of the value it raised
     scale, xs = task
-    return minimax.chunk_of_values(partial(_goals, scale), xs)
+    out = []
+    for x in xs:
+        try:
+            out.append(_goals(scale, x))
+        except ValueError as e:
+            out.append(e)
+    return out
 
 
 def _run(scale, prefetched, x0, restarts=1):

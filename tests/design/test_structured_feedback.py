@@ -9,6 +9,7 @@ from design.analysis.lti import freqresp
 from design.analysis.margins import loop_margins, sampled_loop_margins
 from design.analysis.spec import DesignSpec
 from design.analysis.verification import Miss, settling_time, verify_feedback
+from design.control import step_response
 from design.control.discretize import zoh
 from design.control.siso_model import siso_approximation
 from design.control.structured_feedback import (
@@ -167,7 +168,7 @@ def test_a_settling_bound_inside_the_slack_is_not_met_by_the_tail(inputs):
     for bound in (0.001, 0.02):
         p = _Problem([gd], DesignSpec(settling_time_s=bound), TS, 100)
         ctrls = [sig.zpk2ss(*p.controller(s, j)) for j, s in enumerate(shapes)]
-        settle_goals = p._pole_goals(gd, ctrls, True)[2:]
+        settle_goals = step_response.run_one(p._pole_goals_steps(gd, ctrls, True))[2:]
         assert len(settle_goals) == 2 and min(settle_goals) > 1.0
 
 
