@@ -44,6 +44,9 @@ TABLE_II = {
 }
 """Table II: worst sigma_max of S and T over the uncertain sets, dB."""
 
+UNMODELED_PAYLOAD_KG = 1.0
+"""Section IV-B2: the unmodeled tip payload of experiments 1 and 2 (Figs. 8 and 9), kg."""
+
 UNCERTAINTY = {"rigid": 0.10, "flexible": 0.30, "payload_kg": (0.0, 3.0)}
 """Section V-A: the uncertain parameter sets, relative half-ranges of the rigid-body and the
 flexible (K, F_v, F_vm) parameters, and the tip payload range, kg (the sampler of

@@ -111,6 +111,29 @@ def identified_spread_models(rigid: ArmParameters, configurations, configuration
     return spread_models(nominal, spec, cfgs[0])
 
 
+def tracking_payload_model(arm: ArmParameters, spec, configuration=None):
+    """The continuous n x n G_p(s) of ``spec``'s cross payload goal
+    (:mod:`design.analysis.payload_tracking`), or None when the goal is off: Sigma linearized at
+    ``configuration`` (default the scenario's nominal, row 0) for ``arm`` carrying
+    ``spec.tracking_payload_kg`` more at its tip, under the compensator of ``arm`` (eq (4)), which
+    does not know the payload. ``arm`` is the arm the design's nominal model describes, as for
+    :func:`spread_models`."""
+    if not spec.has_cross_payload_goal:
+        return None
+    q0 = Scenario().configuration_array[0] if configuration is None else np.asarray(configuration, float)
+    heavy = arm.with_payload(arm.payload + float(spec.tracking_payload_kg))
+    return linearize_compensated_arm(heavy, q0, estimate=arm)
+
+
+def identified_tracking_payload_model(rigid: ArmParameters, configurations, configuration_parameters, spec):
+    """:func:`tracking_payload_model` of an identified model: ``rigid`` with the nominal (row 0)
+    fit of ``configuration_parameters``, at the nominal configuration (row 0 of
+    ``configurations``), as :func:`identified_spread_models`."""
+    cfgs = np.asarray(configurations, dtype=float)
+    nominal = _configuration_arms(rigid, cfgs, configuration_parameters)[0]
+    return tracking_payload_model(nominal, spec, cfgs[0])
+
+
 def model_design_inputs(
     arm: ArmParameters | None = None,
     configurations=None,

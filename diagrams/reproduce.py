@@ -43,7 +43,11 @@ from design.control.pipeline import design_controllers
 from design.control.structured_feedback import design_structured_controllers
 from design.control.weights import default_config
 from diagrams.campaign import CampaignResult, run_batched_campaign
-from diagrams.design_inputs import configuration_models, identified_spread_models
+from diagrams.design_inputs import (
+    configuration_models,
+    identified_spread_models,
+    identified_tracking_payload_model,
+)
 from diagrams.experiments import (
     load_drop_experiment,
     output_step_experiment,
@@ -390,16 +394,18 @@ def _design(out: Path, truth: ArmParameters, estimate: ArmParameters, model, run
     models = configuration_models(truth, model.configurations, model.configuration_parameters)
     spread = identified_spread_models(truth, model.configurations, model.configuration_parameters,
                                       DesignSpec())
+    payload = identified_tracking_payload_model(truth, model.configurations, model.configuration_parameters,
+                                                DesignSpec())
     with search_progress(run.progress) as bar:
         design, _ = design_structured_controllers(
             model.G0, w_delta, model.resonance_range_hz, models, DesignSpec(),
-            anticipation=scenario.anticipation, structure=scenario.structure, spread=spread,
+            anticipation=scenario.anticipation, structure=scenario.structure, spread=spread, payload=payload,
             parallel_map=local_first_map(jobs.executor), progress=bar,
         )
     if design.sample_time != ts:  # pragma: no cover - the default config's Ts by construction
         raise RuntimeError(f"the design's Ts {design.sample_time} s is not the PID's {ts} s")
     verification = verify_feedback([j.feedback for j in design.joints], models, DesignSpec(),
-                                   cross=design.law.cross_feedback, spread=spread)
+                                   cross=design.law.cross_feedback, spread=spread, payload=payload)
     save_controllers(out / "design.json", from_design(design, nominal_configuration=model.configurations[0]))
     (design_four_block, design_frf), inversion, report_lines = side.result()
     return _Designs(design, verification, design_four_block, design_frf, inversion, models, w_delta,

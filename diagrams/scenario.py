@@ -338,7 +338,7 @@ class Experiments:
     tracking: TrackingExperiment = field(default_factory=TrackingExperiment)
     load_drop: LoadDropExperiment = field(default_factory=LoadDropExperiment)
     output_step: OutputStepExperiment = field(default_factory=OutputStepExperiment)
-    payload: float = 1.0
+    payload: float = paper.UNMODELED_PAYLOAD_KG
     settling_band: float = 0.05
 
     def __post_init__(self):

@@ -23,6 +23,11 @@ The vocabulary is MATLAB ``systune``'s, since control engineers know it: require
   to ``payload_kg`` and its flexible parameters off by ``parameter_spread`` (Section V-A): the
   corner models of :func:`design.analysis.spread.spread_corners`, built from the arm by
   :func:`diagrams.design_inputs.spread_models`.
+- the cross payload goal (soft, of a coupled H_fb only): the factor by which the link-mode cross
+  terms raise each joint's tracking error, in experiment 1's band, on the arm carrying an
+  unmodeled ``tracking_payload_kg`` (:mod:`design.analysis.payload_tracking`), at most
+  ``soft_cross_payload_ratio``. The search seeks it in the cross stage and drops it when the
+  hard goals cannot be met with it; the exit status does not know it.
 
 The defaults are the paper's Table I (PM >= 65 deg, crossover >= 20 Hz, GM >= 8 dB, delay margin
 >= 1.5 samples, max|S_y| <= 5 dB, max|T_y| <= 0.5 dB, rounded from the values of both joints), a
@@ -35,7 +40,11 @@ H-infinity peaks, 7.02 dB and 8.46 dB, as its bounds. :meth:`DesignSpec.with_spr
 by default because of what it costs, measured in docs/design.md ("Spread item"): the load drop
 with 1 kg kept on settles in 2.84 s instead of 1.98 s on the built-in arm, and sampled arms
 take 2-4x longer to design (one of eight missed its settling time by 8 ms). A spec file is the
-JSON of :meth:`DesignSpec.to_dict`; a file may give only the values it changes.
+JSON of :meth:`DesignSpec.to_dict`; a file may give only the values it changes. The cross
+payload goal is off by default (``tracking_payload_kg = 0``) for what it costs in design time on
+the arms where the hard goals cannot be met with it (docs/design.md, "Payload tracking goal");
+:meth:`DesignSpec.with_payload_goal` (and ``elastic-hinf spec --payload-goal``) turns it on with
+the paper's 1 kg (Section IV-B2) and a ratio of 1.5.
 """
 
 from __future__ import annotations
@@ -110,6 +119,12 @@ class DesignSpec:
         Relative spread of the flexible parameters K, F_v, F_vm the spread item covers.
     max_sensitivity_spread_db, max_complementary_spread_db : float
         Upper bounds of sigma_max(S) and sigma_max(T) of the MIMO loop on every spread model, dB.
+    tracking_payload_kg : float
+        Unmodeled tip payload of the cross payload goal, kg, added to the arm's own; 0 turns the
+        goal off.
+    soft_cross_payload_ratio : float
+        The cross payload goal's bound on r_i (dimensionless, > 0): how much the cross terms of a
+        coupled H_fb may raise joint i's payload error (:mod:`design.analysis.payload_tracking`).
     """
 
     phase_margin_deg: float = 65.0
@@ -128,6 +143,8 @@ class DesignSpec:
     parameter_spread: float = 0.0
     max_sensitivity_spread_db: float = paper.TABLE_II["preview_hinf"]["S_max_db"]
     max_complementary_spread_db: float = paper.TABLE_II["preview_hinf"]["T_max_db"]
+    tracking_payload_kg: float = 0.0
+    soft_cross_payload_ratio: float = 1.5
 
     def __post_init__(self):
         for f in fields(self):
@@ -135,6 +152,8 @@ class DesignSpec:
             if name in ("max_sensitivity_db", "max_complementary_db", "gain_margin_db",
                         "max_sensitivity_spread_db", "max_complementary_spread_db"):
                 _finite(name, getattr(self, name))
+            elif name == "soft_cross_payload_ratio":
+                _finite(name, getattr(self, name), 0.0, strict=True)
             elif name in ("settling_band", "parameter_spread"):
                 v = _finite(name, getattr(self, name), 0.0, strict=name == "settling_band")
                 if v >= 1:
@@ -151,6 +170,16 @@ class DesignSpec:
     def has_soft_decay(self) -> bool:
         """The search seeks ``soft_decay_rate`` first (it is above ``min_decay_rate``)."""
         return self.soft_decay_rate > self.min_decay_rate
+
+    @property
+    def has_cross_payload_goal(self) -> bool:
+        """The cross payload goal is on (``tracking_payload_kg`` above 0)."""
+        return self.tracking_payload_kg > 0
+
+    def with_payload_goal(self) -> DesignSpec:
+        """This spec with the cross payload goal on for the paper's unmodeled payload of Section
+        IV-B2 (``paper.UNMODELED_PAYLOAD_KG``, 1 kg)."""
+        return replace(self, tracking_payload_kg=float(paper.UNMODELED_PAYLOAD_KG))
 
     def with_spread_item(self) -> DesignSpec:
         """This spec with the spread item on at the Section V-A spread: the whole tip payload up to

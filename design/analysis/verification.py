@@ -19,7 +19,11 @@ the discrete controllers H_fb,j(z), unity negative feedback e = theta_ref - thet
 - the spread item, when the caller passes the spread models (:mod:`design.analysis.spread`): per
   model, the MIMO loop's stability and the peaks of sigma_max(S) and sigma_max(T), S = (I + G K)^-1,
   on a grid of their own (log, refined at the models' lightly damped poles and at their
-  closed-loop poles); an unstable loop has infinite peaks, as in Table II.
+  closed-loop poles); an unstable loop has infinite peaks, as in Table II;
+- the cross payload goal, when the caller passes its payload model and K has cross terms
+  (:mod:`design.analysis.payload_tracking`): r_i per joint on a band grid of
+  :data:`~design.analysis.payload_tracking.VERIFICATION_POINTS`. It is a soft goal: reported,
+  never a miss.
 
 The nominal configuration is the first model.
 """
@@ -101,6 +105,9 @@ class Verification:
     spread_sensitivity_db, spread_complementary_db : tuple of float
         Peaks of sigma_max(S) and sigma_max(T) of the MIMO loop per spread model, dB (inf if that
         loop is unstable); empty when no spread models were passed.
+    cross_payload_ratio : tuple of float
+        r_i per joint of the cross payload goal (:mod:`design.analysis.payload_tracking`); empty
+        without cross terms or without a payload model.
     """
 
     margins: tuple
@@ -113,6 +120,7 @@ class Verification:
     loop_disk_margin: tuple = ()
     spread_sensitivity_db: tuple = ()
     spread_complementary_db: tuple = ()
+    cross_payload_ratio: tuple = ()
 
     @property
     def met(self) -> bool:
@@ -332,12 +340,13 @@ def spread_peaks(spread_sampled, hdiag, ts: float) -> tuple[tuple, tuple]:
             tuple(float(v) if st else np.inf for v, st in zip(t_db, stable, strict=True)))
 
 
-def _check_spread(spread, n: int) -> list:
-    """``spread`` as control.StateSpace; ``ValueError`` unless each is continuous n x n."""
-    out = [control.ss(g) for g in spread]
+def _check_models(models, n: int, name: str) -> list:
+    """``models`` as control.StateSpace; ``ValueError`` unless each is continuous n x n (``name``
+    labels them in the message, e.g. "spread model")."""
+    out = [control.ss(g) for g in models]
     for i, g in enumerate(out):
         if g.isdtime(strict=True) or g.ninputs != n or g.noutputs != n:
-            raise ValueError(f"verify_feedback: spread model {i} must be continuous {n}x{n}, "
+            raise ValueError(f"verify_feedback: {name} {i} must be continuous {n}x{n}, "
                              f"got {g.noutputs}x{g.ninputs} dt={g.dt}")
     return out
 
@@ -355,8 +364,25 @@ def _spread_misses(s_db, t_db, spec: DesignSpec) -> list:
     return misses
 
 
+def cross_payload_ratios(payload_sampled, nominal_sampled, feedback, k) -> tuple:
+    """r_i per joint of :mod:`design.analysis.payload_tracking` on its verification band grid: the
+    sampled payload and nominal models, the discrete per-joint ``feedback`` and the whole K."""
+    from design.analysis.payload_tracking import (
+        VERIFICATION_POINTS,
+        band_frequencies,
+        cross_payload_ratio,
+        relative_model_error,
+    )
+
+    w = band_frequencies(VERIFICATION_POINTS)
+    gp, g0 = (np.moveaxis(freqresp(g, w), 2, 0) for g in (payload_sampled, nominal_sampled))
+    kresp, kdiag = (np.moveaxis(freqresp(h, w), 2, 0) for h in (k, control.append(*feedback)))
+    return tuple(float(r) for r in cross_payload_ratio(gp, relative_model_error(gp, g0), kresp, kdiag))
+
+
 def verify_feedback(feedback, models, spec: DesignSpec | None = None, *, n_grid: int = 20000,
-                    horizon_s: float = SETTLING_HORIZON_S, cross=None, spread=None) -> Verification:
+                    horizon_s: float = SETTLING_HORIZON_S, cross=None, spread=None,
+                    payload=None) -> Verification:
     """Check discrete per-joint feedback controllers on every configuration's sampled loop.
 
     Parameters
@@ -382,6 +408,10 @@ def verify_feedback(feedback, models, spec: DesignSpec | None = None, *, n_grid:
         builds them): the MIMO loop with the whole K on each must keep sigma_max(S) and
         sigma_max(T) under ``spec.max_sensitivity_spread_db`` and ``max_complementary_spread_db``
         (misses of those names, at "spread model k"). None: the item is not checked.
+    payload : control.StateSpace, optional
+        Continuous n x n model of the cross payload goal
+        (:func:`diagrams.design_inputs.tracking_payload_model`): with ``cross``, its r_i per joint
+        are reported (``cross_payload_ratio``), never a miss.
     """
     spec = DesignSpec() if spec is None else spec
     feedback = [control.ss(h) for h in feedback]
@@ -422,9 +452,13 @@ def verify_feedback(feedback, models, spec: DesignSpec | None = None, *, n_grid:
     misses += _nominal_misses(margins[0], settle, spec)
     s_db = t_db = ()
     if spread is not None and len(spread):
-        sampled_spread = [zoh(g, ts) for g in _check_spread(spread, len(feedback))]
+        sampled_spread = [zoh(g, ts) for g in _check_models(spread, len(feedback), "spread model")]
         s_db, t_db = spread_peaks(sampled_spread, hdiag, ts)
         misses += _spread_misses(s_db, t_db, spec)
+    ratio = ()
+    if payload is not None and cross is not None:
+        (payload_model,) = _check_models([payload], len(feedback), "payload model")
+        ratio = cross_payload_ratios(zoh(payload_model, ts), sampled[0], feedback, hdiag)
     return Verification(
         margins=tuple(margins),
         disk_margin=tuple(disks),
@@ -436,5 +470,6 @@ def verify_feedback(feedback, models, spec: DesignSpec | None = None, *, n_grid:
         loop_disk_margin=tuple(lat),
         spread_sensitivity_db=s_db,
         spread_complementary_db=t_db,
+        cross_payload_ratio=ratio,
     )
 

@@ -86,6 +86,11 @@ SCALE = {
 """Normalization of each violation (the scales of
 :meth:`design.analysis.verification.Verification.violation`)."""
 
+PAYLOAD_SLACK = 0.05
+"""Slack of the cross payload goal (:mod:`design.analysis.payload_tracking`): the search seeks
+r_i <= ``soft_cross_payload_ratio`` - PAYLOAD_SLACK on its coarse band grid
+(:data:`~design.analysis.payload_tracking.SEARCH_POINTS`); its violation is scaled by the bound."""
+
 
 @dataclass(frozen=True)
 class FeedbackShape:
@@ -399,7 +404,7 @@ def _closed_loop_steps(gd: control.StateSpace, ctrls, ts: float, decay_above_hz:
 class _Problem:
     """Precomputed sampled-loop data of every configuration for the search."""
 
-    def __init__(self, sampled_models, spec: DesignSpec, ts: float, n_freq: int, spread=()):
+    def __init__(self, sampled_models, spec: DesignSpec, ts: float, n_freq: int, spread=(), payload=None):
         self.models = [control.ss(g) for g in sampled_models]
         self.spread = [control.ss(g) for g in spread]
         self.spec, self.ts = spec, ts
@@ -430,6 +435,16 @@ class _Problem:
         # Jacobian of the MIMO stage moves one joint's variables at a time, so the other joints'
         # values are those of the base point (computed again, they are the same bits)
         self._memo = _Memo(8 * self.n)
+        # the cross payload goal: the sampled payload model and the nominal one on the band grid;
+        # the goal counts only while ``payload_goal`` is set and the candidate has cross terms
+        self.payload_goal, self._payload = False, None
+        if payload is not None and spec.has_cross_payload_goal:
+            from design.analysis.payload_tracking import SEARCH_POINTS, band_frequencies, relative_model_error
+
+            wb = band_frequencies(SEARCH_POINTS)
+            gp = np.moveaxis(freqresp(control.ss(payload), wb), 2, 0)
+            g0 = np.moveaxis(freqresp(self.models[0], wb), 2, 0)
+            self._payload = (np.exp(1j * wb * ts), gp, relative_model_error(gp, g0))
         g0 = self.models[0]  # the plant of each joint's SISO loop, the nominal sampled G_jj
         self._joint_plants = [control.ss(g0.A, g0.B[:, [j]], g0.C[[j], :], g0.D[[j]][:, [j]], g0.dt)
                               for j in range(self.n)]
@@ -558,6 +573,28 @@ class _Problem:
                         _shortfall("max_complementary_spread_db", tv, self.spec)]
         return out
 
+    @property
+    def has_payload_model(self) -> bool:
+        """The cross payload goal can be sought: a payload model was given and the spec has it on."""
+        return self._payload is not None
+
+    def payload_ratio(self, shapes, cross_matrices) -> np.ndarray:
+        """r_i per joint of :mod:`design.analysis.payload_tracking` on the search's band grid, for
+        ``shapes`` with the cross feedback's ``cross_matrices`` (:meth:`cross_matrices`)."""
+        from design.analysis.payload_tracking import cross_payload_ratio
+
+        z, gp, delta = self._payload
+        return cross_payload_ratio(gp, delta, self.feedback_response(shapes, cross_matrices, z),
+                                   self.feedback_response(shapes, None, z))
+
+    def _payload_goals(self, shapes, cross_matrices) -> np.ndarray | None:
+        """The cross payload goal's signed values per joint (<= 0 when met with
+        :data:`PAYLOAD_SLACK`), or None when it does not count."""
+        if not (self.payload_goal and self._payload is not None and cross_matrices is not None):
+            return None
+        bound = float(self.spec.soft_cross_payload_ratio)
+        return (self.payload_ratio(shapes, cross_matrices) - bound + PAYLOAD_SLACK) / bound
+
     def mimo_violations(self, shapes, cross=None) -> tuple[list, dict]:
         spec = self.spec
         ctrls = [self.controller_ss(s, j) for j, s in enumerate(shapes)]
@@ -579,6 +616,10 @@ class _Problem:
             v += self._spread_terms(values, False)
             report.update(spread_sensitivity_db=float(values[1].max()),
                           spread_complementary_db=float(values[2].max()))
+        payload = self._payload_goals(shapes, cx)
+        if payload is not None:
+            v += [float(max(0.0, x)) for x in payload]
+            report["cross_payload_ratio"] = [float(r) for r in self.payload_ratio(shapes, cx)]
         return v, report
 
 
@@ -669,6 +710,9 @@ class _Problem:
             g += yield from self._pole_goals_steps(gd, ctrls, i == 0, cx)
         if self.spread:
             g += self._spread_terms(self.spread_values(shapes, ctrls, cx), True)
+        payload = self._payload_goals(shapes, cx)
+        if payload is not None:
+            g += payload.tolist()
         return np.asarray(g, dtype=float)
 
 
@@ -814,7 +858,9 @@ class StructuredTuning:
     (0 when every goal is met with :data:`SLACK` on the search grid), the evaluations, the
     cross feedback (:class:`~design.control.cross_feedback.CrossFeedback`, None for a diagonal
     H_fb) and the decay bound (1/s) the kept search ran with (the spec's ``soft_decay_rate`` or
-    ``min_decay_rate``; None from the hard-only search of :func:`_tune_at`)."""
+    ``min_decay_rate``; None from the hard-only search of :func:`_tune_at`). ``payload_goal`` says
+    whether the cross terms were tuned with the spec's cross payload goal (it is dropped when
+    the hard goals cannot be met with it)."""
 
     shapes: tuple
     controllers: tuple
@@ -823,6 +869,7 @@ class StructuredTuning:
     report: dict
     cross: object = None
     decay_bound: float | None = None
+    payload_goal: bool = False
 
     def to_dict(self) -> dict:
         out = {"shapes": [s.to_dict() for s in self.shapes], "score": self.score,
@@ -831,6 +878,7 @@ class StructuredTuning:
             out["decay_bound_per_s"] = self.decay_bound
         if self.cross is not None:
             out["cross_feedback"] = self.cross.to_dict()
+            out["cross_payload_goal"] = self.payload_goal
         return out
 
 
@@ -981,10 +1029,10 @@ def _mimo_goal_chunk(task) -> list:
         return step_response.run_many([_mimo_goal_steps(prob, cuts, cross, x) for x in xs])
 
 
-def _verification(tuning: StructuredTuning, models, spec: DesignSpec, ts: float, spread=()):
+def _verification(tuning: StructuredTuning, models, spec: DesignSpec, ts: float, spread=(), payload=None):
     """The dense verification (:func:`_verify`) of ``tuning``'s H_fb, its cross terms included."""
     cross = None if tuning.cross is None else tuning.cross.discrete(ts)
-    return _verify(list(tuning.controllers), models, spec, spread, cross)
+    return _verify(list(tuning.controllers), models, spec, spread, cross, payload)
 
 
 def _verified_diagonal(shapes, sampled, models, spec: DesignSpec, ts: float, spread=()) -> bool:
@@ -994,13 +1042,19 @@ def _verified_diagonal(shapes, sampled, models, spec: DesignSpec, ts: float, spr
                    spread).met
 
 
-def _verify(controllers, models, spec: DesignSpec, spread, cross=None):
+def _verify(controllers, models, spec: DesignSpec, spread, cross=None, payload=None):
     """:func:`design.analysis.verification.verify_feedback` of the discrete ``controllers`` (and
-    the discrete ``cross`` feedback, if any) on the continuous ``models`` and ``spread`` models."""
+    the discrete ``cross`` feedback, if any) on the continuous ``models``, ``spread`` models and
+    ``payload`` model (or None)."""
     from design.analysis.verification import verify_feedback
 
     spread = [control.ss(g) for g in spread]
-    return verify_feedback(controllers, models, spec, cross=cross, spread=spread or None)
+    return verify_feedback(controllers, models, spec, cross=cross, spread=spread or None, payload=payload)
+
+
+def _payload_met(check, spec: DesignSpec) -> bool:
+    """The dense verification ``check`` finds the cross payload goal met on every joint."""
+    return all(r <= spec.soft_cross_payload_ratio for r in check.cross_payload_ratio)
 
 
 def _cross_start(prob: _Problem, models, joint_vectors):
@@ -1018,7 +1072,7 @@ def _cross_start(prob: _Problem, models, joint_vectors):
 def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | None = None,
                     ts: float = paper.SAMPLE_TIME, *, n_freq: int = 1000, joint_evaluations: int = 1500,
                     mimo_evaluations: int = 2000, restarts: int = 1,
-                    cross_feedback: bool = False, spread=(), parallel_map=None,
+                    cross_feedback: bool = False, spread=(), payload=None, parallel_map=None,
                     progress=None) -> StructuredTuning:
     """Tune every joint's :class:`FeedbackShape` against ``spec`` (module docstring).
 
@@ -1065,6 +1119,13 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
         (:mod:`design.analysis.spread`; :func:`diagrams.design_inputs.spread_models` builds them):
         their stability and sigma_max(S), sigma_max(T) bounds join the MIMO goals, and each joint
         gets one more biquad, starting neutral at :func:`spread_zero_hz`. Empty: no spread goals.
+    payload : control.StateSpace, optional
+        Continuous n x n model of the spec's cross payload goal
+        (:func:`diagrams.design_inputs.tracking_payload_model`). With it, the cross stage is first
+        searched with the goal: that design is kept when its search meets every goal and the
+        dense verification the hard spec, and the polish and the soft decay stage then keep the
+        goal (their results are kept only when the verification finds it met); otherwise the
+        cross stage runs again without it, as with no payload model. None: the goal is off.
     parallel_map : callable, optional
         ``parallel_map(fn, items) -> [fn(item) for item in items]``, in item order, possibly in
         worker processes (``fn`` and the items pickle): the joint stage's searches, one per joint,
@@ -1077,20 +1138,21 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
     """
     spec = DesignSpec() if spec is None else spec
     hard = replace(spec, soft_decay_rate=spec.min_decay_rate)  # the soft goal off
+    payload = payload if spec.has_cross_payload_goal else None
     tuning = _tune_at(models, joint_models, resonance_ranges, hard, ts=ts, n_freq=n_freq,
                       joint_evaluations=joint_evaluations, mimo_evaluations=mimo_evaluations,
-                      restarts=restarts, cross_feedback=cross_feedback, spread=spread,
+                      restarts=restarts, cross_feedback=cross_feedback, spread=spread, payload=payload,
                       parallel_map=parallel_map, progress=progress)
     tuning = replace(tuning, decay_bound=hard.min_decay_rate)
     # a search score of 0 is every goal met with the slack; above 0 the dense verification decides
     if tuning.score > 0.0:
-        check = _verification(tuning, models, hard, ts, spread)
+        check = _verification(tuning, models, hard, ts, spread, payload)
         if not check.met:
             relaxed = relaxed_spec(hard, check.misses)
             if relaxed == hard:  # an unstable loop: no slack to trade
                 return tuning
             polished, evaluated = _refine(tuning, models, relaxed, hard, "polish", ts, n_freq,
-                                          mimo_evaluations, spread, progress, parallel_map)
+                                          mimo_evaluations, spread, progress, parallel_map, payload)
             if polished is None:
                 return replace(tuning, evaluations=evaluated)
             tuning = polished
@@ -1098,7 +1160,7 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
         return tuning
     soft = replace(hard, min_decay_rate=spec.soft_decay_rate)
     refined, evaluated = _refine(tuning, models, soft, soft, "soft decay goal", ts, n_freq, mimo_evaluations,
-                                 spread, progress, parallel_map)
+                                 spread, progress, parallel_map, payload)
     return replace(tuning, evaluations=evaluated) if refined is None else refined
 
 
@@ -1132,7 +1194,7 @@ def relaxed_spec(spec: DesignSpec, misses) -> DesignSpec:
 
 def _refine(tuning: StructuredTuning, models, search: DesignSpec, accept: DesignSpec, stage: str, ts: float,
             n_freq: int, evaluations: int, spread, progress,
-            parallel_map=None) -> tuple[StructuredTuning | None, int]:
+            parallel_map=None, payload=None) -> tuple[StructuredTuning | None, int]:
     """One more MIMO stage of :func:`tune_structured` (SLSQP, no Nelder-Mead restart) against the
     spec ``search``, from the design ``tuning``, its cross terms (if any) kept as variables.
     Returns the refined design if its search met every goal and the dense verification confirms
@@ -1148,12 +1210,19 @@ def _refine(tuning: StructuredTuning, models, search: DesignSpec, accept: Design
       candidates (about 240 s);
     - the polish (``search`` = :func:`relaxed_spec` of the hard spec, ``accept`` the hard spec),
       from a design the dense verification found to miss: the goals it found met give up three
-      quarters of their slack to the missed ones (docs/design.md, "Polish stage")."""
+      quarters of their slack to the missed ones (docs/design.md, "Polish stage").
+
+    A design tuned with the cross payload goal (``tuning.payload_goal``) keeps it: the stage
+    searches with it, on the continuous ``payload`` model, and its result is kept only if the
+    verification finds it met as well."""
     from design.control.discretize import zoh
 
     sampled = [zoh(control.ss(g), ts) for g in models]
     spread = [control.ss(g) for g in spread]
-    prob = _Problem(sampled, search, ts, n_freq, [zoh(g, ts) for g in spread])
+    keep_payload = tuning.payload_goal and payload is not None
+    prob = _Problem(sampled, search, ts, n_freq, [zoh(g, ts) for g in spread],
+                    zoh(control.ss(payload), ts) if keep_payload else None)
+    prob.payload_goal = keep_payload
     prob.stage = stage
     if progress is not None:
         prob.progress = lambda stage, k: progress(stage, tuning.evaluations + k)
@@ -1166,21 +1235,26 @@ def _refine(tuning: StructuredTuning, models, search: DesignSpec, accept: Design
         shapes=tuple(shapes), controllers=controllers, score=float(score), evaluations=evaluated,
         report={"joints": [prob.joint_violations(s, j, False)[1] for j, s in enumerate(shapes)],
                 "mimo": prob.mimo_violations(shapes, cross)[1]},
-        cross=cross, decay_bound=accept.min_decay_rate)
-    if score > 0.0 or not _verification(refined, models, accept, ts, spread).met:
+        cross=cross, decay_bound=accept.min_decay_rate, payload_goal=keep_payload)
+    if score > 0.0:
+        return None, evaluated
+    check = _verification(refined, models, accept, ts, spread, payload if keep_payload else None)
+    if not check.met or (keep_payload and not _payload_met(check, accept)):
         return None, evaluated
     return refined, evaluated
 
 
 def _tune_at(models, joint_models, resonance_ranges, spec: DesignSpec, *, ts: float, n_freq: int,
              joint_evaluations: int, mimo_evaluations: int, restarts: int, cross_feedback: bool,
-             spread, parallel_map, progress) -> StructuredTuning:
-    """:func:`tune_structured` against ``spec``'s hard goals alone (its soft decay goal ignored)."""
+             spread, parallel_map, progress, payload=None) -> StructuredTuning:
+    """:func:`tune_structured` against ``spec``'s hard goals alone (its soft decay goal ignored);
+    the cross stage first with the cross payload goal when ``payload`` is given."""
     from design.control.discretize import zoh
 
     sampled = [zoh(control.ss(g), ts) for g in models]
     spread = [control.ss(g) for g in spread]
-    prob = _Problem(sampled, spec, ts, n_freq, [zoh(g, ts) for g in spread])
+    prob = _Problem(sampled, spec, ts, n_freq, [zoh(g, ts) for g in spread],
+                    None if payload is None else zoh(control.ss(payload), ts))
     n = prob.n
     if len(joint_models) != n:
         raise ValueError(f"tune_structured: {len(joint_models)} joint models for a {n}-joint plant")
@@ -1192,16 +1266,54 @@ def _tune_at(models, joint_models, resonance_ranges, spec: DesignSpec, *, ts: fl
     final, cross, score = _tune_mimo(prob, shapes, mimo_evaluations, restarts=0 if cross_feedback else 1,
                                      parallel_map=parallel_map)
     if cross_feedback and score > 0.0 and not _verified_diagonal(final, sampled, models, spec, ts, spread):
-        # the decentralized H_fb misses the spec: the link-mode cross terms, from the joint stage
-        coupled = _tune_mimo(prob, shapes, mimo_evaluations, _cross_start(prob, models, shapes),
-                             parallel_map=parallel_map)
+        # the decentralized H_fb misses the spec: the link-mode cross terms, from the joint stage,
+        # with the cross payload goal first (:func:`_payload_attempt`); without it when the hard
+        # goals cannot be met with it
+        start = _cross_start(prob, models, shapes)
+        extra = 0
+        if prob.has_payload_model:
+            kept, extra = _payload_attempt(prob, shapes, start, models, spread, payload, ts, n_freq,
+                                           mimo_evaluations, parallel_map, progress)
+            if kept is not None:
+                return kept
+        coupled = _tune_mimo(prob, shapes, mimo_evaluations, start, parallel_map=parallel_map)
         if coupled[2] < score:
             final, cross, score = coupled
+        prob.evaluations += extra
     report = {"joints": [prob.joint_violations(s, j, False)[1] for j, s in enumerate(final)],
               "mimo": prob.mimo_violations(final, cross)[1]}
     controllers = tuple(discrete_controller(s, sampled[0], j, ts) for j, s in enumerate(final))
     return StructuredTuning(shapes=tuple(final), controllers=controllers, score=float(score),
                             evaluations=prob.evaluations, report=report, cross=cross)
+
+
+def _payload_attempt(prob: _Problem, shapes, start, models, spread, payload, ts: float, n_freq: int,
+                     evaluations: int, parallel_map, progress) -> tuple[StructuredTuning | None, int]:
+    """The cross stage of :func:`_tune_at` with the spec's cross payload goal, from the joint
+    stage's ``shapes`` and the cross terms ``start``; when the dense verification finds a miss,
+    the polish (:func:`_refine` against :func:`relaxed_spec`, the goal kept). Returns the design if
+    the verification finds the hard spec and the goal met (else None) and the candidates its
+    polish evaluated (those of the cross stage are counted on ``prob``)."""
+    spec, sampled = prob.spec, prob.models
+    prob.payload_goal = True
+    try:
+        final, cross, score = _tune_mimo(prob, shapes, evaluations, start, parallel_map=parallel_map)
+        report = {"joints": [prob.joint_violations(s, j, False)[1] for j, s in enumerate(final)],
+                  "mimo": prob.mimo_violations(final, cross)[1]}
+    finally:  # the cross stage without the goal, if it runs, shares the problem
+        prob.payload_goal = False
+    controllers = tuple(discrete_controller(s, sampled[0], j, ts) for j, s in enumerate(final))
+    tuning = StructuredTuning(shapes=tuple(final), controllers=controllers, score=float(score),
+                              evaluations=prob.evaluations, report=report, cross=cross, payload_goal=True)
+    check = _verification(tuning, models, spec, ts, spread, payload)
+    if check.met and _payload_met(check, spec):
+        return tuning, 0
+    relaxed = relaxed_spec(spec, check.misses)
+    if relaxed == spec:  # an unstable loop
+        return None, 0
+    polished, evaluated = _refine(tuning, models, relaxed, spec, "polish", ts, n_freq, evaluations, spread,
+                                  progress, parallel_map, payload)
+    return polished, evaluated - tuning.evaluations
 
 
 SLOW_POLE_RATIO = 100.0
@@ -1248,8 +1360,8 @@ def _structured_feedback(shape: FeedbackShape, nominal_sampled, model, w_delta, 
 
 def design_structured_controllers(G0, w_delta, resonance_ranges, models, spec: DesignSpec | None = None,
                                   config=None, anticipation: int = paper.ANTICIPATION,
-                                  structure: str = "decentralized", spread=(), *, parallel_map=None,
-                                  progress=None, **budgets):
+                                  structure: str = "decentralized", spread=(), *, payload=None,
+                                  parallel_map=None, progress=None, **budgets):
     """Structured H_fb of every joint tuned against ``spec`` on ``models`` (:func:`tune_structured`),
     then the paper's preview H_ff (Fig. 6) on each, as :func:`design.control.pipeline.design_controllers`.
 
@@ -1258,7 +1370,8 @@ def design_structured_controllers(G0, w_delta, resonance_ranges, models, spec: D
     law (diagonal H_fb, per-joint H_ff) or the coupled one (the link-mode cross feedback of
     :mod:`design.control.cross_feedback` tuned with the diagonal, and the n x n preview H_ff of
     :func:`design.control.pipeline.design_controllers` on that loop); ``spread`` (the spec's spread
-    models) and ``budgets`` go to :func:`tune_structured`. ``parallel_map`` (``map(fn, items) ->
+    models), ``payload`` (the cross payload goal's model, or None) and ``budgets`` go to
+    :func:`tune_structured`. ``parallel_map`` (``map(fn, items) ->
     list``, possibly in worker processes) runs the independent pieces of both (the joint stage's
     searches, the per-joint H_ff, the coupled H_ff's order candidates); ``progress`` is
     :func:`tune_structured`'s, called once more with the stage ``"preview H_ff"`` before the H_ff.
@@ -1280,7 +1393,7 @@ def design_structured_controllers(G0, w_delta, resonance_ranges, models, spec: D
     with single_threaded_blas():
         joint_models = [siso_approximation(G0, j) for j in range(n)]
         tuning = tune_structured(models, joint_models, resonance_ranges, spec, ts,
-                                 cross_feedback=structure == "coupled", spread=spread,
+                                 cross_feedback=structure == "coupled", spread=spread, payload=payload,
                                  parallel_map=parallel_map, progress=progress, **budgets)
     if progress is not None:
         progress("preview H_ff", tuning.evaluations)

@@ -48,6 +48,7 @@ from pathlib import Path
 
 from design import paper
 from design.analysis.margins import PAPER_TABLE_I
+from design.analysis.payload_tracking import TRACKING_BAND_HZ
 from design.analysis.spec import DesignSpec
 from design.analysis.verification import verify_feedback
 from design.control.controller_file import from_design, save_controllers
@@ -186,6 +187,13 @@ def print_verification(v, spec: DesignSpec, configurations, corners=()) -> None:
         for k, (s_db, t_db) in enumerate(peaks):
             what = f" ({corners[k].label()})" if len(corners) == len(v.spread_sensitivity_db) else ""
             print(f"  spread model {k + 1}{what}: {s_db:.3g} / {t_db:.3g}")
+    if v.cross_payload_ratio:
+        ratios = ", ".join(f"{r:.3g}" for r in v.cross_payload_ratio)
+        met = all(r <= spec.soft_cross_payload_ratio for r in v.cross_payload_ratio)
+        print(f"cross payload goal (soft; {spec.tracking_payload_kg:g} kg unmodeled, "
+              f"{TRACKING_BAND_HZ[0]:g}-{TRACKING_BAND_HZ[1]:g} Hz): the cross terms raise the payload's "
+              f"tracking error per joint by {ratios} (sought <= {spec.soft_cross_payload_ratio:g}: "
+              f"{'met' if met else 'not met'})")
     targets = ", ".join(f"{k} {DesignSpec.goal(k)[1]} {getattr(spec, k):g}" for k in DesignSpec.bound_names())
     print(f"targets: {targets}")
     if v.met:
@@ -390,7 +398,11 @@ def _check_settling_time(spec: DesignSpec, ts: float, source) -> None:
 def run(args) -> int:
     from design.analysis.spread import spread_corners
     from design.identification.model import IdentifiedModel
-    from diagrams.design_inputs import configuration_models, identified_spread_models
+    from diagrams.design_inputs import (
+        configuration_models,
+        identified_spread_models,
+        identified_tracking_payload_model,
+    )
 
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
@@ -405,6 +417,8 @@ def run(args) -> int:
     rigid = rigid_model(model, args.arm, args.model)
     config = design_config(model, args.config)
     models = configuration_models(rigid, model.configurations, model.configuration_parameters)
+    payload = identified_tracking_payload_model(rigid, model.configurations, model.configuration_parameters,
+                                                spec)
     try:
         spread = identified_spread_models(rigid, model.configurations, model.configuration_parameters, spec)
     except ValueError as err:  # a corner Drake cannot linearize (measured: payload_kg 1e6 kg)
@@ -412,13 +426,13 @@ def run(args) -> int:
                          f"{spec.payload_kg:g} kg, parameter_spread {spec.parameter_spread:g}): "
                          f"{err}") from err
     t0 = time.perf_counter()
-    design, tuning = _design(args, model, models, spec, config, spread)
+    design, tuning = _design(args, model, models, spec, config, spread, payload)
     elapsed = time.perf_counter() - t0
     # what can still fail comes before the first file: a crash in the verification left a
     # complete-looking controller file behind an exit status of 1
     controllers = from_design(design, nominal_configuration=model.configurations[0])
     v = verify_feedback([j.feedback for j in design.joints], models, spec, cross=design.law.cross_feedback,
-                        spread=spread)
+                        spread=spread, payload=payload)
     if tuning is not None:
         _write_tuning(tuning, side["tuning.json"], spec)
     _write_table_one(design, elapsed, side["margins.csv"])
@@ -442,11 +456,11 @@ def spec_source(args) -> str:
     return f"--spec {args.spec}" if args.spec else "the default spec"
 
 
-def _design(args, model, models, spec: DesignSpec, config: DesignConfig, spread=()):
+def _design(args, model, models, spec: DesignSpec, config: DesignConfig, spread=(), payload=None):
     """The design of ``--feedback`` and ``--structure``, its independent pieces on ``--workers``
     processes, with a progress bar of the structured search unless ``--quiet``; returns (design,
     tuning or None). The structured search pursues the spec's spread item on the ``spread``
-    models."""
+    models and its cross payload goal on the ``payload`` model (None: off)."""
     from diagrams.parallel import Jobs, local_first_map
     from diagrams.search_progress import search_progress
 
@@ -461,7 +475,8 @@ def _design(args, model, models, spec: DesignSpec, config: DesignConfig, spread=
         with search_progress(False if args.quiet else None) as bar:
             return design_structured_controllers(
                 model.G0, model.w_delta, model.resonance_range_hz, models, spec, config, args.anticipation,
-                structure=args.structure, spread=spread, parallel_map=parallel_map, progress=bar)
+                structure=args.structure, spread=spread, payload=payload, parallel_map=parallel_map,
+                progress=bar)
 
 
 def _write_tuning(tuning, path: Path, spec: DesignSpec) -> None:
@@ -482,6 +497,9 @@ def _write_tuning(tuning, path: Path, spec: DesignSpec) -> None:
                  for i, j, a, b in c.terms]
         print(f"  link-mode cross feedback at {c.frequency_hz:.3g} Hz (the decentralized H_fb missed the "
               "spec): " + ", ".join(terms))
+        if spec.has_cross_payload_goal:
+            print("  tuned with the cross payload goal" if tuning.payload_goal else
+                  "  tuned without the cross payload goal (the hard goals could not be met with it)")
     with staged_file(path) as tmp:
         tmp.write_text(json.dumps(tuning.to_dict(), indent=2))
 

@@ -1,0 +1,192 @@
+"""The cross payload goal (design/analysis/payload_tracking.py): the model-error response E_p, the
+ratio r_i, and their place in the spec, the search and the verification.
+
+Reference values (source; tolerance):
+
+| quantity | value | source | tolerance |
+|---|---|---|---|
+| E_p with G_p = G_0 | 0 | exact | 0 |
+| r_i, cross terms at zero gain | 1 | exact (the same K) | 1e-12 rel. |
+| E_p R | steady state of a simulated loop | python-control forced_response | 1e-8 rel. |
+| verification's r_i | evalfr and numpy's inv | same formula, another route | 1e-7 rel. (a) |
+| search goal | (r_i - bound + PAYLOAD_SLACK) / bound | python-control responses | 1e-7 rel. (a) |
+| r_1, arm 9090/1's search end | > 3 | measured 12.2 (docs/design.md) | bound |
+
+(a) the two routes' responses of the ~50-state loop differ by 1.1e-9 relative (measured). The
+search end of sampled arm 9090/1 was tuned without the goal; docs/design.md, "Payload tracking
+goal", has the measurement.
+"""
+
+import control
+import numpy as np
+import pytest
+
+from design import paper
+from design.analysis.payload_tracking import (
+    SEARCH_POINTS,
+    VERIFICATION_POINTS,
+    band_frequencies,
+    cross_payload_ratio,
+    model_error_response,
+    relative_model_error,
+)
+from design.analysis.spec import DesignSpec
+from design.analysis.verification import verify_feedback
+from design.control import step_response
+from design.control import structured_feedback as sf
+from design.control.discretize import zoh
+from diagrams.design_inputs import configuration_models, tracking_payload_model
+from diagrams.identification.model import with_flexible
+from tests.design.test_polish_stage import CONFIGURATIONS, IDENTIFIED, SEARCH_END, SEARCH_END_CROSS
+from tests.support.sampled_arms import declared_arm, draw_arm
+
+TS = 0.004
+ON = DesignSpec().with_payload_goal()
+
+
+def _two_by_two(scale: float, ts: float) -> control.StateSpace:
+    """A stable, coupled 2 x 2 discrete model (ZOH of a continuous one with poles -1, -2, -3 1/s)."""
+    a = np.diag([-1.0, -2.0, -3.0])
+    b = np.array([[1.0, 0.2], [0.3, 1.0], [0.5, -0.4]])
+    c = scale * np.array([[1.0, 0.5, 0.1], [-0.2, 1.0, 0.7]])
+    return control.c2d(control.ss(a, b, c, np.zeros((2, 2))), ts, "zoh")
+
+
+def _response(system, z) -> np.ndarray:
+    return np.asarray(control.evalfr(system, z), dtype=complex).reshape(system.noutputs, system.ninputs)
+
+
+def test_band_and_bad_inputs():
+    w = band_frequencies(5)
+    np.testing.assert_allclose(w / (2 * np.pi), np.logspace(np.log10(0.1), np.log10(2.0), 5), rtol=1e-14)
+    with pytest.raises(ValueError, match="points"):
+        band_frequencies(1)
+    with pytest.raises(ValueError, match="gp must be"):
+        relative_model_error(np.ones((3, 2)), np.ones((3, 2, 2)))
+    with pytest.raises(ValueError, match="same shape"):
+        relative_model_error(np.ones((3, 2, 2)), np.ones((4, 2, 2)))
+
+
+def test_no_model_error_no_payload_error_and_a_diagonal_k_has_ratio_one():
+    rng = np.random.default_rng(7)
+    g = rng.normal(size=(6, 2, 2)) + 1j * rng.normal(size=(6, 2, 2))
+    k = rng.normal(size=(6, 2, 2)) + 1j * rng.normal(size=(6, 2, 2))
+    assert np.array_equal(relative_model_error(g, g), np.zeros((6, 2, 2)))
+    gp = g * 1.3
+    delta = relative_model_error(gp, g)
+    np.testing.assert_allclose(cross_payload_ratio(gp, delta, k, k), [1.0, 1.0], rtol=1e-12)
+
+
+def test_model_error_response_is_the_steady_state_error_of_the_sampled_loop():
+    """e = E_p R for r = Re(R e^{j w t}) and the feedforward G_0^-1 applied to r, simulated."""
+    ts, w = 0.1, 0.7
+    g0, gp = _two_by_two(1.0, ts), _two_by_two(1.4, ts)
+    k = control.ss([], [], [], [[0.3, 0.05], [-0.02, 0.4]], ts)
+    z = np.exp(1j * w * ts)
+    r_amp = np.array([1.0, 0.5j])
+    u_amp = np.linalg.solve(_response(g0, z), r_amp)  # the steady-state perfect-model feedforward
+    t = np.arange(3000) * ts
+    phasor = np.exp(1j * w * t)
+    r = np.real(r_amp[:, None] * phasor)
+    u_ff = np.real(u_amp[:, None] * phasor)
+    # e = (I + G_p K)^-1 (r - G_p u_ff), simulated in the time domain
+    y_ff = control.forced_response(gp, t, u_ff).outputs
+    sensitivity = control.feedback(control.ss([], [], [], np.eye(2), ts), gp * k)
+    e = control.forced_response(sensitivity, t, r - y_ff).outputs
+    tail = slice(2000, None)  # transients decay as e^{-t} at the slowest
+    basis = np.stack([np.cos(w * t[tail]), -np.sin(w * t[tail])], axis=1)
+    fitted = np.array([complex(*np.linalg.lstsq(basis, e[i, tail], rcond=None)[0]) for i in range(2)])
+    gp_r, g0_r, k_r = (_response(s, z)[None] for s in (gp, g0, k))
+    expected = model_error_response(gp_r, relative_model_error(gp_r, g0_r), k_r)[0] @ r_amp
+    np.testing.assert_allclose(fitted, expected, rtol=1e-8)
+
+
+@pytest.fixture(scope="module")
+def arm_9090_1():
+    """Sampled arm 9090/1's per-configuration models, the payload model of the default spec and
+    its search end's discrete H_fb (stored in tests/design/test_polish_stage.py)."""
+    rigid = declared_arm(draw_arm(9090, 1))
+    models = configuration_models(rigid, CONFIGURATIONS, IDENTIFIED)
+    nominal = with_flexible(rigid, np.asarray(IDENTIFIED[0]))
+    payload = tracking_payload_model(nominal, ON, CONFIGURATIONS[0])
+    sampled = zoh(control.ss(models[0]), TS)
+    controllers = [sf.discrete_controller(s, sampled, j, TS) for j, s in enumerate(SEARCH_END)]
+    return models, payload, controllers
+
+
+def _ratio_by_evalfr(payload, nominal, controllers, cross, w) -> np.ndarray:
+    """r_i recomputed point by point with python-control's evalfr and an explicit inverse."""
+    k_diag = control.append(*controllers)
+    k = control.parallel(k_diag, cross)
+    rows = []
+    for wk in w:
+        z = np.exp(1j * wk * TS)
+        gp, g0, kc, kd = (_response(s, z) for s in (payload, nominal, k, k_diag))
+        d = (g0 - gp) @ np.linalg.inv(g0)
+        rows.append([np.linalg.norm(np.linalg.inv(np.eye(2) + gp @ kk) @ d, axis=1) for kk in (kc, kd)])
+    rows = np.array(rows)
+    return (rows[:, 0] / rows[:, 1]).max(axis=0)
+
+
+def test_payload_model_carries_the_papers_payload_unknown_to_the_compensator(arm_9090_1):
+    models, payload, _ = arm_9090_1
+    assert ON.tracking_payload_kg == paper.UNMODELED_PAYLOAD_KG == 1.0
+    assert tracking_payload_model(declared_arm(draw_arm(9090, 1)), DesignSpec()) is None  # off by default
+    # the payload lowers the link mode: the lightest transmission zero between 1 and 15 Hz
+    from design.control.cross_feedback import link_mode_frequency_hz
+
+    assert link_mode_frequency_hz(payload) < 0.85 * link_mode_frequency_hz(models[0])
+
+
+def test_verification_reports_the_ratio_of_the_cross_terms(arm_9090_1):
+    models, payload, controllers = arm_9090_1
+    cross = SEARCH_END_CROSS.discrete(TS)
+    v = verify_feedback(controllers, models, ON, cross=cross, payload=payload)
+    expected = _ratio_by_evalfr(zoh(payload, TS), zoh(control.ss(models[0]), TS), controllers, cross,
+                                band_frequencies(VERIFICATION_POINTS))
+    np.testing.assert_allclose(v.cross_payload_ratio, expected, rtol=1e-7)
+    # the search without the goal left cross terms that raise joint 1's payload error several-fold
+    assert v.cross_payload_ratio[0] > 3.0
+    assert not any(m.name.startswith("cross") for m in v.misses)  # a soft goal, never a miss
+    zero = SEARCH_END_CROSS.with_vector(np.zeros(4)).discrete(TS)
+    v0 = verify_feedback(controllers, models, cross=zero, payload=payload)
+    np.testing.assert_allclose(v0.cross_payload_ratio, [1.0, 1.0], rtol=1e-12)
+    assert verify_feedback(controllers, models, payload=payload).cross_payload_ratio == ()
+    with pytest.raises(ValueError, match="payload model 0 must be continuous 2x2"):
+        verify_feedback(controllers, models, cross=cross, payload=zoh(payload, TS))
+
+
+def test_search_goal_counts_only_with_cross_terms_while_sought(arm_9090_1):
+    models, payload, controllers = arm_9090_1
+    spec = ON
+    sampled = [zoh(control.ss(g), TS) for g in models]
+    prob = sf._Problem(sampled, spec, TS, 1000, (), zoh(payload, TS))
+    assert prob.has_payload_model and not prob.payload_goal
+
+    def goals(cross):
+        return step_response.run_one(prob._mimo_goals(list(SEARCH_END), cross))
+
+    base = goals(SEARCH_END_CROSS)
+    prob.payload_goal = True
+    assert goals(None).size == step_response.run_one(
+        sf._Problem(sampled, spec, TS, 1000)._mimo_goals(list(SEARCH_END), None)).size
+    sought = goals(SEARCH_END_CROSS)
+    assert sought.size == base.size + 2
+    np.testing.assert_array_equal(sought[:-2], base)
+    ratio = _ratio_by_evalfr(zoh(payload, TS), sampled[0], controllers, SEARCH_END_CROSS.discrete(TS),
+                             band_frequencies(SEARCH_POINTS))
+    bound = spec.soft_cross_payload_ratio
+    np.testing.assert_allclose(sought[-2:], (ratio - bound + sf.PAYLOAD_SLACK) / bound, rtol=1e-7)
+    v, report = prob.mimo_violations(list(SEARCH_END), SEARCH_END_CROSS)
+    np.testing.assert_allclose(report["cross_payload_ratio"], ratio, rtol=1e-7)
+    np.testing.assert_allclose(v[-2:], np.maximum(0.0, sought[-2:]), rtol=1e-12)
+    off = sf._Problem(sampled, DesignSpec(), TS, 1000, (), zoh(payload, TS))
+    assert not off.has_payload_model
+
+
+@pytest.mark.parametrize("doc, match", [({"soft_cross_payload_ratio": 0.0}, "soft_cross_payload_ratio"),
+                                        ({"tracking_payload_kg": -1.0}, "tracking_payload_kg")])
+def test_bad_goal_values_are_refused(doc, match):
+    with pytest.raises(ValueError, match=match):
+        DesignSpec.from_dict(doc)
+    assert DesignSpec(tracking_payload_kg=0.0).has_cross_payload_goal is False
