@@ -1121,11 +1121,12 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
         gets one more biquad, starting neutral at :func:`spread_zero_hz`. Empty: no spread goals.
     payload : control.StateSpace, optional
         Continuous n x n model of the spec's cross payload goal
-        (:func:`diagrams.design_inputs.tracking_payload_model`). With it, the cross stage is first
-        searched with the goal: that design is kept when its search meets every goal and the
-        dense verification the hard spec, and the polish and the soft decay stage then keep the
-        goal (their results are kept only when the verification finds it met); otherwise the
-        cross stage runs again without it, as with no payload model. None: the goal is off.
+        (:func:`diagrams.design_inputs.tracking_payload_model`). With it (and the goal on in
+        ``spec``), the cross stage is first searched with the goal, and polished with it when the
+        dense verification finds a miss (:func:`_payload_attempt`): that design is kept when the
+        verification finds the hard spec and the goal met, and the soft decay stage then keeps the
+        goal (its result is kept only if the goal is still met); otherwise the cross stage runs
+        again without it, as with no payload model. None: the goal is off.
     parallel_map : callable, optional
         ``parallel_map(fn, items) -> [fn(item) for item in items]``, in item order, possibly in
         worker processes (``fn`` and the items pickle): the joint stage's searches, one per joint,
