@@ -539,9 +539,7 @@ class _Problem:
         for j, s in enumerate(shapes):
             k[:, j, j] = _zpk_response(*self.controller(s, j), zgrid)
         if cross_matrices is not None:
-            A, B, C, D = cross_matrices
-            x = np.linalg.solve(zgrid[:, None, None] * np.eye(A.shape[0])[None] - A[None], B[None])
-            k += C[None] @ x + D[None]
+            k += _cross_response(cross_matrices, zgrid)
         return k
 
     def spread_values(self, shapes, ctrls, cross_matrices) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -584,16 +582,19 @@ class _Problem:
         from design.analysis.payload_tracking import cross_payload_ratio
 
         z, gp, delta = self._payload
-        return cross_payload_ratio(gp, delta, self.feedback_response(shapes, cross_matrices, z),
-                                   self.feedback_response(shapes, None, z))
+        kdiag = self.feedback_response(shapes, None, z)
+        return cross_payload_ratio(gp, delta, kdiag + _cross_response(cross_matrices, z), kdiag)
 
-    def _payload_goals(self, shapes, cross_matrices) -> np.ndarray | None:
-        """The cross payload goal's signed values per joint (<= 0 when met with
-        :data:`PAYLOAD_SLACK`), or None when it does not count."""
-        if not (self.payload_goal and self._payload is not None and cross_matrices is not None):
-            return None
+    def _payload_counts(self, cross_matrices) -> bool:
+        """The cross payload goal counts for a candidate whose cross feedback has the discrete
+        ``cross_matrices`` (None, a diagonal H_fb: it never counts)."""
+        return self.payload_goal and self._payload is not None and cross_matrices is not None
+
+    def _payload_goals(self, ratio: np.ndarray) -> np.ndarray:
+        """The cross payload goal's signed values per joint from r_i (<= 0 when met with
+        :data:`PAYLOAD_SLACK`)."""
         bound = float(self.spec.soft_cross_payload_ratio)
-        return (self.payload_ratio(shapes, cross_matrices) - bound + PAYLOAD_SLACK) / bound
+        return (ratio - bound + PAYLOAD_SLACK) / bound
 
     def mimo_violations(self, shapes, cross=None) -> tuple[list, dict]:
         spec = self.spec
@@ -616,10 +617,10 @@ class _Problem:
             v += self._spread_terms(values, False)
             report.update(spread_sensitivity_db=float(values[1].max()),
                           spread_complementary_db=float(values[2].max()))
-        payload = self._payload_goals(shapes, cx)
-        if payload is not None:
-            v += [float(max(0.0, x)) for x in payload]
-            report["cross_payload_ratio"] = [float(r) for r in self.payload_ratio(shapes, cx)]
+        if self._payload_counts(cx):
+            ratio = self.payload_ratio(shapes, cx)
+            v += [float(max(0.0, x)) for x in self._payload_goals(ratio)]
+            report["cross_payload_ratio"] = [float(r) for r in ratio]
         return v, report
 
 
@@ -710,10 +711,16 @@ class _Problem:
             g += yield from self._pole_goals_steps(gd, ctrls, i == 0, cx)
         if self.spread:
             g += self._spread_terms(self.spread_values(shapes, ctrls, cx), True)
-        payload = self._payload_goals(shapes, cx)
-        if payload is not None:
-            g += payload.tolist()
+        if self._payload_counts(cx):
+            g += self._payload_goals(self.payload_ratio(shapes, cx)).tolist()
         return np.asarray(g, dtype=float)
+
+
+def _cross_response(cross_matrices, zgrid: np.ndarray) -> np.ndarray:
+    """The discrete cross feedback's (A, B, C, D) response on ``zgrid``, (n_freq, n, n)."""
+    A, B, C, D = cross_matrices
+    x = np.linalg.solve(zgrid[:, None, None] * np.eye(A.shape[0])[None] - A[None], B[None])
+    return C[None] @ x + D[None]
 
 
 class _Memo:
