@@ -86,6 +86,13 @@ SCALE = {
 """Normalization of each violation (the scales of
 :meth:`design.analysis.verification.Verification.violation`)."""
 
+PAYLOAD_ATTEMPT_RESTARTS = 1
+"""Nelder-Mead restarts of the cross stage with the cross payload goal, as the stage without it.
+Measured on fresh sampled arms (docs/design.md, "Payload tracking goal"), whole `design` runs with
+one restart -> none: 9090/2 345 -> 237 s and 9090/3 322 -> 197 s (the goal dropped either way),
+31337/5 321 -> 193 s (kept either way), 31337/0, 3, 4, 7 the same files; but 31337/6 keeps the goal
+with one (244 s) and drops it with none (276 s)."""
+
 PAYLOAD_SLACK = 0.05
 """Slack of the cross payload goal (:mod:`design.analysis.payload_tracking`): the search seeks
 r_i <= ``soft_cross_payload_ratio`` - PAYLOAD_SLACK on its coarse band grid
@@ -1297,15 +1304,17 @@ def _tune_at(models, joint_models, resonance_ranges, spec: DesignSpec, *, ts: fl
 
 def _payload_attempt(prob: _Problem, shapes, start, models, spread, payload, ts: float, n_freq: int,
                      evaluations: int, parallel_map, progress) -> tuple[StructuredTuning | None, int]:
-    """The cross stage of :func:`_tune_at` with the spec's cross payload goal, from the joint
-    stage's ``shapes`` and the cross terms ``start``; when the dense verification finds a miss,
+    """The cross stage of :func:`_tune_at` with the spec's cross payload goal
+    (:data:`PAYLOAD_ATTEMPT_RESTARTS`), from the joint stage's ``shapes`` and the cross terms
+    ``start``; when the dense verification finds a miss,
     the polish (:func:`_refine` against :func:`relaxed_spec`, the goal kept). Returns the design if
     the verification finds the hard spec and the goal met (else None) and the candidates its
     polish evaluated (those of the cross stage are counted on ``prob``)."""
     spec, sampled = prob.spec, prob.models
     prob.payload_goal = True
     try:
-        final, cross, score = _tune_mimo(prob, shapes, evaluations, start, parallel_map=parallel_map)
+        final, cross, score = _tune_mimo(prob, shapes, evaluations, start, restarts=PAYLOAD_ATTEMPT_RESTARTS,
+                                         parallel_map=parallel_map)
         report = {"joints": [prob.joint_violations(s, j, False)[1] for j, s in enumerate(final)],
                   "mimo": prob.mimo_violations(final, cross)[1]}
     finally:  # the cross stage without the goal, if it runs, shares the problem
