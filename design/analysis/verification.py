@@ -127,6 +127,11 @@ class Verification:
         """Every target met."""
         return not self.misses
 
+    def payload_goal_met(self, spec: DesignSpec) -> bool:
+        """Every joint's r_i (:attr:`cross_payload_ratio`) within ``spec``'s soft cross payload
+        goal (true when none was measured)."""
+        return all(r <= spec.soft_cross_payload_ratio for r in self.cross_payload_ratio)
+
     def worst(self, joint: int) -> dict:
         """Worst value over the configurations of each Table I quantity of ``joint`` (0-based)."""
         rows = [m[joint] for m in self.margins]

@@ -1066,10 +1066,6 @@ def _verify(controllers, models, spec: DesignSpec, spread, cross=None, payload=N
     return verify_feedback(controllers, models, spec, cross=cross, spread=spread or None, payload=payload)
 
 
-def _payload_met(check, spec: DesignSpec) -> bool:
-    """The dense verification ``check`` finds the cross payload goal met on every joint."""
-    return all(r <= spec.soft_cross_payload_ratio for r in check.cross_payload_ratio)
-
 
 def _cross_start(prob: _Problem, models, joint_vectors):
     """The cross feedback's start: every pair at zero gain, w_0 the nominal link-mode zero, g_i
@@ -1254,7 +1250,7 @@ def _refine(tuning: StructuredTuning, models, search: DesignSpec, accept: Design
     if score > 0.0:
         return None, evaluated
     check = _verification(refined, models, accept, ts, spread, payload if keep_payload else None)
-    if not check.met or (keep_payload and not _payload_met(check, accept)):
+    if not check.met or (keep_payload and not check.payload_goal_met(accept)):
         return None, evaluated
     return refined, evaluated
 
@@ -1323,7 +1319,7 @@ def _payload_attempt(prob: _Problem, shapes, start, models, spread, payload, ts:
     tuning = StructuredTuning(shapes=tuple(final), controllers=controllers, score=float(score),
                               evaluations=prob.evaluations, report=report, cross=cross, payload_goal=True)
     check = _verification(tuning, models, spec, ts, spread, payload)
-    if check.met and _payload_met(check, spec):
+    if check.met and check.payload_goal_met(spec):
         return tuning, 0
     relaxed = relaxed_spec(spec, check.misses)
     if relaxed == spec:  # an unstable loop

@@ -189,11 +189,10 @@ def print_verification(v, spec: DesignSpec, configurations, corners=()) -> None:
             print(f"  spread model {k + 1}{what}: {s_db:.3g} / {t_db:.3g}")
     if v.cross_payload_ratio:
         ratios = ", ".join(f"{r:.3g}" for r in v.cross_payload_ratio)
-        met = all(r <= spec.soft_cross_payload_ratio for r in v.cross_payload_ratio)
         print(f"cross payload goal (soft; {spec.tracking_payload_kg:g} kg unmodeled, "
               f"{TRACKING_BAND_HZ[0]:g}-{TRACKING_BAND_HZ[1]:g} Hz): the cross terms raise the payload's "
               f"tracking error per joint by {ratios} (sought <= {spec.soft_cross_payload_ratio:g}: "
-              f"{'met' if met else 'not met'})")
+              f"{'met' if v.payload_goal_met(spec) else 'not met'})")
     targets = ", ".join(f"{k} {DesignSpec.goal(k)[1]} {getattr(spec, k):g}" for k in DesignSpec.bound_names())
     print(f"targets: {targets}")
     if v.met:

@@ -151,6 +151,7 @@ def test_verification_reports_the_ratio_of_the_cross_terms(arm_9090_1):
     zero = SEARCH_END_CROSS.with_vector(np.zeros(4)).discrete(TS)
     v0 = verify_feedback(controllers, models, cross=zero, payload=payload)
     np.testing.assert_allclose(v0.cross_payload_ratio, [1.0, 1.0], rtol=1e-12)
+    assert not v.payload_goal_met(ON) and v0.payload_goal_met(ON)
     assert verify_feedback(controllers, models, payload=payload).cross_payload_ratio == ()
     with pytest.raises(ValueError, match="payload model 0 must be continuous 2x2"):
         verify_feedback(controllers, models, cross=cross, payload=zoh(payload, TS))
