@@ -66,6 +66,31 @@ def _call(fn, args, kwargs):
     return fn(*args, **kwargs)
 
 
+def _sealed(fn, args, kwargs) -> bytes:
+    """``(fn, args, kwargs)`` pickled here and now, in the submitting thread.
+
+    A process pool pickles a job on its queue's feeder thread, some time after ``submit``
+    returned; a caller that goes on computing meanwhile (:func:`local_first_map` runs the first
+    item here) may change an argument while it is being pickled: a memo filled as the job is
+    sent raised "OrderedDict mutated during iteration" in CI, and the worker could have seen a
+    state the caller never submitted. Pickled at submission, the job is the arguments as they
+    were then, and an argument that does not pickle raises in the caller's ``submit``.
+    """
+    return bytes(ForkingPickler.dumps((fn, args, kwargs)))
+
+
+def _call_sealed(job: bytes):
+    """:func:`_call` of a :func:`_sealed` job."""
+    fn, args, kwargs = ForkingPickler.loads(job)
+    return fn(*args, **kwargs)
+
+
+def _call_sealed_keeping_warnings(job: bytes):
+    """:func:`_call_keeping_warnings` of a :func:`_sealed` job."""
+    fn, args, kwargs = ForkingPickler.loads(job)
+    return _call_keeping_warnings(fn, args, kwargs)
+
+
 _CAUGHT: list = []
 """In a worker of a :class:`WorkerPool`: the warnings shown since the last job returned, as
 (text, category, filename, lineno)."""
@@ -171,7 +196,7 @@ class WorkerPool(ProcessPoolExecutor):
     def submit(self, fn, /, *args, **kwargs) -> Future:
         """``fn(*args, **kwargs)`` in a worker; the future's :meth:`~Future.result` issues the
         job's warnings here."""
-        return _JobFuture(super().submit(_call_keeping_warnings, fn, args, kwargs))
+        return _JobFuture(super().submit(_call_sealed_keeping_warnings, _sealed(fn, args, kwargs)))
 
 
 def submit(executor: Executor | None, fn, /, *args, **kwargs) -> Future:
@@ -179,6 +204,8 @@ def submit(executor: Executor | None, fn, /, *args, **kwargs) -> Future:
     or, without one, here and now: a finished future holding the result or the exception."""
     if isinstance(executor, WorkerPool):
         return executor.submit(fn, *args, **kwargs)
+    if isinstance(executor, ProcessPoolExecutor):
+        return executor.submit(_call_sealed, _sealed(fn, args, kwargs))
     if executor is not None:
         return executor.submit(_call, fn, args, kwargs)
     done: Future = Future()

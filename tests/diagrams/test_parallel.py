@@ -2,6 +2,9 @@
 fallback, and the same results in a worker as here."""
 
 import pickle
+import threading
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
 from multiprocessing.reduction import ForkingPickler
 
 import control
@@ -72,6 +75,51 @@ def test_a_worker_process_returns_what_this_process_computes():
     for k in "ABCD":
         np.testing.assert_array_equal(getattr(back, k), getattr(here, k))
     assert gains == [_steady_state_gain(_system()), _steady_state_gain(here)] and done == 7
+
+
+class _PickledOn:
+    """An argument that records the thread that pickled it, and how many times it was changed."""
+
+    def __init__(self):
+        self.changes = 0
+
+    def __getstate__(self) -> dict:
+        return {"thread": threading.get_ident(), "changes": self.changes}
+
+
+def _pickled_state(item: _PickledOn) -> tuple[int, int]:
+    return item.thread, item.changes
+
+
+def _change_and_report(item: _PickledOn) -> tuple[int | None, int]:
+    # the first item of a local_first_map runs here (never pickled) while the others are on their
+    # way to the workers
+    before, item.changes = item.changes, item.changes + 1
+    return getattr(item, "thread", None), before
+
+
+@pytest.mark.slow
+def test_a_job_is_pickled_by_the_submitting_thread_as_it_was_submitted():
+    # A process pool pickles on a feeder thread after submit returned: the structured search's
+    # memo, filled by the first item running here, raised "OrderedDict mutated during iteration"
+    # in CI. Sealed at submission, the worker sees the argument as it was submitted.
+    here = threading.get_ident()
+    with Jobs(2) as jobs:
+        item = _PickledOn()
+        job = jobs.submit(_pickled_state, item)
+        item.changes = 5
+        assert job.result() == (here, 0)
+        shared = _PickledOn()
+        assert local_first_map(jobs.executor)(_change_and_report, [shared, shared, shared]) == [
+            (None, 0), (here, 0), (here, 0)]
+        # an argument that does not pickle fails in the caller's submit, not later in a thread
+        with pytest.raises((AttributeError, pickle.PicklingError, TypeError)):
+            jobs.submit(_pickled_state, lambda: 0)
+    with ProcessPoolExecutor(1, mp_context=get_context("spawn")) as plain:
+        item = _PickledOn()
+        job = submit(plain, _pickled_state, item)
+        item.changes = 3
+        assert job.result() == (here, 0)
 
 
 def _worker_command(fail: bool):
