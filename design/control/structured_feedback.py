@@ -86,12 +86,14 @@ SCALE = {
 """Normalization of each violation (the scales of
 :meth:`design.analysis.verification.Verification.violation`)."""
 
-PAYLOAD_ATTEMPT_RESTARTS = 1
-"""Nelder-Mead restarts of the cross stage with the cross payload goal, as the stage without it.
-Measured on fresh sampled arms (docs/design.md, "Payload tracking goal"), whole `design` runs with
-one restart -> none: 9090/2 345 -> 237 s and 9090/3 322 -> 197 s (the goal dropped either way),
-31337/5 321 -> 193 s (kept either way), 31337/0, 3, 4, 7 the same files; but 31337/6 keeps the goal
-with one (244 s) and drops it with none (276 s)."""
+PAYLOAD_STEP = 0.85
+"""Each step of the cross payload goal's descent (:func:`_payload_descent`) seeks
+r <= max(``soft_cross_payload_ratio``, PAYLOAD_STEP x the r it starts from). Measured from the
+default design of fresh sampled arm 9090/3 (r_1 = 9.41; steps searched with the hard goals' full
+slack): a step of 0.5 failed at once (2671 candidates, 41 s) where 0.85 went 9.41 -> 7.40 -> 5.87
+-> 4.90 -> 4.14 (1915 candidates, 32 s) before its fifth step failed. With 0.85 and
+:data:`PAYLOAD_SLACK_FRACTION` the descent reached the goal on 10 of 13 fresh cross-term arms
+(docs/design.md, "Payload tracking goal")."""
 
 PAYLOAD_SLACK = 0.05
 """Slack of the cross payload goal (:mod:`design.analysis.payload_tracking`): the search seeks
@@ -872,9 +874,10 @@ class StructuredTuning:
     (0 when every goal is met with :data:`SLACK` on the search grid), the evaluations, the
     cross feedback (:class:`~design.control.cross_feedback.CrossFeedback`, None for a diagonal
     H_fb) and the decay bound (1/s) the kept search ran with (the spec's ``soft_decay_rate`` or
-    ``min_decay_rate``; None from the hard-only search of :func:`_tune_at`). ``payload_goal`` says
-    whether the cross terms were tuned with the spec's cross payload goal (it is dropped when
-    the hard goals cannot be met with it)."""
+    ``min_decay_rate``; None from the hard-only search of :func:`_tune_at`). ``payload_bound`` is
+    the bound on r_i (:mod:`design.analysis.payload_tracking`) the cross terms were last tuned to
+    by the descent of the spec's cross payload goal (:func:`_payload_descent`), the goal's own
+    ``soft_cross_payload_ratio`` when it was reached; None when no step of it was kept."""
 
     shapes: tuple
     controllers: tuple
@@ -883,7 +886,12 @@ class StructuredTuning:
     report: dict
     cross: object = None
     decay_bound: float | None = None
-    payload_goal: bool = False
+    payload_bound: float | None = None
+
+    @property
+    def payload_goal(self) -> bool:
+        """The cross terms were tuned with the cross payload goal (:attr:`payload_bound`)."""
+        return self.payload_bound is not None
 
     def to_dict(self) -> dict:
         out = {"shapes": [s.to_dict() for s in self.shapes], "score": self.score,
@@ -893,6 +901,8 @@ class StructuredTuning:
         if self.cross is not None:
             out["cross_feedback"] = self.cross.to_dict()
             out["cross_payload_goal"] = self.payload_goal
+            if self.payload_goal:
+                out["cross_payload_bound"] = self.payload_bound
         return out
 
 
@@ -1132,11 +1142,10 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
     payload : control.StateSpace, optional
         Continuous n x n model of the spec's cross payload goal
         (:func:`diagrams.design_inputs.tracking_payload_model`). With it (and the goal on in
-        ``spec``), the cross stage is first searched with the goal, and polished with it when the
-        dense verification finds a miss (:func:`_payload_attempt`): that design is kept when the
-        verification finds the hard spec and the goal met, and the soft decay stage then keeps the
-        goal (its result is kept only if the goal is still met); otherwise the cross stage runs
-        again without it, as with no payload model. None: the goal is off.
+        ``spec``), a coupled design that meets the hard spec goes through the goal's descent
+        (:func:`_payload_descent`) before the soft decay stage, which then keeps the bound the
+        descent reached (its result is kept only if that bound still holds). The hard search is
+        the same with or without it, so the goal never costs a hard target. None: the goal is off.
     parallel_map : callable, optional
         ``parallel_map(fn, items) -> [fn(item) for item in items]``, in item order, possibly in
         worker processes (``fn`` and the items pickle): the joint stage's searches, one per joint,
@@ -1152,27 +1161,74 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
     payload = payload if spec.has_cross_payload_goal else None
     tuning = _tune_at(models, joint_models, resonance_ranges, hard, ts=ts, n_freq=n_freq,
                       joint_evaluations=joint_evaluations, mimo_evaluations=mimo_evaluations,
-                      restarts=restarts, cross_feedback=cross_feedback, spread=spread, payload=payload,
+                      restarts=restarts, cross_feedback=cross_feedback, spread=spread,
                       parallel_map=parallel_map, progress=progress)
     tuning = replace(tuning, decay_bound=hard.min_decay_rate)
     # a search score of 0 is every goal met with the slack; above 0 the dense verification decides
     if tuning.score > 0.0:
-        check = _verification(tuning, models, hard, ts, spread, payload)
+        check = _verification(tuning, models, hard, ts, spread)
         if not check.met:
             relaxed = relaxed_spec(hard, check.misses)
             if relaxed == hard:  # an unstable loop: no slack to trade
                 return tuning
             polished, evaluated = _refine(tuning, models, relaxed, hard, "polish", ts, n_freq,
-                                          mimo_evaluations, spread, progress, parallel_map, payload)
+                                          mimo_evaluations, spread, progress, parallel_map)
             if polished is None:
                 return replace(tuning, evaluations=evaluated)
             tuning = polished
+    if payload is not None and tuning.cross is not None:
+        tuning = _payload_descent(tuning, models, hard, ts, n_freq, mimo_evaluations, spread, progress,
+                                  parallel_map, payload)
     if not spec.has_soft_decay:
         return tuning
     soft = replace(hard, min_decay_rate=spec.soft_decay_rate)
     refined, evaluated = _refine(tuning, models, soft, soft, "soft decay goal", ts, n_freq, mimo_evaluations,
                                  spread, progress, parallel_map, payload)
     return replace(tuning, evaluations=evaluated) if refined is None else refined
+
+
+PAYLOAD_SLACK_FRACTION = 0.0
+"""The fraction of :data:`SLACK` the hard goals keep in each step of the cross payload goal's
+descent (:func:`relaxed_spec`; every step starts from a design the dense verification passed, and
+its result is verified again). Measured on fresh sampled arm 31337/6, whose default design passed
+the verification with a search score of 0.179: its first step (r_1 8.06 -> 6.85) failed with
+0.25 (2686 candidates; 3822 with 200 SLSQP iterations instead of 80), and with 0 the descent
+reached r = 1.47 / 1.01 in 6 steps (4200 candidates, 66 s)."""
+
+
+def _payload_descent(tuning: StructuredTuning, models, spec: DesignSpec, ts: float, n_freq: int,
+                     evaluations: int, spread, progress, parallel_map, payload) -> StructuredTuning:
+    """The cross payload goal, sought from a coupled design ``tuning`` that meets the hard
+    ``spec``: steps of :func:`_refine` (stage ``"cross payload goal"``), each seeking
+    r_i <= max(goal, :data:`PAYLOAD_STEP` x the worst r_i of the dense verification) with every
+    hard goal kept (searched with :data:`PAYLOAD_SLACK_FRACTION` of its slack; accepted on the hard
+    spec), until the goal's ``soft_cross_payload_ratio`` is reached or a step fails. Returns the
+    last design kept (``tuning`` itself, with the evaluations counted, when the first step fails
+    or the dense verification finds a miss); its ``payload_bound`` is the bound of its step, or
+    the goal's once the verification finds the goal met.
+
+    Every step starts from a design the dense verification passed, so the goal never costs a
+    hard target, and a step that fails costs its stage's budget only (not a search from the joint
+    stage)."""
+    check = _verification(tuning, models, spec, ts, spread, payload)
+    if not check.met or not check.cross_payload_ratio:
+        return tuning
+    goal, ratio = float(spec.soft_cross_payload_ratio), max(check.cross_payload_ratio)
+    evaluated = tuning.evaluations
+    while ratio > goal:
+        bound = max(goal, PAYLOAD_STEP * ratio)
+        accept = replace(spec, soft_cross_payload_ratio=bound)
+        search = relaxed_spec(accept, (), PAYLOAD_SLACK_FRACTION)
+        step, evaluated = _refine(replace(tuning, evaluations=evaluated, payload_bound=bound), models, search,
+                                  accept, "cross payload goal", ts, n_freq, evaluations, spread, progress,
+                                  parallel_map, payload)
+        if step is None:
+            break
+        tuning = step
+        ratio = max(_verification(tuning, models, spec, ts, spread, payload).cross_payload_ratio)
+        if ratio <= goal:  # the soft decay stage keeps the goal itself
+            tuning = replace(tuning, payload_bound=goal)
+    return replace(tuning, evaluations=evaluated)
 
 
 POLISH_SLACK_FRACTION = 0.25
@@ -1183,11 +1239,12 @@ polish met every goal with 0, 0.1, 0.2 and 0.25 (405-778 candidates) and stopped
 (SLSQP converged at a score above 0 after 1982)."""
 
 
-def relaxed_spec(spec: DesignSpec, misses) -> DesignSpec:
+def relaxed_spec(spec: DesignSpec, misses, fraction: float = POLISH_SLACK_FRACTION) -> DesignSpec:
     """``spec`` with every bound that none of ``misses`` (the dense verification's
     :class:`~design.analysis.verification.Miss` list) names moved toward its goal's met side by
-    ``1 - POLISH_SLACK_FRACTION`` of its :data:`SLACK`: searched against, its goals keep that
-    fraction of their slack, the missed ones all of theirs. A loop-at-a-time disk margin miss
+    ``1 - fraction`` of its :data:`SLACK`: searched against, its goals keep that fraction of their
+    slack (:data:`POLISH_SLACK_FRACTION` for the polish, :data:`PAYLOAD_SLACK_FRACTION` for the
+    cross payload goal's descent), the missed ones all of theirs. A loop-at-a-time disk margin miss
     names ``disk_margin``'s bound; an instability keeps every bound."""
     missed = {"disk_margin" if m.name == "loop_disk_margin" else m.name for m in misses}
     if "stability" in missed:
@@ -1196,7 +1253,7 @@ def relaxed_spec(spec: DesignSpec, misses) -> DesignSpec:
     for name, slack in SLACK.items():
         if name in missed:
             continue
-        shift = (1.0 - POLISH_SLACK_FRACTION) * slack
+        shift = (1.0 - fraction) * slack
         moved[name] = getattr(spec, name) + (-shift if DesignSpec.goal(name)[1] == ">=" else shift)
     relaxed = replace(spec, **moved)
     # the decay goal's soft bound follows its hard one (the soft goal stays off)
@@ -1223,7 +1280,10 @@ def _refine(tuning: StructuredTuning, models, search: DesignSpec, accept: Design
       from a design the dense verification found to miss: the goals it found met give up three
       quarters of their slack to the missed ones (docs/design.md, "Polish stage").
 
-    A design tuned with the cross payload goal (``tuning.payload_goal``) keeps it: the stage
+    - the steps of the cross payload goal's descent (:func:`_payload_descent`).
+
+    A design tuned with the cross payload goal (``tuning.payload_goal``) keeps its bound
+    (``tuning.payload_bound`` replaces the specs' ``soft_cross_payload_ratio``): the stage
     searches with it, on the continuous ``payload`` model, and its result is kept only if the
     verification finds it met as well."""
     from design.control.discretize import zoh
@@ -1231,6 +1291,9 @@ def _refine(tuning: StructuredTuning, models, search: DesignSpec, accept: Design
     sampled = [zoh(control.ss(g), ts) for g in models]
     spread = [control.ss(g) for g in spread]
     keep_payload = tuning.payload_goal and payload is not None
+    if keep_payload:
+        search = replace(search, soft_cross_payload_ratio=tuning.payload_bound)
+        accept = replace(accept, soft_cross_payload_ratio=tuning.payload_bound)
     prob = _Problem(sampled, search, ts, n_freq, [zoh(g, ts) for g in spread],
                     zoh(control.ss(payload), ts) if keep_payload else None)
     prob.payload_goal = keep_payload
@@ -1246,7 +1309,8 @@ def _refine(tuning: StructuredTuning, models, search: DesignSpec, accept: Design
         shapes=tuple(shapes), controllers=controllers, score=float(score), evaluations=evaluated,
         report={"joints": [prob.joint_violations(s, j, False)[1] for j, s in enumerate(shapes)],
                 "mimo": prob.mimo_violations(shapes, cross)[1]},
-        cross=cross, decay_bound=accept.min_decay_rate, payload_goal=keep_payload)
+        cross=cross, decay_bound=accept.min_decay_rate,
+        payload_bound=tuning.payload_bound if keep_payload else None)
     if score > 0.0:
         return None, evaluated
     check = _verification(refined, models, accept, ts, spread, payload if keep_payload else None)
@@ -1257,15 +1321,13 @@ def _refine(tuning: StructuredTuning, models, search: DesignSpec, accept: Design
 
 def _tune_at(models, joint_models, resonance_ranges, spec: DesignSpec, *, ts: float, n_freq: int,
              joint_evaluations: int, mimo_evaluations: int, restarts: int, cross_feedback: bool,
-             spread, parallel_map, progress, payload=None) -> StructuredTuning:
-    """:func:`tune_structured` against ``spec``'s hard goals alone (its soft decay goal ignored);
-    the cross stage first with the cross payload goal when ``payload`` is given."""
+             spread, parallel_map, progress) -> StructuredTuning:
+    """:func:`tune_structured` against ``spec``'s hard goals alone (its soft decay goal ignored)."""
     from design.control.discretize import zoh
 
     sampled = [zoh(control.ss(g), ts) for g in models]
     spread = [control.ss(g) for g in spread]
-    prob = _Problem(sampled, spec, ts, n_freq, [zoh(g, ts) for g in spread],
-                    None if payload is None else zoh(control.ss(payload), ts))
+    prob = _Problem(sampled, spec, ts, n_freq, [zoh(g, ts) for g in spread])
     n = prob.n
     if len(joint_models) != n:
         raise ValueError(f"tune_structured: {len(joint_models)} joint models for a {n}-joint plant")
@@ -1277,56 +1339,16 @@ def _tune_at(models, joint_models, resonance_ranges, spec: DesignSpec, *, ts: fl
     final, cross, score = _tune_mimo(prob, shapes, mimo_evaluations, restarts=0 if cross_feedback else 1,
                                      parallel_map=parallel_map)
     if cross_feedback and score > 0.0 and not _verified_diagonal(final, sampled, models, spec, ts, spread):
-        # the decentralized H_fb misses the spec: the link-mode cross terms, from the joint stage,
-        # with the cross payload goal first (:func:`_payload_attempt`); without it when the hard
-        # goals cannot be met with it
-        start = _cross_start(prob, models, shapes)
-        extra = 0
-        if prob.has_payload_model:
-            kept, extra = _payload_attempt(prob, shapes, start, models, spread, payload, ts, n_freq,
-                                           mimo_evaluations, parallel_map, progress)
-            if kept is not None:
-                return kept
-        coupled = _tune_mimo(prob, shapes, mimo_evaluations, start, parallel_map=parallel_map)
+        # the decentralized H_fb misses the spec: the link-mode cross terms, from the joint stage
+        coupled = _tune_mimo(prob, shapes, mimo_evaluations, _cross_start(prob, models, shapes),
+                             parallel_map=parallel_map)
         if coupled[2] < score:
             final, cross, score = coupled
-        prob.evaluations += extra
     report = {"joints": [prob.joint_violations(s, j, False)[1] for j, s in enumerate(final)],
               "mimo": prob.mimo_violations(final, cross)[1]}
     controllers = tuple(discrete_controller(s, sampled[0], j, ts) for j, s in enumerate(final))
     return StructuredTuning(shapes=tuple(final), controllers=controllers, score=float(score),
                             evaluations=prob.evaluations, report=report, cross=cross)
-
-
-def _payload_attempt(prob: _Problem, shapes, start, models, spread, payload, ts: float, n_freq: int,
-                     evaluations: int, parallel_map, progress) -> tuple[StructuredTuning | None, int]:
-    """The cross stage of :func:`_tune_at` with the spec's cross payload goal
-    (:data:`PAYLOAD_ATTEMPT_RESTARTS`), from the joint stage's ``shapes`` and the cross terms
-    ``start``; when the dense verification finds a miss,
-    the polish (:func:`_refine` against :func:`relaxed_spec`, the goal kept). Returns the design if
-    the verification finds the hard spec and the goal met (else None) and the candidates its
-    polish evaluated (those of the cross stage are counted on ``prob``)."""
-    spec, sampled = prob.spec, prob.models
-    prob.payload_goal = True
-    try:
-        final, cross, score = _tune_mimo(prob, shapes, evaluations, start, restarts=PAYLOAD_ATTEMPT_RESTARTS,
-                                         parallel_map=parallel_map)
-        report = {"joints": [prob.joint_violations(s, j, False)[1] for j, s in enumerate(final)],
-                  "mimo": prob.mimo_violations(final, cross)[1]}
-    finally:  # the cross stage without the goal, if it runs, shares the problem
-        prob.payload_goal = False
-    controllers = tuple(discrete_controller(s, sampled[0], j, ts) for j, s in enumerate(final))
-    tuning = StructuredTuning(shapes=tuple(final), controllers=controllers, score=float(score),
-                              evaluations=prob.evaluations, report=report, cross=cross, payload_goal=True)
-    check = _verification(tuning, models, spec, ts, spread, payload)
-    if check.met and check.payload_goal_met(spec):
-        return tuning, 0
-    relaxed = relaxed_spec(spec, check.misses)
-    if relaxed == spec:  # an unstable loop
-        return None, 0
-    polished, evaluated = _refine(tuning, models, relaxed, spec, "polish", ts, n_freq, evaluations, spread,
-                                  progress, parallel_map, payload)
-    return polished, evaluated - tuning.evaluations
 
 
 SLOW_POLE_RATIO = 100.0

@@ -497,8 +497,14 @@ def _write_tuning(tuning, path: Path, spec: DesignSpec) -> None:
         print(f"  link-mode cross feedback at {c.frequency_hz:.3g} Hz (the decentralized H_fb missed the "
               "spec): " + ", ".join(terms))
         if spec.has_cross_payload_goal:
-            print("  tuned with the cross payload goal" if tuning.payload_goal else
-                  "  tuned without the cross payload goal (the hard goals could not be met with it)")
+            goal = spec.soft_cross_payload_ratio
+            if not tuning.payload_goal:
+                print("  tuned without the cross payload goal (its first step could not keep the hard goals)")
+            elif tuning.payload_bound <= goal:
+                print(f"  tuned with the cross payload goal (r_i <= {goal:g})")
+            else:
+                print(f"  tuned toward the cross payload goal (r_i <= {goal:g}): its descent stopped at "
+                      f"r_i <= {tuning.payload_bound:.3g}, its next step could not keep the hard goals")
     with staged_file(path) as tmp:
         tmp.write_text(json.dumps(tuning.to_dict(), indent=2))
 

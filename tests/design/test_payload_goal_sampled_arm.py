@@ -4,14 +4,14 @@ fresh sampled arm whose default design carries link-mode cross terms.
 Sampled arm 31337/0 (the Section V-A sampler, seed 31337, index 0; 0.30 kg mounted), identified
 through ``elastic-hinf experiment`` and ``identify --arm`` with the reduced campaign of
 tests/support/sampled_arms.py. Its per-configuration fits and resonance ranges are stored here,
-so the test runs the search alone (~60-80 s) instead of the campaign as well.
+so the test runs the search alone (~80-100 s) instead of the campaign as well.
 
 Measured with the ``design`` command (docs/design.md, "Payload tracking goal"), joint 1 / 2:
 
 | quantity | default spec | with the goal |
 |---|---|---|
-| r_i: the cross terms' factor on the 1 kg payload error, 0.1-2 Hz | 10.6 / 1.25 | 1.38 / 1.03 |
-| experiment 1, 1 kg, high part, preview / inversion-based | 6.51 / 0.80 | 1.25 / 0.68 |
+| r_i: the cross terms' factor on the 1 kg payload error, 0.1-2 Hz | 10.6 / 1.25 | 1.36 / 1.02 |
+| experiment 1, 1 kg, high part, preview / inversion-based | 6.51 / 0.80 | 1.40 / 1.11 |
 | asserted here | | r_i <= 1.5, every hard target met |
 """
 

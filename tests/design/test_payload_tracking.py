@@ -11,11 +11,14 @@ Reference values (source; tolerance):
 | verification's r_i | evalfr and numpy's inv | same formula, another route | 1e-7 rel. (a) |
 | search goal | (r_i - bound + PAYLOAD_SLACK) / bound | python-control responses | 1e-7 rel. (a) |
 | r_1, arm 9090/1's search end | > 3 | measured 12.2 (docs/design.md) | bound |
+| r_1, arm 9090/1 polished, before / after descent | 12.5 / <= 0.5x | measured 12.52 / 4.51 | 2 % / bound |
 
 (a) the two routes' responses of the ~50-state loop differ by 1.1e-9 relative (measured). The
 search end of sampled arm 9090/1 was tuned without the goal; docs/design.md, "Payload tracking
 goal", has the measurement.
 """
+
+from dataclasses import replace
 
 import control
 import numpy as np
@@ -32,6 +35,7 @@ from design.analysis.payload_tracking import (
 )
 from design.analysis.spec import DesignSpec
 from design.analysis.verification import verify_feedback
+from design.blas import single_threaded_blas
 from design.control import step_response
 from design.control import structured_feedback as sf
 from design.control.discretize import zoh
@@ -183,6 +187,51 @@ def test_search_goal_counts_only_with_cross_terms_while_sought(arm_9090_1):
     np.testing.assert_allclose(v[-2:], np.maximum(0.0, sought[-2:]), rtol=1e-12)
     off = sf._Problem(sampled, DesignSpec(), TS, 1000, (), zoh(payload, TS))
     assert not off.has_payload_model
+
+
+DESCENT_9090_1 = {"r_1 before": 12.5, "r_1 after, fraction of before, at most": 0.5}
+"""Sampled arm 9090/1, from its polished search end (single-threaded BLAS): r_1 = 12.52 / r_2 =
+1.19 before the descent, 4.51 / 1.12 after (bound 4.64; 5305 candidates, 80 s), the same as its
+whole `design` run (docs/design.md, "Payload tracking goal"). Asserted: r_1 before within 2 %
+(the polish's path is rounding-sensitive) and at least halved by the descent (measured 0.36x)."""
+
+
+def _near_miss(models) -> sf.StructuredTuning:
+    """Sampled arm 9090/1's search end (tests/design/test_polish_stage.py) as the search left it."""
+    sampled = zoh(control.ss(models[0]), TS)
+    controllers = tuple(sf.discrete_controller(s, sampled, j, TS) for j, s in enumerate(SEARCH_END))
+    return sf.StructuredTuning(shapes=tuple(SEARCH_END), controllers=controllers, score=0.0085,
+                               evaluations=34689, report={}, cross=SEARCH_END_CROSS, decay_bound=2.0)
+
+
+def test_descent_leaves_a_design_that_misses_as_it_is(arm_9090_1):
+    models, payload, _ = arm_9090_1
+    hard = replace(ON, soft_decay_rate=ON.min_decay_rate)
+    tuning = _near_miss(models)  # misses both settling times in the dense verification
+    assert sf._payload_descent(tuning, models, hard, TS, 1000, 2000, (), None, None, payload) is tuning
+
+
+@pytest.mark.slow
+def test_descent_lowers_r_and_keeps_every_hard_target_on_sampled_arm_9090_1(arm_9090_1):
+    models, payload, _ = arm_9090_1
+    hard = replace(ON, soft_decay_rate=ON.min_decay_rate)
+    tuning = _near_miss(models)
+    with single_threaded_blas():  # as design_structured_controllers runs the search
+        misses = sf._verification(tuning, models, hard, TS).misses
+        start, _ = sf._refine(tuning, models, sf.relaxed_spec(hard, misses), hard, "polish", TS, 1000, 2000,
+                              (), None)
+        descended = sf._payload_descent(start, models, hard, TS, 1000, 2000, (), None, None, payload)
+    # recomputed independently of the descent's own acceptance, on the dense grids
+    before = verify_feedback(list(start.controllers), models, hard, cross=start.cross.discrete(TS),
+                             payload=payload)
+    after = verify_feedback(list(descended.controllers), models, hard, cross=descended.cross.discrete(TS),
+                            payload=payload)
+    assert before.met and after.met, [m.describe() for m in after.misses]
+    assert descended.payload_goal and descended.evaluations > start.evaluations
+    assert max(after.cross_payload_ratio) <= descended.payload_bound
+    np.testing.assert_allclose(before.cross_payload_ratio[0], DESCENT_9090_1["r_1 before"], rtol=0.02)
+    assert after.cross_payload_ratio[0] <= DESCENT_9090_1["r_1 after, fraction of before, at most"] * \
+        before.cross_payload_ratio[0], (before.cross_payload_ratio, after.cross_payload_ratio)
 
 
 @pytest.mark.parametrize("doc, match", [({"soft_cross_payload_ratio": 0.0}, "soft_cross_payload_ratio"),
