@@ -26,8 +26,8 @@ The vocabulary is MATLAB ``systune``'s, since control engineers know it: require
 - the cross payload goal (soft, of a coupled H_fb only): the factor by which the link-mode cross
   terms raise each joint's tracking error, in experiment 1's band, on the arm carrying an
   unmodeled ``tracking_payload_kg`` (:mod:`design.analysis.payload_tracking`), at most
-  ``soft_cross_payload_ratio``. The search seeks it in the cross stage and drops it when the
-  hard goals cannot be met with it; the exit status does not know it.
+  ``soft_cross_payload_ratio``. The search seeks it by a descent from the coupled design that
+  meets the hard goals, and stops where a step cannot keep them; the exit status does not know it.
 
 The defaults are the paper's Table I (PM >= 65 deg, crossover >= 20 Hz, GM >= 8 dB, delay margin
 >= 1.5 samples, max|S_y| <= 5 dB, max|T_y| <= 0.5 dB, rounded from the values of both joints), a
@@ -41,8 +41,9 @@ by default because of what it costs, measured in docs/design.md ("Spread item"):
 with 1 kg kept on settles in 2.84 s instead of 1.98 s on the built-in arm, and sampled arms
 take 2-4x longer to design (one of eight missed its settling time by 8 ms). A spec file is the
 JSON of :meth:`DesignSpec.to_dict`; a file may give only the values it changes. The cross
-payload goal is off by default (``tracking_payload_kg = 0``) for what it costs in design time on
-the arms where the hard goals cannot be met with it (docs/design.md, "Payload tracking goal");
+payload goal is off by default (``tracking_payload_kg = 0``): the default design stays the
+hard goals' alone (the goal costs 1.35x its design time on the fresh arms of docs/design.md,
+"Payload tracking goal");
 :meth:`DesignSpec.with_payload_goal` (and ``elastic-hinf spec --payload-goal``) turns it on with
 the paper's 1 kg (Section IV-B2) and a ratio of 1.5.
 """
