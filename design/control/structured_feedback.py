@@ -1171,7 +1171,7 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
             relaxed = relaxed_spec(hard, check.misses)
             if relaxed == hard:  # an unstable loop: no slack to trade
                 return tuning
-            polished, evaluated = _refine(tuning, models, relaxed, hard, "polish", ts, n_freq,
+            polished, evaluated, _ = _refine(tuning, models, relaxed, hard, "polish", ts, n_freq,
                                           mimo_evaluations, spread, progress, parallel_map)
             if polished is None:
                 return replace(tuning, evaluations=evaluated)
@@ -1182,8 +1182,8 @@ def tune_structured(models, joint_models, resonance_ranges, spec: DesignSpec | N
     if not spec.has_soft_decay:
         return tuning
     soft = replace(hard, min_decay_rate=spec.soft_decay_rate)
-    refined, evaluated = _refine(tuning, models, soft, soft, "soft decay goal", ts, n_freq, mimo_evaluations,
-                                 spread, progress, parallel_map, payload)
+    refined, evaluated, _ = _refine(tuning, models, soft, soft, "soft decay goal", ts, n_freq,
+                                    mimo_evaluations, spread, progress, parallel_map, payload)
     return replace(tuning, evaluations=evaluated) if refined is None else refined
 
 
@@ -1219,13 +1219,12 @@ def _payload_descent(tuning: StructuredTuning, models, spec: DesignSpec, ts: flo
         bound = max(goal, PAYLOAD_STEP * ratio)
         accept = replace(spec, soft_cross_payload_ratio=bound)
         search = relaxed_spec(accept, (), PAYLOAD_SLACK_FRACTION)
-        step, evaluated = _refine(replace(tuning, evaluations=evaluated, payload_bound=bound), models, search,
-                                  accept, "cross payload goal", ts, n_freq, evaluations, spread, progress,
-                                  parallel_map, payload)
+        step, evaluated, check = _refine(replace(tuning, evaluations=evaluated, payload_bound=bound),
+                                         models, search, accept, "cross payload goal", ts, n_freq,
+                                         evaluations, spread, progress, parallel_map, payload)
         if step is None:
             break
-        tuning = step
-        ratio = max(_verification(tuning, models, spec, ts, spread, payload).cross_payload_ratio)
+        tuning, ratio = step, max(check.cross_payload_ratio)
         if ratio <= goal:  # the soft decay stage keeps the goal itself
             tuning = replace(tuning, payload_bound=goal)
     return replace(tuning, evaluations=evaluated)
@@ -1262,11 +1261,13 @@ def relaxed_spec(spec: DesignSpec, misses, fraction: float = POLISH_SLACK_FRACTI
 
 def _refine(tuning: StructuredTuning, models, search: DesignSpec, accept: DesignSpec, stage: str, ts: float,
             n_freq: int, evaluations: int, spread, progress,
-            parallel_map=None, payload=None) -> tuple[StructuredTuning | None, int]:
+            parallel_map=None, payload=None) -> tuple[StructuredTuning | None, int, object]:
     """One more MIMO stage of :func:`tune_structured` (SLSQP, no Nelder-Mead restart) against the
     spec ``search``, from the design ``tuning``, its cross terms (if any) kept as variables.
     Returns the refined design if its search met every goal and the dense verification confirms
-    it against ``accept``, else None, and the candidates evaluated by both stages.
+    it against ``accept``, else None; the candidates evaluated by both stages; and that
+    verification (:class:`~design.analysis.verification.Verification`; None when the search
+    missed).
 
     Two stages use it:
 
@@ -1312,11 +1313,11 @@ def _refine(tuning: StructuredTuning, models, search: DesignSpec, accept: Design
         cross=cross, decay_bound=accept.min_decay_rate,
         payload_bound=tuning.payload_bound if keep_payload else None)
     if score > 0.0:
-        return None, evaluated
+        return None, evaluated, None
     check = _verification(refined, models, accept, ts, spread, payload if keep_payload else None)
     if not check.met or (keep_payload and not check.payload_goal_met(accept)):
-        return None, evaluated
-    return refined, evaluated
+        return None, evaluated, check
+    return refined, evaluated, check
 
 
 def _tune_at(models, joint_models, resonance_ranges, spec: DesignSpec, *, ts: float, n_freq: int,

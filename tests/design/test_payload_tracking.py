@@ -218,8 +218,8 @@ def test_descent_lowers_r_and_keeps_every_hard_target_on_sampled_arm_9090_1(arm_
     tuning = _near_miss(models)
     with single_threaded_blas():  # as design_structured_controllers runs the search
         misses = sf._verification(tuning, models, hard, TS).misses
-        start, _ = sf._refine(tuning, models, sf.relaxed_spec(hard, misses), hard, "polish", TS, 1000, 2000,
-                              (), None)
+        start, _, _ = sf._refine(tuning, models, sf.relaxed_spec(hard, misses), hard, "polish", TS, 1000,
+                                 2000, (), None)
         descended = sf._payload_descent(start, models, hard, TS, 1000, 2000, (), None, None, payload)
     # recomputed independently of the descent's own acceptance, on the dense grids
     before = verify_feedback(list(start.controllers), models, hard, cross=start.cross.discrete(TS),

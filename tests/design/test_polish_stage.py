@@ -88,7 +88,7 @@ def test_polish_meets_the_spec_from_the_near_miss_of_sampled_arm_9090_1(near_mis
     hard = DesignSpec(soft_decay_rate=DesignSpec().min_decay_rate)
     misses = sf._verification(tuning, models, hard, TS).misses
     with single_threaded_blas():  # as design_structured_controllers runs the search
-        polished, evaluated = sf._refine(tuning, models, sf.relaxed_spec(hard, misses), hard, "polish", TS,
+        polished, evaluated, _ = sf._refine(tuning, models, sf.relaxed_spec(hard, misses), hard, "polish", TS,
                                          1000, 2000, (), None)
     assert polished is not None and tuning.evaluations < evaluated <= tuning.evaluations + 2000
     assert polished.decay_bound == hard.min_decay_rate and polished.cross is not None
