@@ -41,11 +41,12 @@ by default because of what it costs, measured in docs/design.md ("Spread item"):
 with 1 kg kept on settles in 2.84 s instead of 1.98 s on the built-in arm, and sampled arms
 take 2-4x longer to design (one of eight missed its settling time by 8 ms). A spec file is the
 JSON of :meth:`DesignSpec.to_dict`; a file may give only the values it changes. The cross
-payload goal is off by default (``tracking_payload_kg = 0``): the default design stays the
-hard goals' alone (the goal costs 1.35x its design time on the fresh arms of docs/design.md,
-"Payload tracking goal");
-:meth:`DesignSpec.with_payload_goal` (and ``elastic-hinf spec --payload-goal``) turns it on with
-the paper's 1 kg (Section IV-B2) and a ratio of 1.5.
+payload goal is on by default, with the paper's unmodeled 1 kg (Section IV-B2;
+``paper.UNMODELED_PAYLOAD_KG``) and a ratio of 1.5: on the fresh sampled arms of docs/design.md
+("Payload tracking goal") it cut joint 1's experiment-1 error with that payload from a median
+6.05x to 1.40x of the inversion-based loop's, every hard target kept, for 1.35x the design time
+(1.76x on six acceptance arms of seed 2016). :meth:`DesignSpec.without_payload_goal` (and
+``elastic-hinf spec --no-payload-goal``) turns it off: the design of the hard goals alone.
 """
 
 from __future__ import annotations
@@ -144,7 +145,7 @@ class DesignSpec:
     parameter_spread: float = 0.0
     max_sensitivity_spread_db: float = paper.TABLE_II["preview_hinf"]["S_max_db"]
     max_complementary_spread_db: float = paper.TABLE_II["preview_hinf"]["T_max_db"]
-    tracking_payload_kg: float = 0.0
+    tracking_payload_kg: float = paper.UNMODELED_PAYLOAD_KG
     soft_cross_payload_ratio: float = 1.5
 
     def __post_init__(self):
@@ -179,8 +180,12 @@ class DesignSpec:
 
     def with_payload_goal(self) -> DesignSpec:
         """This spec with the cross payload goal on for the paper's unmodeled payload of Section
-        IV-B2 (``paper.UNMODELED_PAYLOAD_KG``, 1 kg)."""
+        IV-B2 (``paper.UNMODELED_PAYLOAD_KG``, 1 kg; the default)."""
         return replace(self, tracking_payload_kg=float(paper.UNMODELED_PAYLOAD_KG))
+
+    def without_payload_goal(self) -> DesignSpec:
+        """This spec with the cross payload goal off (``tracking_payload_kg = 0``)."""
+        return replace(self, tracking_payload_kg=0.0)
 
     def with_spread_item(self) -> DesignSpec:
         """This spec with the spread item on at the Section V-A spread: the whole tip payload up to

@@ -135,7 +135,8 @@ def _ratio_by_evalfr(payload, nominal, controllers, cross, w) -> np.ndarray:
 def test_payload_model_carries_the_papers_payload_unknown_to_the_compensator(arm_9090_1):
     models, payload, _ = arm_9090_1
     assert ON.tracking_payload_kg == paper.UNMODELED_PAYLOAD_KG == 1.0
-    assert tracking_payload_model(declared_arm(draw_arm(9090, 1)), DesignSpec()) is None  # off by default
+    off = DesignSpec().without_payload_goal()
+    assert tracking_payload_model(declared_arm(draw_arm(9090, 1)), off) is None
     # the payload lowers the link mode: the lightest transmission zero between 1 and 15 Hz
     from design.control.cross_feedback import link_mode_frequency_hz
 
@@ -185,7 +186,7 @@ def test_search_goal_counts_only_with_cross_terms_while_sought(arm_9090_1):
     v, report = prob.mimo_violations(list(SEARCH_END), SEARCH_END_CROSS)
     np.testing.assert_allclose(report["cross_payload_ratio"], ratio, rtol=1e-7)
     np.testing.assert_allclose(v[-2:], np.maximum(0.0, sought[-2:]), rtol=1e-12)
-    off = sf._Problem(sampled, DesignSpec(), TS, 1000, (), zoh(payload, TS))
+    off = sf._Problem(sampled, DesignSpec().without_payload_goal(), TS, 1000, (), zoh(payload, TS))
     assert not off.has_payload_model
 
 

@@ -144,13 +144,15 @@ def test_spec_command_writes_the_default_spec(tmp_path):
     assert s == DesignSpec().with_spread_item() and s.has_spread
     assert (s.payload_kg, s.parameter_spread) == (3.0, 0.3)
     assert (s.max_sensitivity_spread_db, s.max_complementary_spread_db) == (7.02, 8.46)
-    # --payload-goal: the cross payload goal on with the paper's unmodeled 1 kg (Section IV-B2)
-    r = tmp_path / "payload.json"
-    assert main(["spec", "--out", str(r), "--payload-goal", "--spread"]) == 0
+    # the cross payload goal on by default with the paper's unmodeled 1 kg (Section IV-B2);
+    # --no-payload-goal turns it off
+    assert DesignSpec().has_cross_payload_goal and DesignSpec() == DesignSpec().with_payload_goal()
+    assert (DesignSpec().tracking_payload_kg, DesignSpec().soft_cross_payload_ratio) == (1.0, 1.5)
+    r = tmp_path / "off.json"
+    assert main(["spec", "--out", str(r), "--no-payload-goal", "--spread"]) == 0
     s = DesignSpec.load(r)
-    assert s == DesignSpec().with_spread_item().with_payload_goal() and s.has_cross_payload_goal
-    assert (s.tracking_payload_kg, s.soft_cross_payload_ratio) == (1.0, 1.5)
-    assert not DesignSpec().has_cross_payload_goal
+    assert s == DesignSpec().with_spread_item().without_payload_goal() and not s.has_cross_payload_goal
+    assert s.tracking_payload_kg == 0.0
 
 
 def test_verification_uses_the_rigid_model_identify_recorded(model_file, tmp_path):

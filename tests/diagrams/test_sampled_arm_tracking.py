@@ -6,9 +6,13 @@ design: preview max |e| at most 2x the inversion-based loop's, per joint and par
 
 | max \\|e\\| preview / inversion-based, joint 1 / 2 | low part | high part | source |
 |---|---|---|---|
-| weights divided (the default) | 0.47 / 1.54 | 0.11 / 0.10 | measured (docs/design.md) |
+| weights divided, cross payload goal (the default) | 0.50 / 1.41 | 0.21 / 0.07 | measured (b) |
+| weights divided, the goal off | 0.47 / 1.54 | 0.11 / 0.10 | measured (a) |
 | weights undivided (before) | 5.99 / 0.91 | 1.41 / 0.10 | measured |
 | asserted | <= 2 | <= 2 | the coupling-aware design's nominal target |
+
+(a) docs/design.md; 0.76 / 1.42 and 0.29 / 0.07 on a later identification, (b)'s.
+(b) docs/design.md, "Payload tracking goal".
 
 The design is the one of the design acceptance (tests/diagrams/test_sampled_arms_design.py),
 whatever its exit status: the tracking target is the feedforward's.
