@@ -580,11 +580,6 @@ class _Problem:
                         _shortfall("max_complementary_spread_db", tv, self.spec)]
         return out
 
-    @property
-    def has_payload_model(self) -> bool:
-        """The cross payload goal can be sought: a payload model was given and the spec has it on."""
-        return self._payload is not None
-
     def payload_ratio(self, shapes, cross_matrices) -> np.ndarray:
         """r_i per joint of :mod:`design.analysis.payload_tracking` on the search's band grid, for
         ``shapes`` with the cross feedback's ``cross_matrices`` (:meth:`cross_matrices`)."""

@@ -167,7 +167,7 @@ def test_search_goal_counts_only_with_cross_terms_while_sought(arm_9090_1):
     spec = ON
     sampled = [zoh(control.ss(g), TS) for g in models]
     prob = sf._Problem(sampled, spec, TS, 1000, (), zoh(payload, TS))
-    assert prob.has_payload_model and not prob.payload_goal
+    assert prob._payload is not None and not prob.payload_goal  # the band data, not yet sought
 
     def goals(cross):
         return step_response.run_one(prob._mimo_goals(list(SEARCH_END), cross))
@@ -187,7 +187,7 @@ def test_search_goal_counts_only_with_cross_terms_while_sought(arm_9090_1):
     np.testing.assert_allclose(report["cross_payload_ratio"], ratio, rtol=1e-7)
     np.testing.assert_allclose(v[-2:], np.maximum(0.0, sought[-2:]), rtol=1e-12)
     off = sf._Problem(sampled, DesignSpec().without_payload_goal(), TS, 1000, (), zoh(payload, TS))
-    assert not off.has_payload_model
+    assert off._payload is None  # the goal off: no band data
 
 
 DESCENT_9090_1 = {"r_1 before": 12.5, "r_1 after, fraction of before, at most": 0.5}
