@@ -445,8 +445,8 @@ class _Problem:
         # values are those of the base point (computed again, they are the same bits)
         self._memo = _Memo(8 * self.n)
         # the cross payload goal: the sampled payload model and the nominal one on the band grid;
-        # the goal counts only while ``payload_goal`` is set and the candidate has cross terms
-        self.payload_goal, self._payload = False, None
+        # the goal counts for a candidate with cross terms when a payload model is given
+        self._payload = None
         if payload is not None and spec.has_cross_payload_goal:
             from design.analysis.payload_tracking import SEARCH_POINTS, band_frequencies, relative_model_error
 
@@ -592,7 +592,7 @@ class _Problem:
     def _payload_counts(self, cross_matrices) -> bool:
         """The cross payload goal counts for a candidate whose cross feedback has the discrete
         ``cross_matrices`` (None, a diagonal H_fb: it never counts)."""
-        return self.payload_goal and self._payload is not None and cross_matrices is not None
+        return self._payload is not None and cross_matrices is not None
 
     def _payload_goals(self, ratio: np.ndarray) -> np.ndarray:
         """The cross payload goal's signed values per joint from r_i (<= 0 when met with
@@ -1292,7 +1292,6 @@ def _refine(tuning: StructuredTuning, models, search: DesignSpec, accept: Design
         accept = replace(accept, soft_cross_payload_ratio=tuning.payload_bound)
     prob = _Problem(sampled, search, ts, n_freq, [zoh(g, ts) for g in spread],
                     zoh(control.ss(payload), ts) if keep_payload else None)
-    prob.payload_goal = keep_payload
     prob.stage = stage
     if progress is not None:
         prob.progress = lambda stage, k: progress(stage, tuning.evaluations + k)

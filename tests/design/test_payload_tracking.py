@@ -162,21 +162,19 @@ def test_verification_reports_the_ratio_of_the_cross_terms(arm_9090_1):
         verify_feedback(controllers, models, cross=cross, payload=zoh(payload, TS))
 
 
-def test_search_goal_counts_only_with_cross_terms_while_sought(arm_9090_1):
+def test_search_goal_counts_only_with_cross_terms_and_a_payload_model(arm_9090_1):
     models, payload, controllers = arm_9090_1
     spec = ON
     sampled = [zoh(control.ss(g), TS) for g in models]
     prob = sf._Problem(sampled, spec, TS, 1000, (), zoh(payload, TS))
-    assert prob._payload is not None and not prob.payload_goal  # the band data, not yet sought
+    without = sf._Problem(sampled, spec, TS, 1000)  # no payload model: the goal is not sought
 
-    def goals(cross):
-        return step_response.run_one(prob._mimo_goals(list(SEARCH_END), cross))
+    def goals(p, cross):
+        return step_response.run_one(p._mimo_goals(list(SEARCH_END), cross))
 
-    base = goals(SEARCH_END_CROSS)
-    prob.payload_goal = True
-    assert goals(None).size == step_response.run_one(
-        sf._Problem(sampled, spec, TS, 1000)._mimo_goals(list(SEARCH_END), None)).size
-    sought = goals(SEARCH_END_CROSS)
+    base = goals(without, SEARCH_END_CROSS)
+    assert goals(prob, None).size == goals(without, None).size  # a diagonal H_fb: never counted
+    sought = goals(prob, SEARCH_END_CROSS)
     assert sought.size == base.size + 2
     np.testing.assert_array_equal(sought[:-2], base)
     ratio = _ratio_by_evalfr(zoh(payload, TS), sampled[0], controllers, SEARCH_END_CROSS.discrete(TS),
