@@ -11,7 +11,8 @@ Reference values (source; tolerance):
 | verification's r_i | evalfr and numpy's inv | same formula, another route | 1e-7 rel. (a) |
 | search goal | (r_i - bound + PAYLOAD_SLACK) / bound | python-control responses | 1e-7 rel. (a) |
 | r_1, arm 9090/1's search end | > 3 | measured 12.2 (docs/design.md) | bound |
-| r_1, arm 9090/1 polished, before / after descent | 12.5 / <= 0.5x | measured 12.52 / 4.51 | 2 % / bound |
+| r_1, arm 9090/1 polished, before | 12.5 | measured 12.52 | 2 % |
+| same, after two descent steps | <= 0.75x before | each step's bound 0.85x | bound |
 
 (a) the two routes' responses of the ~50-state loop differ by 1.1e-9 relative (measured). The
 search end of sampled arm 9090/1 was tuned without the goal; docs/design.md, "Payload tracking
@@ -188,11 +189,13 @@ def test_search_goal_counts_only_with_cross_terms_and_a_payload_model(arm_9090_1
     assert off._payload is None  # the goal off: no band data
 
 
-DESCENT_9090_1 = {"r_1 before": 12.5, "r_1 after, fraction of before, at most": 0.5}
+DESCENT_9090_1 = {"r_1 before": 12.5, "r_1 after two steps, fraction of before, at most": 0.75}
 """Sampled arm 9090/1, from its polished search end (single-threaded BLAS): r_1 = 12.52 / r_2 =
-1.19 before the descent, 4.51 / 1.12 after (bound 4.64; 5305 candidates, 80 s), the same as its
-whole `design` run (docs/design.md, "Payload tracking goal"). Asserted: r_1 before within 2 %
-(the polish's path is rounding-sensitive) and at least halved by the descent (measured 0.36x)."""
+1.19 before the descent; five steps kept, the last to the bound 4.64 (measured 4.51 / 1.12, the
+same as its whole `design` run, docs/design.md, "Payload tracking goal"), and the sixth failed
+(the polish 13 s; the descent 94 s, 46 s of it the failed step; idle machine). Asserted, after two steps:
+r_1 before within 2 % (the polish's path is rounding-sensitive) and r_1 at most 0.75x of it
+(the two steps' bound: 0.85^2 = 0.72x)."""
 
 
 def _near_miss(models) -> sf.StructuredTuning:
@@ -211,7 +214,7 @@ def test_descent_leaves_a_design_that_misses_as_it_is(arm_9090_1):
 
 
 @pytest.mark.slow
-def test_descent_lowers_r_and_keeps_every_hard_target_on_sampled_arm_9090_1(arm_9090_1):
+def test_two_descent_steps_lower_r_and_keep_every_hard_target_on_sampled_arm_9090_1(arm_9090_1, monkeypatch):
     models, payload, _ = arm_9090_1
     hard = replace(ON, soft_decay_rate=ON.min_decay_rate)
     tuning = _near_miss(models)
@@ -219,6 +222,13 @@ def test_descent_lowers_r_and_keeps_every_hard_target_on_sampled_arm_9090_1(arm_
         misses = sf._verification(tuning, models, hard, TS).misses
         start, _, _ = sf._refine(tuning, models, sf.relaxed_spec(hard, misses), hard, "polish", TS, 1000,
                                  2000, (), None)
+        real, steps = sf._refine, []
+
+        def two_steps(*args, **kwargs):  # the third step fails without running (the stop is tested below)
+            steps.append(args[0].payload_bound)
+            return real(*args, **kwargs) if len(steps) <= 2 else (None, args[0].evaluations, None)
+
+        monkeypatch.setattr(sf, "_refine", two_steps)
         descended = sf._payload_descent(start, models, hard, TS, 1000, 2000, (), None, None, payload)
     # recomputed independently of the descent's own acceptance, on the dense grids
     before = verify_feedback(list(start.controllers), models, hard, cross=start.cross.discrete(TS),
@@ -226,11 +236,55 @@ def test_descent_lowers_r_and_keeps_every_hard_target_on_sampled_arm_9090_1(arm_
     after = verify_feedback(list(descended.controllers), models, hard, cross=descended.cross.discrete(TS),
                             payload=payload)
     assert before.met and after.met, [m.describe() for m in after.misses]
-    assert descended.payload_goal and descended.evaluations > start.evaluations
+    assert len(steps) == 3 and descended.payload_bound == steps[1]
+    np.testing.assert_allclose(steps[0], sf.PAYLOAD_STEP * max(before.cross_payload_ratio), rtol=1e-12)
+    assert descended.evaluations > start.evaluations
     assert max(after.cross_payload_ratio) <= descended.payload_bound
     np.testing.assert_allclose(before.cross_payload_ratio[0], DESCENT_9090_1["r_1 before"], rtol=0.02)
-    assert after.cross_payload_ratio[0] <= DESCENT_9090_1["r_1 after, fraction of before, at most"] * \
-        before.cross_payload_ratio[0], (before.cross_payload_ratio, after.cross_payload_ratio)
+    fraction = DESCENT_9090_1["r_1 after two steps, fraction of before, at most"]
+    assert after.cross_payload_ratio[0] <= fraction * before.cross_payload_ratio[0], \
+        (before.cross_payload_ratio, after.cross_payload_ratio)
+
+
+class _Check:
+    """What the descent reads of a verification: ``met`` and the r_i."""
+
+    def __init__(self, ratio, met=True):
+        self.met, self.cross_payload_ratio = met, tuple(ratio)
+
+
+@pytest.mark.parametrize("start, kept, bounds, final, evaluations", [
+    # r_1 10 -> 8.4 -> 7.1 -> (fails): the last kept design stays, with its step's bound; the
+    # failed step's candidates are counted
+    (10.0, [8.4, 7.1], [8.5, 0.85 * 8.4, 0.85 * 7.1], 0.85 * 8.4, 127),
+    # each step's bound from the r_i the dense verification found, never below the goal
+    (2.0, [1.6, 1.4], [1.7, 1.5], 1.5, 120),
+    # the first step fails: the design as it was, no bound
+    (3.0, [], [2.55], None, 107),
+])
+def test_descent_steps_by_the_verified_ratio_and_stops_at_the_goal_or_a_failed_step(
+        monkeypatch, start, kept, bounds, final, evaluations):
+    """The descent's bookkeeping with the search stages replaced (each accepted step returns the r_i
+    listed in ``kept``, then a step fails): the bounds it seeks, where it stops, what it keeps."""
+    tuning = sf.StructuredTuning(shapes=(), controllers=(), score=0.0, evaluations=100, report={},
+                                 cross=object(), decay_bound=2.0)
+    sought = []
+
+    def refine(t, models, search, accept, stage, *rest):
+        assert stage == "cross payload goal" and t.payload_bound == accept.soft_cross_payload_ratio
+        assert search.soft_cross_payload_ratio == accept.soft_cross_payload_ratio
+        sought.append(accept.soft_cross_payload_ratio)
+        k = len(sought) - 1
+        if k >= len(kept):
+            return None, t.evaluations + 7, None
+        return replace(t, evaluations=t.evaluations + 10), t.evaluations + 10, _Check([kept[k], 1.0])
+
+    monkeypatch.setattr(sf, "_refine", refine)
+    monkeypatch.setattr(sf, "_verification", lambda *args: _Check([start, 1.0]))
+    out = sf._payload_descent(tuning, (), ON, TS, 1000, 2000, (), None, None, payload=object())
+    np.testing.assert_allclose(sought, bounds, rtol=1e-12)
+    assert out.payload_bound == (pytest.approx(final) if final is not None else None)
+    assert out.evaluations == evaluations
 
 
 @pytest.mark.parametrize("doc, match", [({"soft_cross_payload_ratio": 0.0}, "soft_cross_payload_ratio"),

@@ -24,13 +24,15 @@ The search's path is sensitive to rounding (a different BLAS threading changed w
 met), so the stability and violation bounds of the first test carry room.
 """
 
+import json
+
 import pytest
 
 from design.analysis.spec import DesignSpec
 from design.analysis.verification import verify_feedback
 from design.control.controller_file import load_controllers
 from diagrams.commands.design import EXIT_TARGETS_MISSED
-from diagrams.design_inputs import configuration_models
+from diagrams.design_inputs import configuration_models, identified_tracking_payload_model
 from tests.support.sampled_arms import design_arm_count
 
 pytestmark = pytest.mark.slow
@@ -71,3 +73,35 @@ def test_every_sampled_arm_is_stable_with_bounded_misses(designed):
 
 def test_every_sampled_arm_meets_every_target(designed):
     assert all(v.met for _, v in designed), [[m.describe() for m in v.misses] for _, v in designed]
+
+
+def test_the_payload_descent_keeps_the_bound_it_records_and_reaches_the_goal(sampled_arm_designs):
+    """The cross payload goal (on in the default spec) through ``elastic-hinf design``: on every
+    arm whose H_fb carries cross terms, the tuning file records whether the descent kept a step
+    and to which bound, and r_i recomputed here from the written controller file is within that
+    bound. Measured on the first three arms (docs/design.md, "Payload tracking goal"): 2016/0
+    stopped at r_1 8.27, 2016/1 reached the goal, 2016/2 is diagonal; so the goal must be reached
+    on one arm at least."""
+    spec = DesignSpec()
+    reached = []
+    for d in sampled_arm_designs:
+        tuning = json.loads(d.design_path.with_name(d.design_path.stem + "_tuning.json").read_text())
+        cf = load_controllers(d.design_path)
+        assert ("cross_feedback" in tuning) == (cf.cross_feedback is not None), d.run.index
+        if cf.cross_feedback is None:
+            continue
+        m = d.run.model
+        models = configuration_models(d.run.declared, m.configurations, m.configuration_parameters)
+        payload = identified_tracking_payload_model(d.run.declared, m.configurations,
+                                                    m.configuration_parameters, spec)
+        v = verify_feedback([j.feedback for j in cf.joints], models, spec, cross=cf.cross_feedback,
+                            payload=payload)
+        assert len(v.cross_payload_ratio) == 2, d.run.index
+        if tuning["cross_payload_goal"]:
+            bound = tuning["cross_payload_bound"]
+            assert bound >= spec.soft_cross_payload_ratio, d.run.index
+            assert max(v.cross_payload_ratio) <= bound, (d.run.index, v.cross_payload_ratio, bound)
+            reached.append(bound == spec.soft_cross_payload_ratio and v.payload_goal_met(spec))
+        else:
+            assert "cross_payload_bound" not in tuning, d.run.index
+    assert any(reached), reached
