@@ -105,9 +105,29 @@ def _versus_inversion_misses(r) -> list[str]:
                         for case, _, part, j, x, b, _ in missed)
             + ". A payload is a model error only the feedback sees: the inversion-based PID rejects "
             "torque disturbances better at 0.2-2 Hz, at the price of its Table II peaks. "
-            + S_Y_LIMIT + " A nominal "
+            + _loop_gain(r) + S_Y_LIMIT + " A nominal "
             "miss on the low part is a linear error of the design (the second-order one is removed "
             "by the remainder feedforward; docs/design.md, 'Nonlinear remainder feedforward')."]
+
+
+def _loop_gain(r) -> str:
+    """This run's |S_jj| of both nominal loops at experiment 1's frequencies
+    (:mod:`diagrams.tracking_sensitivity`) and the PID's Table I figures that go with them."""
+    from diagrams.tracking_sensitivity import tracking_sensitivity
+
+    freqs = [seg.frequency_hz for seg in r.scenario.experiments.tracking.segments]
+    ts = tracking_sensitivity(r.design.law, r.model.G0, r.pid, r.estimate, freqs)
+    at = "; ".join(f"at {f:g} Hz {' / '.join(f'{x:.2f}x' for x in row)}"
+                   for f, row in zip(ts.frequencies_hz, ts.ratio, strict=True))
+    pm = " / ".join(f"{m.phase_margin_deg:.1f}" for m in r.pid_margins)
+    ty = " / ".join(f"{m.max_complementary_db:.2f}" for m in r.pid_margins)
+    dm = " / ".join(f"{m.disk_margin:.2f}" for m in r.pid_margins)
+    spec = DesignSpec()
+    return (f"Measured on this run's nominal MIMO loops (diagrams/tracking_sensitivity.py), the preview "
+            f"loop's |S_jj| over the inversion-based loop's, joint 1 / 2: {at}; the PID has that loop gain "
+            f"with PM {pm} deg, |T_y| {ty} dB and disk margin {dm} (Table I rows above), where H_fb is "
+            f"held to PM >= {spec.phase_margin_deg:g} deg, |T_y| <= {spec.max_complementary_db:g} dB and a "
+            f"disk margin of {spec.disk_margin:g}. ")
 
 
 S_Y_LIMIT = ("The payload errors follow the H_fb's loop gain at 0.2-2 Hz: measured on the quick run's "
