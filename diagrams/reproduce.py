@@ -36,7 +36,6 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from design.analysis.spec import DesignSpec
 from design.analysis.verification import verify_feedback
 from design.control.controller_file import from_design, save_controllers
 from design.control.pipeline import design_controllers
@@ -214,7 +213,8 @@ def run_all(out_dir, scenario: Scenario | None = None, *, max_workers: int | Non
         if scenario.tradeoff:
             with timer.stage("tradeoff"):
                 tradeoff = load_drop_tradeoff(model.G0, d.w_delta, model.resonance_range_hz, d.models, truth,
-                                              estimate, experiments=scenario.experiments, spread=d.spread)
+                                              estimate, spec=scenario.spec, experiments=scenario.experiments,
+                                              spread=d.spread)
         (freq, t2, t2_paper), seconds = frequency.result()
         timer.record("monte_carlo_frequency", seconds)
         timed, seconds = timed_preview.result()
@@ -389,22 +389,23 @@ def _design(out: Path, truth: ArmParameters, estimate: ArmParameters, model, run
     ts = default_config(model.G0.ninputs).sample_time
     side = jobs.submit(_side_of_design, model.G0, w_delta, w_delta_frf, model.resonance_range_hz, estimate,
                        ts, truth, scenario, fsets, tsets, out, model)
-    # the default route of `elastic-hinf design`: the structured H_fb tuned against the default
-    # spec on the identified configurations (rigid model: the one identify held fixed)
+    # the default route of `elastic-hinf design`: the structured H_fb tuned against the scenario's
+    # spec (the default one unless `--spec`) on the identified configurations (rigid model: the one
+    # identify held fixed)
+    spec = scenario.spec
     models = configuration_models(truth, model.configurations, model.configuration_parameters)
-    spread = identified_spread_models(truth, model.configurations, model.configuration_parameters,
-                                      DesignSpec())
+    spread = identified_spread_models(truth, model.configurations, model.configuration_parameters, spec)
     payload = identified_tracking_payload_model(truth, model.configurations, model.configuration_parameters,
-                                                DesignSpec())
+                                                spec)
     with search_progress(run.progress) as bar:
         design, _ = design_structured_controllers(
-            model.G0, w_delta, model.resonance_range_hz, models, DesignSpec(),
+            model.G0, w_delta, model.resonance_range_hz, models, spec,
             anticipation=scenario.anticipation, structure=scenario.structure, spread=spread, payload=payload,
             parallel_map=local_first_map(jobs.executor), progress=bar,
         )
     if design.sample_time != ts:  # pragma: no cover - the default config's Ts by construction
         raise RuntimeError(f"the design's Ts {design.sample_time} s is not the PID's {ts} s")
-    verification = verify_feedback([j.feedback for j in design.joints], models, DesignSpec(),
+    verification = verify_feedback([j.feedback for j in design.joints], models, spec,
                                    cross=design.law.cross_feedback, spread=spread, payload=payload)
     save_controllers(out / "design.json", from_design(design, nominal_configuration=model.configurations[0]))
     (design_four_block, design_frf), inversion, report_lines = side.result()

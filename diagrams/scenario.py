@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from design import paper
+from design.analysis.spec import DesignSpec
 from design.control.law import STRUCTURES, check_anticipation
 from design.identification.excitation import ExcitationPlan
 from design.json_file import known_version, read_json
@@ -32,7 +33,10 @@ from design.sample_time import check_period
 from systems.references import LinkMotion, SinusoidSegment, hold
 
 FORMAT = "elastic-hinf/scenario"
-VERSION = 1
+VERSION = 2
+VERSIONS = (1, 2)
+"""Scenario file versions read: version 2 added ``spec``; a version 1 file (no ``spec``) runs the
+default spec, as it did."""
 
 _H = math.pi / 2
 
@@ -163,6 +167,16 @@ def _plain(value):
         return [_plain(v) for v in value]
     return value
 
+
+
+def _spec(name: str, value) -> DesignSpec:
+    """A :class:`~design.analysis.spec.DesignSpec` from itself or its JSON object (a spec file's,
+    its ``format`` and ``version`` optional); errors name ``name``."""
+    if isinstance(value, DesignSpec):
+        return value
+    if not isinstance(value, dict):
+        raise TypeError(f"{name} must be a design spec JSON object, got {type(value).__name__}")
+    return DesignSpec.from_dict(value, source=name)
 
 
 def _set(obj, name: str, value) -> None:
@@ -450,6 +464,12 @@ class Scenario:
     tradeoff : bool
         Also run the load drop against the margins (:mod:`diagrams.load_drop_tradeoff`): one more
         structured design per decay bound, 10-100 s each.
+    spec : DesignSpec
+        The spec the structured H_fb is tuned and verified against (``elastic-hinf design --spec``'s;
+        default :class:`~design.analysis.spec.DesignSpec()`; in a file, the JSON object of a spec
+        file, with only the values it changes if wished). With its spread item on
+        (``elastic-hinf spec --spread``) the run designs for and verifies on the Section V-A corner
+        models as well.
     experiments : Experiments
         Experiments 1-3: motions, load drop, output step, payload, settling band.
     """
@@ -464,6 +484,7 @@ class Scenario:
     quick_sizes: Sizes = field(default_factory=lambda: Sizes((0, 3, 4), 3, 20, 4))
     structure: str = "coupled"
     tradeoff: bool = False
+    spec: DesignSpec = field(default_factory=DesignSpec)
     experiments: Experiments = field(default_factory=Experiments)
 
     def __post_init__(self):
@@ -481,6 +502,7 @@ class Scenario:
             _set(self, key, sizes)
         _set(self, "structure", _choice("structure", self.structure, STRUCTURES))
         _set(self, "tradeoff", _flag("tradeoff", self.tradeoff))
+        _set(self, "spec", _spec("spec", self.spec))
         _set(self, "experiments", _build(Experiments, self.experiments, "experiments"))
         if self.experiments.n != self.n:
             raise ValueError(f"experiments.configuration has {self.experiments.n} joints, "
@@ -550,9 +572,12 @@ class Scenario:
             raise TypeError(f"{source}: must be a JSON object, got {type(d).__name__}")
         d = dict(d)
         fmt, version = d.pop("format", FORMAT), d.pop("version", VERSION)
-        if fmt != FORMAT or not known_version(version, (VERSION,)):
-            raise ValueError(f"{source}: expected format {FORMAT!r} version {VERSION}, got {fmt!r} "
+        if fmt != FORMAT or not known_version(version, VERSIONS):
+            versions = " or ".join(map(str, VERSIONS))
+            raise ValueError(f"{source}: expected format {FORMAT!r} version {versions}, got {fmt!r} "
                              f"version {version!r}")
+        if version == 1 and "spec" in d:
+            raise ValueError(f"{source}: a version 1 scenario has no 'spec' (version 2 added it)")
         try:
             return _build(cls, d, "")
         except (ValueError, TypeError) as err:

@@ -1,4 +1,4 @@
-"""``elastic-hinf reproduce --out DIR [--scenario FILE] [--quick] [--seed S] [--sets N]
+"""``elastic-hinf reproduce --out DIR [--scenario FILE] [--spec FILE] [--quick] [--seed S] [--sets N]
 [--structure coupled|decentralized] [--tradeoff]``: the whole paper on the built-in arm.
 
 The run is a :class:`diagrams.scenario.Scenario`: the file of ``--scenario`` (``elastic-hinf
@@ -20,6 +20,9 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, type=Path, help="output folder (report.md, figures/, tables/)")
     p.add_argument("--scenario", type=Path, default=None,
                    help="scenario JSON (default: the built-in one; see 'elastic-hinf scenario')")
+    p.add_argument("--spec", type=Path, default=None,
+                   help="design spec JSON the structured H_fb is tuned and verified against (default: the "
+                        "scenario's, the default spec; see 'elastic-hinf spec', e.g. --spread)")
     p.add_argument("--quick", action="store_true",
                    help="the scenario's quick sizes: fewer configurations, realizations and sets")
     p.add_argument("--seed", type=int, default=None,
@@ -94,8 +97,11 @@ def scenario_from_args(args):
     if scenario.n != assist_arm().n:  # before the budget check, which would trip on a plan's sizes
         raise ValueError(f"--scenario {args.scenario}: {scenario.n}-joint configurations; reproduce runs "
                          f"the built-in arm, {assist_arm().n} joints")
+    from design.analysis.spec import DesignSpec
+
     given = {"quick": True if args.quick else None, "seed": args.seed, "structure": args.structure,
-             "tradeoff": True if args.tradeoff else None}
+             "tradeoff": True if args.tradeoff else None,
+             "spec": None if args.spec is None else load_input(DesignSpec.load, args.spec, "--spec")}
     scenario = replace(scenario, **{k: v for k, v in given.items() if v is not None})
     scenario = scenario if args.sets is None else scenario.with_time_sets(args.sets)
     check_scenario_budget(scenario, f"--scenario {args.scenario}" if args.scenario else "the scenario")
@@ -107,7 +113,7 @@ def run(args) -> int:
 
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
-    check_output_folder(args.out, inputs=[args.scenario], force=args.force)
+    check_output_folder(args.out, inputs=[args.scenario, args.spec], force=args.force)
     scenario = scenario_from_args(args)
     with staged_folder(args.out, last=("report.md",)) as out:
         path = reproduce(out, scenario, max_workers=args.workers, progress=False if args.quiet else None)

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from dataclasses import fields
 from pathlib import Path
 
 from design import paper
 from design.analysis.margins import PAPER_TABLE_I
+from design.analysis.spec import DesignSpec
 from diagrams.report.tables import margin_row, report_table
 
 
@@ -48,7 +50,7 @@ def _table_one(r, tabs: Path) -> list[str]:
         "",
         "Discrete controllers on the nominal identified model (ZOH G~_0i with the Tustin H_fb). "
         "'structured' is the default of `elastic-hinf design`: a fixed-structure H_fb tuned against "
-        "the default spec on the identified configurations (docs/design.md, 'Structured H_fb'); "
+        f"{spec_name(r.scenario.spec)} on the identified configurations (docs/design.md, 'Structured H_fb'); "
         "its worst row is the worst value over those configurations. 'four-block' is the paper's "
         "synthesis with the hand-tuned weights, on the model's W_Delta (the bound of the "
         "per-configuration grey-box models' spread); the rows 'FRF-based W_Delta' are the same weights "
@@ -60,10 +62,21 @@ def _table_one(r, tabs: Path) -> list[str]:
     ] + report_table(tabs / "table1_margins.csv", header, t1_rows)
 
 
+def spec_name(spec, article: bool = True) -> str:
+    """"the default spec", or the run's spec with the values it changes (``article``: with "the")."""
+    default = DesignSpec()
+    changed = [f"{f.name} {getattr(spec, f.name):g}" for f in fields(DesignSpec)
+               if getattr(spec, f.name) != getattr(default, f.name)]
+    name = ("default spec" if not changed else
+            "the scenario's spec (" + ", ".join(changed) + " changed from the default)")
+    return name if not article or changed else "the " + name
+
+
 def _verification(r) -> list[str]:
     """The structured H_fb's spec verification: every miss, the MIMO decay and settling."""
     v = r.verification
-    L = ["", f"Spec verification of the structured H_fb (default spec, {len(v.margins)} identified "
+    L = ["", f"Spec verification of the structured H_fb ({spec_name(r.scenario.spec, article=False)}, "
+         f"{len(v.margins)} identified "
          "configurations): "
          + ("every target met." if v.met else f"{len(v.misses)} target(s) missed:"), ""]
     L += [f"- {m.describe(r.model.configurations)}" for m in v.misses]

@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 from design.analysis.margins import TARGETS, meets_targets
-from design.analysis.spec import DesignSpec
 from diagrams.experiments import payload_targets, versus_inversion
 from diagrams.load_drop_tradeoff import summary as tradeoff_summary
 from diagrams.monte_carlo.studies import PAPER_TABLE_II
@@ -56,7 +55,7 @@ def _load_drop_settling(r) -> list[str]:
     ld_p1 = r.load_drop[("preview_hinf", p1)].settling_time
     if not max(ld_p, ld_p1) > 1.0:  # "not >": a NaN adds no bullet
         return []
-    spec = DesignSpec()  # the spec reproduce designs to
+    spec = r.scenario.spec  # the spec reproduce designs to
     return [
         f"- Fig. 9: the load drop settles (5 %) in {ld_p:.2f} s (nominal) and {ld_p1:.2f} s "
         f"({p1:g} kg kept on), not within 1 s, although the motor-side step rejection of the nominal "
@@ -122,7 +121,7 @@ def _loop_gain(r) -> str:
     pm = " / ".join(f"{m.phase_margin_deg:.1f}" for m in r.pid_margins)
     ty = " / ".join(f"{m.max_complementary_db:.2f}" for m in r.pid_margins)
     dm = " / ".join(f"{m.disk_margin:.2f}" for m in r.pid_margins)
-    spec = DesignSpec()
+    spec = r.scenario.spec
     return (f"Measured on this run's nominal MIMO loops (diagrams/tracking_sensitivity.py), the preview "
             f"loop's |S_jj| over the inversion-based loop's, joint 1 / 2: {at}; the PID has that loop gain "
             f"with PM {pm} deg, |T_y| {ty} dB and disk margin {dm} (Table I rows above), where H_fb is "
@@ -183,9 +182,20 @@ def _table_ii_preview(r) -> list[str]:
     paper = "" if r.table2_paper_route is None else _paper_route_peaks(r.table2_paper_route)
     return [f"- Table II: the preview loop's worst |S|max / |T|max ({pre_s:.1f} / {pre_t:.1f} dB) exceed "
             f"the paper's {pp['S_max_db']} / {pp['T_max_db']} dB. The worst set carries {worst[1]:.2f} kg"
-            f"{tail}. The design's W_Delta (spread over the identified configurations of the nominal "
-            "arm) does not cover the Section V-A payloads of up to 3 kg; the spec's optional spread "
-            "item does (`elastic-hinf spec --spread`, docs/design.md, 'Spread item')." + paper]
+            f"{tail}. " + _spread_coverage(r) + paper]
+
+
+def _spread_coverage(r) -> str:
+    """What the run's spec covers of the Section V-A spread, for the Table II and Fig. 12 bullets."""
+    spec = r.scenario.spec
+    if spec.has_spread:
+        return (f"This run's spec has the spread item on (Table II's bounds on corner models up to "
+                f"{spec.payload_kg:g} kg and K, F_v, F_vm +/-{100 * spec.parameter_spread:g} %, in the "
+                "search and the verification), and the random sets still go beyond its corners "
+                "(docs/design.md, 'Spread item').")
+    return ("The design's W_Delta (spread over the identified configurations of the nominal arm) does "
+            "not cover the Section V-A payloads of up to 3 kg; the spec's optional spread item does "
+            "(`elastic-hinf spec --spread`, then `reproduce --spec`; docs/design.md, 'Spread item').")
 
 
 def _paper_route_peaks(t2) -> str:
@@ -213,10 +223,7 @@ def _output_step_sets(r) -> list[str]:
               f"the slower sets carry payloads of {slow[0]:.2f}-{slow[-1]:.2f} kg")
     return [f"- Fig. 12: {step['within_1s']} of {step['sets']} uncertain sets settle within 1 s after the "
             f"output step (table above); {slower}, the others at most {max(fast, default=0.0):.2f} kg. "
-            "The spec the H_fb is tuned and "
-            "verified against covers the identified configurations of the nominal arm, not the Section "
-            "V-A payload spread (0-3 kg); the spec's optional spread item adds Table II's bounds on "
-            "corner models of that spread (`elastic-hinf spec --spread`; docs/design.md, 'Spread item')."]
+            + _spread_coverage(r)]
 
 
 def _identification_bound() -> list[str]:

@@ -1,7 +1,9 @@
 """The report's "where we differ" prose on the output step (Fig. 12), from a stand-in result."""
 
-from types import MappingProxyType
+from types import MappingProxyType, SimpleNamespace
 
+from design.analysis.spec import DesignSpec
+from diagrams.report.design import spec_name
 from diagrams.report.differences import _output_step_sets
 
 
@@ -12,7 +14,8 @@ class _Outcome:
 
 
 class _Result:
-    def __init__(self, outcomes):
+    def __init__(self, outcomes, spec=None):
+        self.scenario = SimpleNamespace(spec=DesignSpec() if spec is None else spec)
         slow = sum(o.step_settling_s["preview_hinf"] > 1.0 for o in outcomes)
         self.time_outcomes = outcomes + [None]  # a failed set is skipped
         self.time_summary = {"preview_hinf": {"step_settling_s": {"within_1s": len(outcomes) - slow,
@@ -34,6 +37,24 @@ def test_nothing_is_said_when_every_set_settles():
     assert _output_step_sets(_Result([_Outcome(2.9, 0.9)])) == []
 
 
+def test_the_prose_says_what_the_runs_spec_covers_of_the_spread():
+    outcomes = [_Outcome(2.9, 1.5), _Outcome(0.5, 0.3)]
+    (default,) = _output_step_sets(_Result(outcomes))
+    assert "optional spread item does (`elastic-hinf spec --spread`, then `reproduce --spec`" in default
+    (spread,) = _output_step_sets(_Result(outcomes, DesignSpec().with_spread_item()))
+    assert "This run's spec has the spread item on (Table II's bounds on corner models up to 3 kg and K, " \
+        "F_v, F_vm +/-30 %" in spread
+    assert "optional spread item" not in spread
+
+
+def test_the_spec_is_named_by_what_it_changes():
+    assert spec_name(DesignSpec()) == "the default spec"
+    assert spec_name(DesignSpec(), article=False) == "default spec"
+    changed = "the scenario's spec (payload_kg 3, parameter_spread 0.3 changed from the default)"
+    assert spec_name(DesignSpec().with_spread_item()) == changed
+    assert spec_name(DesignSpec().with_spread_item(), article=False) == changed
+
+
 class _Settling:
     def __init__(self, t):
         self.settling_time = t
@@ -45,6 +66,7 @@ class _Experiments:
 
 class _Scenario:
     experiments = _Experiments()
+    spec = DesignSpec()
 
 
 class _Verification:

@@ -47,6 +47,7 @@ import numpy as np
 import pytest
 
 from design import paper
+from design.analysis.spec import DesignSpec
 from design.identification.excitation import ExcitationPlan
 from diagrams.cli import EXIT_BAD_INPUT, build_parser, main
 from diagrams.commands.reproduce import scenario_from_args
@@ -106,7 +107,8 @@ def test_json_round_trip(tmp_path):
     path = tmp_path / "scenario.json"
     s.save(path)
     doc = json.loads(path.read_text())
-    assert doc["format"] == "elastic-hinf/scenario" and doc["version"] == 1
+    assert doc["format"] == "elastic-hinf/scenario" and doc["version"] == 2
+    assert doc["spec"] == {k: v for k, v in DesignSpec().to_dict().items() if k not in ("format", "version")}
     assert Scenario.load(path) == s
     edited = replace(s, seed=5, quick=True, anticipation=3, quick_sizes=Sizes((0, 2), 2, 5, 2),
                      experiments=replace(s.experiments, payload=0.5,
@@ -118,6 +120,30 @@ def test_json_round_trip(tmp_path):
     assert Scenario.from_dict({"quick_sizes": {"time_sets": 7}}).quick_sizes == Sizes((0, 3, 4), 3, 20, 7)
     heavier = Scenario.from_dict({"experiments": {"load_drop": {"mass": 2.0}}})
     assert heavier.experiments.load_drop.duration == 5.0
+
+
+def test_the_design_spec_is_part_of_the_scenario(tmp_path):
+    """The spec reproduce designs to: a spec file's JSON object (partial, with or without its format
+    and version), kept through save and load; a version 1 file (before the field) runs the
+    default spec and may not carry one."""
+    spread = DesignSpec().with_spread_item()
+    assert Scenario().spec == DesignSpec()
+    s = Scenario.from_dict({"spec": {"payload_kg": 3.0, "parameter_spread": 0.3}})
+    assert s.spec == spread and s.spec.has_spread
+    assert Scenario.from_dict({"spec": spread.to_dict()}).spec == spread
+    path = tmp_path / "scenario.json"
+    s.save(path)
+    assert Scenario.load(path) == s
+    old = {k: v for k, v in Scenario().to_dict().items() if k != "spec"}
+    assert Scenario.from_dict({**old, "version": 1}) == Scenario()
+    with pytest.raises(ValueError, match="a version 1 scenario has no 'spec'"):
+        Scenario.from_dict({**old, "version": 1, "spec": {}})
+    with pytest.raises(ValueError, match=r"spec: unknown keys \['decay'\]"):
+        Scenario.from_dict({"spec": {"decay": 2.0}})
+    with pytest.raises(ValueError, match="design spec: settling_band must be > 0"):
+        Scenario.from_dict({"spec": {"settling_band": 0.0}})
+    with pytest.raises(TypeError, match="spec must be a design spec JSON object, got list"):
+        Scenario.from_dict({"spec": [1]})
 
 
 @pytest.mark.parametrize("doc, key", [
@@ -175,7 +201,7 @@ def test_unknown_keys_are_refused_by_name(doc, key):
                                                  "duration": 1.0, "ramp": 0.6}]}}},
      r"experiments.tracking.segments\[0\].ramp must be at most"),
     ({"format": "elastic-hinf/design-spec"}, "expected format 'elastic-hinf/scenario'"),
-    ({"version": True}, "expected format 'elastic-hinf/scenario' version 1, got .* version True"),
+    ({"version": True}, "expected format 'elastic-hinf/scenario' version 1 or 2, got .* version True"),
 ])
 def test_bad_values_are_refused_with_their_name(doc, message):
     with pytest.raises(ValueError, match=message):
@@ -240,6 +266,27 @@ def test_scenario_command_writes_the_default_and_reproduce_reads_it(tmp_path, ca
     replace(Scenario(), seed=4, quick=True).save(path)
     args = build_parser().parse_args(["reproduce", "--out", out, "--scenario", str(path)])
     assert scenario_from_args(args) == replace(Scenario(), seed=4, quick=True)
+
+
+def test_reproduce_spec_option_replaces_the_scenarios_spec(tmp_path, capsys):
+    spec = tmp_path / "spec.json"
+    assert main(["spec", "--spread", "--out", str(spec)]) == 0
+    out = str(tmp_path / "run")
+    args = build_parser().parse_args(["reproduce", "--out", out, "--spec", str(spec)])
+    assert scenario_from_args(args) == replace(Scenario(), spec=DesignSpec().with_spread_item())
+    scenario = tmp_path / "scenario.json"
+    replace(Scenario(), seed=4).save(scenario)
+    args = build_parser().parse_args(["reproduce", "--out", out, "--scenario", str(scenario),
+                                      "--spec", str(spec)])
+    assert scenario_from_args(args) == replace(Scenario(), seed=4, spec=DesignSpec().with_spread_item())
+    capsys.readouterr()
+    spec.write_text(json.dumps({"settling_band": 2.0}))
+    assert main(["reproduce", "--out", out, "--spec", str(spec)]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert "settling_band must be < 1" in err and str(spec) in err
+    assert not (tmp_path / "run").exists()
+    # the spec file is an input: the output folder may not hold it
+    assert main(["reproduce", "--out", str(tmp_path), "--spec", str(spec), "--force"]) == EXIT_BAD_INPUT
 
 
 def test_reproduce_refuses_a_bad_scenario_before_any_work(tmp_path, capsys):
