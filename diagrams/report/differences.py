@@ -115,7 +115,8 @@ def _loop_gain(r) -> str:
     from diagrams.tracking_sensitivity import tracking_sensitivity
 
     freqs = [seg.frequency_hz for seg in r.scenario.experiments.tracking.segments]
-    ts = tracking_sensitivity(r.design.law, r.model.G0, r.pid, r.estimate, freqs)
+    ts = tracking_sensitivity(r.design.law, r.model.G0, r.pid, r.estimate, freqs,
+                              q0=tuple(r.model.configurations[0]))  # where G0 was linearized
     at = "; ".join(f"at {f:g} Hz {' / '.join(f'{x:.2f}x' for x in row)}"
                    for f, row in zip(ts.frequencies_hz, ts.ratio, strict=True))
     pm = " / ".join(f"{m.phase_margin_deg:.1f}" for m in r.pid_margins)
