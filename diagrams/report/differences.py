@@ -192,8 +192,8 @@ def _spread_coverage(r) -> str:
     if spec.has_spread:
         return (f"This run's spec has the spread item on (Table II's bounds on corner models up to "
                 f"{spec.payload_kg:g} kg and K, F_v, F_vm +/-{100 * spec.parameter_spread:g} %, in the "
-                "search and the verification), and the random sets still go beyond its corners "
-                "(docs/design.md, 'Spread item').")
+                "search and the verification); this miss is on the random sets, which its corner "
+                "models stand in for (docs/design.md, 'Spread item').")
     return ("The design's W_Delta (spread over the identified configurations of the nominal arm) does "
             "not cover the Section V-A payloads of up to 3 kg; the spec's optional spread item does "
             "(`elastic-hinf spec --spread`, then `reproduce --spec`; docs/design.md, 'Spread item').")
