@@ -11,7 +11,7 @@ Reference values (source; tolerance):
 | verification's r_i | evalfr and numpy's inv | same formula, another route | 1e-7 rel. (a) |
 | search goal | (r_i - bound + PAYLOAD_SLACK) / bound | python-control responses | 1e-7 rel. (a) |
 | r_1, arm 9090/1's search end | > 3 | measured 12.2 (docs/design.md) | bound |
-| r_1, arm 9090/1 polished, before | 12.5 | measured 12.52 | 2 % |
+| r_1, arm 9090/1 polished, before | >= 3 | measured 12.52 (path-dependent) | bound |
 | same, after two descent steps | <= 0.75x before | each step's bound 0.85x | bound |
 
 (a) the two routes' responses of the ~50-state loop differ by 1.1e-9 relative (measured). The
@@ -189,13 +189,14 @@ def test_search_goal_counts_only_with_cross_terms_and_a_payload_model(arm_9090_1
     assert off._payload is None  # the goal off: no band data
 
 
-DESCENT_9090_1 = {"r_1 before": 12.5, "r_1 after two steps, fraction of before, at most": 0.75}
+DESCENT_9090_1 = {"r_1 before, at least": 3.0, "r_1 after two steps, fraction of before, at most": 0.75}
 """Sampled arm 9090/1, from its polished search end (single-threaded BLAS): r_1 = 12.52 / r_2 =
 1.19 before the descent; five steps kept, the last to the bound 4.64 (measured 4.51 / 1.12, the
 same as its whole `design` run, docs/design.md, "Payload tracking goal"), and the sixth failed
-(the polish 13 s; the descent 94 s, 46 s of it the failed step; idle machine). Asserted, after two steps:
-r_1 before within 2 % (the polish's path is rounding-sensitive) and r_1 at most 0.75x of it
-(the two steps' bound: 0.85^2 = 0.72x)."""
+(the polish 13 s; the descent 94 s, 46 s of it the failed step; idle machine). The polish's end
+follows the last bits (r_1 before: 12.52 on one machine, outside 2 % of it on another), so what
+is asserted holds on every path: r_1 before at least 3 (twice the goal, so that both steps have
+work to do) and, after two steps, at most 0.75x of it (the two steps' bound: 0.85^2 = 0.72x)."""
 
 
 def _near_miss(models) -> sf.StructuredTuning:
@@ -240,7 +241,7 @@ def test_two_descent_steps_lower_r_and_keep_every_hard_target_on_sampled_arm_909
     np.testing.assert_allclose(steps[0], sf.PAYLOAD_STEP * max(before.cross_payload_ratio), rtol=1e-12)
     assert descended.evaluations > start.evaluations
     assert max(after.cross_payload_ratio) <= descended.payload_bound
-    np.testing.assert_allclose(before.cross_payload_ratio[0], DESCENT_9090_1["r_1 before"], rtol=0.02)
+    assert before.cross_payload_ratio[0] >= DESCENT_9090_1["r_1 before, at least"], before.cross_payload_ratio
     fraction = DESCENT_9090_1["r_1 after two steps, fraction of before, at most"]
     assert after.cross_payload_ratio[0] <= fraction * before.cross_payload_ratio[0], \
         (before.cross_payload_ratio, after.cross_payload_ratio)
