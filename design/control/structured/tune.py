@@ -1,0 +1,185 @@
+"""The structured H_fb tuned by minimizing its largest normalized goal over every model.
+
+Two stages, each a run of :func:`~design.control.structured.optimize.minimize_max` on the pieces
+of :mod:`design.control.structured.goals`:
+
+1. per joint: the SISO goals of G_jj H_j at every configuration (disk margin) and at the nominal
+   one (phase and delay margins, crossover, max|S|, max|T|), and the poles of the nominal SISO
+   loop, from :func:`~design.control.structured_feedback.initial_shape`;
+2. all joints together: every joint's SISO goals, the poles of the MIMO loop u = -diag(H_j) y at
+   every configuration, and, with spread models, the MIMO loop's stability and sigma_max(S),
+   sigma_max(T) on each (each joint then has one more biquad, starting neutral at
+   :func:`~design.control.structured_feedback.spread_zero_hz`).
+
+Both stages run to a stationary point of the largest goal (not to the first feasible point), so
+the result is a property of the problem: the largest normalized goal is at most 1 when every goal
+is met, and its distance below 1 is the margin the structure leaves. Both stages also hold the
+step-rejection settling of the nominal loop (:func:`~design.control.structured.goals.step_pieces`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from design.analysis.lti import freqresp
+from design.analysis.spec import DesignSpec
+from design.control.discretize import zoh
+from design.control.structured import goals
+from design.control.structured.optimize import MinimaxResult, minimize_max
+from design.control.structured.response import JointResponse, joint_response
+from design.control.structured_feedback import (
+    NYQUIST_BAND,
+    NYQUIST_POINTS,
+    SPREAD_GRID_LOW_HZ,
+    SPREAD_GRID_POINTS,
+    FeedbackShape,
+    discrete_controller,
+    initial_shape,
+    spread_zero_hz,
+)
+
+SEARCH_GRID_POINTS = 1000
+"""Log-spaced points of the search grid before its refinement at lightly damped plant modes."""
+
+ITERATIONS = {"joint": 150, "mimo": 150}
+"""Budget of LP steps of each stage (each step is one evaluation of every piece)."""
+
+
+class SearchProblem:
+    """The continuous models sampled once at ``ts`` (ZOH) with their responses on the search
+    grids: the identified configurations (nominal first) and the spread models."""
+
+    def __init__(self, models, spec: DesignSpec, ts: float, spread=(), n_freq: int = SEARCH_GRID_POINTS):
+        from design.analysis.verification import SETTLING_HORIZON_S, loop_grid
+
+        self.spec, self.ts = spec, float(ts)
+        self.sampled = [zoh(control.ss(g), ts) for g in models]
+        self.spread = [zoh(control.ss(g), ts) for g in spread]
+        self.n = self.sampled[0].ninputs
+        w_nyq = np.pi / ts
+        near = np.linspace(NYQUIST_BAND * w_nyq, 0.9999 * w_nyq, NYQUIST_POINTS)
+        self.w = np.unique(np.concatenate([loop_grid(self.sampled, ts, n_freq, f_min_hz=1e-4), near]))
+        self.g = [np.moveaxis(freqresp(g, self.w), 2, 0) for g in self.sampled]
+        f_lo, f_hi = np.log10(SPREAD_GRID_LOW_HZ), np.log10(0.4999 / ts)
+        self.spread_w = 2 * np.pi * np.logspace(f_lo, f_hi, SPREAD_GRID_POINTS)
+        self.spread_g = [np.moveaxis(freqresp(g, self.spread_w), 2, 0) for g in self.spread]
+        self.loops = [[goals.SisoLoop(s, j, self.w, self.g[i][:, j, j]) for i, s in enumerate(self.sampled)]
+                      for j in range(self.n)]
+        self.settle_steps = int(round(max(SETTLING_HORIZON_S, 4 * spec.settling_time_s) / ts))
+        g0 = self.sampled[0]
+        self.joint_plants = [control.ss(g0.A, g0.B[:, [j]], g0.C[[j], :], g0.D[[j]][:, [j]], g0.dt)
+                             for j in range(self.n)]
+
+    def response(self, shape: FeedbackShape, joint: int) -> JointResponse:
+        """Joint ``joint``'s :class:`JointResponse`, its gain set on the nominal sampled G_jj."""
+        return joint_response(shape, self.sampled[0], joint, self.ts)
+
+    def realization(self, shape: FeedbackShape, joint: int) -> tuple:
+        """H_j's discrete (A, B, C, D): the exact integrator and a balanced realization of the rest
+        (:func:`~design.control.structured_feedback.discrete_controller`; a companion form of the
+        whole zpk is ill-conditioned, and the step response's rounding then shows in its
+        derivatives)."""
+        c = discrete_controller(shape, self.sampled[0], joint, self.ts)
+        return tuple(np.asarray(getattr(c, k), dtype=float) for k in "ABCD")
+
+    def joint_pieces(self, joint: int, x) -> goals.Pieces:
+        """Stage 1's pieces of joint ``joint`` at its shape vector ``x``."""
+        shape = FeedbackShape.from_vector(x)
+        h = self.response(shape, joint)
+        real = [self.realization(shape, joint)]
+        plant, label = self.joint_plants[joint], f"joint {joint + 1} SISO loop"
+        return goals.Pieces.join([
+            goals.joint_pieces(self.loops[joint], h, self.spec),
+            goals.pole_pieces(plant, [h], real, [0], h.size, self.spec, label),
+            goals.step_pieces(plant, [h], real, [0], h.size, self.spec, self.settle_steps, label),
+        ], h.size)
+
+    def mimo_pieces(self, sizes, x) -> goals.Pieces:
+        """Stage 2's pieces at the joints' concatenated shape vectors ``x`` (``sizes`` each)."""
+        offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
+        total = int(np.sum(sizes))
+        shapes = [FeedbackShape.from_vector(x[o:o + k]) for o, k in zip(offsets, sizes, strict=True)]
+        hs = [self.response(s, j) for j, s in enumerate(shapes)]
+        real = [self.realization(s, j) for j, s in enumerate(shapes)]
+        parts = []
+        for j, h in enumerate(hs):
+            p = goals.joint_pieces(self.loops[j], h, self.spec)
+            grad = np.zeros((p.values.size, total))
+            grad[:, offsets[j]:offsets[j] + h.size] = p.gradients
+            parts.append(goals.Pieces(p.values, grad, tuple(f"joint {j + 1} {n}" for n in p.names)))
+        for i, g in enumerate(self.sampled):
+            parts.append(goals.pole_pieces(g, hs, real, offsets, total, self.spec, f"MIMO loop, config {i}"))
+        parts.append(goals.step_pieces(self.sampled[0], hs, real, offsets, total, self.spec,
+                                       self.settle_steps, "MIMO loop"))
+        b_s = 10 ** (self.spec.max_sensitivity_spread_db / 20)
+        b_t = 10 ** (self.spec.max_complementary_spread_db / 20)
+        for k, (g, gr) in enumerate(zip(self.spread, self.spread_g, strict=True)):
+            parts.append(goals.pole_pieces(g, hs, real, offsets, total, self.spec, f"spread model {k}",
+                                           decay=False))
+            parts.append(goals.sigma_pieces(gr, self.spread_w, hs, offsets, total, b_s, b_t,
+                                            f"spread model {k}"))
+        return goals.Pieces.join(parts, total)
+
+
+@dataclass(frozen=True)
+class EngineTuning:
+    """Result of :func:`tune`: the shapes, the largest normalized goal at the end (met when <= 1),
+    the names of the pieces within 1e-3 of it, and each stage's :class:`MinimaxResult`."""
+
+    shapes: tuple
+    worst: float
+    active: tuple
+    stages: tuple
+
+    @property
+    def evaluations(self) -> int:
+        """Evaluations of the pieces over every stage."""
+        return sum(r.evaluations for r in self.stages)
+
+
+def tune(models, joint_models, resonance_ranges, spec: DesignSpec | None = None, ts: float = 0.004,
+         spread=(), iterations=None) -> EngineTuning:
+    """Tune every joint's :class:`FeedbackShape` (module docstring).
+
+    Parameters
+    ----------
+    models : sequence of control.StateSpace
+        Continuous n x n G_i(s) per configuration (u in rad/s^2 to theta in rad), the nominal first.
+    joint_models : sequence of SisoModel
+        G~_0j per joint (starting points).
+    resonance_ranges : array_like, shape (modes, 2)
+        Resonance ranges over the configurations, Hz.
+    spec : DesignSpec, optional
+    ts : float
+        Sample time, s.
+    spread : sequence of control.StateSpace
+        Continuous n x n spread models (their MIMO goals join stage 2).
+    iterations : dict, optional
+        Budgets per stage (default :data:`ITERATIONS`).
+    """
+    spec = DesignSpec() if spec is None else spec
+    budget = {**ITERATIONS, **(iterations or {})}
+    prob = SearchProblem(models, spec, ts, spread)
+    stages, xs = [], []
+    for j in range(prob.n):
+        start = initial_shape(joint_models[j], resonance_ranges, spec, spread_zero_hz(spread, j)).vector()
+        r = minimize_max(lambda x, j=j: prob.joint_pieces(j, x), start, iterations=budget["joint"])
+        stages.append(r)
+        xs.append(r.x)
+    sizes = [x.size for x in xs]
+    r = minimize_max(lambda x: prob.mimo_pieces(sizes, x), np.concatenate(xs), iterations=budget["mimo"])
+    stages.append(r)
+    final = prob.mimo_pieces(sizes, r.x)
+    offsets = np.concatenate([[0], np.cumsum(sizes)])
+    shapes = tuple(FeedbackShape.from_vector(r.x[offsets[j]:offsets[j + 1]]) for j in range(prob.n))
+    active = tuple(n for n, v in zip(final.names, final.values, strict=True) if v >= final.worst - 1e-3)
+    return EngineTuning(shapes, final.worst, active, tuple(stages))
+
+
+def stage_result(result: MinimaxResult) -> dict:
+    """JSON-ready summary of one stage."""
+    return {"worst": result.worst, "iterations": result.iterations, "evaluations": result.evaluations,
+            "converged": result.converged}
