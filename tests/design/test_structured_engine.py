@@ -13,6 +13,7 @@ Reference values (source; tolerance):
 | pole, step gradients | central differences, step 1e-5 | finite differences | 1e-6 rel. (c) |
 | step piece | control.forced_response of control.feedback's loop | independent simulation | 1e-9 rel. |
 | sigma pieces | numpy svd of (I + G K)^-1, K's response from control | independent | 1e-10 rel. (d) |
+| loop-at-a-time disk pieces | L_i = M_ii - M_io M_oi / (1 + M_oo), M = K G | scalar algebra | 1e-6 rel. (e) |
 | minimax of max((x-1)^2+y^2, (x+1)^2+y^2) | (0, 0), value 1 | exact | 1e-6 |
 | tuned H_fb, built-in arm | every target of the spec | verify_feedback (20000 points) | the spec |
 | tuned H_fb, model x (1 + 1e-12 u) | Table I of the unperturbed model | determinism | 0.05 deg / 0.01 dB |
@@ -23,6 +24,8 @@ points refined by 12 golden-section steps (bracket 3e-3 of a grid step). (c) the
 eigenvalues and step response carry ~1e-13 of rounding, 1e-8 of a 1e-5 step; the truncation is
 O(h^2): measured 1e-7 - 9e-7 relative at h = 1e-5 on the starting shapes, 1e-5 at h = 1e-4.
 (d) K(e^{jwTs}) through the balanced realization against the zpk product: 3e-12 apart (measured).
+(e) SHAPE with the cross terms leaves input 1's broken loop at disk margin 0.08 (value 12.5), a
+near-singular 1 + L_i that amplifies the two routes' ~1e-12 difference of K to 4e-8 (measured).
 """
 
 import control
@@ -141,23 +144,37 @@ def test_frequency_goal_gradients_equal_the_differences(problem, joint):
     assert np.all(_rel(p.gradients, fd) < 1e-6), list(zip(p.names, _rel(p.gradients, fd), strict=True))
 
 
-def _mimo(problem, x, sizes):
-    offsets = [0, sizes[0]]
-    shapes = [sf.FeedbackShape.from_vector(x[:sizes[0]]), sf.FeedbackShape.from_vector(x[sizes[0]:])]
-    hs = [problem.response(s, j) for j, s in enumerate(shapes)]
-    real = [problem.realization(s, j) for j, s in enumerate(shapes)]
-    return offsets, hs, real
+CROSS_GAINS = np.array([0.05, -0.03, -0.02, 0.04])
+"""(a, b) of the two link-mode cross terms in the gradient tests: nonzero, and small enough that
+the loop with SHAPE stays stable (0.3 / -0.2 / -0.1 / 0.25 made it unstable)."""
 
 
-def test_pole_pieces_equal_the_eigenvalues_and_their_gradients_the_differences(problem):
-    x, sizes = np.concatenate([SHAPE.vector()] * 2), [SHAPE.vector().size] * 2
+def _feedback(problem, x, sizes, cross=False):
+    """The MimoFeedback of ``x``: two shapes, then (with ``cross``) the cross gains, their scales
+    g_i fixed at SHAPE's (the search holds them constant)."""
+    if not cross:
+        return problem.feedback(sizes, x)[1]
+    start = problem.cross_start(sizes, np.concatenate([SHAPE.vector()] * 2))
+    return problem.feedback(sizes, x, start)[1]
 
-    def pieces(x):
-        offsets, hs, real = _mimo(problem, x, sizes)
-        return goals.pole_pieces(problem.sampled[3], hs, real, offsets, x.size, SPEC)
+
+def _x(cross):
+    x = np.concatenate([SHAPE.vector()] * 2)
+    return (np.concatenate([x, CROSS_GAINS]) if cross else x), [SHAPE.vector().size] * 2
+
+
+@pytest.mark.parametrize("cross", [False, True])
+def test_pole_pieces_equal_the_eigenvalues_and_their_gradients_the_differences(problem, cross):
+    x, sizes = _x(cross)
+
+    def pieces(y):
+        return goals.pole_pieces(problem.sampled[3], _feedback(problem, y, sizes, cross), SPEC)
 
     p = pieces(x)
+    fb = _feedback(problem, x, sizes, cross)
     k = control.append(*(sf.discrete_controller(SHAPE, problem.sampled[0], j, TS) for j in range(2)))
+    if cross:
+        k = control.parallel(k, fb.cross.discrete(TS))
     lam = np.linalg.eigvals(control.feedback(problem.sampled[3], k).A)
     sigma = -np.log(np.abs(lam)) / TS
     fast = np.abs(np.log(lam.astype(complex)) / TS) / (2 * np.pi) > SPEC.decay_above_hz
@@ -169,16 +186,19 @@ def test_pole_pieces_equal_the_eigenvalues_and_their_gradients_the_differences(p
     assert np.all(_rel(p.gradients, fd) < 1e-6), list(zip(p.names, _rel(p.gradients, fd), strict=True))
 
 
-def test_step_pieces_equal_the_simulation_and_their_gradients_the_differences(problem):
-    x, sizes = np.concatenate([SHAPE.vector()] * 2), [SHAPE.vector().size] * 2
+@pytest.mark.parametrize("cross", [False, True])
+def test_step_pieces_equal_the_simulation_and_their_gradients_the_differences(problem, cross):
+    x, sizes = _x(cross)
     steps = problem.settle_steps
 
     def pieces(y):
-        offsets, hs, real = _mimo(problem, y, sizes)
-        return goals.step_pieces(problem.sampled[0], hs, real, offsets, y.size, SPEC, steps)
+        return goals.step_pieces(problem.sampled[0], _feedback(problem, y, sizes, cross), SPEC, steps)
 
     p = pieces(x)
+    fb = _feedback(problem, x, sizes, cross)
     k = control.append(*(sf.discrete_controller(SHAPE, problem.sampled[0], j, TS) for j in range(2)))
+    if cross:
+        k = control.parallel(k, fb.cross.discrete(TS))
     cl = control.feedback(problem.sampled[0], k)  # d at the plant input to theta
     t = np.arange(steps) * TS
     k0 = int(round(SPEC.settling_time_s / TS))
@@ -191,23 +211,50 @@ def test_step_pieces_equal_the_simulation_and_their_gradients_the_differences(pr
     assert np.all(_rel(p.gradients, fd) < 1e-6), list(zip(p.names, _rel(p.gradients, fd), strict=True))
 
 
-def test_sigma_pieces_equal_the_singular_values_and_their_gradients_the_differences(problem):
-    x, sizes = np.concatenate([SHAPE.vector()] * 2), [SHAPE.vector().size] * 2
-    g = problem.g[5]
-    w = problem.w
+@pytest.mark.parametrize("cross", [False, True])
+def test_sigma_pieces_equal_the_singular_values_and_their_gradients_the_differences(problem, cross):
+    x, sizes = _x(cross)
+    g, w = problem.g[5], problem.w
 
     def pieces(y):
-        offsets, hs, _ = _mimo(problem, y, sizes)
-        return goals.sigma_pieces(g, w, hs, offsets, y.size, 2.0, 2.5)
+        return goals.sigma_pieces(g, w, _feedback(problem, y, sizes, cross), 2.0, 2.5)
 
     p = pieces(x)
+    fb = _feedback(problem, x, sizes, cross)
     k = control.append(*(sf.discrete_controller(SHAPE, problem.sampled[0], j, TS) for j in range(2)))
+    if cross:
+        k = control.parallel(k, fb.cross.discrete(TS))
     kr = np.moveaxis(k.frequency_response(w).complex, 2, 0)
     s = np.linalg.inv(np.eye(2)[None] + g @ kr)
     assert max(v for n, v in zip(p.names, p.values, strict=True) if n.startswith("sigma(S)")) == \
         pytest.approx(np.linalg.svd(s, compute_uv=False)[:, 0].max() / 2.0, rel=1e-10)
     assert max(v for n, v in zip(p.names, p.values, strict=True) if n.startswith("sigma(T)")) == \
         pytest.approx(np.linalg.svd(np.eye(2)[None] - s, compute_uv=False)[:, 0].max() / 2.5, rel=1e-10)
+    fd = _central(lambda y: pieces(y).values, x, 1e-6)
+    assert np.all(_rel(p.gradients, fd) < 1e-6)
+
+
+def test_loop_at_a_time_disk_pieces_equal_the_broken_loops_and_their_gradients_the_differences(problem):
+    """The loop broken at plant input i with the other closed: its sensitivity is [(I + K G)^-1]_ii;
+    checked against the scalar loop gain L_i = M_ii - M_io M_oi / (1 + M_oo), M = K G from
+    python-control's responses."""
+    x, sizes = _x(True)
+    g, w = problem.g[2], problem.w
+
+    def pieces(y):
+        return goals.loop_disk_pieces(g, w, _feedback(problem, y, sizes, True), SPEC.disk_margin)
+
+    p = pieces(x)
+    fb = _feedback(problem, x, sizes, True)
+    k = control.parallel(control.append(*(sf.discrete_controller(SHAPE, problem.sampled[0], j, TS)
+                                          for j in range(2))), fb.cross.discrete(TS))
+    m = np.moveaxis((k * problem.sampled[2]).frequency_response(w).complex, 2, 0)  # K G
+    for i in range(2):
+        o = 1 - i
+        li = m[:, i, i] - m[:, i, o] * m[:, o, i] / (1 + m[:, o, o])  # input i's loop, input o's closed
+        ref = SPEC.disk_margin * np.abs(1 / (1 + li) - 0.5).max()
+        mine = max(v for n, v in zip(p.names, p.values, strict=True) if f"input {i + 1}" in n)
+        assert mine == pytest.approx(ref, rel=1e-6)  # (e)
     fd = _central(lambda y: pieces(y).values, x, 1e-6)
     assert np.all(_rel(p.gradients, fd) < 1e-6)
 

@@ -5,7 +5,7 @@ with 3 % of its bound to spare), and is returned as *pieces*: the goal's value a
 each of its active points (a local peak over frequency, a closed-loop pole), so that a nonsmooth
 optimizer (:mod:`design.control.structured.optimize`) sees every branch that can become the
 largest. The gradient of a peak max_w phi(w, x) at its peak w* is d phi / dx at w*, x (Danskin);
-a peak is the maximum over the search grid refined around it by golden-section search.
+a peak is the maximum over the search grid refined around it (:data:`REFINE_POINTS`).
 
 With L = G_jj H_j on the unit circle and l = ln L, every SISO goal is phi(L, w) and
 d phi / dx = (d phi / d ln|L|) Re(dl/dx) + (d phi / d angle L) Im(dl/dx), dl/dx = d ln H_j / dx
@@ -15,10 +15,12 @@ d phi / dx = (d phi / d ln|L|) Re(dl/dx) + (d phi / d angle L) Im(dl/dx), dl/dx 
 - max|S_y| <= b and max|T_y| <= b (dB) at the nominal configuration: value max|S| / 10^(b/20);
 - phase and delay margins of every crossing: the value 2 - PM(w)/b at every frequency minus
   ((20 log10 |L|) / 0.75)^2, so that it equals 2 - PM/b at a crossing and is continuous in x
-  (likewise 2 - DM(w)/b, DM the delay margin in samples);
+  (likewise 2 - DM(w)/b, DM >= 0 the delay margin in samples);
 - crossover >= b: some |L| >= 1 at or above b, value 1 - max_{f >= b} (20 log10 |L|) / 6 dB;
-- MIMO sigma_max(S), sigma_max(T) <= b (dB) on spread models, S = (I + G K)^-1, K = diag(H_j),
-  d sigma / dx = -Re(u^H S G dK S v) (u, v the singular vectors; the opposite sign for T = I - S);
+- MIMO sigma_max(S), sigma_max(T) <= b (dB) on spread models, S = (I + G K)^-1, K = diag(H_j)
+  plus the cross terms (:mod:`design.control.structured.loop`), d sigma / dx = -Re(u^H S G dK S v)
+  (u, v the singular vectors; the opposite sign for T = I - S);
+- with cross terms, the disk margin of each loop broken at a plant input, the others closed;
 - every closed-loop pole lambda above ``decay_above_hz`` decays at sigma = -ln|lambda| / Ts
   >= b: value 2 - sigma / b; every pole stable: value 1 - sigma / (0.1 1/s), at most 1 when
   |lambda| <= 1.
@@ -34,16 +36,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from design.analysis.spec import DesignSpec
+from design.control.structured.loop import MimoFeedback, diagonal_signal
 from design.control.structured.response import JointResponse
 
 PEAKS_PER_GOAL = 4
 """Local peaks kept per goal and configuration: the largest ones within :data:`PEAK_BAND`."""
 
-PEAK_BAND = 0.2
+PEAK_BAND = 0.5
 """A local peak is a piece when its value is within this much of the goal's largest."""
 
-REFINE_STEPS = 12
-"""Golden-section steps around each peak of the grid (the bracket shrinks by 0.618^12 = 3e-3)."""
+REFINE_POINTS = 17
+"""Points of each of the two refinement passes across a grid peak's bracket [w_k-1, w_k+1]: the
+second pass spans two steps of the first, so the peak is found within 1/(16 x 8) = 8e-3 of the
+bracket."""
 
 CROSSING_WIDTH_DB = 0.75
 """Width (dB) of the crossing penalty of the phase and delay margin goals."""
@@ -111,7 +116,10 @@ def _siso_phi(kind: str, L: np.ndarray, w: np.ndarray, ts: float, bound: float):
     if kind == "delay":
         lag = np.where(ang <= 0, ang, ang - 2 * np.pi)
         dm = (np.pi + lag) / (w * ts)
-        return 2.0 - dm / bound - near, -dnear, -1.0 / (w * ts * bound)
+        # floored at 0: a crossing past -180 deg has no delay margin, and (pi + lag) / (w Ts) would
+        # grow as 1/w below it (a cliff of 20 units at 4 Hz that no step could be linearized across)
+        ddm = np.where(dm > 0, -1.0 / (w * ts * bound), 0.0)
+        return 2.0 - np.maximum(dm, 0.0) / bound - near, -dnear, ddm
     raise ValueError(f"unknown SISO goal kind {kind!r}")
 
 
@@ -151,72 +159,66 @@ class SisoLoop:
 
 
 def siso_peak(kind: str, loop: SisoLoop, h: JointResponse, bound: float, band: tuple = (0.0, np.inf),
-              sign: float = 1.0, refine: bool = True, name: str = "") -> Pieces:
+              sign: float = 1.0, refine: bool = True, name: str = "", on_grid=None) -> Pieces:
     """Pieces of one SISO goal (:func:`_siso_phi`) of one configuration: the local peaks of
     ``sign * phi`` over the grid within ``band`` (rad/s), refined; ``sign = -1`` for a goal that
-    is the lowest value over the band (the crossover)."""
+    is the lowest value over the band (the crossover). ``on_grid``: ``h.at`` on the loop's whole
+    grid, if the caller has it."""
     mask = (loop.w >= band[0]) & (loop.w <= band[1])
     w, g = loop.w[mask], loop.g[mask]
-    zg = np.exp(1j * w * h.ts)
-    hv, dl = h.at(zg)
+    hv, dl = h.at(np.exp(1j * w * h.ts)) if on_grid is None else (on_grid[0][mask], on_grid[1][mask])
     phi, a, b = _siso_phi(kind, g * hv, w, h.ts, bound)
+    peaks = _local_peaks(phi, sign)
+    inner = [k for k in peaks if refine and 0 < k < w.size - 1]
+    refined = {}
+    if inner:  # every inner peak refined together: two passes of REFINE_POINTS in its bracket
+        lo, hi = w[[k - 1 for k in inner]], w[[k + 1 for k in inner]]
+        for _ in range(2):
+            t = np.linspace(0.0, 1.0, REFINE_POINTS)
+            x = (lo[:, None] + (hi - lo)[:, None] * t[None]).ravel()
+            hx, dx = h.at(np.exp(1j * x * h.ts))
+            pv, pa, pb = _siso_phi(kind, loop.at(x) * hx, x, h.ts, bound)
+            rows = (sign * pv).reshape(len(inner), REFINE_POINTS)
+            best = np.argmax(rows, axis=1)
+            step = (hi - lo) / (REFINE_POINTS - 1)
+            centre = lo + best * step
+            lo, hi = np.maximum(centre - step, lo), np.minimum(centre + step, hi)
+        flat = np.arange(len(inner)) * REFINE_POINTS + best
+        for n, k in enumerate(inner):
+            f = flat[n]
+            if sign * pv[f] > sign * phi[k]:
+                refined[k] = (x[f], pv[f], pa[f], pb[f], dx[f])
     values, grads, names = [], [], []
-    for k in _local_peaks(phi, sign):
-        wk = w[k]
-        if refine and 0 < k < w.size - 1:
-            def f(x):
-                lx = loop.at(x) * h.at(np.exp(1j * x * h.ts), False)[0]
-                return sign * _siso_phi(kind, lx, x, h.ts, bound)[0]
-
-            wk = _golden(f, w[k - 1], w[k + 1], w[k], sign * phi[k])
-        if wk == w[k]:
-            v, da, db, d = phi[k], a[k], b[k], dl[k]
-        else:
-            hk, dk = h.at(np.exp(1j * np.array([wk]) * h.ts))
-            pv, pa, pb = _siso_phi(kind, loop.at(np.array([wk])) * hk, np.array([wk]), h.ts, bound)
-            v, da, db, d = pv[0], pa[0], pb[0], dk[0]
+    for k in peaks:
+        wk, v, da, db, d = refined.get(k, (w[k], phi[k], a[k], b[k], dl[k]))
         values.append(float(v))
         grads.append(da * d.real + db * d.imag)
         names.append(f"{name} at {wk / (2 * np.pi):.4g} Hz")
     return Pieces(np.array(values), np.array(grads).reshape(len(values), h.size), tuple(names))
 
 
-def _golden(f, lo: float, hi: float, best_x: float, best_f: float) -> float:
-    """The point of the largest of ``f`` (scalar function of a 1-element array) found by
-    golden-section search on [lo, hi], never worse than (best_x, best_f)."""
-    r = (np.sqrt(5.0) - 1.0) / 2.0
-    a, b = lo, hi
-    c, d = b - r * (b - a), a + r * (b - a)
-    fc, fd = float(f(np.array([c]))[0]), float(f(np.array([d]))[0])
-    for _ in range(REFINE_STEPS):
-        if fc > fd:
-            b, d, fd = d, c, fc
-            c = b - r * (b - a)
-            fc = float(f(np.array([c]))[0])
-        else:
-            a, c, fc = c, d, fd
-            d = a + r * (b - a)
-            fd = float(f(np.array([d]))[0])
-    x, fx = (c, fc) if fc > fd else (d, fd)
-    return x if fx > best_f else best_x
-
-
 def joint_pieces(loops, h: JointResponse, spec: DesignSpec, refine: bool = True) -> Pieces:
     """Every SISO goal of one joint: the disk margin on every configuration's loop (``loops``,
     nominal first), and the phase and delay margins, the crossover, max|S| and max|T| on the
     nominal one."""
+    grid = h.at(np.exp(1j * loops[0].w * h.ts))  # every configuration's loop shares the grid
     parts = []
     for i, loop in enumerate(loops):
         parts.append(siso_peak("disk", loop, h, spec.disk_margin, refine=refine,
-                               name=f"disk margin, config {i}"))
+                               name=f"disk margin, config {i}", on_grid=grid))
     nominal = loops[0]
+    crossover_band = (2 * np.pi * spec.crossover_hz, np.inf)
     parts += [
-        siso_peak("phase", nominal, h, spec.phase_margin_deg, refine=refine, name="phase margin"),
-        siso_peak("delay", nominal, h, spec.delay_margin_samples, refine=refine, name="delay margin"),
-        siso_peak("crossover", nominal, h, 0.0, band=(2 * np.pi * spec.crossover_hz, np.inf), sign=-1.0,
-                  refine=refine, name="crossover"),
-        siso_peak("S", nominal, h, 10 ** (spec.max_sensitivity_db / 20), refine=refine, name="max |S|"),
-        siso_peak("T", nominal, h, 10 ** (spec.max_complementary_db / 20), refine=refine, name="max |T|"),
+        siso_peak("phase", nominal, h, spec.phase_margin_deg, refine=refine, name="phase margin",
+                  on_grid=grid),
+        siso_peak("delay", nominal, h, spec.delay_margin_samples, refine=refine, name="delay margin",
+                  on_grid=grid),
+        siso_peak("crossover", nominal, h, 0.0, band=crossover_band, sign=-1.0, refine=refine,
+                  name="crossover", on_grid=grid),
+        siso_peak("S", nominal, h, 10 ** (spec.max_sensitivity_db / 20), refine=refine, name="max |S|",
+                  on_grid=grid),
+        siso_peak("T", nominal, h, 10 ** (spec.max_complementary_db / 20), refine=refine, name="max |T|",
+                  on_grid=grid),
     ]
     return _crossover_as_min(Pieces.join(parts, h.size))
 
@@ -232,18 +234,17 @@ def _crossover_as_min(p: Pieces) -> Pieces:
     return Pieces(p.values[keep], p.gradients[keep], tuple(p.names[k] for k in keep))
 
 
-def sigma_pieces(g_grid: np.ndarray, w: np.ndarray, hs, offsets, size: int, bound_s: float, bound_t: float,
+def _piece_rows(values, grads, names, size) -> Pieces:
+    return Pieces(np.array(values, dtype=float), np.array(grads, dtype=float).reshape(len(values), size),
+                  tuple(names))
+
+
+def sigma_pieces(g_grid: np.ndarray, w: np.ndarray, fb: MimoFeedback, bound_s: float, bound_t: float,
                  name: str = "") -> Pieces:
     """sigma_max(S) / bound_s and sigma_max(T) / bound_t of one MIMO model on the grid ``w``
-    (its response ``g_grid`` (n_freq, n, n)) with K = diag(H_j) (``hs``, each joint's
-    :class:`JointResponse`, its parameters from ``offsets[j]`` of the ``size`` variables): the
-    local peaks, unrefined."""
-    n, nf = g_grid.shape[-1], w.size
-    zg = np.exp(1j * w * hs[0].ts)
-    hk = [h.at(zg) for h in hs]
-    k = np.zeros((nf, n, n), dtype=complex)
-    for j, (hv, _) in enumerate(hk):
-        k[:, j, j] = hv
+    (its response ``g_grid`` (n_freq, n, n)) with the feedback ``fb``: the local peaks, unrefined."""
+    n = g_grid.shape[-1]
+    k, dk = fb.response(np.exp(1j * w * fb.ts))
     s = np.linalg.inv(np.eye(n)[None] + g_grid @ k)
     out = []
     for label, mat, bound, sgn in (("sigma(S)", s, bound_s, -1.0),
@@ -252,36 +253,58 @@ def sigma_pieces(g_grid: np.ndarray, w: np.ndarray, hs, offsets, size: int, boun
         phi = sv[:, 0] / bound
         values, grads, names = [], [], []
         for f in _local_peaks(phi):
-            uu, vv = u[f, :, 0], vh[f, 0, :].conj()
-            left = uu.conj() @ s[f] @ g_grid[f]  # u^H S G
-            right = s[f] @ vv  # S v
-            grad = np.zeros(size)
-            for j, (hv, dl) in enumerate(hk):
-                c = left[j] * hv[f] * right[j]
-                o = offsets[j]
-                grad[o:o + hs[j].size] = sgn * np.real(c * dl[f]) / bound
+            left = u[f, :, 0].conj() @ s[f] @ g_grid[f]  # u^H S G
+            right = s[f] @ vh[f, 0, :].conj()  # S v
             values.append(float(phi[f]))
-            grads.append(grad)
+            grads.append(sgn * np.real(np.einsum("i,kij,j->k", left, dk[f], right)) / bound)
             names.append(f"{label}, {name} at {w[f] / (2 * np.pi):.4g} Hz")
-        out.append(Pieces(np.array(values), np.array(grads).reshape(len(values), size), tuple(names)))
-    return Pieces.join(out, size)
+        out.append(_piece_rows(values, grads, names, fb.size))
+    return Pieces.join(out, fb.size)
 
 
-def pole_pieces(sampled, hs, realizations, offsets, size: int, spec: DesignSpec, name: str = "",
-                decay: bool = True) -> Pieces:
-    """The decay goal (every pole above ``spec.decay_above_hz``: 2 - sigma / ``min_decay_rate``)
-    and the stability goal (every pole: 1 - sigma / :data:`STABILITY_SCALE`) of the closed loop of the
-    discrete ``sampled`` plant (its inputs and outputs those of ``hs``) with u = -diag(H_j) y,
-    ``realizations`` each H_j's discrete (A, B, C, D); pieces within :data:`PEAK_BAND` of each
-    goal's largest. Without ``decay``, the stability goal only."""
+def loop_disk_pieces(g_grid: np.ndarray, w: np.ndarray, fb: MimoFeedback, bound: float,
+                     name: str = "") -> Pieces:
+    """The balanced disk margin of the loop broken at each plant input i, the others closed:
+    1 / max |[S_u]_ii - 1/2|, S_u = (I + K G)^-1 the input sensitivity; value bound max |[S_u]_ii
+    - 1/2|, d[S_u]_ii / dx = -(S_u dK G S_u)_ii."""
+    n = g_grid.shape[-1]
+    k, dk = fb.response(np.exp(1j * w * fb.ts))
+    su = np.linalg.inv(np.eye(n)[None] + k @ g_grid)
+    out = []
+    for i in range(n):
+        f_i = su[:, i, i] - 0.5
+        phi = bound * np.abs(f_i)
+        values, grads, names = [], [], []
+        for f in _local_peaks(phi):
+            left, right = su[f, i, :], g_grid[f] @ su[f, :, i]
+            d = -np.einsum("a,kab,b->k", left, dk[f], right)
+            values.append(float(phi[f]))
+            grads.append(bound * np.real(np.conj(f_i[f]) * d) / abs(f_i[f]))
+            names.append(f"loop-at-a-time disk margin, input {i + 1}, {name} at {w[f] / (2 * np.pi):.4g} Hz")
+        out.append(_piece_rows(values, grads, names, fb.size))
+    return Pieces.join(out, fb.size)
+
+
+def _closed_loop(sampled, fb: MimoFeedback):
+    """(Acl, B of a plant-input disturbance, C of the plant outputs) of u = K e + d, e = -y."""
     A, B, C = (np.asarray(getattr(sampled, k), dtype=float) for k in "ABC")
-    ts = hs[0].ts
-    blocks = _diagonal(realizations)
-    Ac, Bc, Cc, Dc = blocks
+    Ac, Bc, Cc, Dc = fb.realization()
+    m = Ac.shape[0]
     Acl = np.block([[A - B @ Dc @ C, B @ Cc], [-Bc @ C, Ac]])
+    Bd = np.vstack([B, np.zeros((m, B.shape[1]))])
+    return Acl, Bd, C
+
+
+def pole_pieces(sampled, fb: MimoFeedback, spec: DesignSpec, name: str = "", decay: bool = True) -> Pieces:
+    """The decay goal (every pole above ``spec.decay_above_hz``: 2 - sigma / ``min_decay_rate``)
+    and the stability goal (every pole: 1 - sigma / :data:`STABILITY_SCALE`) of the closed loop of
+    the discrete ``sampled`` plant with u = -K y, K the feedback ``fb``; pieces within
+    :data:`PEAK_BAND` of each goal's largest. Without ``decay``, the stability goal only."""
+    Acl, Bd, C = _closed_loop(sampled, fb)
+    npl = C.shape[1]
     lam, vr = np.linalg.eig(Acl)
     vl = np.linalg.inv(vr).conj().T  # left eigenvectors, w_i^H v_i = 1
-    npl = A.shape[0]
+    ts = fb.ts
     s = np.log(lam.astype(complex)) / ts
     fast = (np.abs(s) / (2 * np.pi) > spec.decay_above_hz) & decay
     decay_v = 2.0 - (-s.real) / spec.min_decay_rate
@@ -292,25 +315,18 @@ def pole_pieces(sampled, hs, realizations, offsets, size: int, spec: DesignSpec,
             continue
         cand = np.nonzero(mask)[0]
         cand = cand[v[cand] >= v[cand].max() - PEAK_BAND]
-        cand = cand[np.argsort(-v[cand], kind="stable")]
-        cand = _one_of_each_pair(cand, lam)[:PEAKS_PER_GOAL]
+        cand = _one_of_each_pair(cand[np.argsort(-v[cand], kind="stable")], lam)[:PEAKS_PER_GOAL]
+        scale = spec.min_decay_rate if label == "decay" else STABILITY_SCALE
         values, grads, names = [], [], []
         for i in cand:
-            li = lam[i]
-            wp = (vl[:npl, i].conj() @ B)  # w_p^H B
-            vp = C @ vr[:npl, i]  # C v_p
-            dlam = np.zeros(size, dtype=complex)
-            for j, h in enumerate(hs):
-                hv, dl = h.at(np.array([li]))
-                o = offsets[j]
-                dlam[o:o + h.size] = -wp[j] * hv[0] * dl[0] * vp[j]
-            scale = spec.min_decay_rate if label == "decay" else STABILITY_SCALE
-            grad = np.real(dlam / li) / (ts * scale)  # d(-sigma)/dx / scale, sigma = -ln|lambda| / Ts
+            _, dk = fb.response(np.array([lam[i]]))
+            wp = vl[:npl, i].conj() @ Bd[:npl]  # w_p^H B
+            dlam = -np.einsum("a,kab,b->k", wp, dk[0], C @ vr[:npl, i])
             values.append(float(v[i]))
-            grads.append(grad)
+            grads.append(np.real(dlam / lam[i]) / (ts * scale))  # d(-sigma)/dx / scale
             names.append(f"{label}, {name}, pole {abs(s[i]) / (2 * np.pi):.4g} Hz")
-        out.append(Pieces(np.array(values), np.array(grads).reshape(len(values), size), tuple(names)))
-    return Pieces.join(out, size)
+        out.append(_piece_rows(values, grads, names, fb.size))
+    return Pieces.join(out, fb.size)
 
 
 def _one_of_each_pair(idx: np.ndarray, lam: np.ndarray) -> np.ndarray:
@@ -323,31 +339,6 @@ def _one_of_each_pair(idx: np.ndarray, lam: np.ndarray) -> np.ndarray:
     return np.array([i for i in idx if not (lam[i].imag < 0 and paired(i))], dtype=int)
 
 
-def _diagonal(realizations) -> tuple:
-    """(A, B, C, D) of diag(H_1, ..., H_n) from each H_j's (A, B, C, D)."""
-    m, n = sum(r[0].shape[0] for r in realizations), len(realizations)
-    Ac, Bc, Cc, Dc = np.zeros((m, m)), np.zeros((m, n)), np.zeros((n, m)), np.zeros((n, n))
-    o = 0
-    for j, (a, b, c, d) in enumerate(realizations):
-        k = a.shape[0]
-        Ac[o:o + k, o:o + k], Bc[o:o + k, j], Cc[j, o:o + k], Dc[j, j] = a, b[:, 0], c[0], d[0, 0]
-        o += k
-    return Ac, Bc, Cc, Dc
-
-
-def _closed_loop(sampled, realizations):
-    """(Acl, B of a plant-input disturbance, C of the plant outputs, C of the controller outputs
-    u_c = K e, e = -y) of u = K e + d."""
-    A, B, C = (np.asarray(getattr(sampled, k), dtype=float) for k in "ABC")
-    Ac, Bc, Cc, Dc = _diagonal(realizations)
-    m = Ac.shape[0]
-    Acl = np.block([[A - B @ Dc @ C, B @ Cc], [-Bc @ C, Ac]])
-    Bd = np.vstack([B, np.zeros((m, B.shape[1]))])
-    Cy = np.hstack([C, np.zeros((C.shape[0], m))])
-    Cu = np.hstack([-Dc @ C, Cc])
-    return Acl, Bd, Cy, Cu
-
-
 def _simulate(Acl: np.ndarray, Bin: np.ndarray, inputs: np.ndarray) -> np.ndarray:
     """States (steps, states, k) of x_{k+1} = Acl x_k + Bin_k inputs_k, x_0 = 0, for ``inputs``
     (steps, k) each entering through its own column of ``Bin`` (states, k)."""
@@ -358,39 +349,25 @@ def _simulate(Acl: np.ndarray, Bin: np.ndarray, inputs: np.ndarray) -> np.ndarra
     return xs
 
 
-def step_pieces(sampled, hs, realizations, offsets, size: int, spec: DesignSpec, steps: int,
-                name: str = "") -> Pieces:
+def step_pieces(sampled, fb: MimoFeedback, spec: DesignSpec, steps: int, name: str = "") -> Pieces:
     """The step-rejection goal of each joint j on the closed loop of the discrete ``sampled``
-    plant: a unit step at plant input j, the response y_j sampled for ``steps`` samples, value
-    max_{k >= K} |y_j,k| / (max_k |y_j,k| ``settling_band``), K = settling_time_s / Ts (at most
-    1 when y_j settles within the band of its peak by then).
+    plant with the feedback ``fb``: a unit step at plant input j, the response y_j sampled for
+    ``steps`` samples, value max_{k >= K} |y_j,k| / (max_k |y_j,k| ``settling_band``),
+    K = settling_time_s / Ts (at most 1 when y_j settles within the band of its peak by then).
 
-    d y / dx_i is the closed loop's response to dK/dx_i e injected at the plant input, with
-    dH_m/dx_i e_m = (d ln H_m / dx_i) applied to H_m's output
-    (:func:`~design.control.structured.response.log_gradient_filters`, Tustin-discretized)."""
-    import scipy.signal as sig
-
-    from design.control.structured.response import log_gradient_filters, tustin
-
-    ts = hs[0].ts
-    Acl, Bd, Cy, Cu = _closed_loop(sampled, realizations)
-    n = len(hs)
+    d y / dx_k is the closed loop's response to dK/dx_k e injected at the plant input
+    (:meth:`~design.control.structured.loop.MimoFeedback.perturbation_inputs`)."""
+    Acl, Bd, C = _closed_loop(sampled, fb)
+    npl = C.shape[1]
+    ts = fb.ts
     k0 = int(round(spec.settling_time_s / ts))
-    cols = [(m, i) for m, h in enumerate(hs) for i in range(h.size)]
-    filters = [log_gradient_filters(h) for h in hs]
-    discrete = [[[tustin(b, a, ts) for b, a in per] for per in f] for f in filters]
     out = []
-    for j in range(n):
+    for j in range(fb.n):
         xs = _simulate(Acl, Bd[:, [j]], np.ones((steps, 1)))[:, :, 0]
-        y = xs @ Cy[j]
-        uc = xs @ Cu.T  # (steps, n)
-        v = np.zeros((steps, len(cols)))
-        for c, (m, i) in enumerate(cols):
-            acc = hs[m].gain_gradient[i] * uc[:, m]
-            for b, a in discrete[m][i]:
-                acc = acc + sig.lfilter(b, a, uc[:, m])
-            v[:, c] = acc
-        dy = np.einsum("ksc,s->kc", _simulate(Acl, Bd[:, [m for m, _ in cols]], v), Cy[j])
+        y = xs[:, :npl] @ C[j]
+        uc, e = diagonal_signal(fb, xs, C, npl)
+        v, inputs = fb.perturbation_inputs(uc, e)
+        dy = np.einsum("ksc,s->kc", _simulate(Acl, Bd[:, inputs], v)[:, :npl], C[j])
         a = np.abs(y)
         p = int(np.argmax(a))
         tail = a[k0:] / (a[p] * spec.settling_band)
@@ -398,12 +375,8 @@ def step_pieces(sampled, hs, realizations, offsets, size: int, spec: DesignSpec,
         for t in _local_peaks(tail):
             k = k0 + int(t)
             dv = np.sign(y[k]) * dy[k] / a[p] - a[k] * np.sign(y[p]) * dy[p] / a[p] ** 2
-            dv = dv / spec.settling_band
-            grad = np.zeros(size)
-            for c, (m, i) in enumerate(cols):
-                grad[offsets[m] + i] = dv[c]
             values.append(float(tail[t]))
-            grads.append(grad)
+            grads.append(dv / spec.settling_band)
             names.append(f"settling, joint {j + 1}, {name} at {k * ts:.3g} s")
-        out.append(Pieces(np.array(values), np.array(grads).reshape(len(values), size), tuple(names)))
-    return Pieces.join(out, size)
+        out.append(_piece_rows(values, grads, names, fb.size))
+    return Pieces.join(out, fb.size)

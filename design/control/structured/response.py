@@ -22,6 +22,7 @@ circle, d z_c / d ln w_c = j w_c Ts z_c, through d G_jj,d / dz = -C (zI - A)^-2 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -175,15 +176,13 @@ def tustin(num, den, ts: float) -> tuple[np.ndarray, np.ndarray]:
     / (z + 1), K = 2 / Ts, both polynomials multiplied by (z + 1)^n, n = deg den; a[0] = 1."""
     num, den = np.asarray(num, dtype=float), np.asarray(den, dtype=float)
     n = den.size - 1
-    k = 2.0 / ts
-
-    def sub(c):  # c in descending powers of s, padded to degree n
-        c = np.concatenate([np.zeros(n + 1 - c.size), c])
-        out = np.zeros(n + 1)
-        for i, ci in enumerate(c):  # s^(n - i)
-            p = n - i
-            out = out + ci * k ** p * np.polymul(np.poly(np.ones(p)), np.poly(-np.ones(n - p)))
-        return out
-
-    b, a = sub(num), sub(den)
+    basis = _tustin_basis(n) * (2.0 / ts) ** np.arange(n, -1, -1)[:, None]  # row i: K^p (z-1)^p (z+1)^(n-p)
+    b = np.concatenate([np.zeros(n + 1 - num.size), num]) @ basis
+    a = den @ basis
     return b / a[0], a / a[0]
+
+
+@lru_cache(maxsize=8)
+def _tustin_basis(n: int) -> np.ndarray:
+    """(n + 1, n + 1): row i the coefficients of (z - 1)^p (z + 1)^(n - p), p = n - i."""
+    return np.array([np.polymul(np.poly(np.ones(n - i)), np.poly(-np.ones(i))) for i in range(n + 1)])

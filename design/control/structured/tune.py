@@ -4,12 +4,16 @@ Two stages, each a run of :func:`~design.control.structured.optimize.minimize_ma
 of :mod:`design.control.structured.goals`:
 
 1. per joint: the SISO goals of G_jj H_j at every configuration (disk margin) and at the nominal
-   one (phase and delay margins, crossover, max|S|, max|T|), and the poles of the nominal SISO
-   loop, from :func:`~design.control.structured_feedback.initial_shape`;
+   one (phase and delay margins, crossover, max|S|, max|T|), the poles and the step rejection of
+   the nominal SISO loop, from the best of the 12 variants of
+   :func:`~design.control.structured_feedback.initial_shape` that
+   :func:`~design.control.structured_feedback._best_start` tries;
 2. all joints together: every joint's SISO goals, the poles of the MIMO loop u = -diag(H_j) y at
    every configuration, and, with spread models, the MIMO loop's stability and sigma_max(S),
    sigma_max(T) on each (each joint then has one more biquad, starting neutral at
-   :func:`~design.control.structured_feedback.spread_zero_hz`).
+   :func:`~design.control.structured_feedback.spread_zero_hz`);
+3. optionally, when stage 2 misses, stage 2 again with the link-mode cross terms' gains as further
+   variables and the loop-at-a-time disk margins as further goals.
 
 Both stages run to a stationary point of the largest goal (not to the first feasible point), so
 the result is a property of the problem: the largest normalized goal is at most 1 when every goal
@@ -28,6 +32,7 @@ from design.analysis.lti import freqresp
 from design.analysis.spec import DesignSpec
 from design.control.discretize import zoh
 from design.control.structured import goals
+from design.control.structured.loop import MimoFeedback
 from design.control.structured.optimize import MinimaxResult, minimize_max
 from design.control.structured.response import JointResponse, joint_response
 from design.control.structured_feedback import (
@@ -36,6 +41,7 @@ from design.control.structured_feedback import (
     SPREAD_GRID_LOW_HZ,
     SPREAD_GRID_POINTS,
     FeedbackShape,
+    _best_start,
     discrete_controller,
     initial_shape,
     spread_zero_hz,
@@ -56,6 +62,7 @@ class SearchProblem:
         from design.analysis.verification import SETTLING_HORIZON_S, loop_grid
 
         self.spec, self.ts = spec, float(ts)
+        self.models = [control.ss(g) for g in models]
         self.sampled = [zoh(control.ss(g), ts) for g in models]
         self.spread = [zoh(control.ss(g), ts) for g in spread]
         self.n = self.sampled[0].ninputs
@@ -89,50 +96,70 @@ class SearchProblem:
         """Stage 1's pieces of joint ``joint`` at its shape vector ``x``."""
         shape = FeedbackShape.from_vector(x)
         h = self.response(shape, joint)
-        real = [self.realization(shape, joint)]
+        fb = MimoFeedback([h], [self.realization(shape, joint)])
         plant, label = self.joint_plants[joint], f"joint {joint + 1} SISO loop"
         return goals.Pieces.join([
             goals.joint_pieces(self.loops[joint], h, self.spec),
-            goals.pole_pieces(plant, [h], real, [0], h.size, self.spec, label),
-            goals.step_pieces(plant, [h], real, [0], h.size, self.spec, self.settle_steps, label),
+            goals.pole_pieces(plant, fb, self.spec, label),
+            goals.step_pieces(plant, fb, self.spec, self.settle_steps, label),
         ], h.size)
 
-    def mimo_pieces(self, sizes, x) -> goals.Pieces:
-        """Stage 2's pieces at the joints' concatenated shape vectors ``x`` (``sizes`` each)."""
-        offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
-        total = int(np.sum(sizes))
-        shapes = [FeedbackShape.from_vector(x[o:o + k]) for o, k in zip(offsets, sizes, strict=True)]
-        hs = [self.response(s, j) for j, s in enumerate(shapes)]
-        real = [self.realization(s, j) for j, s in enumerate(shapes)]
+    def feedback(self, sizes, x, cross=None) -> tuple[list, MimoFeedback]:
+        """The shapes and the :class:`MimoFeedback` of the variables ``x``: the joints' shape
+        vectors (``sizes`` each), then, with ``cross`` (a CrossFeedback), its gains."""
+        cuts = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+        shapes = [FeedbackShape.from_vector(x[cuts[j]:cuts[j + 1]]) for j in range(len(sizes))]
+        hs = [self.response(sh, j) for j, sh in enumerate(shapes)]
+        real = [self.realization(sh, j) for j, sh in enumerate(shapes)]
+        cx = None if cross is None else cross.with_vector(x[cuts[-1]:])
+        return shapes, MimoFeedback(hs, real, cx)
+
+    def mimo_pieces(self, sizes, x, cross=None) -> goals.Pieces:
+        """Stage 2's pieces at the variables ``x`` (:meth:`feedback`); with cross terms, the
+        loop-at-a-time disk margins at every configuration too (the cross terms must not buy the
+        MIMO goals with the loops' margins)."""
+        _, fb = self.feedback(sizes, x, cross)
+        total, spec = fb.size, self.spec
         parts = []
-        for j, h in enumerate(hs):
-            p = goals.joint_pieces(self.loops[j], h, self.spec)
+        for j, h in enumerate(fb.hs):
+            p = goals.joint_pieces(self.loops[j], h, spec)
             grad = np.zeros((p.values.size, total))
-            grad[:, offsets[j]:offsets[j] + h.size] = p.gradients
+            grad[:, fb.offsets[j]:fb.offsets[j + 1]] = p.gradients
             parts.append(goals.Pieces(p.values, grad, tuple(f"joint {j + 1} {n}" for n in p.names)))
         for i, g in enumerate(self.sampled):
-            parts.append(goals.pole_pieces(g, hs, real, offsets, total, self.spec, f"MIMO loop, config {i}"))
-        parts.append(goals.step_pieces(self.sampled[0], hs, real, offsets, total, self.spec,
-                                       self.settle_steps, "MIMO loop"))
-        b_s = 10 ** (self.spec.max_sensitivity_spread_db / 20)
-        b_t = 10 ** (self.spec.max_complementary_spread_db / 20)
+            parts.append(goals.pole_pieces(g, fb, spec, f"MIMO loop, config {i}"))
+            if cross is not None:
+                parts.append(goals.loop_disk_pieces(self.g[i], self.w, fb, spec.disk_margin, f"config {i}"))
+        parts.append(goals.step_pieces(self.sampled[0], fb, spec, self.settle_steps, "MIMO loop"))
+        b_s = 10 ** (spec.max_sensitivity_spread_db / 20)
+        b_t = 10 ** (spec.max_complementary_spread_db / 20)
         for k, (g, gr) in enumerate(zip(self.spread, self.spread_g, strict=True)):
-            parts.append(goals.pole_pieces(g, hs, real, offsets, total, self.spec, f"spread model {k}",
-                                           decay=False))
-            parts.append(goals.sigma_pieces(gr, self.spread_w, hs, offsets, total, b_s, b_t,
-                                            f"spread model {k}"))
+            parts.append(goals.pole_pieces(g, fb, spec, f"spread model {k}", decay=False))
+            parts.append(goals.sigma_pieces(gr, self.spread_w, fb, b_s, b_t, f"spread model {k}"))
         return goals.Pieces.join(parts, total)
+
+    def cross_start(self, sizes, x):
+        """The cross terms' start: every pair at zero gain, w_0 the nominal link-mode zero, g_i
+        joint i's |H_i| there."""
+        from design.control.cross_feedback import CrossFeedback, link_mode_frequency_hz
+
+        f0 = link_mode_frequency_hz(self.models[0])
+        _, fb = self.feedback(sizes, x)
+        z0 = np.array([np.exp(1j * 2 * np.pi * f0 * self.ts)])
+        return CrossFeedback.zero(self.n, f0, [abs(h.at(z0, False)[0][0]) for h in fb.hs])
 
 
 @dataclass(frozen=True)
 class EngineTuning:
     """Result of :func:`tune`: the shapes, the largest normalized goal at the end (met when <= 1),
-    the names of the pieces within 1e-3 of it, and each stage's :class:`MinimaxResult`."""
+    the names of the pieces within 1e-3 of it, each stage's :class:`MinimaxResult`, and the cross
+    terms (a CrossFeedback, None for a diagonal H_fb)."""
 
     shapes: tuple
     worst: float
     active: tuple
     stages: tuple
+    cross: object = None
 
     @property
     def evaluations(self) -> int:
@@ -141,7 +168,7 @@ class EngineTuning:
 
 
 def tune(models, joint_models, resonance_ranges, spec: DesignSpec | None = None, ts: float = 0.004,
-         spread=(), iterations=None) -> EngineTuning:
+         spread=(), iterations=None, cross_feedback: bool = False) -> EngineTuning:
     """Tune every joint's :class:`FeedbackShape` (module docstring).
 
     Parameters
@@ -159,24 +186,36 @@ def tune(models, joint_models, resonance_ranges, spec: DesignSpec | None = None,
         Continuous n x n spread models (their MIMO goals join stage 2).
     iterations : dict, optional
         Budgets per stage (default :data:`ITERATIONS`).
+    cross_feedback : bool
+        When stage 2 ends with a goal missed, run it again with the link-mode cross terms of
+        :mod:`design.control.cross_feedback` as further variables (from zero gains) and the
+        loop-at-a-time disk margins as further goals, and keep it if its largest goal is smaller.
     """
     spec = DesignSpec() if spec is None else spec
     budget = {**ITERATIONS, **(iterations or {})}
     prob = SearchProblem(models, spec, ts, spread)
     stages, xs = [], []
     for j in range(prob.n):
-        start = initial_shape(joint_models[j], resonance_ranges, spec, spread_zero_hz(spread, j)).vector()
+        shape = initial_shape(joint_models[j], resonance_ranges, spec, spread_zero_hz(spread, j))
+        start = _best_start(lambda x, j=j: prob.joint_pieces(j, x).values, shape)
         r = minimize_max(lambda x, j=j: prob.joint_pieces(j, x), start, iterations=budget["joint"])
         stages.append(r)
         xs.append(r.x)
     sizes = [x.size for x in xs]
     r = minimize_max(lambda x: prob.mimo_pieces(sizes, x), np.concatenate(xs), iterations=budget["mimo"])
     stages.append(r)
-    final = prob.mimo_pieces(sizes, r.x)
-    offsets = np.concatenate([[0], np.cumsum(sizes)])
-    shapes = tuple(FeedbackShape.from_vector(r.x[offsets[j]:offsets[j + 1]]) for j in range(prob.n))
+    best, cross = r, None
+    if cross_feedback and r.worst > 1.0:
+        start = prob.cross_start(sizes, r.x)
+        rc = minimize_max(lambda x: prob.mimo_pieces(sizes, x, start), np.concatenate([r.x, start.vector()]),
+                          iterations=budget["mimo"])
+        stages.append(rc)
+        if rc.worst < r.worst:
+            best, cross = rc, start
+    final = prob.mimo_pieces(sizes, best.x, cross)
+    shapes, fb = prob.feedback(sizes, best.x, cross)
     active = tuple(n for n, v in zip(final.names, final.values, strict=True) if v >= final.worst - 1e-3)
-    return EngineTuning(shapes, final.worst, active, tuple(stages))
+    return EngineTuning(tuple(shapes), final.worst, active, tuple(stages), fb.cross)
 
 
 def stage_result(result: MinimaxResult) -> dict:
