@@ -51,7 +51,8 @@ read or written (the message names it)."""
 
 EXIT_RUN_FAILED = 4
 """Exit status of a run that failed on valid input: a simulation diverged, an identification
-experiment failed, a replayed controller diverged, the preview H_ff could not be synthesized on
+experiment failed, the fitted model of ``identify`` does not reproduce the measured FRF within its
+variance, a replayed controller diverged, the preview H_ff could not be synthesized on
 the H_fb the structured search found, or memory ran out (the message names the experiment, time
 and state, or the search's outcome). ``elastic-hinf design`` uses 3 for missed spec targets
 (:mod:`diagrams.commands.design`)."""
@@ -104,6 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     (:mod:`diagrams.parallel`), are shown after it succeeds, one line each, and dropped when it
     fails (the one line says what failed)."""
     from design.control.structured_feedback import PreviewSynthesisError
+    from design.identification.checks import FitResidualError
     from diagrams.identification.experiments import CampaignError
     from diagrams.loops.closed_loop import SimulationDivergedError
     from diagrams.replay import ReplayDivergedError
@@ -127,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{who}: error: {_one_line(err)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except (SimulationDivergedError, CampaignError, ReplayDivergedError, PreviewSynthesisError,
-            MemoryError) as err:
+            FitResidualError, MemoryError) as err:
         print(f"{who}: failed: {type(err).__name__}: {_one_line(err)}", file=sys.stderr)
         return EXIT_RUN_FAILED
     except KeyboardInterrupt:

@@ -11,7 +11,10 @@ Each measurement CSV has the header ``t,r_1..r_n,u_1..u_n,theta_1..theta_n`` (t 
 reference offset in rad, u the compensator input in rad/s^2, theta the measured motor angles in
 rad), then one row per sample, a whole number of periods. ``excited_joint`` is 0-based,
 ``configuration`` is q_0 in rad. A folder written by ``elastic-hinf excite`` has
-``"content": "references"`` and CSVs with ``t,r_1..r_n`` only.
+``"content": "references"`` and CSVs with ``t,r_1..r_n`` only. The optional
+``"pd_gains": {"kp": [...], "kd": [...]}`` records the PD F_ident of the experiments (K_p in 1/s^2,
+K_d in 1/s per joint; ``experiment`` and ``excite`` write it); with it, ``identify`` checks that
+every file is that loop's (:mod:`design.identification.checks`).
 
 The reader is strict: any problem raises ``ValueError`` naming the file, the line (1-based, the
 header is line 1) and the problem; nothing is silently dropped. Values are written with 17
@@ -36,6 +39,7 @@ MANIFEST = "manifest.json"
 TIME_TOLERANCE = 1e-3  # allowed |t_k - t_0 - k Ts| as a fraction of Ts
 _EXPERIMENT_KEYS = {"file", "configuration", "excited_joint", "realization", "discard_periods"}
 _MANIFEST_KEYS = {"format", "version", "sample_time", "period_samples", "n_joints", "experiments"}
+_OPTIONAL_KEYS = {"content", "pd_gains"}
 
 
 def header(n: int, content: str = "measurements") -> list[str]:
@@ -71,6 +75,8 @@ class Manifest:
     n_joints: int
     experiments: tuple
     content: str = "measurements"
+    pd_gains: tuple | None = None
+    """(K_p, K_d) of the experiments' PD F_ident, n values each (1/s^2, 1/s), or None (not recorded)."""
 
     def to_dict(self) -> dict:
         d = {"format": DATA_FORMAT, "version": DATA_VERSION, "sample_time": float(self.sample_time),
@@ -78,6 +84,9 @@ class Manifest:
              "experiments": [e.to_dict() for e in self.experiments]}
         if self.content != "measurements":
             d["content"] = self.content
+        if self.pd_gains is not None:
+            kp, kd = self.pd_gains
+            d["pd_gains"] = {"kp": [float(v) for v in kp], "kd": [float(v) for v in kd]}
         return d
 
 
@@ -167,7 +176,7 @@ def read_manifest(folder) -> Manifest:
         raise _err(path, "expected a JSON object")
     check_format(d, str(path), DATA_FORMAT, (DATA_VERSION,))
     missing = _MANIFEST_KEYS - set(d)
-    extra = set(d) - _MANIFEST_KEYS - {"content"}
+    extra = set(d) - _MANIFEST_KEYS - _OPTIONAL_KEYS
     if missing or extra:
         raise _err(path, f"missing keys {sorted(missing)}, unknown keys {sorted(extra)}")
     content = d.get("content", "measurements")
@@ -208,7 +217,24 @@ def read_manifest(folder) -> Manifest:
             raise _err(where, f"configuration {cfg}, joint {joint}, realization {real} listed twice")
         keys.add(key)
         infos.append(ExperimentInfo(f, key[0], joint, real, disc))
-    return Manifest(float(ts), n_p, n, tuple(infos), content)
+    gains = _pd_gains(path, d["pd_gains"], n) if "pd_gains" in d else None
+    return Manifest(float(ts), n_p, n, tuple(infos), content, gains)
+
+
+def _pd_gains(where, value, n: int) -> tuple:
+    """The manifest's ``pd_gains``: {"kp": n values > 0 (1/s^2), "kd": n values > 0 (1/s)}."""
+    if not isinstance(value, dict) or set(value) != {"kp", "kd"}:
+        got = sorted(value) if isinstance(value, dict) else type(value).__name__
+        raise _err(where, f"'pd_gains' must be an object with the keys ['kd', 'kp'], got {got}")
+    out = []
+    for key, unit in (("kp", "1/s^2"), ("kd", "1/s")):
+        v = value[key]
+        if (not isinstance(v, list) or len(v) != n
+                or not all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                           and math.isfinite(x) and x > 0 for x in v)):
+            raise _err(where, f"'pd_gains.{key}' must be {n} finite gains > 0 {unit}, got {v!r}")
+        out.append(tuple(float(x) for x in v))
+    return tuple(out)
 
 
 def _scan(path, lines, ncols, names):

@@ -40,7 +40,8 @@ def run(args) -> int:
                     name = f"c{c}_j{j}_r{m}.csv"
                     write_csv(out / name, t, plan.reference_table(m, j, args.periods))
                     infos.append(ExperimentInfo(name, tuple(q.tolist()), j, m, args.discard_periods))
-        write_manifest(out, Manifest(plan.sample_time, plan.period_samples, n, tuple(infos), "references"))
+        write_manifest(out, Manifest(plan.sample_time, plan.period_samples, n, tuple(infos), "references",
+                                     (tuple(plan.kp), tuple(plan.kd))))
     cf = plan.crest_factors()
     print(f"wrote {len(infos)} reference files and manifest.json to {args.out}")
     print(f"{plan.lines.size} odd lines {plan.frequencies[0]:.3f}-{plan.frequencies[-1]:.3f} Hz; "

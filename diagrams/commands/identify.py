@@ -65,6 +65,9 @@ def run(args) -> int:
         print(f"F_vm = {model.motor_friction} +/- {model.motor_friction_se} N m s/rad")
         print(f"resonances (min, max) over {len(model.configurations)} configurations, Hz: "
               f"{model.resonance_range_hz.tolist()}")
+    md = model.metadata
+    print(f"fit residual (median log-magnitude misfit over its variance, 0.45 within the noise): max "
+          f"{max(md['fit_residual']):.3g} over the configurations (at most {md['fit_residual_limit']:g})")
     print_w_delta_summary(model)
     for name, i, ratio in model.poorly_determined():
         print(f"warning: {name} of joint {i + 1}: standard error {ratio:.2f} x its estimate (more than "

@@ -352,7 +352,8 @@ def record_campaign(campaign: Campaign, out_dir, max_workers: int | None = None,
     plan = campaign.plan
     infos = tuple(ExperimentInfo(_file_name(c, j, m), tuple(campaign.configurations[c].tolist()), j, m,
                                  campaign.discard_periods) for c, j, m in tasks)
-    manifest = Manifest(plan.sample_time, plan.period_samples, plan.n_joints, infos)
+    manifest = Manifest(plan.sample_time, plan.period_samples, plan.n_joints, infos,
+                        pd_gains=(tuple(plan.kp), tuple(plan.kd)))
     write_manifest(out, manifest)
     return manifest
 

@@ -21,7 +21,15 @@ import numpy as np
 
 from design.analysis.lti import freqresp
 from design.analysis.modal import elastic_modes_hz
-from design.identification.data import read_data_folder
+from design.identification.checks import (
+    FIT_RESIDUAL_LIMIT,
+    FitResidualError,
+    check_distinct_realizations,
+    check_identification_loop,
+    check_noise_estimate,
+    fit_residual,
+)
+from design.identification.data import MANIFEST, complete_realizations, read_data_folder
 from design.identification.excitation import ExcitationPlan
 from design.identification.frf import frf_from_experiments
 from design.identification.greybox import fit_configurations, fit_flexible
@@ -89,13 +97,19 @@ def identify_from_folder(folder, rigid: ArmParameters | None = None, *, initial_
     man = data.manifest
     n = rigid.n
     configs = data.configurations()
+    check_distinct_realizations(data)
+    check_identification_loop(data)
     estimates = _configuration_frfs(data, configs, n)
+    agreement = [check_noise_estimate(e, q, complete_realizations(data, q), Path(folder) / MANIFEST)
+                 for e, q in zip(estimates, configs, strict=True)]
     freqs = estimates[0].frequencies
     p0 = elastic_vector(rigid) if initial_guess is None else np.asarray(initial_guess, dtype=float)
     model = CompensatedArmModel(rigid, freqs, man.sample_time)
     fits = _fit_configurations(executor, model, estimates, configs, p0, weighting)
     nominal = fits[0]
     G0_lines = model(nominal.parameters, configs[0])
+    residual = fit_residual([G0_lines] + [model(f.parameters, f.configuration) for f in fits[1:]], estimates)
+    _check_fit_residual(data, configs, residual)
     frf = np.stack([e.G for e in estimates])
     sigma = np.stack([e.sigma for e in estimates])
     # Section III-D, kept as a diagnostic
@@ -129,9 +143,26 @@ def identify_from_folder(folder, rigid: ArmParameters | None = None, *, initial_
         resonance_range_hz=np.column_stack([resonances.min(axis=0), resonances.max(axis=0)]),
         configuration_parameters=config_params,
         configuration_standard_errors=np.stack([np.stack(f.split_errors()) for f in fits]),
-        metadata=_metadata(folder, weighting, p0, rigid, fits, bound, noise_coverage, w_fits,
-                           len(estimates[0].blocks)),
+        metadata={**_metadata(folder, weighting, p0, rigid, fits, bound, noise_coverage, w_fits,
+                              len(estimates[0].blocks)),
+                  "fit_residual": residual.per_configuration, "fit_residual_limit": FIT_RESIDUAL_LIMIT,
+                  "realization_agreement_min": [a if np.isfinite(a) else None for a in agreement]},
     )
+
+
+def _check_fit_residual(data, configs, residual) -> None:
+    """:class:`design.identification.checks.FitResidualError` naming the residual, its
+    configuration and the worst-fitted file when the residual exceeds its limit."""
+    if residual.value <= FIT_RESIDUAL_LIMIT:
+        return
+    q = tuple(configs[residual.worst_configuration].tolist())
+    worst = next(e.info.file for e in data.experiments if e.info.configuration == q
+                 and e.info.realization == residual.worst_realization
+                 and e.info.excited_joint == residual.worst_joint)
+    raise FitResidualError(
+        f"{data.folder}: the fitted K, F_v, F_vm do not reproduce the measured FRF within its variance: "
+        f"weighted residual {residual.value:.3g} at configuration {list(q)} (at most {FIT_RESIDUAL_LIMIT:g}; "
+        f"0.45 for a model within the noise); worst fitted file {data.folder / worst}")
 
 
 def _fit_configurations(executor, model, estimates, configs, p0, weighting: str) -> list:

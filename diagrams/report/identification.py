@@ -31,12 +31,27 @@ def identification_section(r, figs: Path, tabs: Path) -> list[str]:
         "closed loop under the PD F_ident, written to `data/` in the documented file format and read back "
         "from the files.",
         "",
+        *_data_checks(model),
         "![Fig. 2: FRF, sigma and fitted G_0](figures/fig2_frf.png)",
         "",
         "![Delta_G and W_Delta](figures/w_delta.png)",
         "",
     ]
     return L + _parameter_table(r, tabs)
+
+
+def _data_checks(model) -> list[str]:
+    """The weighted residual test of the fit (:func:`design.identification.checks.fit_residual`),
+    one paragraph; none for a model file written before the test."""
+    md = model.metadata
+    if "fit_residual" not in md:
+        return []
+    values = ", ".join(f"{v:.3g}" for v in md["fit_residual"])
+    return [f"The identification checked its data (realizations distinct, every file the loop of the PD "
+            f"F_ident, a nonzero noise estimate) and its fit: the weighted residual of the fitted K, F_v, "
+            f"F_vm at the measured FRF (the median log-magnitude misfit over its variance, 0.45 within "
+            f"the noise) "
+            f"is {values} per configuration, at most {md['fit_residual_limit']:g} accepted.", ""]
 
 
 def _parameter_table(r, tabs: Path) -> list[str]:

@@ -471,6 +471,15 @@ def _manifest_edit(**changes):
     return edit
 
 
+def _corruption(name):
+    """The data corruption ``name`` of tests/design/test_identification_checks.py."""
+    def change(data):
+        import tests.design.test_identification_checks as corruptions
+
+        getattr(corruptions, name)(data)
+    return change
+
+
 def _secret(data):
     secret = data.parent / "secret.csv"
     secret.write_text("root:x:0:0:TOP-SECRET\n")
@@ -511,6 +520,24 @@ DATA_CASES = [  # id, change to the folder, message
      "manifest.json: not a text/JSON file"),
     ("manifest.json binary", lambda data: (data / "manifest.json").write_bytes(b"\x89PNG\x00\xff"),
      "manifest.json: not a text/JSON file"),
+    # data that cannot be right gave a confident model (exit 0): K1 = 186.6 against 699.7 with u_1 and
+    # u_2 swapped in one file, K1 = 44921 with realization 1 a copy of realization 0, K unchanged and
+    # W_Delta grown 100x with theta_1 negated (the same on sampled arms:
+    # tests/design/test_identification_checks.py)
+    ("u_1 and u_2 swapped under a correct header in one file (K1 = 186.6, exit 0)", _corruption("swap_u"),
+     "c0_j0_r0.csv: joint 1: u_1 is not the manifest's PD of r_1 - theta_1 (K_p 40 1/s^2, K_d 9 1/s): "
+     "relative residual 9.06 (at most 0.05; joints failing: 1, 2); swapped or sign-flipped u/theta columns?"),
+    ("realization 1 a byte copy of realization 0 (K1 = 44921, exit 0)", _corruption("copy_realization"),
+     "c0_j0_r1.csv: u and theta identical to those of c0_j0_r0.csv (realization 0, same configuration and "
+     "joint): a copy is no new realization"),
+    ("realization 1 a copy of realization 0 but for one u sample per file in its 16th digit",
+     _corruption("near_copy_realization"),
+     "manifest.json: configuration [0.0, 0.0]: zero noise estimate (sigma of eq (14)"),
+    ("theta_1 negated in every file (exit 0, W_Delta grown to cover it)", _corruption("negate_theta_1"),
+     "c0_j0_r0.csv: joint 1: theta_1 / r_1 of the excited joint is not the manifest's PD loop (K_p 40 1/s^2, "
+     "K_d 9 1/s) at 0.977 Hz: phase 179 deg off (at most 90)"),
+    ("manifest pd_gains of one joint for two", _manifest_edit(pd_gains={"kp": [40.0], "kd": [9.0, 9.0]}),
+     "manifest.json: 'pd_gains.kp' must be 2 finite gains > 0 1/s^2, got [40.0]"),
 ]
 
 
@@ -524,6 +551,25 @@ def test_a_bad_data_folder_is_refused_naming_the_file(work, capfd, data_files, c
     status, err = _run(["identify", data, "--out", "{d}/out.json"], work, capfd)
     assert status == EXIT_BAD_INPUT and len(err) == 1 and message in err[0], err
     assert "TOP-SECRET" not in err[0]  # a file outside the folder is never echoed
+    assert not (work / "out.json").exists()
+
+
+def test_a_fit_that_misses_the_frf_exits_4_naming_the_residual_and_the_worst_file(work, capfd, data_files):
+    # a declared arm with 3 x the link masses: K, F_v, F_vm cannot make up for them, and the model
+    # was written with fit_success true
+    from systems.arm_parameters import assist_arm
+
+    data = work / "data"
+    data.mkdir()
+    for name, content in data_files.items():
+        (data / name).write_bytes(content)
+    arm = assist_arm()
+    arm.replace(masses=tuple(3 * m for m in arm.masses)).save(work / "heavy.json")
+    status, err = _run(["identify", data, "--out", "{d}/out.json", "--arm", "{d}/heavy.json"], work, capfd)
+    assert status == EXIT_RUN_FAILED and len(err) == 1, err
+    assert (f"failed: FitResidualError: {data}: the fitted K, F_v, F_vm do not reproduce the measured FRF "
+            "within its variance: weighted residual 6.44 at configuration [0.0, 0.0] (at most 2; 0.45 for a "
+            f"model within the noise); worst fitted file {data}/c0_j0_r0.csv") in err[0], err
     assert not (work / "out.json").exists()
 
 
@@ -730,6 +776,7 @@ SET_UP_BY_HAND = (
     "a named pipe as --out, with --force",
     "a read-only output folder: design --out, model --out, arm --out in a folder to make",
     "a manifest.json linked to a file outside the data folder",
+    "identify with a declared arm its data cannot fit (exit 4, the weighted residual and the worst file)",
 )
 """The bad inputs of the tests above that a table row cannot set up (one per argv)."""
 
@@ -740,7 +787,7 @@ def bad_input_count() -> int:
     from tests.diagrams.test_safe_outputs import REFUSED
 
     return (len(FILE_CASES) + len(BAD_VALUES) + len(DATA_CASES) + len(WARNED) + len(REFUSED)
-            + len(LINKED_OUTPUTS) + 1 + 3 + 1)  # SET_UP_BY_HAND: 1 + 3 + 1 command lines
+            + len(LINKED_OUTPUTS) + 1 + 3 + 1 + 1)  # SET_UP_BY_HAND: 1 + 3 + 1 + 1 command lines
 
 
 def test_docs_state_the_number_of_bad_inputs():
