@@ -22,6 +22,43 @@ import numpy as np
 from design.identification.data import read_samples
 from systems.preview_hinf_controller import PreviewHinfController
 
+MAX_ANGLE_RAD = 8 * np.pi
+"""Largest |theta_ahead| and |theta| of a replay log, rad: four turns of a revolute joint either
+way (the arm's links move within +/- pi/2 rad in every scenario of the package). A corrupted line
+of theta_1 = 1e300 passed and gave a u.csv with |u| up to 1.2e305 rad/s^2."""
+
+MAX_U_RAD_S2 = 1e4
+"""Largest |u| of ``--u0``, rad/s^2: 2500 x the identification's 4 rad/s^2 RMS input, 10^3 g at
+the built-in arm's 0.25 m link tips; 1e300 was accepted."""
+
+
+def check_angles(name: str, values, where: str, columns) -> None:
+    """``ValueError`` ``"WHERE: line L, column 'C': NAME ... outside ..."`` for the first angle of
+    ``values`` (rows = log lines from line 2) beyond :data:`MAX_ANGLE_RAD`."""
+    bad = np.argwhere(~(np.abs(values) <= MAX_ANGLE_RAD))
+    if bad.size:
+        row, col = (int(v) for v in bad[0])
+        raise ValueError(f"{where}: line {row + 2}, column '{columns[col]}': {name} {values[row, col]:g} rad "
+                         f"is outside the physical range of a motor angle, |angle| <= "
+                         f"{MAX_ANGLE_RAD:.4g} rad (four turns)")
+
+
+def parse_u0(name: str, text: str, n: int) -> np.ndarray:
+    """The holding u of option ``name``: n comma-separated finite numbers within
+    +/- :data:`MAX_U_RAD_S2` rad/s^2 (``ValueError`` naming the option and the value's position)."""
+    try:
+        u0 = np.array([float(v) for v in text.split(",")])
+    except ValueError:
+        raise ValueError(f"{name} must be {n} comma-separated numbers, got {text!r}") from None
+    if u0.size != n or not np.all(np.isfinite(u0)):
+        raise ValueError(f"{name} must be {n} finite numbers, got {text!r}")
+    bad = np.flatnonzero(~(np.abs(u0) <= MAX_U_RAD_S2))
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(f"{name}: value {i + 1} (u_{i + 1}) {u0[i]:g} rad/s^2 is outside the physical range "
+                         f"|u| <= {MAX_U_RAD_S2:g} rad/s^2")
+    return u0
+
 
 class ReplayDivergedError(RuntimeError):
     """The controller's u on a log is not finite (an unstable or overflowing controller file)."""
@@ -43,8 +80,11 @@ def log_header(n: int) -> list[str]:
 
 
 def read_log(path, n: int, sample_time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(t, theta_ahead, theta) of a replay log (module docstring), strictly validated."""
-    data = read_samples(path, log_header(n), sample_time, whose="controller file's ")
+    """(t, theta_ahead, theta) of a replay log (module docstring), strictly validated, every angle
+    within :data:`MAX_ANGLE_RAD`."""
+    names = log_header(n)
+    data = read_samples(path, names, sample_time, whose="controller file's ")
+    check_angles("angle", data[:, 1:], str(path), names[1:])
     return data[:, 0], data[:, 1:1 + n], data[:, 1 + n:]
 
 

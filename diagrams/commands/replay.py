@@ -10,8 +10,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from diagrams.inputs import check_input_file, load_input
 from diagrams.outputs import add_force_option, check_output_folder, staged_folder
 
@@ -32,20 +30,13 @@ def run(args) -> int:
     import shutil
 
     from design.control.controller_file import load_controllers
-    from diagrams.replay import check_finite_u, read_log, replay_c, replay_python, write_u
+    from diagrams.replay import check_finite_u, parse_u0, read_log, replay_c, replay_python, write_u
 
     check_output_folder(args.out, inputs=[args.design, args.log], force=args.force)
     law = load_input(load_controllers, args.design).law
     check_input_file(args.log)
     t, ahead, theta = read_log(args.log, law.n, law.sample_time)
-    u0 = None
-    if args.u0 is not None:
-        try:
-            u0 = np.array([float(v) for v in args.u0.split(",")])
-        except ValueError:
-            raise ValueError(f"--u0 must be {law.n} comma-separated numbers, got {args.u0!r}") from None
-        if u0.size != law.n or not np.all(np.isfinite(u0)):
-            raise ValueError(f"--u0 must be {law.n} finite numbers, got {args.u0!r}")
+    u0 = None if args.u0 is None else parse_u0("--u0", args.u0, law.n)
     use_c = not args.python and shutil.which("cc") is not None
     u = replay_c(law, ahead, theta, u0) if use_c else replay_python(law, ahead, theta, u0)
     check_finite_u(t, u, f"{args.design} on {args.log}")  # no u.csv of inf / nan

@@ -166,6 +166,10 @@ SIMULATE = ["simulate", "{d}/design.json", "--out", "{d}/out"]
 EXPERIMENT = ["experiment", "--out", "{d}/out", *SMALL_PLAN]
 REPRODUCE_X = ["reproduce", "--out", "{d}/out", "--scenario", "{d}/x.json"]
 BAD, FAILED = EXIT_BAD_INPUT, EXIT_RUN_FAILED
+REPLAY_L = ["replay", "{d}/design.json", "{d}/l.csv", "--out", "{d}/out", "--python"]
+LOG_1E300 = "t,theta_ahead_1,theta_ahead_2,theta_1,theta_2\n" + "".join(
+    f"{0.004 * k!r},0.0,0.0,{1e300 if k == 8 else 0.0!r},0.0\n" for k in range(50))
+"""A replay log whose line 10 has theta_1 = 1e300 (it gave a u.csv with |u| up to 1.2e305)."""
 
 BAD_VALUES = [  # id, command line, files {name: (original, key path, value) or (text,)}, status, message
     # the arm: physics the tables cannot show, and coercions
@@ -327,6 +331,12 @@ BAD_VALUES = [  # id, command line, files {name: (original, key path, value) or 
      ["replay", "{d}/x.json", "{d}/log.csv", "--out", "{d}/out", "--python"],
      {"x.json": ("design.json", ["joints", 0, "feedback", "A"], H_FB_1E308)}, FAILED,
      "ReplayDivergedError: {d}/x.json on {d}/log.csv: u is not finite from line 13"),
+    ("replay: theta_1 = 1e300 on one line (wrote |u| up to 1.2e305)", REPLAY_L, {"l.csv": (LOG_1E300,)}, BAD,
+     "{d}/l.csv: line 10, column 'theta_1': angle 1e+300 rad is outside the physical range of a motor "
+     "angle, |angle| <= 25.13 rad (four turns)"),
+    ("replay --u0 1e300,1e300 (was accepted)",
+     ["replay", "{d}/design.json", "{d}/log.csv", "--out", "{d}/out", "--python", "--u0", "1e300,1e300"], {},
+     BAD, "--u0: value 1 (u_1) 1e+300 rad/s^2 is outside the physical range |u| <= 10000 rad/s^2"),
     ("experiment: a diverging arm, one process (6 lines of RuntimeWarning before)",
      [*EXPERIMENT, "--arm", "{d}/x.json", "--workers", "1"], {"x.json": ("arm.json", ["stiffness"], STIFF)},
      FAILED, "CampaignError: identification experiment configuration 0 (q0 = [0.0, 0.0] rad), joint 1, "

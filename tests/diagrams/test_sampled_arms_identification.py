@@ -109,3 +109,15 @@ def test_identified_resonance_range_brackets_the_true_first_resonance(sampled_ar
                 misses.append(f"arm {run.index} q = {q.tolist()}: true {f:.3f} Hz, "
                               f"identified [{lo:.3f}, {hi:.3f}] Hz")
     assert not misses, "\n".join(misses)
+
+
+@pytest.mark.slow
+def test_identification_checks_accept_every_acceptance_arm(sampled_arm_runs):
+    """No false alarm: identify refused none of the eight clean campaigns (the run would have
+    failed), and each model file carries a weighted fit residual below its limit."""
+    from design.identification.checks import DUPLICATE_RATIO, FIT_RESIDUAL_LIMIT
+
+    for run in sampled_arm_runs:
+        md = run.model.metadata
+        assert len(md["fit_residual"]) == 7 and max(md["fit_residual"]) <= FIT_RESIDUAL_LIMIT, (run.index, md)
+        assert min(md["realization_agreement_min"]) > DUPLICATE_RATIO, (run.index, md)
