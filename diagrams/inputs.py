@@ -13,10 +13,11 @@ from __future__ import annotations
 import stat
 from pathlib import Path
 
-from design.json_file import read_json
+from design.json_file import MAX_JSON_BYTES, read_json
 
-MAX_INPUT_BYTES = 256 * 2**20
-"""Largest input file read (bytes): a model file of the default campaign is ~1 MB."""
+MAX_INPUT_BYTES = MAX_JSON_BYTES
+"""Largest input file read (bytes): the JSON readers' limit (a model file of the default campaign
+is ~1 MB)."""
 
 
 def _where(path, option: str | None) -> str:

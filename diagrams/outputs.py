@@ -25,6 +25,8 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
+from design.json_file import read_json
+
 RECORD_NAME = ".elastic-hinf-outputs.json"
 """File, in an output folder, listing the files (relative paths) the last run wrote there."""
 
@@ -154,7 +156,7 @@ def staged_file(path):
 
 def _record(folder: Path) -> list[str]:
     try:
-        names = json.loads((folder / RECORD_NAME).read_text())
+        names = read_json(folder / RECORD_NAME)
     except (OSError, ValueError):
         return []
     return [n for n in names if isinstance(n, str)] if isinstance(names, list) else []

@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -46,6 +47,19 @@ def _number(name: str, value) -> float:
         raise ValueError(f"{name} must be a number, got {value!r}")
     return float(value)
 
+
+MAX_JSON_BYTES = 256 * 2**20
+"""Largest arm file read, bytes (the limit of every JSON reader of the package, design/json_file.py)."""
+
+MAX_JSON_DEPTH = 64
+"""Deepest nesting of arrays and objects read (the same limit; an arm file nests 2 deep)."""
+
+
+def _json_depth(text: str) -> int:
+    """The deepest nesting of ``[`` / ``{`` in the JSON text ``text`` (strings left out)."""
+    b = np.frombuffer(re.sub(r'"(?:[^"\\]|\\.)*"', "", text).encode("utf-8"), dtype=np.uint8)
+    step = (b == ord("[")).astype(np.int64) + (b == ord("{")) - (b == ord("]")) - (b == ord("}"))
+    return int(np.cumsum(step).max(initial=0))
 
 @dataclass(frozen=True)
 class ArmParameters:
@@ -194,12 +208,21 @@ class ArmParameters:
     def load(cls, path) -> ArmParameters:
         """Read and validate a JSON file written by :meth:`save`."""
         path = Path(path)
+        if path.is_file() and path.stat().st_size > MAX_JSON_BYTES:
+            raise ValueError(f"{path}: larger than {MAX_JSON_BYTES // 2**20} MiB; not a JSON file of this "
+                             "package")
         try:
-            d = json.loads(path.read_text())
-        except json.JSONDecodeError as err:
-            raise ValueError(f"{path}: not valid JSON ({err})") from err
+            text = path.read_text()
         except UnicodeDecodeError:
             raise ValueError(f"{path}: not a text/JSON file (not UTF-8)") from None
+        depth = _json_depth(text)
+        if depth > MAX_JSON_DEPTH:
+            raise ValueError(f"{path}: arrays/objects nested {depth} deep, more than the {MAX_JSON_DEPTH} a "
+                             "JSON file of this package may have")
+        try:
+            d = json.loads(text)
+        except json.JSONDecodeError as err:
+            raise ValueError(f"{path}: not valid JSON ({err})") from err
         return cls.from_dict(d, source=str(path))
 
 

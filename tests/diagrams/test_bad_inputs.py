@@ -128,6 +128,32 @@ FILE_KINDS = {  # file given, message (identify DATA wants a folder: its own mes
 
 FILE_CASES = [(option, kind) for option in FILE_OPTIONS for kind in FILE_KINDS]
 
+DEEP_JSON = "[" * 100000 + "]" * 100000
+"""A JSON document nested 100000 deep (it gave Python's RecursionError, exit 1)."""
+
+DEEP_OPTIONS = [option for option in FILE_OPTIONS if option not in ("identify DATA", "replay LOG")]
+"""The options that read a JSON file (every reader: read_json and ArmParameters.load)."""
+
+
+@pytest.mark.parametrize("option", DEEP_OPTIONS)
+def test_a_json_nested_100000_deep_is_refused_in_one_line(work, capfd, option):
+    (work / "deep.json").write_text(DEEP_JSON)
+    argv = [a.replace("{x}", str(work / "deep.json")) for a in FILE_OPTIONS[option]]
+    status, err = _run(argv, work, capfd)
+    assert status == EXIT_BAD_INPUT and len(err) == 1, err
+    assert ("deep.json: arrays/objects nested 100000 deep, more than the 64 a JSON file of this package "
+            "may have") in err[0], err
+    assert not (work / "out").exists() and not (work / "out.json").exists()
+
+
+def test_a_manifest_nested_100000_deep_is_refused_in_one_line(work, capfd):
+    data = work / "data"
+    data.mkdir()
+    (data / "manifest.json").write_text(DEEP_JSON)
+    status, err = _run(["identify", data, "--out", "{d}/out.json"], work, capfd)
+    assert status == EXIT_BAD_INPUT and len(err) == 1, err
+    assert f"{data}/manifest.json: arrays/objects nested 100000 deep" in err[0], err
+
 
 @pytest.mark.parametrize("option, kind", FILE_CASES, ids=[f"{o} {k}" for o, k in FILE_CASES])
 def test_a_file_that_is_not_one_is_refused_naming_it(work, capfd, option, kind):
@@ -796,8 +822,8 @@ def bad_input_count() -> int:
     tests/diagrams/test_safe_outputs.py (``REFUSED``)."""
     from tests.diagrams.test_safe_outputs import REFUSED
 
-    return (len(FILE_CASES) + len(BAD_VALUES) + len(DATA_CASES) + len(WARNED) + len(REFUSED)
-            + len(LINKED_OUTPUTS) + 1 + 3 + 1 + 1)  # SET_UP_BY_HAND: 1 + 3 + 1 + 1 command lines
+    return (len(FILE_CASES) + len(DEEP_OPTIONS) + 1 + len(BAD_VALUES) + len(DATA_CASES) + len(WARNED)
+            + len(REFUSED) + len(LINKED_OUTPUTS) + 1 + 3 + 1 + 1)  # SET_UP_BY_HAND: 6 command lines
 
 
 def test_docs_state_the_number_of_bad_inputs():
