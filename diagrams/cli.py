@@ -9,6 +9,7 @@ file.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import os
 import pkgutil
@@ -72,6 +73,10 @@ def _one_line(err: BaseException) -> str:
     return " ".join(str(err).split()) or type(err).__name__
 
 
+EXIT_INTERRUPTED = 128 + signal.SIGINT
+"""Exit status after Ctrl-C (SIGINT, 130): the run stops, its worker processes first, no output
+written (the staging files and folders removed), one line."""
+
 EXIT_TERMINATED = 128 + signal.SIGTERM
 """Exit status after a SIGTERM (143): the run stops as after Ctrl-C (130), no output written."""
 
@@ -80,22 +85,38 @@ class _Terminated(BaseException):
     """Raised in the main thread by SIGTERM, so every staging ``finally`` runs (as for Ctrl-C)."""
 
 
-def _raise_terminated(signum, frame):
+def _stop_workers() -> None:
+    # a second signal must not interrupt the clean-up (the staging folders' finally blocks, the one
+    # line): both are ignored from now on, until main restores the handlers it replaced
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     # the worker processes first: a pool's shutdown would otherwise wait for their running jobs
-    # (~30 s of an identification batch, measured), the staging folder still on disk
+    # (~30 s of an identification batch, measured), the staging folder still on disk; the workers
+    # ignore SIGINT (diagrams.parallel), so Ctrl-C stops them here too
     import multiprocessing
 
     for child in multiprocessing.active_children():
         child.terminate()
+
+
+def _raise_terminated(signum, frame):
+    _stop_workers()
     raise _Terminated
 
 
-def _on_sigterm():
-    """Install :func:`_raise_terminated` for SIGTERM in the main thread; returns the handler it
-    replaced (None where signals cannot be set: another thread)."""
+def _raise_interrupted(signum, frame):
+    _stop_workers()
+    raise KeyboardInterrupt
+
+
+def _on_signals():
+    """Install :func:`_raise_interrupted` for SIGINT and :func:`_raise_terminated` for SIGTERM in
+    the main thread; returns the handlers they replaced (None where signals cannot be set: another
+    thread)."""
     if threading.current_thread() is not threading.main_thread():
         return None
-    return signal.signal(signal.SIGTERM, _raise_terminated)
+    return (signal.signal(signal.SIGINT, _raise_interrupted),
+            signal.signal(signal.SIGTERM, _raise_terminated))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -103,7 +124,48 @@ def main(argv: list[str] | None = None) -> int:
     (:data:`EXIT_BAD_INPUT`, :data:`EXIT_RUN_FAILED`, :data:`EXIT_INTERNAL_ERROR`) instead of a
     traceback. Warnings raised while a command runs, in this process or in its worker processes
     (:mod:`diagrams.parallel`), are shown after it succeeds, one line each, and dropped when it
-    fails (the one line says what failed)."""
+    fails (the one line says what failed). SIGINT and SIGTERM are handled from the first line, before
+    any heavy import (pydrake, scipy): exit 130 / 143 with one line whenever the signal lands."""
+    previous = _on_signals()
+    words = [a for a in (sys.argv[1:] if argv is None else argv) if not str(a).startswith("-")]
+    who = f"elastic-hinf {words[0]}" if words else "elastic-hinf"
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        print(f"{who}: interrupted (no output was written or replaced)", file=sys.stderr)
+        status = EXIT_INTERRUPTED
+    except _Terminated:
+        print(f"{who}: terminated (no output was written or replaced)", file=sys.stderr)
+        status = EXIT_TERMINATED
+    finally:
+        if previous is not None:
+            for signum, handler in zip((signal.SIGINT, signal.SIGTERM), previous, strict=True):
+                signal.signal(signum, handler)
+    if argv is None:  # the process's entry point (the console script, python -m diagrams.cli)
+        _exit_now(status)
+    return status
+
+
+def _exit_now(status: int) -> None:
+    """End the process with ``status`` at once, after the command's clean-up ran: the interpreter's
+    own exit would wait for a thread still running a job of the stopped run (a campaign batch
+    simulated here meanwhile: 2-7 s measured) and, after a Ctrl-C that landed in a C extension's
+    embedded Python code (pybind11's eval during the pydrake import), kill itself with SIGINT
+    (exit -2 instead of 130; 1 start-up in 7 measured). multiprocessing's own exit clean-up runs
+    first (the stopped workers joined, their queues' semaphores released: skipped, the resource
+    tracker warned of "5 leaked semaphore objects" on standard error)."""
+    if "multiprocessing" in sys.modules:
+        import multiprocessing.util
+
+        with contextlib.suppress(Exception):
+            multiprocessing.util._exit_function()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
+
+
+def _main(argv) -> int:
+    """:func:`main` once its signal handlers are installed."""
     from design.control.structured_feedback import PreviewSynthesisError
     from design.identification.checks import FitResidualError
     from diagrams.identification.experiments import CampaignError
@@ -118,7 +180,6 @@ def main(argv: list[str] | None = None) -> int:
     saved = os.environ.get("PYTHONWARNINGS")
     os.environ["PYTHONWARNINGS"] = ",".join(([saved] if saved else [])
                                             + [f"ignore:{m}:RuntimeWarning" for m in FLOATING_POINT_WARNINGS])
-    previous = _on_sigterm()
     try:
         with warnings.catch_warnings(record=True) as caught:
             status = int(args.func(args) or 0)
@@ -132,12 +193,6 @@ def main(argv: list[str] | None = None) -> int:
             FitResidualError, MemoryError) as err:
         print(f"{who}: failed: {type(err).__name__}: {_one_line(err)}", file=sys.stderr)
         return EXIT_RUN_FAILED
-    except KeyboardInterrupt:
-        print(f"{who}: interrupted (no output was written or replaced)", file=sys.stderr)
-        return 130
-    except _Terminated:
-        print(f"{who}: terminated (no output was written or replaced)", file=sys.stderr)
-        return EXIT_TERMINATED
     except Exception as err:
         if os.environ.get("ELASTIC_HINF_TRACEBACK"):
             raise
@@ -145,8 +200,6 @@ def main(argv: list[str] | None = None) -> int:
               f"{type(err).__name__}: {_one_line(err)}", file=sys.stderr)
         return EXIT_INTERNAL_ERROR
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
         if saved is None:
             os.environ.pop("PYTHONWARNINGS", None)
         else:

@@ -28,6 +28,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
+import signal
 import warnings
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
 from multiprocessing.reduction import ForkingPickler
@@ -110,8 +111,11 @@ def _keep_warning(message, category, filename, lineno, file=None, line=None) -> 
 
 
 def _start_worker() -> None:
-    """Initializer of a :class:`WorkerPool` process: its warnings are kept, never printed."""
+    """Initializer of a :class:`WorkerPool` process: its warnings are kept, never printed, and it
+    ignores SIGINT (Ctrl-C reaches the whole process group: the parent stops its workers and
+    prints the one line, a worker printed its own KeyboardInterrupt traceback)."""
     warnings.showwarning = _keep_warning
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _taken() -> tuple:
@@ -192,6 +196,15 @@ class WorkerPool(ProcessPoolExecutor):
     def __init__(self, max_workers: int):
         super().__init__(max_workers=max_workers, mp_context=multiprocessing.get_context("spawn"),
                          initializer=_start_worker)
+
+    def _spawn_process(self):
+        # a worker starts with SIGINT blocked (the mask survives fork and exec), so that a Ctrl-C
+        # during its start-up (its imports, before _start_worker ignores it) is never delivered
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            super()._spawn_process()
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
     def submit(self, fn, /, *args, **kwargs) -> Future:
         """``fn(*args, **kwargs)`` in a worker; the future's :meth:`~Future.result` issues the
@@ -274,19 +287,40 @@ class Jobs:
         """``[fn(item) for item in items]``, the items spread over the workers; in item order."""
         return [f.result() for f in [self.submit(fn, item) for item in items]]
 
-    def close(self) -> None:
+    def close(self, wait: bool = True) -> None:
+        """Shut the threads and the pool down (``wait``: for their running jobs)."""
         if self._threads is not None:
-            self._threads.shutdown(cancel_futures=True)
+            self._threads.shutdown(wait=wait, cancel_futures=True)
             self._threads = None
         if self._pool is not None:
-            self._pool.shutdown(cancel_futures=True)
+            self._pool.shutdown(wait=wait, cancel_futures=True)
             self._pool = None
 
     def __enter__(self) -> Jobs:
         return self
 
-    def __exit__(self, *exc) -> None:
-        self.close()
+    def __exit__(self, kind, err, tb) -> None:
+        self.close(wait=not _stopping(err))
+
+
+def _stopping(err) -> bool:
+    """Whether ``err`` stops the run (Ctrl-C, SIGTERM: a BaseException that is no Exception), so
+    that nothing waits for a running job."""
+    return err is not None and not isinstance(err, Exception)
+
+
+@contextlib.contextmanager
+def local_threads(workers: int = 1):
+    """A ``ThreadPoolExecutor(workers)`` for work run in this process, shut down when the block
+    ends: after its jobs, or at once when Ctrl-C or SIGTERM stops the run (a ``with
+    ThreadPoolExecutor`` waited for the batch it was simulating: 2-7 s after the one line)."""
+    pool = ThreadPoolExecutor(workers)
+    try:
+        yield pool
+    except BaseException as err:
+        pool.shutdown(wait=not _stopping(err), cancel_futures=True)
+        raise
+    pool.shutdown()
 
 
 def local_first_map(executor: Executor | None):

@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -57,7 +56,7 @@ from diagrams.identification.pipeline import run_identification
 from diagrams.load_drop_tradeoff import load_drop_tradeoff
 from diagrams.monte_carlo.sensitivity import SensitivityStudy
 from diagrams.monte_carlo.studies import TimeDomainStudy, join_outcomes, table_ii, time_domain_summary
-from diagrams.parallel import Jobs, local_first_map
+from diagrams.parallel import Jobs, local_first_map, local_threads
 from diagrams.pid_tuning import pid_margins, tune_pid
 from diagrams.scenario import Scenario
 from diagrams.search_progress import search_progress
@@ -458,7 +457,7 @@ def _combine(design, pid, estimate: ArmParameters, plant_sides, run: _Run, jobs:
     if jobs.parallel:  # a few ms per set: one task per set would unpickle the study per set
         return run_batched_campaign(study.combine_batch, plant_sides, jobs.executor, max_workers=jobs.workers,
                                     progress=run.progress, description="Table II set batches")
-    with ThreadPoolExecutor(1) as local:
+    with local_threads() as local:
         return run_batched_campaign(study.combine_batch, plant_sides, local, batch_size=len(plant_sides),
                                     progress=False)
 
@@ -484,7 +483,7 @@ def _time_study(design, pid, estimate: ArmParameters, tsets, experiments, method
     campaign."""
     tstudy = TimeDomainStudy(design, pid, estimate, experiments=experiments, methods=methods)
     if jobs is None or not jobs.parallel:
-        with ThreadPoolExecutor(1) as local:
+        with local_threads() as local:
             return run_batched_campaign(tstudy.batch, tsets, local, batch_size=len(tsets), progress=False)
     return run_batched_campaign(  # one batched simulation per worker
         tstudy.batch,

@@ -362,33 +362,30 @@ def _run_batches(func, batches: list, executor, workers: int, progress):
     """:func:`diagrams.campaign.run_campaign` of ``func`` over ``batches``: on a process pool of
     ``workers`` created for them, in this process (one worker), or on ``executor`` but the first
     batch, which runs here meanwhile (:func:`_here_and_on`)."""
-    from concurrent.futures import ThreadPoolExecutor
-
     from diagrams.campaign import run_campaign
+    from diagrams.parallel import local_threads
 
     if executor is not None:
         return _here_and_on(func, batches, executor, progress)
-    local = ThreadPoolExecutor(1) if workers == 1 and executor is None else None
-    try:
-        return run_campaign(func, batches, executor or local, max_workers=min(workers, len(batches)),
+    if workers > 1:
+        return run_campaign(func, batches, None, max_workers=min(workers, len(batches)),
                             progress=progress, description="identification experiment batches")
-    finally:
-        if local is not None:
-            local.shutdown()
+    with local_threads() as local:
+        return run_campaign(func, batches, local, max_workers=1, progress=progress,
+                            description="identification experiment batches")
 
 
 def _here_and_on(func, batches: list, executor, progress):
     """The campaign of ``batches``: all but the first on ``executor`` (waited for on a thread),
     the first in this process meanwhile; one result, the batches in order."""
-    from concurrent.futures import ThreadPoolExecutor
-
     from diagrams.campaign import CampaignResult, run_campaign
+    from diagrams.parallel import local_threads
 
     if len(batches) == 1:
-        with ThreadPoolExecutor(1) as here:
+        with local_threads() as here:
             return run_campaign(func, batches, here, progress=progress,
                                 description="identification experiment batches")
-    with ThreadPoolExecutor(1) as waiter, ThreadPoolExecutor(1) as here:
+    with local_threads() as waiter, local_threads() as here:
         rest = waiter.submit(run_campaign, func, batches[1:], executor, progress=progress,
                              description="identification experiment batches")
         first = run_campaign(func, batches[:1], here, progress=False)

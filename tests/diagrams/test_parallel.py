@@ -180,3 +180,19 @@ def test_local_first_map_runs_the_first_item_here_and_the_others_on_the_workers(
         gains = run(_steady_state_gain, [_system(), control.feedback(_system(), 1)])
     assert pids[0] == os.getpid() and os.getpid() not in pids[1:]
     assert gains == [_steady_state_gain(_system()), _steady_state_gain(control.feedback(_system(), 1))]
+
+
+def test_a_worker_ignores_sigint_from_its_start():
+    # Ctrl-C reaches the whole process group: a worker printed its own KeyboardInterrupt traceback
+    # (issue 34); it starts with SIGINT blocked and ignores it once started, the parent stops it
+    import signal
+
+    from diagrams.parallel import WorkerPool
+
+    pool = WorkerPool(1)
+    try:
+        assert pool.submit(signal.getsignal, signal.SIGINT).result(timeout=60) == signal.SIG_IGN
+        assert signal.SIGINT in pool.submit(signal.pthread_sigmask, signal.SIG_BLOCK, []).result(timeout=60)
+    finally:
+        pool.shutdown()
+    assert signal.SIGINT not in signal.pthread_sigmask(signal.SIG_BLOCK, [])  # the parent's mask restored

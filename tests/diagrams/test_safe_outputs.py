@@ -170,3 +170,33 @@ def test_sigterm_stops_a_run_leaving_no_staging_folder_and_no_worker(tmp_path):
     assert err.strip().splitlines() == [
         "elastic-hinf experiment: terminated (no output was written or replaced)"]
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("signame, delay", [("SIGINT", 0.5), ("SIGINT", 2.0), ("SIGINT", 6.0),
+                                            ("SIGTERM", 1.0), ("SIGTERM", 6.0)])
+def test_a_signal_at_any_moment_gives_one_line_and_its_exit_status(tmp_path, signame, delay):
+    """Ctrl-C (SIGINT to the whole process group, as a terminal sends it) or SIGTERM during
+    ``reproduce --quick --workers 2``: at 0.5-2 s its imports (pydrake, scipy), at 6 s its
+    campaign on two worker processes and a batch simulated here. Exit 130 / 143, one line, nothing
+    left, at once (issue 34: an 11-30-line KeyboardInterrupt traceback during the imports, the
+    workers' own tracebacks on the same stderr at 5 s, and a 2-7 s wait for the batch simulated
+    here; measured 0.01-0.2 s to exit now)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
+    proc = subprocess.Popen([sys.executable, "-m", "diagrams.cli", "reproduce", "--quick", "--quiet", "--out",
+                             "r", "--workers", "2"], cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    time.sleep(delay)
+    assert proc.poll() is None, proc.stderr.read()
+    os.killpg(proc.pid, getattr(signal, signame))
+    _, err = proc.communicate(timeout=20)  # a hang guard
+    status, word = (130, "interrupted") if signame == "SIGINT" else (143, "terminated")
+    assert proc.returncode == status, err
+    assert err.strip().splitlines() == [f"elastic-hinf reproduce: {word} (no output was written or replaced)"]
+    assert list(tmp_path.iterdir()) == []
