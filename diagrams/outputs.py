@@ -140,18 +140,35 @@ def _default_mode(path: Path) -> int:
 
 @contextmanager
 def staged_file(path):
-    """Yield a temporary path next to ``path``; rename it to ``path`` when the block succeeds."""
+    """Yield a temporary path next to ``path``; rename it to ``path`` when the block succeeds. An
+    ``OSError`` of the writing that names no file (a full disk: ``[Errno 28] No space left on
+    device``) is raised again naming ``path`` (:func:`_naming`)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
     os.close(fd)
     tmp = Path(tmp)
     try:
-        yield tmp
-        os.chmod(tmp, _default_mode(path))
-        os.replace(tmp, path)
+        with _naming(path):
+            yield tmp
+            os.chmod(tmp, _default_mode(path))
+            os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+@contextmanager
+def _naming(path: Path):
+    """Raise an ``OSError`` without a file name (``write`` and ``close`` name none) again as one
+    naming the output ``path``, its own message kept: ``PATH: No space left on device (nothing was
+    written or replaced)``."""
+    try:
+        yield
+    except OSError as err:
+        if err.filename is not None:
+            raise
+        raise OSError(err.errno, f"{err.strerror or err} (while writing; nothing was written or replaced)",
+                      str(path)) from err
 
 
 def _record(folder: Path) -> list[str]:
@@ -179,7 +196,8 @@ def staged_folder(path, last=()):
     path.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent))
     try:
-        yield stage
+        with _naming(path):
+            yield stage
         written = sorted(str(p.relative_to(stage)) for p in stage.rglob("*") if p.is_file() or p.is_symlink())
         written = [w for w in written if w not in last] + [w for w in written if w in last]
         old = _record(path)

@@ -362,6 +362,12 @@ class Experiments:
         for key, cls in (("tracking", TrackingExperiment), ("load_drop", LoadDropExperiment),
                          ("output_step", OutputStepExperiment)):
             _set(self, key, _build(cls, getattr(self, key), f"{name}.{key}"))
+        counts = {len(seg.amplitudes) for seg in self.tracking.segments}
+        if len(self.tracking.segments) > 1 and len(counts) == 1 and counts != {len(q0)}:
+            # two segments or more agree with each other: the configuration is the odd one
+            raise ValueError(f"{name}.configuration has {len(q0)} angles, but every "
+                             f"{name}.tracking.segments[k].amplitudes has {counts.pop()} (one per joint): "
+                             "the configuration must have one angle per joint")
         for k, seg in enumerate(self.tracking.segments):
             if len(seg.amplitudes) != len(q0):
                 raise ValueError(f"{name}.tracking.segments[{k}].amplitudes must have {len(q0)} entries "

@@ -48,6 +48,10 @@ def _number(name: str, value) -> float:
     return float(value)
 
 
+MAX_GRAVITY = 100.0
+"""Largest gravity an arm may declare, m/s^2: about 10 g (9.81 on Earth, 0 for an arm moving in a
+horizontal plane); 1e300 reached the linearization, whose message blamed the inertias."""
+
 MAX_JSON_BYTES = 256 * 2**20
 """Largest arm file read, bytes (the limit of every JSON reader of the package, design/json_file.py)."""
 
@@ -133,6 +137,9 @@ class ArmParameters:
             if not math.isfinite(v) or v < 0.0:
                 raise ValueError(f"ArmParameters.{name} must be finite and >= 0, got {v}")
             object.__setattr__(self, name, v)
+        if self.gravity > MAX_GRAVITY:
+            raise ValueError(f"ArmParameters.gravity {self.gravity:g} m/s^2 is outside the physical range "
+                             f"[0, {MAX_GRAVITY:g}] m/s^2 (9.81 on Earth)")
 
     @property
     def n(self) -> int:

@@ -129,6 +129,47 @@ def _configuration_parameters(value, name, shape) -> np.ndarray:
     return p
 
 
+def _frf_parts(real, imag, configurations, frequencies) -> np.ndarray:
+    """frf_real + j frf_imag of a model file; ``ValueError`` naming the part whose shape is not
+    (configurations, frequencies_hz, n, n) when the two differ (numpy's broadcast error named
+    neither)."""
+    parts = {"frf_real": _real_array(real, "frf_real"), "frf_imag": _real_array(imag, "frf_imag")}
+    shapes = {name: a.shape for name, a in parts.items()}
+    if shapes["frf_real"] != shapes["frf_imag"]:
+        try:
+            lead = (len(configurations), len(frequencies))
+        except TypeError:
+            lead = None
+        bad = next((name for name, shape in shapes.items() if shape[:2] != lead), "frf_imag")
+        other = "frf_real" if bad == "frf_imag" else "frf_imag"
+        expected = "" if lead is None else f" = {lead[0]} x {lead[1]} x n x n"
+        raise ValueError(f"IdentifiedModel.{bad} has shape {shapes[bad]}, {other} {shapes[other]} "
+                         f"(configurations x frequencies_hz x n x n{expected}): {bad} was edited")
+    return parts["frf_real"] + 1j * parts["frf_imag"]
+
+
+def _count_agrees(name, count: int, unit: str, fields: dict) -> None:
+    """``ValueError`` blaming ``name`` when every array of ``fields`` ({field: (value, axis)}) has
+    the same length along its axis and that length is not ``count`` (the ``unit`` of ``name``):
+    ``name`` was edited, not the arrays; arrays that disagree among themselves are left to their
+    own validators."""
+    lengths = {}
+    for field_name, (value, axis) in fields.items():
+        if value is None:
+            continue
+        try:
+            shape = np.shape(value)
+        except ValueError:  # a ragged nested list: its own validator names it
+            return
+        if len(shape) <= axis:
+            return
+        lengths[field_name] = shape[axis]
+    if len(set(lengths.values())) == 1 and count not in lengths.values():
+        (held,) = set(lengths.values())
+        raise ValueError(f"IdentifiedModel.{name} has {count} {unit}, but {', '.join(lengths)} hold {held}: "
+                         f"{name} was edited (entries cut or added) or the file mixes two models")
+
+
 def _continuous_system(G, name, n) -> None:
     """``G`` must be a continuous n x n ``control.StateSpace``."""
     if not isinstance(G, control.StateSpace):
@@ -275,6 +316,13 @@ class IdentifiedModel:
             setf(self, name, _parameter_vector(getattr(self, name), name, n, positive=name == "stiffness"))
         freqs = _frequency_grid(self.frequencies, "frequencies", min_size=1)
         setf(self, "frequencies", freqs)
+        _count_agrees("configurations", n_config, "rows (configurations)", {
+            "frf": (self.frf, 0), "sigma": (self.sigma, 0),
+            "configuration_parameters": (self.configuration_parameters, 0),
+            "configuration_standard_errors": (self.configuration_standard_errors, 0)})
+        _count_agrees("frequencies", freqs.size, "lines", {
+            "frf": (self.frf, 1), "sigma": (self.sigma, 1), "delta_g_frf": (self.delta_g_frf, 0),
+            "delta_g_frf_noise_subtracted": (self.delta_g_frf_noise_subtracted, 0)})
         per_line = (n_config, freqs.size, n, n)
         setf(self, "frf", _complex_frf(self.frf, "frf", per_line))
         setf(self, "sigma", _nonnegative_array(self.sigma, "sigma", per_line))
@@ -418,7 +466,7 @@ class IdentifiedModel:
                 link_friction_se=d["link_friction_se"],
                 motor_friction_se=d["motor_friction_se"],
                 frequencies=d["frequencies_hz"],
-                frf=_real_array(d["frf_real"], "frf_real") + 1j * _real_array(d["frf_imag"], "frf_imag"),
+                frf=_frf_parts(d["frf_real"], d["frf_imag"], d["configurations"], d["frequencies_hz"]),
                 sigma=d["sigma"],
                 G0=G0,
                 w_delta=w,

@@ -416,8 +416,12 @@ def run(args) -> int:
     rigid = rigid_model(model, args.arm, args.model)
     config = design_config(model, args.config)
     models = configuration_models(rigid, model.configurations, model.configuration_parameters)
-    payload = identified_tracking_payload_model(rigid, model.configurations, model.configuration_parameters,
-                                                spec)
+    try:
+        payload = identified_tracking_payload_model(rigid, model.configurations,
+                                                    model.configuration_parameters, spec)
+    except ValueError as err:  # a payload Drake cannot linearize (measured: tracking_payload_kg 1e6 kg)
+        raise ValueError(f"{spec_source(args)}: the cross payload goal's model (tracking_payload_kg "
+                         f"{spec.tracking_payload_kg:g} kg more at the tip): {err}") from err
     try:
         spread = identified_spread_models(rigid, model.configurations, model.configuration_parameters, spec)
     except ValueError as err:  # a corner Drake cannot linearize (measured: payload_kg 1e6 kg)

@@ -175,7 +175,7 @@ def _edited(work, original, path, value) -> str:
     d = doc
     for k in path[:-1]:
         d = d[k]
-    d[path[-1]] = value
+    d[path[-1]] = [rows[:-1] for rows in d[path[-1]]] if value == "@drop-last-line" else value
     return json.dumps(doc)  # NaN / Infinity as Python's json writes them
 
 
@@ -279,6 +279,36 @@ BAD_VALUES = [  # id, command line, files {name: (original, key path, value) or 
     ("model file: a bad metadata.rigid_model names the file", DESIGN_X,
      {"x.json": ("model.json", ["metadata"], {"rigid_model": 3})}, BAD,
      "x.json: metadata.rigid_model: expected a JSON object"),
+    # misleading messages: each blamed another field, or named no file or field (issue 34)
+    ("model file: configurations cut to 3 of 7 (blamed the FRF)", DESIGN_X,
+     {"x.json": ("model.json", ["configurations"], [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])}, BAD,
+     "x.json: IdentifiedModel.configurations has 3 rows (configurations), but frf, sigma, "
+     "configuration_parameters, configuration_standard_errors hold 7: configurations was edited"),
+    ("model file: one FRF frequency dropped from frf_real (numpy's broadcast error)", DESIGN_X,
+     {"x.json": ("model.json", ["frf_real"], "@drop-last-line")}, BAD,
+     "x.json: IdentifiedModel.frf_real has shape (7, 413, 2, 2), frf_imag (7, 414, 2, 2) (configurations x "
+     "frequencies_hz x n x n = 7 x 414 x n x n): frf_real was edited"),
+    ("arm: gravity 1e300 (blamed the inertias)", MODEL_ARM, {"x.json": ("arm.json", ["gravity"], BIG)}, BAD,
+     "x.json: ArmParameters.gravity 1e+300 m/s^2 is outside the physical range [0, 100] m/s^2 (9.81 on "
+     "Earth)"),
+    ("spec: tracking_payload_kg 1e6 (named neither the file nor the field)", SPEC_X,
+     {"x.json": ("spec.json", ["tracking_payload_kg"], 1e6)}, BAD,
+     "--spec {d}/x.json: the cross payload goal's model (tracking_payload_kg 1e+06 kg more at the tip): "
+     "cannot linearize the compensated arm"),
+    ("scenario: a 3-angle experiments configuration (blamed the amplitudes)",
+     [*SIMULATE, "--experiments", "1", "--scenario", "{d}/x.json"],
+     {"x.json": ("scenario.json", ["experiments", "configuration"], [0.0, 0.0, 0.0])}, BAD,
+     "x.json: experiments.configuration has 3 angles, but every experiments.tracking.segments[k].amplitudes "
+     "has 2 (one per joint): the configuration must have one angle per joint"),
+    ("export --name of 300 letters (was 'must be a C identifier': it is one)",
+     ["export", "{d}/design.json", "--out", "{d}/out", "--name", "a" * 300], {}, BAD,
+     "--name: 300 characters, more than the 63 significant initial characters of an identifier C99 "
+     "guarantees (5.2.4.1)"),
+    ("export --name math (wrote a math.h shadowing the system header under -I.)",
+     ["export", "{d}/design.json", "--out", "{d}/out", "--name", "math"], {}, BAD,
+     "--name math: the export would write math.h, which shadows the C standard header <math.h>"),
+    ("export --name stdio", ["export", "{d}/design.json", "--out", "{d}/out", "--name", "stdio"], {}, BAD,
+     "shadows the C standard header <stdio.h>"),
     # the design spec against the model (0 and 1e300 reached the search's own messages)
     ("spec: crossover_hz 0", SPEC_X, {"x.json": ("spec.json", ["crossover_hz"], 0)}, BAD,
      "--spec {d}/x.json: crossover_hz 0 Hz must lie in (0, 125) Hz"),
@@ -725,6 +755,40 @@ def test_a_manifest_linked_out_of_the_data_folder_is_never_read(work, capfd):
     assert "TOP-SECRET" not in err[0]
 
 
+def _disk_full(*args, **kwargs):
+    import errno
+
+    raise OSError(errno.ENOSPC, "No space left on device")  # as write() raises it: no file name
+
+
+FULL_DISK = [  # id, command line, what writes (module, attribute), the path named
+    ("arm --out", ["arm", "--out", "{d}/a.json"], ("systems.arm_parameters", "ArmParameters.save"),
+     "{d}/a.json"),
+    ("spec --out", ["spec", "--out", "{d}/s.json"], ("design.analysis.spec", "DesignSpec.save"),
+     "{d}/s.json"),
+    ("excite --out (a folder)", ["excite", "--out", "{d}/out", *SMALL_PLAN],
+     ("diagrams.commands.excite", "write_csv"), "{d}/out"),
+]
+
+
+@pytest.mark.parametrize("argv, writer, named", [c[1:] for c in FULL_DISK], ids=[c[0] for c in FULL_DISK])
+def test_a_full_disk_names_the_output(work, capfd, monkeypatch, argv, writer, named):
+    # `[Errno 28] No space left on device` named no path (issue 34: three commands)
+    import importlib
+
+    module, attribute = writer
+    owner = importlib.import_module(module)
+    *path, last = attribute.split(".")
+    for part in path:
+        owner = getattr(owner, part)
+    monkeypatch.setattr(owner, last, _disk_full)
+    status, err = _run(argv, work, capfd)
+    assert status == EXIT_BAD_INPUT and len(err) == 1, err
+    assert err[0].endswith(f"error: {named.format(d=work)}: No space left on device (while writing; nothing "
+                           "was written or replaced)"), err
+    assert not list(work.glob(".*partial")) and not (work / "out").exists()
+
+
 def test_an_error_nobody_foresaw_is_one_line_too(work, capfd, monkeypatch):
     import diagrams.commands.arm as arm_command
 
@@ -822,8 +886,8 @@ def bad_input_count() -> int:
     tests/diagrams/test_safe_outputs.py (``REFUSED``)."""
     from tests.diagrams.test_safe_outputs import REFUSED
 
-    return (len(FILE_CASES) + len(DEEP_OPTIONS) + 1 + len(BAD_VALUES) + len(DATA_CASES) + len(WARNED)
-            + len(REFUSED) + len(LINKED_OUTPUTS) + 1 + 3 + 1 + 1)  # SET_UP_BY_HAND: 6 command lines
+    return (len(FILE_CASES) + len(DEEP_OPTIONS) + 1 + len(FULL_DISK) + len(BAD_VALUES) + len(DATA_CASES)
+            + len(WARNED) + len(REFUSED) + len(LINKED_OUTPUTS) + 1 + 3 + 1 + 1)  # SET_UP_BY_HAND: 6 lines
 
 
 def test_docs_state_the_number_of_bad_inputs():

@@ -181,8 +181,9 @@ def test_unknown_keys_are_refused_by_name(doc, key):
     ({"structure": "full"}, "structure must be one of"),
     ({"experiments": {"payload": -1.0}}, "experiments.payload must be >= 0"),
     ({"experiments": {"settling_band": 5}}, "experiments.settling_band must be below 1"),
-    ({"experiments": {"configuration": [0.0]}},
-     r"experiments.tracking.segments\[0\].amplitudes must have 1 entries"),
+    ({"experiments": {"configuration": [0.0]}},  # the two segments agree: the configuration was edited
+     r"experiments.configuration has 1 angles, but every experiments.tracking.segments\[k\].amplitudes "
+     "has 2"),
     ({"experiments": {"load_drop": {"mass": 0}}}, "experiments.load_drop.mass must be > 0"),
     ({"experiments": {"load_drop": {"release_time": 4.9}}},
      r"experiments.load_drop: release_time \+ final_window"),
