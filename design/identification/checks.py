@@ -73,12 +73,13 @@ FIT_RESIDUAL_LIMIT = 2.0
 (log|G(omega_k; p)| - log|G_hat(omega_k)|)^2 |G_hat|^2 / sigma^2, the log-magnitude misfit of
 eq (16) over the variance of log|G_hat| (0.45, the median of chi^2 with one degree of freedom,
 for a model within the noise), its largest over the configurations. Clean campaigns give at most
-0.62 (built-in arm, default and 256-sample plans; three sampled arms, reduced plan; every
-configuration), a noise-free campaign 1.13 (3 realizations x 1024 samples: the model's bias over
-the nonlinear distortions alone); the fit on a declared arm whose link masses are 3 x the true
-ones gives 6.44 (256 samples x 2 realizations, tests/diagrams/test_bad_inputs.py). The median,
-not the mean: at the resonances the linearized model misses the high-SNR lines by up to 10^4
-variances on clean data (mean 6846 on a sampled arm), so a mean would refuse every campaign."""
+0.66 (built-in arm: default and 256-sample plans, the 3 x 1024-sample campaign of
+notebooks/02_identification.ipynb; three sampled arms, reduced plan; every configuration), a
+noise-free campaign 1.13 (3 realizations x 1024 samples: the model's bias over the nonlinear
+distortions alone); the fit on a declared arm whose link masses are 3 x the true ones gives 6.44
+(256 samples x 2 realizations, tests/diagrams/test_bad_inputs.py). The median, not the mean: at
+the resonances the linearized model misses the high-SNR lines by up to 10^4 variances on clean
+data (mean 6846 on a sampled arm), so a mean would refuse every campaign."""
 
 
 class FitResidualError(RuntimeError):
