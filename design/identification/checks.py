@@ -157,6 +157,10 @@ def loop_statistics(experiment, manifest) -> LoopStatistics:
                           float(f_low[worst]))
 
 
+_OTHER_PD = (" (a robot whose PD is not u = K_p e + K_d (e_k - e_(k-1)) / Ts with these gains: leave "
+             "pd_gains out of the manifest)")
+
+
 def check_identification_loop(data) -> list[LoopStatistics]:
     """Refuse a file that is not the closed loop of the manifest's PD (:data:`LOOP_GAIN_RATIO`,
     :data:`LOOP_PHASE_DEG`, :data:`LOOP_RESIDUAL_LIMIT`); nothing is checked (and [] returned)
@@ -187,7 +191,7 @@ def check_identification_loop(data) -> list[LoopStatistics]:
                 f"manifest's PD loop (K_p {kp[j]:g} 1/s^2, K_d {kd[j]:g} 1/s) at {s.frequency_hz:.3g} Hz: "
                 f"phase {s.phase_deg:.0f} deg off (at most {LOOP_PHASE_DEG:g}), "
                 f"gain {s.gain_ratio:.3g} x off (at most {LOOP_GAIN_RATIO:g}); a sign-flipped or swapped "
-                f"theta column?")
+                f"theta column?{_OTHER_PD}")
         bad = [i for i in range(man.n_joints) if not s.residual[i] <= LOOP_RESIDUAL_LIMIT]
         if bad:
             i = max(bad, key=lambda b: s.residual[b])
@@ -195,7 +199,7 @@ def check_identification_loop(data) -> list[LoopStatistics]:
                 f"{path}: joint {i + 1}: u_{i + 1} is not the manifest's PD of r_{i + 1} - theta_{i + 1} "
                 f"(K_p {kp[i]:g} 1/s^2, K_d {kd[i]:g} 1/s): relative residual {s.residual[i]:.3g} "
                 f"(at most {LOOP_RESIDUAL_LIMIT:g}; joints failing: {', '.join(str(b + 1) for b in bad)}); "
-                f"swapped or sign-flipped u/theta columns?")
+                f"swapped or sign-flipped u/theta columns?{_OTHER_PD}")
         stats.append(s)
     return stats
 

@@ -592,7 +592,9 @@ DATA_CASES = [  # id, change to the folder, message
     # tests/design/test_identification_checks.py)
     ("u_1 and u_2 swapped under a correct header in one file (K1 = 186.6, exit 0)", _corruption("swap_u"),
      "c0_j0_r0.csv: joint 1: u_1 is not the manifest's PD of r_1 - theta_1 (K_p 40 1/s^2, K_d 9 1/s): "
-     "relative residual 9.06 (at most 0.05; joints failing: 1, 2); swapped or sign-flipped u/theta columns?"),
+     "relative residual 9.06 (at most 0.05; joints failing: 1, 2); swapped or sign-flipped u/theta columns? "
+     "(a robot whose PD is not u = K_p e + K_d (e_k - e_(k-1)) / Ts with these gains: leave pd_gains out of "
+     "the manifest)"),
     ("realization 1 a byte copy of realization 0 (K1 = 44921, exit 0)", _corruption("copy_realization"),
      "c0_j0_r1.csv: u and theta identical to those of c0_j0_r0.csv (realization 0, same configuration and "
      "joint): a copy is no new realization"),
