@@ -128,6 +128,32 @@ FILE_KINDS = {  # file given, message (identify DATA wants a folder: its own mes
 
 FILE_CASES = [(option, kind) for option in FILE_OPTIONS for kind in FILE_KINDS]
 
+DEEP_JSON = "[" * 100000 + "]" * 100000
+"""A JSON document nested 100000 deep (it gave Python's RecursionError, exit 1)."""
+
+DEEP_OPTIONS = [option for option in FILE_OPTIONS if option not in ("identify DATA", "replay LOG")]
+"""The options that read a JSON file (every reader: read_json and ArmParameters.load)."""
+
+
+@pytest.mark.parametrize("option", DEEP_OPTIONS)
+def test_a_json_nested_100000_deep_is_refused_in_one_line(work, capfd, option):
+    (work / "deep.json").write_text(DEEP_JSON)
+    argv = [a.replace("{x}", str(work / "deep.json")) for a in FILE_OPTIONS[option]]
+    status, err = _run(argv, work, capfd)
+    assert status == EXIT_BAD_INPUT and len(err) == 1, err
+    assert ("deep.json: arrays/objects nested 100000 deep, more than the 64 a JSON file of this package "
+            "may have") in err[0], err
+    assert not (work / "out").exists() and not (work / "out.json").exists()
+
+
+def test_a_manifest_nested_100000_deep_is_refused_in_one_line(work, capfd):
+    data = work / "data"
+    data.mkdir()
+    (data / "manifest.json").write_text(DEEP_JSON)
+    status, err = _run(["identify", data, "--out", "{d}/out.json"], work, capfd)
+    assert status == EXIT_BAD_INPUT and len(err) == 1, err
+    assert f"{data}/manifest.json: arrays/objects nested 100000 deep" in err[0], err
+
 
 @pytest.mark.parametrize("option, kind", FILE_CASES, ids=[f"{o} {k}" for o, k in FILE_CASES])
 def test_a_file_that_is_not_one_is_refused_naming_it(work, capfd, option, kind):
@@ -149,7 +175,7 @@ def _edited(work, original, path, value) -> str:
     d = doc
     for k in path[:-1]:
         d = d[k]
-    d[path[-1]] = value
+    d[path[-1]] = [rows[:-1] for rows in d[path[-1]]] if value == "@drop-last-line" else value
     return json.dumps(doc)  # NaN / Infinity as Python's json writes them
 
 
@@ -166,6 +192,10 @@ SIMULATE = ["simulate", "{d}/design.json", "--out", "{d}/out"]
 EXPERIMENT = ["experiment", "--out", "{d}/out", *SMALL_PLAN]
 REPRODUCE_X = ["reproduce", "--out", "{d}/out", "--scenario", "{d}/x.json"]
 BAD, FAILED = EXIT_BAD_INPUT, EXIT_RUN_FAILED
+REPLAY_L = ["replay", "{d}/design.json", "{d}/l.csv", "--out", "{d}/out", "--python"]
+LOG_1E300 = "t,theta_ahead_1,theta_ahead_2,theta_1,theta_2\n" + "".join(
+    f"{0.004 * k!r},0.0,0.0,{1e300 if k == 8 else 0.0!r},0.0\n" for k in range(50))
+"""A replay log whose line 10 has theta_1 = 1e300 (it gave a u.csv with |u| up to 1.2e305)."""
 
 BAD_VALUES = [  # id, command line, files {name: (original, key path, value) or (text,)}, status, message
     # the arm: physics the tables cannot show, and coercions
@@ -249,6 +279,36 @@ BAD_VALUES = [  # id, command line, files {name: (original, key path, value) or 
     ("model file: a bad metadata.rigid_model names the file", DESIGN_X,
      {"x.json": ("model.json", ["metadata"], {"rigid_model": 3})}, BAD,
      "x.json: metadata.rigid_model: expected a JSON object"),
+    # misleading messages: each blamed another field, or named no file or field (issue 34)
+    ("model file: configurations cut to 3 of 7 (blamed the FRF)", DESIGN_X,
+     {"x.json": ("model.json", ["configurations"], [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])}, BAD,
+     "x.json: IdentifiedModel.configurations has 3 rows (configurations), but frf, sigma, "
+     "configuration_parameters, configuration_standard_errors hold 7: configurations was edited"),
+    ("model file: one FRF frequency dropped from frf_real (numpy's broadcast error)", DESIGN_X,
+     {"x.json": ("model.json", ["frf_real"], "@drop-last-line")}, BAD,
+     "x.json: IdentifiedModel.frf_real has shape (7, 413, 2, 2), frf_imag (7, 414, 2, 2) (configurations x "
+     "frequencies_hz x n x n = 7 x 414 x n x n): frf_real was edited"),
+    ("arm: gravity 1e300 (blamed the inertias)", MODEL_ARM, {"x.json": ("arm.json", ["gravity"], BIG)}, BAD,
+     "x.json: ArmParameters.gravity 1e+300 m/s^2 is outside the physical range [0, 100] m/s^2 (9.81 on "
+     "Earth)"),
+    ("spec: tracking_payload_kg 1e6 (named neither the file nor the field)", SPEC_X,
+     {"x.json": ("spec.json", ["tracking_payload_kg"], 1e6)}, BAD,
+     "--spec {d}/x.json: the cross payload goal's model (tracking_payload_kg 1e+06 kg more at the tip): "
+     "cannot linearize the compensated arm"),
+    ("scenario: a 3-angle experiments configuration (blamed the amplitudes)",
+     [*SIMULATE, "--experiments", "1", "--scenario", "{d}/x.json"],
+     {"x.json": ("scenario.json", ["experiments", "configuration"], [0.0, 0.0, 0.0])}, BAD,
+     "x.json: experiments.configuration has 3 angles, but every experiments.tracking.segments[k].amplitudes "
+     "has 2 (one per joint): the configuration must have one angle per joint"),
+    ("export --name of 300 letters (was 'must be a C identifier': it is one)",
+     ["export", "{d}/design.json", "--out", "{d}/out", "--name", "a" * 300], {}, BAD,
+     "--name: 300 characters, more than the 63 significant initial characters of an identifier C99 "
+     "guarantees (5.2.4.1)"),
+    ("export --name math (wrote a math.h shadowing the system header under -I.)",
+     ["export", "{d}/design.json", "--out", "{d}/out", "--name", "math"], {}, BAD,
+     "--name math: the export would write math.h, which shadows the C standard header <math.h>"),
+    ("export --name stdio", ["export", "{d}/design.json", "--out", "{d}/out", "--name", "stdio"], {}, BAD,
+     "shadows the C standard header <stdio.h>"),
     # the design spec against the model (0 and 1e300 reached the search's own messages)
     ("spec: crossover_hz 0", SPEC_X, {"x.json": ("spec.json", ["crossover_hz"], 0)}, BAD,
      "--spec {d}/x.json: crossover_hz 0 Hz must lie in (0, 125) Hz"),
@@ -327,6 +387,12 @@ BAD_VALUES = [  # id, command line, files {name: (original, key path, value) or 
      ["replay", "{d}/x.json", "{d}/log.csv", "--out", "{d}/out", "--python"],
      {"x.json": ("design.json", ["joints", 0, "feedback", "A"], H_FB_1E308)}, FAILED,
      "ReplayDivergedError: {d}/x.json on {d}/log.csv: u is not finite from line 13"),
+    ("replay: theta_1 = 1e300 on one line (wrote |u| up to 1.2e305)", REPLAY_L, {"l.csv": (LOG_1E300,)}, BAD,
+     "{d}/l.csv: line 10, column 'theta_1': angle 1e+300 rad is outside the physical range of a motor "
+     "angle, |angle| <= 25.13 rad (four turns)"),
+    ("replay --u0 1e300,1e300 (was accepted)",
+     ["replay", "{d}/design.json", "{d}/log.csv", "--out", "{d}/out", "--python", "--u0", "1e300,1e300"], {},
+     BAD, "--u0: value 1 (u_1) 1e+300 rad/s^2 is outside the physical range |u| <= 10000 rad/s^2"),
     ("experiment: a diverging arm, one process (6 lines of RuntimeWarning before)",
      [*EXPERIMENT, "--arm", "{d}/x.json", "--workers", "1"], {"x.json": ("arm.json", ["stiffness"], STIFF)},
      FAILED, "CampaignError: identification experiment configuration 0 (q0 = [0.0, 0.0] rad), joint 1, "
@@ -471,6 +537,15 @@ def _manifest_edit(**changes):
     return edit
 
 
+def _corruption(name):
+    """The data corruption ``name`` of tests/design/test_identification_checks.py."""
+    def change(data):
+        import tests.design.test_identification_checks as corruptions
+
+        getattr(corruptions, name)(data)
+    return change
+
+
 def _secret(data):
     secret = data.parent / "secret.csv"
     secret.write_text("root:x:0:0:TOP-SECRET\n")
@@ -511,6 +586,26 @@ DATA_CASES = [  # id, change to the folder, message
      "manifest.json: not a text/JSON file"),
     ("manifest.json binary", lambda data: (data / "manifest.json").write_bytes(b"\x89PNG\x00\xff"),
      "manifest.json: not a text/JSON file"),
+    # data that cannot be right gave a confident model (exit 0): K1 = 186.6 against 699.7 with u_1 and
+    # u_2 swapped in one file, K1 = 44921 with realization 1 a copy of realization 0, K unchanged and
+    # W_Delta grown 100x with theta_1 negated (the same on sampled arms:
+    # tests/design/test_identification_checks.py)
+    ("u_1 and u_2 swapped under a correct header in one file (K1 = 186.6, exit 0)", _corruption("swap_u"),
+     "c0_j0_r0.csv: joint 1: u_1 is not the manifest's PD of r_1 - theta_1 (K_p 40 1/s^2, K_d 9 1/s): "
+     "relative residual 9.06 (at most 0.05; joints failing: 1, 2); swapped or sign-flipped u/theta columns? "
+     "(a robot whose PD is not u = K_p e + K_d (e_k - e_(k-1)) / Ts with these gains: leave pd_gains out of "
+     "the manifest)"),
+    ("realization 1 a byte copy of realization 0 (K1 = 44921, exit 0)", _corruption("copy_realization"),
+     "c0_j0_r1.csv: u and theta identical to those of c0_j0_r0.csv (realization 0, same configuration and "
+     "joint): a copy is no new realization"),
+    ("realization 1 a copy of realization 0 but for one u sample per file in its 16th digit",
+     _corruption("near_copy_realization"),
+     "manifest.json: configuration [0.0, 0.0]: zero noise estimate (sigma of eq (14)"),
+    ("theta_1 negated in every file (exit 0, W_Delta grown to cover it)", _corruption("negate_theta_1"),
+     "c0_j0_r0.csv: joint 1: theta_1 / r_1 of the excited joint is not the manifest's PD loop (K_p 40 1/s^2, "
+     "K_d 9 1/s) at 0.977 Hz: phase 179 deg off (at most 90)"),
+    ("manifest pd_gains of one joint for two", _manifest_edit(pd_gains={"kp": [40.0], "kd": [9.0, 9.0]}),
+     "manifest.json: 'pd_gains.kp' must be 2 finite gains > 0 1/s^2, got [40.0]"),
 ]
 
 
@@ -524,6 +619,25 @@ def test_a_bad_data_folder_is_refused_naming_the_file(work, capfd, data_files, c
     status, err = _run(["identify", data, "--out", "{d}/out.json"], work, capfd)
     assert status == EXIT_BAD_INPUT and len(err) == 1 and message in err[0], err
     assert "TOP-SECRET" not in err[0]  # a file outside the folder is never echoed
+    assert not (work / "out.json").exists()
+
+
+def test_a_fit_that_misses_the_frf_exits_4_naming_the_residual_and_the_worst_file(work, capfd, data_files):
+    # a declared arm with 3 x the link masses: K, F_v, F_vm cannot make up for them, and the model
+    # was written with fit_success true
+    from systems.arm_parameters import assist_arm
+
+    data = work / "data"
+    data.mkdir()
+    for name, content in data_files.items():
+        (data / name).write_bytes(content)
+    arm = assist_arm()
+    arm.replace(masses=tuple(3 * m for m in arm.masses)).save(work / "heavy.json")
+    status, err = _run(["identify", data, "--out", "{d}/out.json", "--arm", "{d}/heavy.json"], work, capfd)
+    assert status == EXIT_RUN_FAILED and len(err) == 1, err
+    assert (f"failed: FitResidualError: {data}: the fitted K, F_v, F_vm do not reproduce the measured FRF "
+            "within its variance: weighted residual 6.44 at configuration [0.0, 0.0] (at most 2; 0.45 for a "
+            f"model within the noise); worst fitted file {data}/c0_j0_r0.csv") in err[0], err
     assert not (work / "out.json").exists()
 
 
@@ -643,6 +757,40 @@ def test_a_manifest_linked_out_of_the_data_folder_is_never_read(work, capfd):
     assert "TOP-SECRET" not in err[0]
 
 
+def _disk_full(*args, **kwargs):
+    import errno
+
+    raise OSError(errno.ENOSPC, "No space left on device")  # as write() raises it: no file name
+
+
+FULL_DISK = [  # id, command line, what writes (module, attribute), the path named
+    ("arm --out", ["arm", "--out", "{d}/a.json"], ("systems.arm_parameters", "ArmParameters.save"),
+     "{d}/a.json"),
+    ("spec --out", ["spec", "--out", "{d}/s.json"], ("design.analysis.spec", "DesignSpec.save"),
+     "{d}/s.json"),
+    ("excite --out (a folder)", ["excite", "--out", "{d}/out", *SMALL_PLAN],
+     ("diagrams.commands.excite", "write_csv"), "{d}/out"),
+]
+
+
+@pytest.mark.parametrize("argv, writer, named", [c[1:] for c in FULL_DISK], ids=[c[0] for c in FULL_DISK])
+def test_a_full_disk_names_the_output(work, capfd, monkeypatch, argv, writer, named):
+    # `[Errno 28] No space left on device` named no path (issue 34: three commands)
+    import importlib
+
+    module, attribute = writer
+    owner = importlib.import_module(module)
+    *path, last = attribute.split(".")
+    for part in path:
+        owner = getattr(owner, part)
+    monkeypatch.setattr(owner, last, _disk_full)
+    status, err = _run(argv, work, capfd)
+    assert status == EXIT_BAD_INPUT and len(err) == 1, err
+    assert err[0].endswith(f"error: {named.format(d=work)}: No space left on device (while writing; nothing "
+                           "was written or replaced)"), err
+    assert not list(work.glob(".*partial")) and not (work / "out").exists()
+
+
 def test_an_error_nobody_foresaw_is_one_line_too(work, capfd, monkeypatch):
     import diagrams.commands.arm as arm_command
 
@@ -730,6 +878,7 @@ SET_UP_BY_HAND = (
     "a named pipe as --out, with --force",
     "a read-only output folder: design --out, model --out, arm --out in a folder to make",
     "a manifest.json linked to a file outside the data folder",
+    "identify with a declared arm its data cannot fit (exit 4, the weighted residual and the worst file)",
 )
 """The bad inputs of the tests above that a table row cannot set up (one per argv)."""
 
@@ -739,8 +888,8 @@ def bad_input_count() -> int:
     tests/diagrams/test_safe_outputs.py (``REFUSED``)."""
     from tests.diagrams.test_safe_outputs import REFUSED
 
-    return (len(FILE_CASES) + len(BAD_VALUES) + len(DATA_CASES) + len(WARNED) + len(REFUSED)
-            + len(LINKED_OUTPUTS) + 1 + 3 + 1)  # SET_UP_BY_HAND: 1 + 3 + 1 command lines
+    return (len(FILE_CASES) + len(DEEP_OPTIONS) + 1 + len(FULL_DISK) + len(BAD_VALUES) + len(DATA_CASES)
+            + len(WARNED) + len(REFUSED) + len(LINKED_OUTPUTS) + 1 + 3 + 1 + 1)  # SET_UP_BY_HAND: 6 lines
 
 
 def test_docs_state_the_number_of_bad_inputs():
