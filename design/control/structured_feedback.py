@@ -891,6 +891,8 @@ class StructuredTuning:
     def to_dict(self) -> dict:
         out = {"shapes": [s.to_dict() for s in self.shapes], "score": self.score,
                "evaluations": self.evaluations}
+        if "engine" in self.report:  # the minimax engine's account (design.control.structured.tune)
+            out.update({k: self.report[k] for k in ("engine", "worst_goal", "active_goals", "stages")})
         if self.decay_bound is not None:
             out["decay_bound_per_s"] = self.decay_bound
         if self.cross is not None:
@@ -1391,7 +1393,7 @@ def _structured_feedback(shape: FeedbackShape, nominal_sampled, model, w_delta, 
 def design_structured_controllers(G0, w_delta, resonance_ranges, models, spec: DesignSpec | None = None,
                                   config=None, anticipation: int = paper.ANTICIPATION,
                                   structure: str = "decentralized", spread=(), *, payload=None,
-                                  parallel_map=None, progress=None, **budgets):
+                                  parallel_map=None, progress=None, tuning=None, **budgets):
     """Structured H_fb of every joint tuned against ``spec`` on ``models`` (:func:`tune_structured`),
     then the paper's preview H_ff (Fig. 6) on each, as :func:`design.control.pipeline.design_controllers`.
 
@@ -1405,7 +1407,8 @@ def design_structured_controllers(G0, w_delta, resonance_ranges, models, spec: D
     list``, possibly in worker processes) runs the independent pieces of both (the joint stage's
     searches, the per-joint H_ff, the coupled H_ff's order candidates); ``progress`` is
     :func:`tune_structured`'s, called once more with the stage ``"preview H_ff"`` before the H_ff.
-    Neither changes a result.
+    Neither changes a result. A ``tuning`` given (a :class:`StructuredTuning` of another engine,
+    :func:`design.control.structured.tune.structured_tuning`) replaces the search.
     """
     from design.blas import single_threaded_blas
     from design.control.discretize import zoh
@@ -1422,9 +1425,10 @@ def design_structured_controllers(G0, w_delta, resonance_ranges, models, spec: D
     ts = config.sample_time
     with single_threaded_blas():
         joint_models = [siso_approximation(G0, j) for j in range(n)]
-        tuning = tune_structured(models, joint_models, resonance_ranges, spec, ts,
-                                 cross_feedback=structure == "coupled", spread=spread, payload=payload,
-                                 parallel_map=parallel_map, progress=progress, **budgets)
+        if tuning is None:
+            tuning = tune_structured(models, joint_models, resonance_ranges, spec, ts,
+                                     cross_feedback=structure == "coupled", spread=spread, payload=payload,
+                                     parallel_map=parallel_map, progress=progress, **budgets)
     if progress is not None:
         progress("preview H_ff", tuning.evaluations)
     nominal = zoh(control.ss(models[0]), ts)

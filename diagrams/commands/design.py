@@ -10,11 +10,13 @@ The controllers run at the model's ``sample_time`` (the rate of the identificati
 The feedback is, by default (``--feedback structured``), the fixed-structure H_fb of
 :mod:`design.control.structured_feedback`, tuned against the spec on every identified configuration
 (its parameters and the number of candidates evaluated are printed and written to
-``<out stem>_tuning.json``); ``--feedback four-block`` is the paper's four-block synthesis with
-the weights of :mod:`design.control.weights` (``--config``). The design's independent pieces (the
-structured search's per-joint stage, the per-joint designs, the coupled H_ff's order candidates)
-run on ``--workers`` processes (default: all cores), the same files either way; a progress bar
-on a terminal counts the structured search's candidates (``--quiet``: none).
+``<out stem>_tuning.json``), by the SLSQP stages of that module or, with ``--engine minimax``, by
+the minimax engine of :mod:`design.control.structured.tune`; ``--feedback four-block`` is the
+paper's four-block synthesis with the weights of :mod:`design.control.weights` (``--config``). The
+design's independent pieces (the structured search's per-joint stage, the per-joint designs, the
+coupled H_ff's order candidates) run on ``--workers`` processes (default: all cores), the same
+files either way; a progress bar on a terminal counts the structured search's candidates
+(``--quiet``: none).
 
 The preview H_ff is, by default (``--structure coupled``), one n x n H_ff synthesized on the full
 G_0 with its coupling (:mod:`design.control.coupled_preview`); ``--structure decentralized`` keeps the
@@ -63,6 +65,9 @@ EXIT_TARGETS_MISSED = 3
 
 FEEDBACK_CHOICES = ("structured", "four-block")
 
+ENGINES = ("search", "minimax")
+"""The structured H_fb's tuning engines (``--engine``)."""
+
 COLUMNS = (
     ("phase_margin_deg", "PM (deg)"),
     ("crossover_hz", "w_c (Hz)"),
@@ -83,6 +88,10 @@ def register(sub) -> None:
     p.add_argument("--feedback", choices=FEEDBACK_CHOICES, default="structured",
                    help="H_fb: 'structured' (tuned against the spec on every configuration, default) or "
                         "'four-block' (the paper's synthesis with the --config weights)")
+    p.add_argument("--engine", choices=ENGINES, default="search",
+                   help="the structured H_fb's tuning: 'search' (SLSQP stages, the default) or 'minimax' "
+                        "(every goal a peak or pole with analytic gradients, its largest minimized to a "
+                        "stationary point; a diagonal H_fb, no cross payload goal)")
     p.add_argument("--structure", choices=STRUCTURES, default="coupled",
                    help="H_ff: 'coupled' (one n x n H_ff on the full G_0, default) or 'decentralized' "
                         "(the paper's per-joint H_ff)")
@@ -471,17 +480,29 @@ def _design(args, model, models, spec: DesignSpec, config: DesignConfig, spread=
                                       parallel_map=parallel_map), None
         from design.control.structured_feedback import design_structured_controllers
 
-        with search_progress(False if args.quiet else None) as bar:
+        tuning = None
+        if args.engine == "minimax":
+            from design.control.structured.tune import structured_tuning
+
+            tuning = structured_tuning(model.G0, model.resonance_range_hz, models, spec, config.sample_time,
+                                       spread)
+        with search_progress(False if args.quiet or tuning is not None else None) as bar:
             return design_structured_controllers(
                 model.G0, model.w_delta, model.resonance_range_hz, models, spec, config, args.anticipation,
                 structure=args.structure, spread=spread, payload=payload, parallel_map=parallel_map,
-                progress=bar)
+                progress=bar, tuning=tuning)
 
 
 def _write_tuning(tuning, path: Path, spec: DesignSpec) -> None:
     """Print the structured H_fb's search and parameters, and write them to ``path`` (JSON)."""
-    print(f"structured H_fb tuned against the spec: {tuning.evaluations} candidates evaluated, "
-          f"search score {tuning.score:.3g} (0: every goal met with the search slack)")
+    if "engine" in tuning.report:
+        r = tuning.report
+        print(f"structured H_fb tuned against the spec by the minimax engine: {tuning.evaluations} "
+              f"evaluations, largest normalized goal {r['worst_goal']:.4f} (<= 1: every goal met on the "
+              f"search grid); at it: {', '.join(r['active_goals'][:6])}")
+    else:
+        print(f"structured H_fb tuned against the spec: {tuning.evaluations} candidates evaluated, "
+              f"search score {tuning.score:.3g} (0: every goal met with the search slack)")
     if tuning.decay_bound is not None:
         print(f"  tuned with the MIMO poles' decay bound {tuning.decay_bound:g} 1/s (the spec's soft "
               f"decay goal {spec.soft_decay_rate:g} 1/s, its hard bound {spec.min_decay_rate:g} 1/s)")

@@ -291,3 +291,22 @@ def test_preview_synthesis_failure_after_a_failed_search_is_a_failed_run(tmp_pat
     assert len(err) == 1 and "the preview H_ff synthesis failed on the structured H_fb" in err[0]
     assert "it missed the spec, search score" in err[0] and "no controller was written" in err[0]
     assert not out.exists()
+
+
+@pytest.mark.slow
+def test_minimax_engine_designs_a_controller_that_meets_the_spec(model_file, tmp_path, capsys):
+    """``design --engine minimax``: every target of the default spec met (exit 0 without
+    --allow-missed-targets), the tuning file records the engine and its largest normalized goal
+    (<= 1), and the controller file's H_fb is the tuning's shapes (diagonal, exact integrator)."""
+    out = tmp_path / "design.json"
+    status = main(["design", str(model_file), "--out", str(out), "--engine", "minimax", "--quiet"])
+    text = capsys.readouterr().out
+    assert status == 0, text
+    assert "by the minimax engine" in text
+    tuning = json.loads((tmp_path / "design_tuning.json").read_text())
+    assert tuning["engine"] == "minimax"
+    assert tuning["worst_goal"] <= 1.0 and tuning["score"] == 0.0
+    assert all(st["converged"] for st in tuning["stages"])
+    cf = load_controllers(out)
+    assert cf.law.cross_feedback is None
+    assert all(j.feedback.A[0, 0] == 1.0 for j in cf.joints)  # the exact integrator, state 0
