@@ -91,7 +91,7 @@ def register(sub) -> None:
     p.add_argument("--engine", choices=ENGINES, default="search",
                    help="the structured H_fb's tuning: 'search' (SLSQP stages, the default) or 'minimax' "
                         "(every goal a peak or pole with analytic gradients, its largest minimized to a "
-                        "stationary point; a diagonal H_fb, no cross payload goal)")
+                        "stationary point; no soft goals: the cross payload goal and the soft decay)")
     p.add_argument("--structure", choices=STRUCTURES, default="coupled",
                    help="H_ff: 'coupled' (one n x n H_ff on the full G_0, default) or 'decentralized' "
                         "(the paper's per-joint H_ff)")
@@ -489,7 +489,7 @@ def _design(args, model, models, spec: DesignSpec, config: DesignConfig, spread=
             from design.control.structured.tune import structured_tuning
 
             tuning = structured_tuning(model.G0, model.resonance_range_hz, models, spec, config.sample_time,
-                                       spread)
+                                       spread, cross_feedback=args.structure == "coupled")
         with search_progress(False if args.quiet or tuning is not None else None) as bar:
             return design_structured_controllers(
                 model.G0, model.w_delta, model.resonance_range_hz, models, spec, config, args.anticipation,

@@ -297,7 +297,8 @@ def test_preview_synthesis_failure_after_a_failed_search_is_a_failed_run(tmp_pat
 def test_minimax_engine_designs_a_controller_that_meets_the_spec(model_file, tmp_path, capsys):
     """``design --engine minimax``: every target of the default spec met (exit 0 without
     --allow-missed-targets), the tuning file records the engine and its largest normalized goal
-    (<= 1), and the controller file's H_fb is the tuning's shapes (diagonal, exact integrator)."""
+    (<= 1), and the controller file's H_fb has the exact integrator (the diagonal met the spec, so
+    no cross terms were tried)."""
     out = tmp_path / "design.json"
     status = main(["design", str(model_file), "--out", str(out), "--engine", "minimax", "--quiet"])
     text = capsys.readouterr().out

@@ -225,22 +225,23 @@ def stage_result(result: MinimaxResult) -> dict:
 
 
 def structured_tuning(G0, resonance_ranges, models, spec: DesignSpec | None = None, ts: float = 0.004,
-                      spread=()):
+                      spread=(), cross_feedback: bool = False):
     """:func:`tune` of the models' joints as the
     :class:`~design.control.structured_feedback.StructuredTuning` the design pipeline takes
-    (:func:`~design.control.structured_feedback.design_structured_controllers`' ``tuning``): a
-    diagonal H_fb, its score the largest normalized goal's excess over 1 (0 when every goal is
-    met), tuned with the spec's hard decay bound."""
+    (:func:`~design.control.structured_feedback.design_structured_controllers`' ``tuning``), its
+    score the largest normalized goal's excess over 1 (0 when every goal is met), tuned with the
+    spec's hard decay bound; ``cross_feedback`` as :func:`tune`'s."""
     from design.control.siso_model import siso_approximation
     from design.control.structured_feedback import StructuredTuning
 
     spec = DesignSpec() if spec is None else spec
     G0 = control.ss(G0)
     joint_models = [siso_approximation(G0, j) for j in range(G0.ninputs)]
-    r = tune(models, joint_models, resonance_ranges, spec, ts, spread=spread)
+    r = tune(models, joint_models, resonance_ranges, spec, ts, spread=spread, cross_feedback=cross_feedback)
     nominal = zoh(control.ss(models[0]), ts)
     controllers = tuple(discrete_controller(s, nominal, j, ts) for j, s in enumerate(r.shapes))
     report = {"engine": "minimax", "worst_goal": r.worst, "active_goals": list(r.active),
               "stages": [stage_result(st) for st in r.stages]}
     return StructuredTuning(shapes=r.shapes, controllers=controllers, score=max(0.0, r.worst - 1.0),
-                            evaluations=r.evaluations, report=report, decay_bound=spec.min_decay_rate)
+                            evaluations=r.evaluations, report=report, cross=r.cross,
+                            decay_bound=spec.min_decay_rate)
