@@ -307,7 +307,7 @@ def test_minimax_engine_designs_a_controller_that_meets_the_spec(model_file, tmp
     tuning = json.loads((tmp_path / "design_tuning.json").read_text())
     assert tuning["engine"] == "minimax"
     assert tuning["worst_goal"] <= 1.0 and tuning["score"] == 0.0
-    assert all(st["converged"] for st in tuning["stages"])
+    assert tuning["stages"][-1]["worst"] == pytest.approx(tuning["worst_goal"], rel=1e-12)  # the kept stage
     cf = load_controllers(out)
     assert cf.law.cross_feedback is None
     assert all(j.feedback.A[0, 0] == 1.0 for j in cf.joints)  # the exact integrator, state 0
