@@ -9,6 +9,10 @@ The controller starts at rest at theta_ahead[0] (``name_hold`` of the C export w
 effort by default) and runs u[k] = H_fb (theta_ahead[k - Na] - theta[k]) + H_ff theta_ahead[k]
 (the delay line filled with theta_ahead[0]). With a C compiler the exported C step function
 (:mod:`diagrams.c_export`) runs the log; without one the same stacked matrices run in numpy.
+
+The torque the rigid compensator of eq (4) would have sent with that u (:func:`compensated_torque`,
+``replay``'s ``tau.csv``) uses the arm of the controller file (:mod:`diagrams.recorded_arm`) and
+the loop's backward difference dtheta[k] = (theta[k] - theta[k-1]) / Ts, theta[-1] = theta[0].
 """
 
 from __future__ import annotations
@@ -85,10 +89,25 @@ def replay_c(law, theta_ahead, theta, u0=None, cc: str | None = None) -> np.ndar
     return out
 
 
-def write_u(path, t, u) -> Path:
-    """``t,u_1..u_n`` CSV (u in rad/s^2), floats with repr precision."""
+def compensated_torque(arm, theta, u, sample_time: float) -> np.ndarray:
+    """tau[k] = (M_L(theta[k]) + J) u[k] + C(theta[k], dtheta[k]) dtheta[k] + tau_G(theta[k]) (eq (4),
+    N m) with the rigid parameters of ``arm`` (ArmParameters), motor angles ``theta`` (rad),
+    ``u`` (rad/s^2) and dtheta the backward difference at ``sample_time`` (s), zero at k = 0."""
+    from systems.rigid_body import rigid_terms
+
+    dtheta = np.vstack([np.zeros((1, theta.shape[1])), np.diff(theta, axis=0) / sample_time])
+    J = np.diag(arm.rotor_inertias)
+    tau = np.empty_like(u)
+    for k in range(theta.shape[0]):
+        M, h, g = rigid_terms(arm, [float(v) for v in theta[k]], [float(v) for v in dtheta[k]])
+        tau[k] = (M + J) @ u[k] + h + g
+    return tau
+
+
+def write_u(path, t, u, name: str = "u") -> Path:
+    """``t,u_1..u_n`` CSV (u in rad/s^2; ``name`` ``tau``: N m), floats with repr precision."""
     n = u.shape[1]
-    lines = [",".join(["t"] + [f"u_{i + 1}" for i in range(n)])]
+    lines = [",".join(["t"] + [f"{name}_{i + 1}" for i in range(n)])]
     lines += [",".join(repr(float(v)) for v in row) for row in np.column_stack([t, u])]
     Path(path).write_text("\n".join(lines) + "\n")
     return Path(path)

@@ -1,8 +1,8 @@
 """The controller file: the discrete law of Fig. 4 as JSON a real-time target can load.
 
-Format (version 4)::
+Format (version 5)::
 
-    {"format": "elastic-hinf/controller", "version": 4, "sample_time": 0.004,
+    {"format": "elastic-hinf/controller", "version": 5, "sample_time": 0.004,
      "anticipation_samples": 7, "nominal_configuration": [0.0, 0.0],   (optional)
      "feedback_pole_frequencies_hz": [[...], ...],                     (optional)
      "law": "u = H_fb (theta_ref - theta) + H_ff theta_ahead; theta_ref = theta_ahead delayed by
@@ -12,7 +12,8 @@ Format (version 4)::
                  "feedforward": {"A": ..., "B": ..., "C": ..., "D": ...},   (decentralized only)
                  "margins": {...}, "gamma": {...}, "weights": {...}}, ...],
      "feedforward": {"A": ..., "B": ..., "C": ..., "D": ...},             (coupled only)
-     "cross_feedback": {"A": ..., "B": ..., "C": ..., "D": ...}}          (optional)
+     "cross_feedback": {"A": ..., "B": ..., "C": ..., "D": ...},         (optional)
+     "rigid_model": {"format": "elastic-hinf/arm-parameters", ...}}      (optional)
 
 Per joint, matrices are SISO discrete state space (x[k+1] = A x[k] + B e[k], u[k] = C x[k] +
 D e[k]); the coupled H_ff is one n x n system from theta_ahead of every joint (inputs in joint
@@ -30,7 +31,13 @@ file without them (every version 1 and 2 file, a version 3 file written before t
 design`` writes a file that can be checked.
 ``cross_feedback`` is the n x n discrete system from e of every joint to u of every joint in
 parallel with the per-joint H_fb (the link-mode terms of :mod:`design.control.cross_feedback`);
-without it H_fb is diagonal. Version 3 files (no ``cross_feedback``), version 2 files (no
+without it H_fb is diagonal.
+``rigid_model`` is the arm the controllers were designed with (an ArmParameters JSON object,
+``systems.arm_parameters``: SI units): the rigid model of the identified model file or of
+``design --arm``, whose rigid fields and rotor inertias are the compensator of eq (4) the loop
+was designed behind. This module checks only that it is a JSON object of that format; the
+commands build the ArmParameters from it (:mod:`diagrams.recorded_arm`). Version 4 files (no
+``rigid_model``), version 3 files (no ``cross_feedback``), version 2 files (no
 ``nominal_configuration``) and version 1 files (no ``structure``, per-joint H_ff) still
 load. :func:`load_controllers` is strict: unknown format
 or version, missing keys, wrong shapes, non-finite entries or an unstable H_ff raise
@@ -53,8 +60,10 @@ from design.json_file import known_version, read_json
 from design.sample_time import check_period
 
 FORMAT = "elastic-hinf/controller"
-VERSION = 4
-READABLE_VERSIONS = (1, 2, 3, 4)
+VERSION = 5
+READABLE_VERSIONS = (1, 2, 3, 4, 5)
+ARM_FORMAT = "elastic-hinf/arm-parameters"
+"""The ``format`` field of the recorded ``rigid_model`` (``systems.arm_parameters.ARM_FORMAT``)."""
 LAW = (
     "u = H_fb (theta_ref - theta) + H_ff theta_ahead; theta_ref = theta_ahead delayed by anticipation_samples"
 )
@@ -74,7 +83,9 @@ class JointControllers:
 
 @dataclass(frozen=True)
 class ControllerFile:
-    """Contents of a controller file; ``feedforward`` is the n x n H_ff of a coupled design."""
+    """Contents of a controller file; ``feedforward`` is the n x n H_ff of a coupled design,
+    ``rigid_model`` the ArmParameters JSON object of the arm it was designed with (None: not
+    recorded)."""
 
     sample_time: float
     anticipation_samples: int
@@ -82,8 +93,12 @@ class ControllerFile:
     feedforward: control.StateSpace | None = None
     nominal_configuration: tuple | None = None
     cross_feedback: control.StateSpace | None = None
+    rigid_model: dict | None = None
 
     def __post_init__(self):
+        if self.rigid_model is not None:
+            object.__setattr__(self, "rigid_model", _check_rigid_model(
+                self.rigid_model, "ControllerFile.rigid_model", len(self.joints)))
         if self.nominal_configuration is not None:
             object.__setattr__(self, "nominal_configuration", check_configuration(
                 self.nominal_configuration, "ControllerFile.nominal_configuration", len(self.joints)))
@@ -137,15 +152,18 @@ def save_controllers(path, cf: ControllerFile) -> None:
         ],
         **({"feedforward": _ss_to_dict(cf.feedforward)} if coupled else {}),
         **({} if cf.cross_feedback is None else {"cross_feedback": _ss_to_dict(cf.cross_feedback)}),
+        **({} if cf.rigid_model is None else {"rigid_model": cf.rigid_model}),
     }
     _check_doc(doc, "controllers being saved")
     text = json.dumps(doc, indent=1, allow_nan=False)
     Path(path).write_text(text)
 
 
-def from_design(design, nominal_configuration=None) -> ControllerFile:
+def from_design(design, nominal_configuration=None, rigid_model: dict | None = None) -> ControllerFile:
     """The file contents of a :class:`design.control.pipeline.ControllerDesign`;
-    ``nominal_configuration`` (rad) is where its G_0 was identified (None: not recorded)."""
+    ``nominal_configuration`` (rad) is where its G_0 was identified (None: not recorded),
+    ``rigid_model`` the ArmParameters JSON object (``ArmParameters.to_dict()``) of the arm it was
+    designed with (None: not recorded)."""
     coupled = design.coupled is not None
     joints = tuple(
         JointControllers(
@@ -159,7 +177,21 @@ def from_design(design, nominal_configuration=None) -> ControllerFile:
     )
     return ControllerFile(design.sample_time, design.anticipation_samples, joints,
                           design.coupled.discrete if coupled else None, nominal_configuration,
-                          design.law.cross_feedback)
+                          design.law.cross_feedback, rigid_model)
+
+
+def _check_rigid_model(value, where: str, n: int) -> dict:
+    """``value`` as a JSON-compatible dict; ``ValueError`` naming ``where`` unless it is an object
+    of the ArmParameters format (:data:`ARM_FORMAT`) whose ``link_lengths`` has ``n`` entries (the
+    fields themselves are checked where the ArmParameters is built)."""
+    if not isinstance(value, dict):
+        raise ValueError(f"{where} must be an ArmParameters object, got {type(value).__name__}")
+    if value.get("format") != ARM_FORMAT:
+        raise ValueError(f"{where}: unknown format {value.get('format')!r}, expected {ARM_FORMAT!r}")
+    lengths = value.get("link_lengths")
+    if not isinstance(lengths, list) or len(lengths) != n:
+        raise ValueError(f"{where}.link_lengths must list {n} link lengths (one per joint of the controller)")
+    return _jsonable(value, where)
 
 
 def _matrix(d: dict, key: str, where: str) -> np.ndarray:
@@ -221,6 +253,8 @@ def _check_doc(doc, source: str) -> None:
     optional = {"nominal_configuration", "feedback_pole_frequencies_hz"} if version >= 3 else set()
     if version >= 4:
         optional.add("cross_feedback")
+    if version >= 5:
+        optional.add("rigid_model")
     unknown = set(doc) - required - optional
     if unknown:
         raise ValueError(f"{source}: unknown keys {sorted(unknown)}")
@@ -270,7 +304,10 @@ def load_controllers(path) -> ControllerFile:
     cross = None
     if "cross_feedback" in doc:
         cross = _system(doc["cross_feedback"], f"{path}: cross_feedback", ts, n)
-    return ControllerFile(ts, int(doc["anticipation_samples"]), tuple(joints), ff, q0, cross)
+    rigid = None
+    if "rigid_model" in doc:
+        rigid = _check_rigid_model(doc["rigid_model"], f"{path}: rigid_model", n)
+    return ControllerFile(ts, int(doc["anticipation_samples"]), tuple(joints), ff, q0, cross, rigid)
 
 
 def _stable(ff: control.StateSpace, where: str) -> control.StateSpace:

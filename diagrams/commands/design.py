@@ -3,6 +3,9 @@
 Designs the preview H-infinity controllers (Section IV-A) from an identified model, writes the
 controller file, prints Table I (ours beside the paper's) and the nominal tracking errors, and
 writes them as CSV next to the controller file (``<out stem>_margins.csv``, ``_tracking.csv``).
+The controller file records the rigid model the design used (``--arm``, else the one ``identify``
+recorded in the model file, else the built-in arm), which ``export``, ``simulate`` and ``replay``
+then use (:mod:`diagrams.recorded_arm`).
 
 The controllers run at the model's ``sample_time`` (the rate of the identification data); a
 ``--config`` that sets another ``sample_time`` is refused (exit 2).
@@ -429,7 +432,8 @@ def run(args) -> int:
     elapsed = time.perf_counter() - t0
     # what can still fail comes before the first file: a crash in the verification left a
     # complete-looking controller file behind an exit status of 1
-    controllers = from_design(design, nominal_configuration=model.configurations[0])
+    controllers = from_design(design, nominal_configuration=model.configurations[0],
+                              rigid_model=rigid.to_dict())
     v = verify_feedback([j.feedback for j in design.joints], models, spec, cross=design.law.cross_feedback,
                         spread=spread, payload=payload)
     if tuning is not None:

@@ -1,9 +1,11 @@
-"""``elastic-hinf export DESIGN.json --out DIR [--name PREFIX] [--arm ARM.json]``: C99 code.
+"""``elastic-hinf export DESIGN.json --out DIR [--name PREFIX] [--arm ARM.json [--arm-override]]``.
 
 Writes ``PREFIX.h`` and ``PREFIX.c`` (default prefix ``elastic_hinf``): the discrete preview
 H-infinity law of the controller file and the rigid compensator of eq (4) with the rigid
-parameters of ``--arm`` (default: the built-in arm), dependency-free C99 for a real-time target
-(:mod:`diagrams.c_export`; the calling sequence is in the README).
+parameters of the arm the controller file records (:mod:`diagrams.recorded_arm`: ``--arm`` must
+equal it unless ``--arm-override``; a file that records none uses ``--arm`` or the built-in arm,
+with a warning), dependency-free C99 for a real-time target (:mod:`diagrams.c_export`; the
+calling sequence is in the README).
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from pathlib import Path
 
 from diagrams.inputs import load_input
 from diagrams.outputs import add_force_option, check_output_folder, staged_folder
+from diagrams.recorded_arm import add_arm_options, controller_arm
 
 
 def register(sub) -> None:
@@ -20,8 +23,7 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, type=Path, help="output folder")
     p.add_argument("--name", default="elastic_hinf",
                    help="prefix of the files and symbols (default elastic_hinf)")
-    p.add_argument("--arm", type=Path, default=None,
-                   help="ArmParameters JSON of the compensator (default: the built-in arm)")
+    add_arm_options(p, "the compensator of eq (4)")
     add_force_option(p)
     p.set_defaults(func=run)
 
@@ -29,15 +31,15 @@ def register(sub) -> None:
 def run(args) -> int:
     from design.control.controller_file import load_controllers
     from diagrams.c_export import export_c
-    from systems.arm_parameters import ArmParameters, assist_arm
 
     check_output_folder(args.out, inputs=[args.design, args.arm], force=args.force)
-    law = load_input(load_controllers, args.design).law
-    arm = load_input(ArmParameters.load, args.arm, "--arm") if args.arm else assist_arm()
+    cf = load_input(load_controllers, args.design)
+    law = cf.law
+    arm, where = controller_arm(cf, args.design, args.arm, args.arm_override)
     with staged_folder(args.out) as out:
         h, c = (args.out / p.name for p in export_c(law, arm, out, args.name))
     print(f"wrote {h} and {c}: {law.n} joints, Na = {law.anticipation_samples}, structure {law.structure}, "
-          f"Ts = {law.sample_time:g} s")
+          f"Ts = {law.sample_time:g} s, compensator of eq (4) from {where}")
     if law.structure == "coupled":
         print("note: the nonlinear remainder feedforward that `simulate` and `reproduce` add to the coupled "
               "loop is not exported; the exported loop is Fig. 4 (docs/export.md)")

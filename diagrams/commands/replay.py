@@ -1,9 +1,10 @@
-"""``elastic-hinf replay DESIGN.json LOG.csv --out DIR [--u0 U1,U2] [--python]``.
+"""``elastic-hinf replay DESIGN.json LOG.csv --out DIR [--u0 U1,U2] [--arm ARM.json] [--python]``.
 
 Runs the controller file on a recorded ``t,theta_ahead_*,theta_*`` log (format in
-:mod:`diagrams.replay`) and writes ``DIR/u.csv``, the u it would have sent, so a user can compare
-it with what the robot's controller sent before switching over. The exported C step function runs
-the log when a C compiler is found (``--python``: the numpy path).
+:mod:`diagrams.replay`) and writes ``DIR/u.csv``, the u it would have sent, and ``DIR/tau.csv``,
+the torque of eq (4) with the arm the controller file records (:mod:`diagrams.recorded_arm`), so
+a user can compare them with what the robot's controller sent before switching over. The
+exported C step function runs the log when a C compiler is found (``--python``: the numpy path).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import numpy as np
 
 from diagrams.inputs import check_input_file, load_input
 from diagrams.outputs import add_force_option, check_output_folder, staged_folder
+from diagrams.recorded_arm import add_arm_options, controller_arm
 
 
 def register(sub) -> None:
@@ -23,6 +25,7 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, type=Path, help="output folder (u.csv)")
     p.add_argument("--u0", default=None, help="comma-separated holding u at the first sample, rad/s^2 "
                                               "(default 0)")
+    add_arm_options(p, "the compensator of eq (4) (tau.csv)")
     p.add_argument("--python", action="store_true", help="numpy path even if a C compiler is found")
     add_force_option(p)
     p.set_defaults(func=run)
@@ -32,10 +35,19 @@ def run(args) -> int:
     import shutil
 
     from design.control.controller_file import load_controllers
-    from diagrams.replay import check_finite_u, read_log, replay_c, replay_python, write_u
+    from diagrams.replay import (
+        check_finite_u,
+        compensated_torque,
+        read_log,
+        replay_c,
+        replay_python,
+        write_u,
+    )
 
-    check_output_folder(args.out, inputs=[args.design, args.log], force=args.force)
-    law = load_input(load_controllers, args.design).law
+    check_output_folder(args.out, inputs=[args.design, args.log, args.arm], force=args.force)
+    cf = load_input(load_controllers, args.design)
+    law = cf.law
+    arm, where = controller_arm(cf, args.design, args.arm, args.arm_override)
     check_input_file(args.log)
     t, ahead, theta = read_log(args.log, law.n, law.sample_time)
     u0 = None
@@ -49,7 +61,10 @@ def run(args) -> int:
     use_c = not args.python and shutil.which("cc") is not None
     u = replay_c(law, ahead, theta, u0) if use_c else replay_python(law, ahead, theta, u0)
     check_finite_u(t, u, f"{args.design} on {args.log}")  # no u.csv of inf / nan
+    tau = compensated_torque(arm, theta, u, law.sample_time)
     with staged_folder(args.out) as out:
         write_u(out / "u.csv", t, u)
-    print(f"wrote {args.out / 'u.csv'}: {len(t)} samples, {'C' if use_c else 'numpy'} step function")
+        write_u(out / "tau.csv", t, tau, "tau")
+    print(f"wrote {args.out / 'u.csv'} and {args.out / 'tau.csv'}: {len(t)} samples, "
+          f"{'C' if use_c else 'numpy'} step function, eq (4) of {where}")
     return 0

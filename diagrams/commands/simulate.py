@@ -5,8 +5,11 @@ Checks a controller file on the nonlinear arm before it touches hardware: experi
 and with a 1 kg payload that stays on) and 3 (Section V-C 0.1 rad output step on joint 2), with
 the preview H-infinity controller of the file and, for comparison, the inversion-based controller
 (PID tuned on the arm as :mod:`diagrams.pid_tuning` says; its margins are printed beside
-Table I). The 1 kg is added to the payload the ``--arm`` file declares mounted (which the
-controllers know): the nominal case keeps it. Writes DIR/metrics.json, DIR/figures/*.png and
+Table I). The arm simulated (and compensated by eq (4)) is the one the controller file records
+(:mod:`diagrams.recorded_arm`: ``--arm`` must equal it unless ``--arm-override``; a file that
+records none uses ``--arm`` or the built-in arm, with a warning); metrics.json records it. The
+1 kg is added to the payload that arm declares mounted (which the controllers know): the nominal
+case keeps it. Writes DIR/metrics.json, DIR/figures/*.png and
 DIR/diagrams/*.dot (Graphviz; PNG too when a renderer is installed; a renderer that fails is
 one warning, the run goes on).
 """
@@ -37,8 +40,8 @@ from diagrams.graphviz import write_diagram_graphviz
 from diagrams.inputs import load_input
 from diagrams.outputs import add_force_option, check_output_folder, staged_folder
 from diagrams.pid_tuning import pid_margins, tune_pid
+from diagrams.recorded_arm import add_arm_options, controller_arm
 from diagrams.scenario import Experiments, Scenario
-from systems.arm_parameters import ArmParameters, assist_arm
 
 PAPER_TABLE_I = {f"Joint {i + 1}": tuple(row.values()) for i, row in enumerate(paper.TABLE_I)}
 """Table I of the paper per joint, in its column order (:data:`design.paper.TABLE_I`)."""
@@ -48,7 +51,7 @@ def register(sub) -> None:
     p = sub.add_parser("simulate", help="run experiments 1-3 with a controller file on the nonlinear arm")
     p.add_argument("design", type=Path, help="controller file (elastic-hinf design)")
     p.add_argument("--out", required=True, type=Path, help="output folder")
-    p.add_argument("--arm", type=Path, help="ArmParameters JSON (default: the built-in arm)")
+    add_arm_options(p, "the simulated arm and its compensator")
     p.add_argument("--experiments", default="1,2,3", help="comma-separated subset of 1,2,3 (default all)")
     p.add_argument("--scenario", type=Path, default=None,
                    help="scenario JSON whose experiments 1-3 are run (default: the built-in one; see "
@@ -79,10 +82,8 @@ def run(args) -> int:
     if horizon >= shortest:
         raise ValueError(f"{args.design}: anticipation_samples {design.anticipation_samples} "
                          f"({horizon:g} s) is not shorter than the shortest experiment ({shortest:g} s)")
-    arm = load_input(ArmParameters.load, args.arm, "--arm") if args.arm else assist_arm()
-    if arm.n != design.law.n:
-        raise ValueError(f"{args.arm or 'the built-in arm'} has {arm.n} joints, the controller file "
-                         f"{args.design} {design.law.n}")
+    arm, where = controller_arm(design, args.design, args.arm, args.arm_override)
+    print(f"arm: {where}")
     pid = tune_pid(arm, sample_time=design.sample_time)
     if design.law.structure == "coupled":
         print("preview loop: coupled H_ff plus the nonlinear remainder feedforward "
@@ -116,7 +117,7 @@ def _simulate(out: Path, design, arm, pid, chosen, experiments: Experiments) -> 
     """Experiments ``chosen`` (of 1, 2, 3) as ``experiments`` defines them into the folder ``out``:
     figures, diagrams, metrics.json."""
     (out / "figures").mkdir(parents=True, exist_ok=True)
-    metrics: dict = {"pid_gains": [asdict(g) for g in pid.gains]}
+    metrics: dict = {"arm": arm.to_dict(), "pid_gains": [asdict(g) for g in pid.gains]}
     payload_case = experiments.payload
     ex = {"experiments": experiments}
     print("inversion-based PID R(z) margins beside Table I (ours | paper's H_fb):")

@@ -44,7 +44,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from design.identification.model import IdentifiedModel
-    from diagrams.commands.design import check_designable, check_spec_for_model, rigid_model
+    from diagrams.commands.design import check_designable, check_spec_for_model, design_config, rigid_model
     from diagrams.design_inputs import configuration_models, identified_spread_models
     from diagrams.load_drop_tradeoff import load_drop_tradeoff, plot_tradeoff, summary
     from diagrams.reproduce import estimated_arm
@@ -66,7 +66,8 @@ def run(args) -> int:
                                                                if k != "decay_bound_per_s"), flush=True)
 
     points = load_drop_tradeoff(model.G0, model.w_delta, model.resonance_range_hz, models, arm, arm,
-                                spec=spec, bounds=bounds, progress=show, spread=spread)
+                                spec=spec, bounds=bounds, progress=show, spread=spread,
+                                config=design_config(model))
     rows = [p.row() for p in points]
     with staged_folder(args.out) as out:
         with open(out / "tradeoff.csv", "w", newline="") as fh:

@@ -102,7 +102,7 @@ def _mutated(saved, tmp_path, fn):
     "fn, match",
     [
         (lambda d: d.update(format="other"), "unknown format"),
-        (lambda d: d.update(version=5), "unsupported version"),
+        (lambda d: d.update(version=6), "unsupported version"),
         (lambda d: d.update(structure="mimo"), "structure must be one of"),
         (lambda d: d["joints"][0]["feedback"].update(B=[[1.0]]), "SISO shapes"),
         (lambda d: d["joints"][0]["feedforward"]["A"][0].__setitem__(0, "nan"), "non-finite or non-numeric"),

@@ -27,9 +27,10 @@ SMALL_PLAN = ["--period-samples", "256", "--configurations", "nominal", "--reali
 
 # ----- the work folder: one valid file of each kind, and files that are not what they claim ------
 
-def _controller_doc(version: int = 1, pole_frequencies: bool = False) -> dict:
+def _controller_doc(version: int = 1, pole_frequencies: bool = False, arm: dict | None = None) -> dict:
     """The TEST-ONLY fixture design as a controller file of ``version`` (loads without a design
-    run), with the H_fb pole frequencies that let its sample time be checked if asked."""
+    run), with the H_fb pole frequencies that let its sample time be checked if asked and the
+    recorded arm ``arm`` (an ArmParameters dict, version 5) if given."""
     from design.control.controller_file import pole_frequencies_hz
     from tests.support.fixture_design import fixture_design
 
@@ -46,7 +47,8 @@ def _controller_doc(version: int = 1, pole_frequencies: bool = False) -> dict:
             "law": "u = H_fb (theta_ref - theta) + H_ff theta_ahead; theta_ref = theta_ahead delayed by "
                    "anticipation_samples",
             "joints": [{"feedback": mats(fb), "feedforward": mats(ff), "margins": {}, "gamma": {},
-                        "weights": {}} for fb, ff in zip(des.feedback, des.feedforward, strict=True)]}
+                        "weights": {}} for fb, ff in zip(des.feedback, des.feedforward, strict=True)],
+            **({} if arm is None else {"rigid_model": arm})}
 
 
 @pytest.fixture(scope="module")
@@ -71,6 +73,7 @@ def originals(tmp_path_factory):
     (d / "design.json").write_text(json.dumps(_controller_doc()))
     (d / "design3.json").write_text(json.dumps(_controller_doc(3)))  # version 3 without the optional key
     (d / "design4.json").write_text(json.dumps(_controller_doc(4, pole_frequencies=True)))
+    (d / "design5.json").write_text(json.dumps(_controller_doc(5, pole_frequencies=True, arm=arm.to_dict())))
     t = np.arange(50) * 0.004
     rows = "".join(f"{float(k)!r},{0.01 * float(k)!r},0.0,0.0,0.0\n" for k in t)
     (d / "log.csv").write_text("t,theta_ahead_1,theta_ahead_2,theta_1,theta_2\n" + rows)
@@ -394,7 +397,7 @@ def _failing_renderer(monkeypatch, work) -> None:
     _renderer(monkeypatch, exe)
 
 
-SIMULATE_4 = ["simulate", "{d}/design4.json", "--out", "{d}/out", "--experiments", "3"]
+SIMULATE_5 = ["simulate", "{d}/design5.json", "--out", "{d}/out", "--experiments", "3"]
 
 WARNED = [  # id, command line, set-up (monkeypatch, work) or None, the one warning
     ("export: a version-1 controller file (its sample time was taken on trust)",
@@ -404,10 +407,10 @@ WARNED = [  # id, command line, set-up (monkeypatch, work) or None, the one warn
     ("replay: a version-3 controller file without feedback_pole_frequencies_hz",
      ["replay", "{d}/design3.json", "{d}/log.csv", "--out", "{d}/out", "--python"], None,
      "{d}/design3.json: controller file version 3 records no feedback_pole_frequencies_hz"),
-    ("simulate: the Graphviz renderer missing (was exit 2, as a bad input)", SIMULATE_4, _missing_renderer,
+    ("simulate: the Graphviz renderer missing (was exit 2, as a bad input)", SIMULATE_5, _missing_renderer,
      "the Graphviz renderer {d}/no-dot failed (No such file or directory): no PNG picture of the "
      "diagrams, their .dot sources are written"),
-    ("simulate: the Graphviz renderer fails (was exit 1, an internal error)", SIMULATE_4, _failing_renderer,
+    ("simulate: the Graphviz renderer fails (was exit 1, an internal error)", SIMULATE_5, _failing_renderer,
      "the Graphviz renderer {d}/bad-dot failed (exit status 3: dot: cannot load the png plugin)"),
 ]
 
@@ -419,6 +422,11 @@ def test_a_run_that_finishes_with_one_warning(work, capfd, monkeypatch, argv, se
     with warnings.catch_warnings(record=True) as shown:
         status, err = _run(argv, work, capfd)
     assert status == 0 and not err, err
+    # a file older than version 5 records no arm: that warning is tests/diagrams/test_recorded_arm.py's
+    design = next(a for a in argv if a.endswith(".json")).format(d=work)
+    no_arm = [w for w in shown if str(w.message).startswith(f"{design} records no arm")]
+    assert len(no_arm) == (0 if design.endswith("design5.json") else 1), [str(w.message) for w in shown]
+    shown = [w for w in shown if w not in no_arm]
     texts = [str(w.message) for w in shown]
     assert len(shown) == 1 and message.format(d=work) in texts[0], texts
     w = shown[0]  # shown on one line
