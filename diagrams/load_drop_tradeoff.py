@@ -114,7 +114,7 @@ def check_bounds(bounds, name: str = "bounds") -> tuple[float, ...]:
 def load_drop_tradeoff(G0, w_delta, resonance_ranges, models, plant_params, estimate, *,
                        spec: DesignSpec | None = None, bounds=DECAY_BOUNDS,
                        progress=None, experiments: Experiments | None = None,
-                       spread=()) -> list[TradeoffPoint]:
+                       spread=(), config=None) -> list[TradeoffPoint]:
     """Design, verify and load-drop test one structured H_fb per decay bound (module docstring).
 
     Parameters
@@ -136,6 +136,9 @@ def load_drop_tradeoff(G0, w_delta, resonance_ranges, models, plant_params, esti
     spread : sequence of control.StateSpace
         The spec's spread models (:func:`diagrams.design_inputs.spread_models`), designed for and
         verified on; empty leaves the spread item out of both.
+    config : design.control.weights.DesignConfig, optional
+        The weights and sample time of every design (default: the default config, Ts = 4 ms);
+        the identified model's sample time for a model identified at another rate.
     """
     from design.analysis.verification import verify_feedback
     from design.control.structured_feedback import design_structured_controllers
@@ -148,7 +151,7 @@ def load_drop_tradeoff(G0, w_delta, resonance_ranges, models, plant_params, esti
         t0 = time.perf_counter()
         # each point is tuned to its bound alone: the spec's soft decay goal off
         design, tuning = design_structured_controllers(
-            G0, w_delta, resonance_ranges, models, replace(spec, min_decay_rate=b, soft_decay_rate=b),
+            G0, w_delta, resonance_ranges, models, replace(spec, min_decay_rate=b, soft_decay_rate=b), config,
             structure="decentralized", spread=spread)
         elapsed = time.perf_counter() - t0
         v = verify_feedback([j.feedback for j in design.joints], models, spec, spread=spread or None)

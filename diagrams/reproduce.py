@@ -40,7 +40,7 @@ from design.analysis.verification import verify_feedback
 from design.control.controller_file import from_design, save_controllers
 from design.control.pipeline import design_controllers
 from design.control.structured_feedback import design_structured_controllers
-from design.control.weights import default_config
+from design.control.weights import DesignConfig, default_config
 from diagrams.campaign import CampaignResult, run_batched_campaign
 from diagrams.design_inputs import (
     configuration_models,
@@ -214,7 +214,7 @@ def run_all(out_dir, scenario: Scenario | None = None, *, max_workers: int | Non
             with timer.stage("tradeoff"):
                 tradeoff = load_drop_tradeoff(model.G0, d.w_delta, model.resonance_range_hz, d.models, truth,
                                               estimate, spec=scenario.spec, experiments=scenario.experiments,
-                                              spread=d.spread)
+                                              spread=d.spread, config=design_config_at(model))
         (freq, t2, t2_paper), seconds = frequency.result()
         timer.record("monte_carlo_frequency", seconds)
         timed, seconds = timed_preview.result()
@@ -319,10 +319,18 @@ def _inversion_route(estimate: ArmParameters, sample_time: float, truth: ArmPara
     return _Inversion(pid, margins, tracking, load_drop, output_step, timed, plant_sides)
 
 
-def _four_block_designs(G0, w_delta, w_delta_frf, resonance_range_hz, anticipation: int) -> tuple:
-    """The paper's four-block H_fb (and H_ff) on the design's W_Delta and on the FRF-based one."""
-    return (design_controllers(G0, w_delta, resonance_range_hz, anticipation=anticipation),
-            design_controllers(G0, w_delta_frf, resonance_range_hz, anticipation=anticipation))
+def design_config_at(model) -> DesignConfig:
+    """The default weights at the identified model's sample time (s): every design of the run is
+    at the rate the identification data were taken at, the scenario's Ts."""
+    return replace(default_config(model.G0.ninputs), sample_time=model.sample_time)
+
+
+def _four_block_designs(G0, w_delta, w_delta_frf, resonance_range_hz, anticipation: int,
+                        config: DesignConfig) -> tuple:
+    """The paper's four-block H_fb (and H_ff) on the design's W_Delta and on the FRF-based one,
+    with the weights ``config`` (at the run's sample time)."""
+    return (design_controllers(G0, w_delta, resonance_range_hz, config, anticipation=anticipation),
+            design_controllers(G0, w_delta_frf, resonance_range_hz, config, anticipation=anticipation))
 
 
 EARLY_SECTIONS = ("arm_section", "identification_section")
@@ -347,7 +355,9 @@ def _side_of_design(G0, w_delta, w_delta_frf, resonance_range_hz, estimate, samp
                     fsets, tsets, out: Path, model) -> tuple:
     """What the design stage hands to one worker, one after the other (so the structured design
     keeps a core): :func:`_four_block_designs`, :func:`_inversion_route`, :func:`_early_report`."""
-    four_block = _four_block_designs(G0, w_delta, w_delta_frf, resonance_range_hz, scenario.anticipation)
+    config = replace(default_config(G0.ninputs), sample_time=sample_time)
+    four_block = _four_block_designs(G0, w_delta, w_delta_frf, resonance_range_hz, scenario.anticipation,
+                                     config)
     inversion = _inversion_route(estimate, sample_time, truth, scenario, fsets, tsets)
     return four_block, inversion, _early_report(out, scenario, truth, estimate, model)
 
@@ -385,8 +395,9 @@ def _design(out: Path, truth: ArmParameters, estimate: ArmParameters, model, run
     # the model's W_Delta, as `elastic-hinf design model.json` uses it; the Section III-D
     # diagnostic bound is designed too, for the report (docs/identification.md)
     w_delta, w_delta_frf = design_bounds(model)
-    # the sample time design_structured_controllers gives the design (its default config's)
-    ts = default_config(model.G0.ninputs).sample_time
+    # every design of the run at the identified model's sample time (the scenario's Ts)
+    config = design_config_at(model)
+    ts = config.sample_time
     side = jobs.submit(_side_of_design, model.G0, w_delta, w_delta_frf, model.resonance_range_hz, estimate,
                        ts, truth, scenario, fsets, tsets, out, model)
     # the default route of `elastic-hinf design`: the structured H_fb tuned against the scenario's
@@ -399,15 +410,17 @@ def _design(out: Path, truth: ArmParameters, estimate: ArmParameters, model, run
                                                 spec)
     with search_progress(run.progress) as bar:
         design, _ = design_structured_controllers(
-            model.G0, w_delta, model.resonance_range_hz, models, spec,
+            model.G0, w_delta, model.resonance_range_hz, models, spec, config,
             anticipation=scenario.anticipation, structure=scenario.structure, spread=spread, payload=payload,
             parallel_map=local_first_map(jobs.executor), progress=bar,
         )
-    if design.sample_time != ts:  # pragma: no cover - the default config's Ts by construction
-        raise RuntimeError(f"the design's Ts {design.sample_time} s is not the PID's {ts} s")
+    if design.sample_time != ts or ts != scenario.sample_time:  # pragma: no cover - by construction
+        raise RuntimeError(f"the design's Ts {design.sample_time} s is not the PID's {ts} s or the "
+                           f"scenario's {scenario.sample_time} s")
     verification = verify_feedback([j.feedback for j in design.joints], models, spec,
                                    cross=design.law.cross_feedback, spread=spread, payload=payload)
-    save_controllers(out / "design.json", from_design(design, nominal_configuration=model.configurations[0]))
+    save_controllers(out / "design.json", from_design(design, nominal_configuration=model.configurations[0],
+                                                      rigid_model=truth.to_dict()))
     (design_four_block, design_frf), inversion, report_lines = side.result()
     return _Designs(design, verification, design_four_block, design_frf, inversion, models, w_delta,
                     report_lines, spread)

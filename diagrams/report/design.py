@@ -36,6 +36,7 @@ def _table_one_rows(r) -> list[list]:
 def _table_one(r, tabs: Path) -> list[str]:
     """The section's heading and Table I (``table1_margins.csv``)."""
     t1_rows = _table_one_rows(r)
+    ts, na = r.design.sample_time, r.design.anticipation_samples
     header = [
         "controller",
         "PM (deg)",
@@ -48,6 +49,8 @@ def _table_one(r, tabs: Path) -> list[str]:
     return [
         "## Section IV-A: H-infinity design (Table I)",
         "",
+        f"Every controller of the run is discrete at Ts = {ts!r} s (the scenario's sample time, the "
+        f"rate of the identification data) with a preview horizon of Na = {na} samples ({na * ts:g} s). "
         "Discrete controllers on the nominal identified model (ZOH G~_0i with the Tustin H_fb). "
         "'structured' is the default of `elastic-hinf design`: a fixed-structure H_fb tuned against "
         f"{spec_name(r.scenario.spec)} on the identified configurations (docs/design.md, 'Structured H_fb'); "
