@@ -14,8 +14,9 @@ rad), then one row per sample, a whole number of periods. ``excited_joint`` is 0
 ``"content": "references"`` and CSVs with ``t,r_1..r_n`` only.
 
 The reader is strict: any problem raises ``ValueError`` naming the file, the line (1-based, the
-header is line 1) and the problem; nothing is silently dropped. Values are written with 17
-significant digits, so a write/read round trip is exact.
+header is line 1) and the problem; nothing is silently dropped. Values are written in their
+shortest round-trip form (Python's ``repr``: ``0.004``, not ``0.0040000000000000001``), so a
+write/read round trip is exact.
 """
 
 from __future__ import annotations
@@ -133,10 +134,9 @@ def write_csv(path, t, r, u=None, theta=None) -> None:
     data = np.hstack(cols)
     if not np.all(np.isfinite(data)):
         raise ValueError(f"{path}: refusing to write non-finite values")
-    # the text of np.savetxt(path, data, delimiter=",", fmt="%.17g", header=..., comments=""), built
-    # with one formatting operation (savetxt formats row by row: ~30 % slower)
-    row = ",".join(["%.17g"] * data.shape[1]) + "\n"
-    text = ",".join(header(n, content)) + "\n" + (row * data.shape[0]) % tuple(data.ravel().tolist())
+    # every value in its shortest round-trip form (repr: 0.004, not 0.0040000000000000001)
+    rows = "\n".join(",".join(map(repr, r)) for r in data.tolist())
+    text = ",".join(header(n, content)) + "\n" + rows + "\n"
     with open(path, "w", encoding="latin1", newline="\n") as fh:
         fh.write(text)
 

@@ -53,7 +53,8 @@ def save_law(path, law):
     ff = law.feedforward if law.structure == "coupled" else None
     per_joint = law.feedforward if ff is None else (None,) * law.n
     joints = tuple(JointControllers(fb, h) for fb, h in zip(law.feedback, per_joint, strict=True))
-    save_controllers(path, ControllerFile(law.sample_time, law.anticipation_samples, joints, ff))
+    save_controllers(path, ControllerFile(law.sample_time, law.anticipation_samples, joints, ff,
+                                          rigid_model=assist_arm().to_dict()))
     return path
 
 
@@ -205,3 +206,51 @@ def test_replay_of_a_logged_run_gives_the_drake_u(tmp_path, capsys):
     assert main(["replay", str(design), str(tmp_path / "late.csv"), "--out", str(tmp_path / "c")]) == 2
     err = capsys.readouterr().err
     assert "line 6: t = 9.0 s disagrees with the controller file's sample_time 0.004 s" in err
+
+
+def test_issue32_header_documents_every_function_and_writes_shortest_constants(tmp_path):
+    """Every prototype of ``PREFIX.h`` follows its own comment (inputs, units), the files do not
+    send the reader to each other ("see PREFIX.c" / "see PREFIX.h"), and every floating constant
+    of both files is in its shortest round-trip form (``repr(float(token)) == token``; the
+    sample time prints 0.004, not 0.0040000000000000001)."""
+    import re
+
+    h, c = export_c(coupled_law(7), assist_arm(), tmp_path, "arm")
+    header, code = h.read_text(), c.read_text()
+    assert "#define ARM_SAMPLE_TIME 0.004 " in header
+    for text in (header, code):
+        assert "see arm.c" not in text and "see arm.h" not in text
+    names = re.findall(r"^void (arm_\w+)\(", header, flags=re.M)
+    assert set(names) == {"arm_init", "arm_reset", "arm_hold", "arm_step", "arm_compensate",
+                          "arm_rest_input"}
+    for name in names:
+        before = header[:header.index(f"void {name}(")].rstrip()
+        assert before.endswith("*/"), name
+        comment = before[before.rindex("/*"):]
+        assert "rad" in comment or name == "arm_init", (name, comment)
+    floats = re.findall(r"(?<![\w.])-?(?:\d+\.\d+(?:e[-+]?\d+)?|\d+e[-+]?\d+)(?![\w.])", header + code)
+    assert len(floats) > 300
+    assert [t for t in floats if repr(float(t)) != t] == []
+
+
+def test_issue32_rest_input_inverts_eq_4_at_rest(tmp_path):
+    """``PREFIX_rest_input(theta0, tau0, u0)`` then ``PREFIX_compensate(theta0, 0, u0)`` gives back
+    tau0 (1e-12 of |tau0| + |tau_G|), and u0 is (M_L(theta0) + J)^-1 (tau0 - tau_G(theta0)) of
+    the generic n-link eq (4) (:func:`systems.rigid_body.rigid_terms`, 1e-12 relative), at 100
+    seeded random rest poses and torques."""
+    from systems.rigid_body import rigid_terms
+
+    arm = assist_arm().with_payload(0.5)
+    _, c = export_c(fixture_design(na=7), arm, tmp_path, "rest")
+    dll = compile_library(c, tmp_path / "librest.so", CC, (*FLAGS, "-O2"))
+    rng = np.random.default_rng(32)
+    J = np.diag(arm.rotor_inertias)
+    for _ in range(100):
+        theta0, tau0 = rng.uniform(-np.pi, np.pi, 2), rng.uniform(-40, 40, 2)
+        u0, tau = np.zeros(2), np.zeros(2)
+        dll.rest_rest_input(_ptr(theta0), _ptr(tau0), _ptr(u0))
+        dll.rest_compensate(_ptr(theta0), _ptr(np.zeros(2)), _ptr(u0), _ptr(tau))
+        M, _, g = rigid_terms(arm, list(theta0), [0.0, 0.0])
+        assert np.max(np.abs(tau - tau0)) <= 1e-12 * (np.max(np.abs(tau0)) + np.max(np.abs(g)))
+        ref = np.linalg.solve(M + J, tau0 - g)
+        np.testing.assert_allclose(u0, ref, rtol=1e-12, atol=1e-12 * np.max(np.abs(ref)))
