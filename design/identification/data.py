@@ -134,9 +134,10 @@ def write_csv(path, t, r, u=None, theta=None) -> None:
     data = np.hstack(cols)
     if not np.all(np.isfinite(data)):
         raise ValueError(f"{path}: refusing to write non-finite values")
-    # every value in its shortest round-trip form (repr: 0.004, not 0.0040000000000000001)
-    rows = "\n".join(",".join(map(repr, r)) for r in data.tolist())
-    text = ",".join(header(n, content)) + "\n" + rows + "\n"
+    # every value in its shortest round-trip form (%r of a float is its repr: 0.004, not
+    # 0.0040000000000000001), with one formatting operation (row by row: ~30 % slower)
+    row = ",".join(["%r"] * data.shape[1]) + "\n"
+    text = ",".join(header(n, content)) + "\n" + (row * data.shape[0]) % tuple(data.ravel().tolist())
     with open(path, "w", encoding="latin1", newline="\n") as fh:
         fh.write(text)
 
