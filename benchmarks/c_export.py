@@ -2,8 +2,10 @@
 
 The default design's law (four-block H_fb, coupled n x n preview H_ff, Na = 7, built-in arm's
 Drake linearizations) is exported by :mod:`diagrams.c_export`, compiled with a small driver that
-times 10^6 calls of ``bench_step`` and of ``bench_compensate`` with ``clock_gettime`` (inputs
-vary per call so nothing is hoisted). Budget per sample: Ts = 4 ms; expected well under 1 us.
+times 10^6 calls of ``bench_step``, of ``bench_remainder`` (the coupled loop's nonlinear
+remainder feedforward) and of ``bench_compensate`` with ``clock_gettime`` (inputs vary per call so
+nothing is hoisted), and prints the cost of one whole sample (the three). Budget per sample:
+Ts = 4 ms; target for the whole sample <= 5 us on one core.
 
 Run::
 
@@ -60,6 +62,21 @@ int main(void) {
     }
     t1 = now();
     printf("compensate %.1f ns\n", 1e9 * (t1 - t0) / calls);
+    {
+        bench_remainder_state rs;
+        double jet[5 * BENCH_N] = {0.0}, ures[BENCH_N];
+        bench_remainder_rest(&rs, jet, ures);
+        t0 = now();
+        for (k = 0; k < calls; ++k) {
+            jet[0] = 1e-3 * (double)(k % 97); jet[3] = 1e-2 * (double)(k % 13);
+            jet[8] = 0.1 * (double)(k % 7);
+            bench_remainder(&rs, jet, ures);
+            acc += ures[0];
+            if (k % 4096 == 0) bench_remainder_rest(&rs, jet, ures);
+        }
+        t1 = now();
+        printf("remainder %.1f ns\n", 1e9 * (t1 - t0) / calls);
+    }
     return acc == 12345.678 ? 1 : 0;
 }
 """
@@ -74,17 +91,20 @@ def main() -> int:
     d = design_controllers(di.G0, di.w_delta, di.resonance_range_hz)
     d = replace(d, coupled=design_coupled_feedforward(di.G0, d.joints, d.sample_time, d.anticipation_samples))
     with tempfile.TemporaryDirectory() as tmp:
-        _, c = export_c(d.law, assist_arm(), tmp, "bench")
+        _, c = export_c(d.law, assist_arm(), tmp, "bench", remainder=True)
         (Path(tmp) / "main.c").write_text(DRIVER)
         exe = Path(tmp) / "bench"
         subprocess.run([cc, "-std=c99", "-O2", "-I", tmp, str(c), str(Path(tmp) / "main.c"), "-o", str(exe),
                         "-lm"], check=True)
         out = subprocess.run([str(exe)], capture_output=True, text=True).stdout
     states = d.law.feedback_system().nstates + d.law.feedforward_order()
+    total = 0.0
     for line in out.splitlines():
         what, ns, _ = line.split()
+        total += float(ns)
         print(f"C {what} (-O2, {states} controller states, coupled H_ff, Na = {d.anticipation_samples}): "
-              f"{float(ns):.0f} ns per call (budget Ts = {d.sample_time * 1e3:g} ms; target well under 1 us)")
+              f"{float(ns):.0f} ns per call (budget Ts = {d.sample_time * 1e3:g} ms)")
+    print(f"one whole sample (step, remainder, compensate): {total:.0f} ns (target <= 5000 ns)")
     return 0
 
 

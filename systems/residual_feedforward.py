@@ -149,6 +149,14 @@ class NonlinearResidualFeedforward(LeafSystem):
     def get_estimate(self, context) -> ArmParameters:
         return stored_estimate(context, self._n)
 
+    def linearization(self, context) -> dict:
+        """The rest point and Jacobians of the estimate in ``context`` (this system's own), as the
+        output uses them: ``v`` (the estimate's parameter vector), ``theta0``, ``u0``, ``J_u``
+        (n x 4n, over [ddtheta, dtheta, theta, q]), ``J_theta_rows`` (n x 3n, over [q - q_0, dq,
+        ddq]), ``rest`` (the rest point of J_u), the filter's ``A``, ``B`` and their ZOH ``Ad``,
+        ``Bd`` (SI units, rad and rad/s^k)."""
+        return self._derived.Eval(context)
+
     def _derive(self, context, value) -> None:
         """Rest point and Jacobians of the estimate in ``context`` (the cache entry's value)."""
         v = context.get_numeric_parameter(0).get_value().tolist()

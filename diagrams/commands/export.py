@@ -5,7 +5,10 @@ H-infinity law of the controller file and the rigid compensator of eq (4) with t
 parameters of the arm the controller file records (:mod:`diagrams.recorded_arm`: ``--arm`` must
 equal it unless ``--arm-override``; a file that records none uses ``--arm`` or the built-in arm,
 with a warning), dependency-free C99 for a real-time target (:mod:`diagrams.c_export`; the
-calling sequence is in the README).
+calling sequence is in the README). For a coupled design it also writes the nonlinear remainder
+feedforward that ``simulate`` and ``reproduce`` add to the coupled loop (``PREFIX_remainder``,
+with that arm as the estimate; it takes the desired link motion's derivatives up to the 4th at
+mid-sample), so the exported loop is the simulated one; ``--no-remainder`` leaves it out.
 """
 
 from __future__ import annotations
@@ -24,6 +27,9 @@ def register(sub) -> None:
     p.add_argument("--name", default="elastic_hinf",
                    help="prefix of the files and symbols (default elastic_hinf)")
     add_arm_options(p, "the compensator of eq (4)")
+    p.add_argument("--no-remainder", action="store_true",
+                   help="leave out the nonlinear remainder feedforward of a coupled design (the exported "
+                        "loop is then Fig. 4 alone, not the loop simulate runs)")
     add_force_option(p)
     p.set_defaults(func=run)
 
@@ -37,10 +43,14 @@ def run(args) -> int:
     law = cf.law
     arm, where = controller_arm(cf, args.design, args.arm, args.arm_override)
     with staged_folder(args.out) as out:
-        h, c = (args.out / p.name for p in export_c(law, arm, out, args.name))
+        remainder = law.structure == "coupled" and not args.no_remainder
+        h, c = (args.out / p.name for p in export_c(law, arm, out, args.name, remainder=remainder))
     print(f"wrote {h} and {c}: {law.n} joints, Na = {law.anticipation_samples}, structure {law.structure}, "
           f"Ts = {law.sample_time:g} s, compensator of eq (4) from {where}")
-    if law.structure == "coupled":
-        print("note: the nonlinear remainder feedforward that `simulate` and `reproduce` add to the coupled "
-              "loop is not exported; the exported loop is Fig. 4 (docs/export.md)")
+    if remainder:
+        print(f"the coupled loop's nonlinear remainder feedforward is exported ({args.name}_remainder: the "
+              "link motion's derivatives up to the 4th at mid-sample in, u_res out; docs/export.md)")
+    elif law.structure == "coupled":
+        print("note: --no-remainder: the nonlinear remainder feedforward that `simulate` and `reproduce` add "
+              "to the coupled loop is not exported; the exported loop is Fig. 4 (docs/export.md)")
     return 0

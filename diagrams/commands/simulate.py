@@ -87,7 +87,7 @@ def run(args) -> int:
     pid = tune_pid(arm, sample_time=design.sample_time)
     if design.law.structure == "coupled":
         print("preview loop: coupled H_ff plus the nonlinear remainder feedforward "
-              "(systems/residual_feedforward.py; not in the C export)")
+              "(systems/residual_feedforward.py; exported by elastic-hinf export as PREFIX_remainder)")
     with staged_folder(args.out, last=("metrics.json",)) as out:
         _simulate(out, design, arm, pid, chosen, experiments)
     out = args.out

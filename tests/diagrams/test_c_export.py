@@ -254,3 +254,75 @@ def test_issue32_rest_input_inverts_eq_4_at_rest(tmp_path):
         assert np.max(np.abs(tau - tau0)) <= 1e-12 * (np.max(np.abs(tau0)) + np.max(np.abs(g)))
         ref = np.linalg.solve(M + J, tau0 - g)
         np.testing.assert_allclose(u0, ref, rtol=1e-12, atol=1e-12 * np.max(np.abs(ref)))
+
+
+def _remainder_replay(dll, name, law, log, motion):
+    """The exported loop with the remainder on a logged run: per sample ``name_step``, then
+    ``name_remainder`` on the link motion's jet at t_k + Ts/2, then ``name_compensate`` on
+    u + u_res with the loop's backward difference; returns (u, u_res at rest, tau)."""
+    ts = law.sample_time
+    s = ctypes.create_string_buffer(state_bytes(law))
+    rs = ctypes.create_string_buffer(4 * 8)
+    th, ahead = log["measured_motor_angle"], log["theta_ahead"]
+    getattr(dll, f"{name}_hold")(s, _ptr(ahead[0]), _ptr(log["u"][0]))
+    rest = np.zeros(2)
+    getattr(dll, f"{name}_remainder_rest")(rs, _ptr(np.array(motion.flat(0.5 * ts))), _ptr(rest))
+    u_out, tau_out = np.zeros_like(th), np.zeros_like(th)
+    u, u_res, tau = np.zeros(2), np.zeros(2), np.zeros(2)
+    prev = th[0]
+    for k in range(th.shape[0]):
+        thk = np.ascontiguousarray(th[k])
+        dth = thk / ts - prev / ts
+        prev = thk
+        getattr(dll, f"{name}_step")(s, _ptr(ahead[k]), _ptr(thk), _ptr(u))
+        jet = np.array(motion.flat(log.times[k] + 0.5 * ts))
+        getattr(dll, f"{name}_remainder")(rs, _ptr(jet), _ptr(u_res))
+        total = u + u_res
+        getattr(dll, f"{name}_compensate")(_ptr(thk), _ptr(dth), _ptr(total), _ptr(tau))
+        u_out[k], tau_out[k] = u, tau
+    return u_out, rest, tau_out
+
+
+@pytest.mark.parametrize("na", [0, 1, 7])
+def test_issue32_exported_loop_with_the_remainder_is_the_drake_coupled_loop(tmp_path, na):
+    """The coupled law exported with its nonlinear remainder feedforward (``remainder=True``, as
+    ``export`` does for a coupled file), linearized at q_0 = (0.1, -0.2) rad away from the motion's
+    start (so the remainder at rest is not zero): driven by the Drake loop's theta (remainder on,
+    its default), the compiled u is the logged u (1e-12 of the term scale, as above) and the
+    compiled tau = eq (4) of u + u_res is the logged torque within that bound carried through
+    eq (4) (times max row sum of |M_L + J|, plus 1e-12 of max |tau|); at rest, u_res plus the
+    held u is the holding input of the loop's start. Na = 7 runs experiment 1, Na = 0 and 1 a
+    1.2 s motion. Without u_res the torque is off by more than 1e-4 of max |tau|: the remainder
+    is in the compared torque. Measured: 4.3e-14, 6.4e-10, 1.5e-10 N m (Na = 0, 1, 7) of max |tau|
+    86.5, 85.4, 92.7 N m."""
+    from diagrams.loops.compensated_arm import holding_input
+    from systems.rigid_body import rigid_terms
+
+    law = replace(coupled_law(max(na, 1)), nominal_configuration=(0.1, -0.2))
+    if na == 0:
+        law = replace(law, anticipation_samples=0, feedforward=law.feedforward * 0.0)
+    arm = assist_arm()
+    motion = Experiments().tracking_motion() if na == 7 else SHORT
+    loop = build_preview_loop(law, motion, arm)
+    log = run_tracking(loop, arm).log if na == 7 else loop.run(1.2)
+    _, c = export_c(law, arm, tmp_path, "rem", remainder=True)
+    dll = compile_library(c, tmp_path / "librem.so", CC, (*FLAGS, "-O2"))
+    u, rest, tau = _remainder_replay(dll, "rem", law, log, motion)
+    scale = term_scale(law, log)
+    assert np.max(np.abs(u - log["u"])) <= 1e-12 * scale
+    M, _, _ = rigid_terms(arm, [0.0, 0.0], [0.0, 0.0])
+    gain = np.abs(M + np.diag(arm.rotor_inertias)).sum(axis=1).max()
+    bound = 1e-12 * scale * gain + 1e-12 * np.abs(log["torque"]).max()
+    assert np.max(np.abs(tau - log["torque"])) <= bound
+    assert np.abs(rest).max() > 1e-5  # measured (-6.0e-5, 2.8e-4) rad/s^2: second order in q_0's offset
+    th0 = log["measured_motor_angle"][0]
+    q_start = np.asarray(motion.derivatives(0.0)[0])
+    held = holding_input(arm, th0, np.asarray(arm.stiffness) * (th0 - q_start))
+    np.testing.assert_allclose(log["u"][0] + rest, held, rtol=1e-9, atol=1e-12)
+    # the remainder matters in the compared torque
+    th = log["measured_motor_angle"]
+    prev = np.vstack([th[:1], th[:-1]])
+    plain = np.zeros_like(tau)
+    for k in range(th.shape[0]):
+        dll.rem_compensate(_ptr(th[k]), _ptr(th[k] / TS - prev[k] / TS), _ptr(log["u"][k]), _ptr(plain[k]))
+    assert np.max(np.abs(plain - log["torque"])) > 1e-4 * np.abs(log["torque"]).max()
