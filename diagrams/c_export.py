@@ -248,6 +248,8 @@ void {p}_compensate(const double *theta, const double *dtheta, const double *u, 
  *   torques the robot's own controller sent), N m; u0: output, rad/s^2. All of length {P}_N. */
 void {p}_rest_input(const double *theta0, const double *tau0, double *u0);
 """
+    remainder_flag = "" if not with_remainder else (
+        f"#define {P}_REMAINDER 1      /* {p}_remainder is exported: add its u_res to u (coupled) */\n")
     if with_remainder:
         compensate += f"""
 /* The nonlinear remainder feedforward of the coupled loop, u_res = u* - u_lin: what the linear
@@ -289,7 +291,7 @@ void {p}_remainder({p}_remainder_state *rs, const double *jet, double *u_res);
 #define {P}_NA {na}             /* preview horizon Na, samples */
 #define {P}_NX {N}             /* controller states */
 #define {P}_SAMPLE_TIME {ts}   /* Ts, s: the period at which {p}_step must be called */
-
+{remainder_flag}
 typedef struct {{
     double x[{max(N, 1)}];          /* controller state (H_fb blocks, then H_ff) */
     double delay[{max(na * n, 1)}];      /* theta_ahead of the last NA samples, ring buffer */

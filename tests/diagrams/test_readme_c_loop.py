@@ -2,7 +2,8 @@
 
 The ```c block of README.md that begins with ``/* control_loop.c`` is extracted, compiled with
 ``cc -std=c99 -Wall -Wextra -Werror -pedantic`` together with the exported controller (``export
---name arm`` of the TEST-ONLY fixture design, the built-in arm recorded) and a rigid stand-in
+--name arm`` of the TEST-ONLY fixture design, the built-in arm recorded; decentralized, and
+coupled, whose export adds the remainder feedforward the loop then calls) and a rigid stand-in
 plant written here (``robot_io.c``: the rigid arm (M_L(theta) + J) ddtheta + C dtheta + tau_G =
 tau, i.e. the plant eq (4) inverts, integrated by RK4 with 8 steps per sample, its dynamics taken
 from the exported ``arm_compensate``), and run for its 1000 samples from the rest pose theta0 =
@@ -12,8 +13,9 @@ pose), the reference a 1 - cos move of (0.05, -0.05) rad over 2 s starting there
 Reference values: tau_G(theta0) of :func:`systems.rigid_body.rigid_terms`. Checks: the first
 torque within 2x the holding torque per joint, and equal to tau0 to 1e-9 of it (the bumpless
 start: the first u is u0, the delayed reference is theta0); the run ends on the reference
-(max |theta - theta_d| below 1e-6 rad from 2.5 s on; measured 1.4e-9 rad, the stand-in plant is
-the model eq (4) inverts). The same file with ``theta_prev`` left at zero (the README's earlier
+(max |theta - theta_d| below 1e-6 rad from 2.5 s on; measured 1.4e-9 rad decentralized, 1.5e-7
+rad coupled, whose remainder (up to 0.014 N m of the torque) assumes an elastic arm; the stand-in
+plant is the rigid model eq (4) inverts). The same file with ``theta_prev`` left at zero (the README's earlier
 snippet) gives a first torque of (-331, -405) N m (measured), far outside the bound: the check
 can fail.
 """
@@ -30,7 +32,7 @@ from diagrams.cli import main
 from systems.arm_parameters import assist_arm
 from systems.rigid_body import rigid_terms
 from tests.diagrams.test_c_export import save_law
-from tests.support.fixture_design import fixture_design
+from tests.support.fixture_design import coupled_law, fixture_design
 
 CC = shutil.which("cc")
 pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler 'cc': the README's C loop is not checked")
@@ -91,6 +93,22 @@ void write_torques(const double *tau)
     printf("%%ld %%.17g %%.17g %%.17g %%.17g\n", sample, tau[0], tau[1], th[0], th[1]);
 }
 
+void next_link_jet(long k, double *jet)
+{
+    /* the link motion of next_reference (the stand-in plant is rigid: link = motor) at t_k + Ts/2 */
+    const double move[ARM_N] = {%(move)s}, w = 3.141592653589793 / 2.0;
+    const double t = (k + 0.5) * ARM_SAMPLE_TIME;
+    const double c = t < 2.0 ? cos(w * t) : 1.0, s = t < 2.0 ? sin(w * t) : 0.0;
+    const double ds[5] = {t < 2.0 ? 0.5 * (1.0 - c) : 1.0, 0.5 * w * s, 0.5 * w * w * c, -0.5 * w * w * w * s,
+                          -0.5 * w * w * w * w * c};
+    int i, d;
+    for (d = 0; d < 5; ++d) {
+        for (i = 0; i < ARM_N; ++i) {
+            jet[d * ARM_N + i] = (d == 0 ? start[i] : 0.0) + move[i] * ds[d];
+        }
+    }
+}
+
 void wait_next_sample(void)
 {
     /* RK4 over one sample with the torque held (zero-order hold), 8 steps */
@@ -129,11 +147,15 @@ def readme_loop() -> str:
     return loops[0]
 
 
-@pytest.fixture(scope="module")
-def exported(tmp_path_factory):
-    d = tmp_path_factory.mktemp("readme_c")
-    design = save_law(d / "design.json", fixture_design(na=7))
+@pytest.fixture(scope="module", params=["decentralized", "coupled"])
+def exported(tmp_path_factory, request):
+    """The fixture law exported (decentralized: no remainder; coupled: with the remainder
+    feedforward, which the README loop calls under ``#ifdef ARM_REMAINDER``) and the plant."""
+    d = tmp_path_factory.mktemp(f"readme_c_{request.param}")
+    law = fixture_design(na=7) if request.param == "decentralized" else coupled_law(7)
+    design = save_law(d / "design.json", law)
     assert main(["export", str(design), "--out", str(d / "ctl"), "--name", "arm"]) == 0
+    assert ("#define ARM_REMAINDER 1" in (d / "ctl" / "arm.h").read_text()) == (request.param == "coupled")
     nums = ", ".join(repr(v) for v in THETA0)
     (d / "robot_io.c").write_text(PLANT % {"theta0": nums, "move": ", ".join(repr(v) for v in MOVE)})
     return d
