@@ -96,8 +96,8 @@ def test_step_reproduces_the_drake_controller_over_experiment_1(tmp_path, struct
     law = {"decentralized": lambda: fixture_design(na=7), "coupled": lambda: coupled_law(7),
            "coupled with cross feedback": lambda: _with_cross(coupled_law(7))}[structure]()
     dll, size, _ = build(tmp_path, law)
-    # the exported code is Fig. 4 (H_fb, H_ff, eq (4)); the remainder feedforward of the coupled
-    # Drake loop is not exported (docs/export.md), so the reference loop runs without it
+    # Fig. 4 alone (H_fb, H_ff, eq (4)): the reference loop runs without the remainder feedforward,
+    # whose export is checked by test_issue32_exported_loop_with_the_remainder_is_the_drake_coupled_loop
     arm = assist_arm()
     loop = build_preview_loop(law, Experiments().tracking_motion(), arm, residual_feedforward=False)
     log = run_tracking(loop, arm).log
