@@ -175,7 +175,7 @@ void {p}_rest_input(const double *theta0, const double *tau0, double *u0)
 
 
 def export_c(law, arm: ArmParameters | None, out_dir, name: str = "elastic_hinf",
-             remainder: bool = False) -> tuple[Path, Path]:
+             remainder: bool = False, estimate: ArmParameters | None = None) -> tuple[Path, Path]:
     """Write ``<name>.h`` and ``<name>.c`` into ``out_dir`` (module docstring).
 
     Parameters
@@ -190,8 +190,10 @@ def export_c(law, arm: ArmParameters | None, out_dir, name: str = "elastic_hinf"
         Prefix of every symbol and of the file names.
     remainder : bool
         Also write ``name_remainder_rest`` and ``name_remainder``, the nonlinear remainder
-        feedforward of :mod:`systems.residual_feedforward` with ``arm`` as the estimate (its rigid
-        and elastic parameters), linearized at the law's q_0 (2-link arms; needs ``arm``).
+        feedforward of :mod:`systems.residual_feedforward` with ``estimate`` (default ``arm``:
+        its rigid and elastic parameters), linearized at the law's q_0 (2-link arms; needs ``arm``).
+    estimate : ArmParameters or None
+        The remainder's estimated arm (the identified K, F_v, F_vm with ``arm``'s rigid model).
     """
     p = _name(name, "name")
     if arm is not None and arm.n != law.n:
@@ -214,7 +216,8 @@ def export_c(law, arm: ArmParameters | None, out_dir, name: str = "elastic_hinf"
             _step_code(p, n, na, N, a_code),
             "" if arm is None else _compensator(p, arm),
             "" if not remainder else _remainder_code(
-                p, remainder_constants(arm, law.nominal_configuration, law.sample_time), law.sample_time)]
+                p, remainder_constants(arm if estimate is None else estimate, law.nominal_configuration,
+                                       law.sample_time), law.sample_time)]
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     h, c = out / f"{p}.h", out / f"{p}.c"

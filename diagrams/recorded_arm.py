@@ -9,6 +9,11 @@ rotor inertias are the compensator of eq (4), and ``simulate`` runs its nonlinea
 first differing field, unless ``--arm-override`` is given (then it is used, with a warning). A
 file that records no arm (version 1-4) is run with ``--arm`` or the built-in arm, with a warning
 naming the arm used.
+
+The file also records the controllers' estimate (``estimated_arm``: that rigid model with the
+identified K, F_v, F_vm). :func:`controller_estimate` is the arm in use with those elastic
+parameters: the arm G_0, the H_ff and the coupled loop's remainder feedforward stand for, and the
+arm ``simulate`` runs (the best model of the robot the file knows).
 """
 
 from __future__ import annotations
@@ -94,3 +99,17 @@ def controller_arm(cf, design_path, arm_path=None, override: bool = False) -> tu
     if arm.n != n:
         raise ValueError(f"{where} has {arm.n} joints, the controller file {design_path} {n}")
     return arm, where
+
+
+def controller_estimate(cf, design_path, arm: ArmParameters) -> ArmParameters:
+    """``arm`` (from :func:`controller_arm`) with the K, F_v, F_vm of the estimate the controller
+    file ``cf`` records (``estimated_arm``: the identified ones); ``arm`` itself when the file
+    records none. ``ValueError`` naming the file when the recorded object is not a valid arm of
+    ``arm``'s joint count."""
+    if cf.estimated_arm is None:
+        return arm
+    est = ArmParameters.from_dict(cf.estimated_arm, source=f"{design_path}: estimated_arm")
+    if est.n != arm.n:
+        raise ValueError(f"{design_path}: estimated_arm has {est.n} joints, the arm {arm.n}")
+    return arm.replace(stiffness=est.stiffness, link_friction=est.link_friction,
+                       motor_friction=est.motor_friction)

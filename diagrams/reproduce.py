@@ -420,7 +420,8 @@ def _design(out: Path, truth: ArmParameters, estimate: ArmParameters, model, run
     verification = verify_feedback([j.feedback for j in design.joints], models, spec,
                                    cross=design.law.cross_feedback, spread=spread, payload=payload)
     save_controllers(out / "design.json", from_design(design, nominal_configuration=model.configurations[0],
-                                                      rigid_model=truth.to_dict()))
+                                                      rigid_model=truth.to_dict(),
+                                                      estimated_arm=estimate.to_dict()))
     (design_four_block, design_frf), inversion, report_lines = side.result()
     return _Designs(design, verification, design_four_block, design_frf, inversion, models, w_delta,
                     report_lines, spread)

@@ -13,7 +13,8 @@ Format (version 5)::
                  "margins": {...}, "gamma": {...}, "weights": {...}}, ...],
      "feedforward": {"A": ..., "B": ..., "C": ..., "D": ...},             (coupled only)
      "cross_feedback": {"A": ..., "B": ..., "C": ..., "D": ...},         (optional)
-     "rigid_model": {"format": "elastic-hinf/arm-parameters", ...}}      (optional)
+     "rigid_model": {"format": "elastic-hinf/arm-parameters", ...},      (optional)
+     "estimated_arm": {"format": "elastic-hinf/arm-parameters", ...}}    (optional)
 
 Per joint, matrices are SISO discrete state space (x[k+1] = A x[k] + B e[k], u[k] = C x[k] +
 D e[k]); the coupled H_ff is one n x n system from theta_ahead of every joint (inputs in joint
@@ -36,7 +37,10 @@ without it H_fb is diagonal.
 ``systems.arm_parameters``: SI units): the rigid model of the identified model file or of
 ``design --arm``, whose rigid fields and rotor inertias are the compensator of eq (4) the loop
 was designed behind. This module checks only that it is a JSON object of that format; the
-commands build the ArmParameters from it (:mod:`diagrams.recorded_arm`). Version 4 files (no
+commands build the ArmParameters from it (:mod:`diagrams.recorded_arm`). ``estimated_arm`` (same
+format) is the controllers' estimate of the arm: the rigid model with the identified K, F_v, F_vm
+(the model's nominal parameters), the arm G_0 and so the H_ff stand for, which the coupled loop's
+remainder feedforward linearizes (without it, the rigid model's own K, F_v, F_vm). Version 4 files (no
 ``rigid_model``), version 3 files (no ``cross_feedback``), version 2 files (no
 ``nominal_configuration``) and version 1 files (no ``structure``, per-joint H_ff) still
 load. :func:`load_controllers` is strict: unknown format
@@ -84,8 +88,8 @@ class JointControllers:
 @dataclass(frozen=True)
 class ControllerFile:
     """Contents of a controller file; ``feedforward`` is the n x n H_ff of a coupled design,
-    ``rigid_model`` the ArmParameters JSON object of the arm it was designed with (None: not
-    recorded)."""
+    ``rigid_model`` the ArmParameters JSON object of the arm it was designed with and
+    ``estimated_arm`` that arm with the identified K, F_v, F_vm (None: not recorded)."""
 
     sample_time: float
     anticipation_samples: int
@@ -94,11 +98,13 @@ class ControllerFile:
     nominal_configuration: tuple | None = None
     cross_feedback: control.StateSpace | None = None
     rigid_model: dict | None = None
+    estimated_arm: dict | None = None
 
     def __post_init__(self):
-        if self.rigid_model is not None:
-            object.__setattr__(self, "rigid_model", _check_rigid_model(
-                self.rigid_model, "ControllerFile.rigid_model", len(self.joints)))
+        for name in ("rigid_model", "estimated_arm"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, _check_rigid_model(
+                    getattr(self, name), f"ControllerFile.{name}", len(self.joints)))
         if self.nominal_configuration is not None:
             object.__setattr__(self, "nominal_configuration", check_configuration(
                 self.nominal_configuration, "ControllerFile.nominal_configuration", len(self.joints)))
@@ -153,17 +159,20 @@ def save_controllers(path, cf: ControllerFile) -> None:
         **({"feedforward": _ss_to_dict(cf.feedforward)} if coupled else {}),
         **({} if cf.cross_feedback is None else {"cross_feedback": _ss_to_dict(cf.cross_feedback)}),
         **({} if cf.rigid_model is None else {"rigid_model": cf.rigid_model}),
+        **({} if cf.estimated_arm is None else {"estimated_arm": cf.estimated_arm}),
     }
     _check_doc(doc, "controllers being saved")
     text = json.dumps(doc, indent=1, allow_nan=False)
     Path(path).write_text(text)
 
 
-def from_design(design, nominal_configuration=None, rigid_model: dict | None = None) -> ControllerFile:
+def from_design(design, nominal_configuration=None, rigid_model: dict | None = None,
+                estimated_arm: dict | None = None) -> ControllerFile:
     """The file contents of a :class:`design.control.pipeline.ControllerDesign`;
     ``nominal_configuration`` (rad) is where its G_0 was identified (None: not recorded),
     ``rigid_model`` the ArmParameters JSON object (``ArmParameters.to_dict()``) of the arm it was
-    designed with (None: not recorded)."""
+    designed with, ``estimated_arm`` that arm with the identified K, F_v, F_vm (None: not
+    recorded)."""
     coupled = design.coupled is not None
     joints = tuple(
         JointControllers(
@@ -177,7 +186,7 @@ def from_design(design, nominal_configuration=None, rigid_model: dict | None = N
     )
     return ControllerFile(design.sample_time, design.anticipation_samples, joints,
                           design.coupled.discrete if coupled else None, nominal_configuration,
-                          design.law.cross_feedback, rigid_model)
+                          design.law.cross_feedback, rigid_model, estimated_arm)
 
 
 def _check_rigid_model(value, where: str, n: int) -> dict:
@@ -254,7 +263,7 @@ def _check_doc(doc, source: str) -> None:
     if version >= 4:
         optional.add("cross_feedback")
     if version >= 5:
-        optional.add("rigid_model")
+        optional |= {"rigid_model", "estimated_arm"}
     unknown = set(doc) - required - optional
     if unknown:
         raise ValueError(f"{source}: unknown keys {sorted(unknown)}")
@@ -304,10 +313,9 @@ def load_controllers(path) -> ControllerFile:
     cross = None
     if "cross_feedback" in doc:
         cross = _system(doc["cross_feedback"], f"{path}: cross_feedback", ts, n)
-    rigid = None
-    if "rigid_model" in doc:
-        rigid = _check_rigid_model(doc["rigid_model"], f"{path}: rigid_model", n)
-    return ControllerFile(ts, int(doc["anticipation_samples"]), tuple(joints), ff, q0, cross, rigid)
+    arms = {name: None if name not in doc else _check_rigid_model(doc[name], f"{path}: {name}", n)
+            for name in ("rigid_model", "estimated_arm")}
+    return ControllerFile(ts, int(doc["anticipation_samples"]), tuple(joints), ff, q0, cross, **arms)
 
 
 def _stable(ff: control.StateSpace, where: str) -> control.StateSpace:

@@ -4,8 +4,8 @@ Designs the preview H-infinity controllers (Section IV-A) from an identified mod
 controller file, prints Table I (ours beside the paper's) and the nominal tracking errors, and
 writes them as CSV next to the controller file (``<out stem>_margins.csv``, ``_tracking.csv``).
 The controller file records the rigid model the design used (``--arm``, else the one ``identify``
-recorded in the model file, else the built-in arm), which ``export``, ``simulate`` and ``replay``
-then use (:mod:`diagrams.recorded_arm`).
+recorded in the model file, else the built-in arm) and the estimate (that arm with the identified
+K, F_v, F_vm), which ``export``, ``simulate`` and ``replay`` then use (:mod:`diagrams.recorded_arm`).
 
 The controllers run at the model's ``sample_time`` (the rate of the identification data); a
 ``--config`` that sets another ``sample_time`` is refused (exit 2).
@@ -432,8 +432,11 @@ def run(args) -> int:
     elapsed = time.perf_counter() - t0
     # what can still fail comes before the first file: a crash in the verification left a
     # complete-looking controller file behind an exit status of 1
+    from diagrams.identification.model import with_flexible
+
     controllers = from_design(design, nominal_configuration=model.configurations[0],
-                              rigid_model=rigid.to_dict())
+                              rigid_model=rigid.to_dict(),
+                              estimated_arm=with_flexible(rigid, model.nominal_parameters).to_dict())
     v = verify_feedback([j.feedback for j in design.joints], models, spec, cross=design.law.cross_feedback,
                         spread=spread, payload=payload)
     if tuning is not None:

@@ -7,8 +7,9 @@ equal it unless ``--arm-override``; a file that records none uses ``--arm`` or t
 with a warning), dependency-free C99 for a real-time target (:mod:`diagrams.c_export`; the
 calling sequence is in the README). For a coupled design it also writes the nonlinear remainder
 feedforward that ``simulate`` and ``reproduce`` add to the coupled loop (``PREFIX_remainder``,
-with that arm as the estimate; it takes the desired link motion's derivatives up to the 4th at
-mid-sample), so the exported loop is the simulated one; ``--no-remainder`` leaves it out.
+with the file's estimate: that arm with the identified K, F_v, F_vm; it takes the desired link
+motion's derivatives up to the 4th at mid-sample), so the exported loop is the simulated one;
+``--no-remainder`` leaves it out.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from pathlib import Path
 
 from diagrams.inputs import load_input
 from diagrams.outputs import add_force_option, check_output_folder, staged_folder
-from diagrams.recorded_arm import add_arm_options, controller_arm
+from diagrams.recorded_arm import add_arm_options, controller_arm, controller_estimate
 
 
 def register(sub) -> None:
@@ -42,9 +43,11 @@ def run(args) -> int:
     cf = load_input(load_controllers, args.design)
     law = cf.law
     arm, where = controller_arm(cf, args.design, args.arm, args.arm_override)
+    estimate = controller_estimate(cf, args.design, arm)  # the remainder's: identified K, F_v, F_vm
     with staged_folder(args.out) as out:
         remainder = law.structure == "coupled" and not args.no_remainder
-        h, c = (args.out / p.name for p in export_c(law, arm, out, args.name, remainder=remainder))
+        h, c = (args.out / p.name for p in export_c(law, arm, out, args.name, remainder=remainder,
+                                                            estimate=estimate))
     print(f"wrote {h} and {c}: {law.n} joints, Na = {law.anticipation_samples}, structure {law.structure}, "
           f"Ts = {law.sample_time:g} s, compensator of eq (4) from {where}")
     if remainder:

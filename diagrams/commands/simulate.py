@@ -5,11 +5,14 @@ Checks a controller file on the nonlinear arm before it touches hardware: experi
 and with a 1 kg payload that stays on) and 3 (Section V-C 0.1 rad output step on joint 2), with
 the preview H-infinity controller of the file and, for comparison, the inversion-based controller
 (PID tuned on the arm as :mod:`diagrams.pid_tuning` says; its margins are printed beside
-Table I). The arm simulated (and compensated by eq (4)) is the one the controller file records
-(:mod:`diagrams.recorded_arm`: ``--arm`` must equal it unless ``--arm-override``; a file that
-records none uses ``--arm`` or the built-in arm, with a warning); metrics.json records it. The
-1 kg is added to the payload that arm declares mounted (which the controllers know): the nominal
-case keeps it. Writes DIR/metrics.json, DIR/figures/*.png and
+Table I). The arm is the one the controller file records (:mod:`diagrams.recorded_arm`:
+``--arm`` must equal it unless ``--arm-override``; a file that records none uses ``--arm`` or the
+built-in arm, with a warning), with the identified K, F_v, F_vm the file records: the controllers'
+estimate (eq (4), the motor reference, the remainder feedforward) and the simulated arm, the best
+model of the robot the file knows. With ``--arm-override`` the simulated arm is the ``--arm``
+file as it is and the estimate its rigid model with the identified K, F_v, F_vm. metrics.json
+records both. The 1 kg is added to the payload the arm declares mounted (which the controllers
+know): the nominal case keeps it. Writes DIR/metrics.json, DIR/figures/*.png and
 DIR/diagrams/*.dot (Graphviz; PNG too when a renderer is installed; a renderer that fails is
 one warning, the run goes on).
 """
@@ -40,7 +43,7 @@ from diagrams.graphviz import write_diagram_graphviz
 from diagrams.inputs import load_input
 from diagrams.outputs import add_force_option, check_output_folder, staged_folder
 from diagrams.pid_tuning import pid_margins, tune_pid
-from diagrams.recorded_arm import add_arm_options, controller_arm
+from diagrams.recorded_arm import add_arm_options, controller_arm, controller_estimate
 from diagrams.scenario import Experiments, Scenario
 
 PAPER_TABLE_I = {f"Joint {i + 1}": tuple(row.values()) for i, row in enumerate(paper.TABLE_I)}
@@ -83,13 +86,15 @@ def run(args) -> int:
         raise ValueError(f"{args.design}: anticipation_samples {design.anticipation_samples} "
                          f"({horizon:g} s) is not shorter than the shortest experiment ({shortest:g} s)")
     arm, where = controller_arm(design, args.design, args.arm, args.arm_override)
-    print(f"arm: {where}")
-    pid = tune_pid(arm, sample_time=design.sample_time)
+    estimate = controller_estimate(design, args.design, arm)
+    plant = arm if args.arm_override else estimate
+    print(f"arm: {where}" + ("" if estimate is arm else f", with the K, F_v, F_vm {args.design} records"))
+    pid = tune_pid(estimate, sample_time=design.sample_time)
     if design.law.structure == "coupled":
         print("preview loop: coupled H_ff plus the nonlinear remainder feedforward "
               "(systems/residual_feedforward.py; exported by elastic-hinf export as PREFIX_remainder)")
     with staged_folder(args.out, last=("metrics.json",)) as out:
-        _simulate(out, design, arm, pid, chosen, experiments)
+        _simulate(out, design, estimate, plant, pid, chosen, experiments)
     out = args.out
     print(f"wrote {out / 'metrics.json'}, {out / 'figures'}, {out / 'diagrams'}")
     return 0
@@ -113,11 +118,13 @@ def _scenario_experiments(path, sample_time: float) -> Experiments:
     return ex
 
 
-def _simulate(out: Path, design, arm, pid, chosen, experiments: Experiments) -> None:
+def _simulate(out: Path, design, arm, plant, pid, chosen, experiments: Experiments) -> None:
     """Experiments ``chosen`` (of 1, 2, 3) as ``experiments`` defines them into the folder ``out``:
-    figures, diagrams, metrics.json."""
+    figures, diagrams, metrics.json; ``arm`` is the controllers' estimate, ``plant`` the simulated
+    arm."""
     (out / "figures").mkdir(parents=True, exist_ok=True)
-    metrics: dict = {"arm": arm.to_dict(), "pid_gains": [asdict(g) for g in pid.gains]}
+    metrics: dict = {"arm": plant.to_dict(), "estimate": arm.to_dict(),
+                     "pid_gains": [asdict(g) for g in pid.gains]}
     payload_case = experiments.payload
     ex = {"experiments": experiments}
     print("inversion-based PID R(z) margins beside Table I (ours | paper's H_fb):")
@@ -140,7 +147,7 @@ def _simulate(out: Path, design, arm, pid, chosen, experiments: Experiments) -> 
             loop = build_tracking_loop(ctrl, arm, **ex)
             for payload in (0.0, payload_case):
                 # the experiment's payload is added to the one the arm carries (mounted, known)
-                r = run_tracking(loop, arm.with_payload(arm.payload + payload), **ex)
+                r = run_tracking(loop, plant.with_payload(plant.payload + payload), **ex)
                 results[(kind, payload)] = r
                 for part, rows in r.metrics.items():
                     for i, m in enumerate(rows):
@@ -163,7 +170,7 @@ def _simulate(out: Path, design, arm, pid, chosen, experiments: Experiments) -> 
         for kind, ctrl in controllers.items():
             loop = build_load_drop_loop(ctrl, arm, **ex)
             for payload in (0.0, payload_case):
-                r = run_load_drop(loop, arm.with_payload(arm.payload + payload), **ex)
+                r = run_load_drop(loop, plant.with_payload(plant.payload + payload), **ex)
                 drops.append(r)
                 print(f"exp 2 {kind:16} extra payload {payload:g} kg: 5 % settling {r.settling_time:.3f} s, "
                       f"final tip displacement {r.final_displacement * 1e3:.2f} mm")
@@ -174,7 +181,7 @@ def _simulate(out: Path, design, arm, pid, chosen, experiments: Experiments) -> 
     if 3 in chosen:
         steps = []
         for kind, ctrl in controllers.items():
-            r = run_output_step(build_output_step_loop(ctrl, arm, **ex), arm, **ex)
+            r = run_output_step(build_output_step_loop(ctrl, arm, **ex), plant, **ex)
             steps.append(r)
             print(f"exp 3 {kind:16}: 5 % settling {r.settling_time:.3f} s, overshoot "
                   f"{r.overshoot_percent:.1f} %, peak on joint 1 {r.peak_other_joint:.2e} rad")

@@ -58,12 +58,28 @@ def eq4(arm, theta, dtheta, u):
     return (M + J) @ u + h + g, terms
 
 
+def estimated(d, declared):
+    """The declared arm with the K, F_v, F_vm identified in ``d / "model.json"``."""
+    from design.identification.model import IdentifiedModel
+    from diagrams.identification.model import with_flexible
+
+    return with_flexible(declared, IdentifiedModel.load(d / "model.json").nominal_parameters)
+
+
 def test_design_records_the_arm_identify_held_fixed(chain):
+    """design.json records the declared arm and the estimate: its rigid model with the identified
+    K, closer to the true arm's K than the declared catalogue K on both joints and within 15 % of it
+    (measured on the short campaign: 12.9 %, 1.5 % off; the catalogue K 28.4 %, 21.6 %)."""
     d, declared = chain
     doc = json.loads((d / "design.json").read_text())
     assert doc["version"] == 5
     assert doc["rigid_model"] == declared.to_dict()
     assert json.loads((d / "model.json").read_text())["metadata"]["rigid_model"] == declared.to_dict()
+    est = estimated(d, declared)
+    assert doc["estimated_arm"] == est.to_dict()
+    true_k = np.array(draw_arm(SEED, 0).stiffness)
+    off, catalogue_off = (np.abs(np.array(a.stiffness) / true_k - 1) for a in (est, declared))
+    assert np.all(off < catalogue_off) and np.all(off < 0.15), (off, catalogue_off)
 
 
 @pytest.mark.skipif(CC is None, reason="no C compiler 'cc': the exported compensator is not checked")
@@ -99,6 +115,11 @@ def test_issue32_export_without_arm_compiles_eq_4_of_the_recorded_arm(chain, cap
     b = declared.masses[1] * l1 * c2 + declared.payload * l1 * l2
     assert f"b = {b!r}" in (d / "ctl" / "own.c").read_text()
     assert b == pytest.approx(0.16187505228143567, rel=1e-15)
+    # the coupled design's remainder feedforward is exported with the estimate: the identified K
+    est = estimated(d, declared)
+    code = (d / "ctl" / "own.c").read_text()
+    assert "own_remainder(" in code
+    assert f"k1 = {est.stiffness[0]!r}, k2 = {est.stiffness[1]!r}" in code
 
 
 def test_issue32_export_refuses_another_arm_naming_the_field(chain, capsys):
@@ -119,9 +140,10 @@ def test_issue32_export_refuses_another_arm_naming_the_field(chain, capsys):
 
 
 def test_issue32_simulate_without_arm_simulates_the_recorded_arm(chain, capsys):
-    """``simulate`` (experiment 3) without ``--arm``: metrics.json records the declared arm, and
-    the output step's settling time and peak are those of the same loop run here on that arm
-    (equal to rounding), not those of the built-in arm."""
+    """``simulate`` (experiment 3) without ``--arm``: metrics.json records the estimate (the
+    declared arm with the identified K, F_v, F_vm) as the simulated arm and the controllers'
+    estimate, and the output step's peak on the other joint is that of the same loop run here on
+    that arm (equal to rounding), not that of the built-in arm."""
     from design.control.controller_file import load_controllers
     from diagrams.experiments import build_output_step_loop, run_output_step
 
@@ -129,10 +151,11 @@ def test_issue32_simulate_without_arm_simulates_the_recorded_arm(chain, capsys):
     assert main(["simulate", str(d / "design.json"), "--out", str(d / "sim"), "--experiments", "3"]) == 0
     assert "arm: the arm recorded in" in capsys.readouterr().out
     metrics = json.loads((d / "sim" / "metrics.json").read_text())
-    assert metrics["arm"] == declared.to_dict()
+    est = estimated(d, declared)
+    assert metrics["arm"] == est.to_dict() and metrics["estimate"] == est.to_dict()
     law = load_controllers(d / "design.json").law
     row = next(r for r in metrics["experiment_3"] if r["controller"] != "inversion_based")
-    ref = run_output_step(build_output_step_loop(law, declared), declared)
+    ref = run_output_step(build_output_step_loop(law, est), est)
     assert row["peak_other_joint"] == pytest.approx(ref.peak_other_joint, rel=1e-9)
     other = run_output_step(build_output_step_loop(law, assist_arm()), assist_arm())
     assert abs(other.peak_other_joint - ref.peak_other_joint) > 1e-3 * abs(ref.peak_other_joint)
@@ -144,7 +167,7 @@ def test_issue32_a_file_without_an_arm_loads_with_a_warning_naming_the_arm_used(
     d, declared = chain
     doc = json.loads((d / "design.json").read_text())
     doc["version"] = 4
-    del doc["rigid_model"]
+    del doc["rigid_model"], doc["estimated_arm"]
     old = d / "old.json"
     old.write_text(json.dumps(doc))
     with pytest.warns(UserWarning, match="old.json records no arm .*: using the built-in arm"):
