@@ -1,4 +1,4 @@
-"""The ``excite`` folder documents itself (issue 32): ``DIR/README.md`` says what r is, the PD it
+"""The ``excite`` folder documents itself: ``DIR/README.md`` says what r is, the PD it
 assumes, what to log and the file names ``identify`` reads back; every number in its CSV files
 is in shortest round-trip form; ``identify`` on logs with a wrong column names it.
 

@@ -1,4 +1,4 @@
-"""The README's C calling sequence is a complete file that compiles and starts bumpless (issue 32).
+"""The README's C calling sequence is a complete file that compiles and starts bumpless.
 
 The ```c block of README.md that begins with ``/* control_loop.c`` is extracted, compiled with
 ``cc -std=c99 -Wall -Wextra -Werror -pedantic`` together with the exported controller (``export

@@ -1,4 +1,4 @@
-"""The controller file carries the arm it was designed with (issue 32): ``identify --arm`` ->
+"""The controller file carries the arm it was designed with: ``identify --arm`` ->
 ``design`` -> ``export`` / ``simulate`` / ``replay`` without ``--arm`` use that arm, a differing
 ``--arm`` is refused naming the field, older files warn naming the arm used.
 

@@ -1,4 +1,4 @@
-"""``elastic-hinf arm --urdf`` (issue 32): the rigid model from a URDF through Drake's parser and
+"""``elastic-hinf arm --urdf``: the rigid model from a URDF through Drake's parser and
 MultibodyPlant gives back the arm it was written from, and its eq (4) is MultibodyPlant's.
 
 The URDFs are written here (:func:`tests.support.urdf_arms.planar_arm_urdf`) from the built-in
