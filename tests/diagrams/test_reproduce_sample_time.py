@@ -1,7 +1,6 @@
-"""``reproduce`` honours the scenario's sample time and preview horizon in every stage (issue 32):
+"""``reproduce`` honours the scenario's sample time and preview horizon in every stage:
 a scenario with Ts = 2 ms and Na = 5 identifies, designs (the structured, four-block and PID
-routes) and reports at 2 ms. Before, the design stage took the default config's 4 ms whatever
-the scenario said.
+routes) and reports at 2 ms.
 
 The run is ``reproduce --quick`` on a scenario whose quick sizes are cut to 2 realizations and
 2 + 2 Monte Carlo sets (~60-100 s on the shared 2-core machine): the stages are the same, fewer
@@ -34,7 +33,8 @@ def run_2ms(tmp_path_factory):
 
 @pytest.mark.slow
 def test_issue32_reproduce_designs_at_the_scenario_sample_time(run_2ms):
-    """design.json and model.json are at 0.002 s with Na = 5; the controller file loads (its H_fb
+    """Regression: the design stage took the default config's 4 ms whatever the scenario said.
+    design.json and model.json are at 0.002 s with Na = 5; the controller file loads (its H_fb
     pole frequencies, recomputed at 0.002 s, agree with the recorded ones to 1e-6: the matrices
     were designed at 2 ms) and every discrete system in it has dt = 0.002 s."""
     doc = json.loads((run_2ms / "design.json").read_text())
@@ -44,10 +44,15 @@ def test_issue32_reproduce_designs_at_the_scenario_sample_time(run_2ms):
     law = cf.law
     assert law.sample_time == TS
     assert all(s.dt == TS for s in (*law.feedback, *np.atleast_1d(law.feedforward)))
-    # the recorded rigid model is the arm the run identified with (the built-in arm)
+    # the recorded rigid model is the arm the run identified with (the built-in arm), the estimate
+    # that arm with the K, F_v, F_vm identified at 2 ms
+    from design.identification.model import IdentifiedModel
+    from diagrams.identification.model import with_flexible
     from systems.arm_parameters import assist_arm
 
     assert cf.rigid_model == assist_arm().to_dict()
+    model = IdentifiedModel.load(run_2ms / "model.json")
+    assert cf.estimated_arm == with_flexible(assist_arm(), model.nominal_parameters).to_dict()
 
 
 @pytest.mark.slow
