@@ -20,7 +20,7 @@ the reflected inertias (rotor inertia x gear ratio^2) of the joints' actuators
 (an ArmParameters: the starting values ``identify`` fits), payload 0.
 
 The result is checked against the plant: M_L(q) + J and tau_G(q) of :mod:`systems.rigid_body` at
-seeded random q against MultibodyPlant's mass matrix and gravity forces (relative 1e-9; their
+seeded random q against MultibodyPlant's mass matrix and gravity forces (relative 1e-10; their
 agreement is rounding, ~1e-15). A URDF that is not a planar serial revolute arm is refused with a
 ``ValueError`` naming the joint or link.
 """
@@ -37,7 +37,7 @@ from systems.rigid_body import rigid_terms
 GEOMETRY_TOLERANCE = 1e-9
 """Relative tolerance (of the arm's reach, or of a unit axis) of the planarity checks, m or 1."""
 
-CHECK_TOLERANCE = 1e-9
+CHECK_TOLERANCE = 1e-10
 """Relative agreement required between the model's M_L + J, tau_G and the plant's at random q."""
 
 

@@ -81,7 +81,9 @@ def test_force_replaces_only_the_files_the_command_wrote(tmp_path, capsys, comma
     assert (out / "notes.txt").read_text() == "mine"  # not the command's: left alone
     manifest = json.loads((out / "manifest.json").read_text())
     assert sorted(e["file"] for e in manifest["experiments"]) == second
-    assert sorted(json.loads((out / RECORD_NAME).read_text())) == sorted(second + ["manifest.json"])
+    # excite also documents its folder (README.md) and writes the manifest of the logs
+    extra = ["README.md", "manifest_for_logs.json"] if command == "excite" else []
+    assert sorted(json.loads((out / RECORD_NAME).read_text())) == sorted(second + ["manifest.json", *extra])
     assert not list(tmp_path.glob(".refs.*"))  # no staging folder left
     capsys.readouterr()
 
