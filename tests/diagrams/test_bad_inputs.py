@@ -67,6 +67,9 @@ def originals(tmp_path_factory):
                "link_friction", "motor_friction")
     three = {f: getattr(arm, f) + getattr(arm, f)[-1:] for f in vectors}
     arm.replace(**three).save(d / "arm3.json")  # a 3-joint arm
+    from tests.support.urdf_arms import planar_arm_urdf
+
+    (d / "arm.urdf").write_text(planar_arm_urdf(arm))
     DesignSpec().save(d / "spec.json")
     Scenario().save(d / "scenario.json")
     exact_identified_model().save(d / "model.json")
@@ -120,6 +123,8 @@ FILE_OPTIONS = {
     "tradeoff MODEL": ["tradeoff", "{x}", "--out", "{d}/out"],
     "tradeoff --arm": ["tradeoff", "{d}/model.json", "--out", "{d}/out", "--arm", "{x}"],
     "tradeoff --spec": ["tradeoff", "{d}/model.json", "--out", "{d}/out", "--spec", "{x}"],
+    "arm --urdf": ["arm", "--out", "{d}/out.json", "--urdf", "{x}"],
+    "arm --elastic": ["arm", "--out", "{d}/out.json", "--urdf", "{d}/arm.urdf", "--elastic", "{x}"],
 }
 
 FILE_KINDS = {  # file given, message (identify DATA wants a folder: its own messages)
