@@ -67,4 +67,7 @@ def run(args) -> int:
         write_u(out / "tau.csv", t, tau, "tau")
     print(f"wrote {args.out / 'u.csv'} and {args.out / 'tau.csv'}: {len(t)} samples, "
           f"{'C' if use_c else 'numpy'} step function, eq (4) of {where}")
+    if law.structure == "coupled":
+        print("note: u is the step's (H_fb and H_ff); the coupled loop's remainder feedforward u_res, which "
+              "needs the link motion, is not in u.csv or tau.csv (docs/export.md)")
     return 0
