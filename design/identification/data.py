@@ -17,8 +17,9 @@ K_d in 1/s per joint; ``experiment`` and ``excite`` write it); with it, ``identi
 every file is that loop's (:mod:`design.identification.checks`).
 
 The reader is strict: any problem raises ``ValueError`` naming the file, the line (1-based, the
-header is line 1) and the problem; nothing is silently dropped. Values are written with 17
-significant digits, so a write/read round trip is exact.
+header is line 1) and the problem; nothing is silently dropped. Values are written in their
+shortest round-trip form (Python's ``repr``: ``0.004``, not ``0.0040000000000000001``), so a
+write/read round trip is exact.
 """
 
 from __future__ import annotations
@@ -142,9 +143,9 @@ def write_csv(path, t, r, u=None, theta=None) -> None:
     data = np.hstack(cols)
     if not np.all(np.isfinite(data)):
         raise ValueError(f"{path}: refusing to write non-finite values")
-    # the text of np.savetxt(path, data, delimiter=",", fmt="%.17g", header=..., comments=""), built
-    # with one formatting operation (savetxt formats row by row: ~30 % slower)
-    row = ",".join(["%.17g"] * data.shape[1]) + "\n"
+    # every value in its shortest round-trip form (%r of a float is its repr: 0.004, not
+    # 0.0040000000000000001), with one formatting operation (row by row: ~30 % slower)
+    row = ",".join(["%r"] * data.shape[1]) + "\n"
     text = ",".join(header(n, content)) + "\n" + (row * data.shape[0]) % tuple(data.ravel().tolist())
     with open(path, "w", encoding="latin1", newline="\n") as fh:
         fh.write(text)
