@@ -324,12 +324,31 @@ def design_config_at(model) -> DesignConfig:
     return replace(default_config(model.G0.ninputs), sample_time=model.sample_time)
 
 
+@dataclass(frozen=True)
+class RouteFailure:
+    """The paper's four-block route could not be designed on the run's model: ``reason``, the
+    synthesis pipeline's message (its hand-tuned weights leave no margin: on some identified
+    models the synthesized H_fb has no real integral pole to isolate)."""
+
+    reason: str
+
+
+def paper_route_design(G0, w_delta, resonance_range_hz, config: DesignConfig, anticipation: int):
+    """The paper's four-block H_fb and per-joint H_ff (:func:`design_controllers`), or a
+    :class:`RouteFailure` when the pipeline refuses the synthesized controllers (ValueError): the
+    paper's route is a comparison, and the run goes on without it."""
+    try:
+        return design_controllers(G0, w_delta, resonance_range_hz, config, anticipation=anticipation)
+    except ValueError as err:
+        return RouteFailure(str(err))
+
+
 def _four_block_designs(G0, w_delta, w_delta_frf, resonance_range_hz, anticipation: int,
                         config: DesignConfig) -> tuple:
-    """The paper's four-block H_fb (and H_ff) on the design's W_Delta and on the FRF-based one,
-    with the weights ``config`` (at the run's sample time)."""
-    return (design_controllers(G0, w_delta, resonance_range_hz, config, anticipation=anticipation),
-            design_controllers(G0, w_delta_frf, resonance_range_hz, config, anticipation=anticipation))
+    """The paper's four-block route (:func:`paper_route_design`) on the design's W_Delta and on the
+    FRF-based one, with the weights ``config`` (at the run's sample time)."""
+    return (paper_route_design(G0, w_delta, resonance_range_hz, config, anticipation),
+            paper_route_design(G0, w_delta_frf, resonance_range_hz, config, anticipation))
 
 
 EARLY_SECTIONS = ("arm_section", "identification_section")
@@ -481,12 +500,15 @@ def _frequency_study(design, paper_route, pid, estimate: ArmParameters, fsets, p
     """Stage 4a: Table II over the frequency-domain sets ``fsets`` from their plant sides (computed
     beside the design); returns (campaign, Table II, Table II of ``paper_route``), each failure
     naming its set. ``paper_route`` is the paper's four-block H_fb with its per-joint H_ff on the
-    same sets (its ``preview_hinf`` row; about 1.6 s of one core for 100 sets)."""
+    same sets (its ``preview_hinf`` row; about 1.6 s of one core for 100 sets), None when that
+    route could not be designed (:class:`RouteFailure`)."""
     done = _combine(design, pid, estimate, plant_sides, run, jobs)
     freq = CampaignResult(done.results, [replace(f, item=repr(fsets[f.index])) for f in done.failures])
     t2 = table_ii(freq.succeeded, failed=len(freq.failures))
-    paper = _combine(paper_route, pid, estimate, plant_sides, run, jobs)
-    t2_paper = table_ii(paper.succeeded, failed=len(paper.failures)) if paper.succeeded else None
+    t2_paper = None
+    if not isinstance(paper_route, RouteFailure):
+        paper = _combine(paper_route, pid, estimate, plant_sides, run, jobs)
+        t2_paper = table_ii(paper.succeeded, failed=len(paper.failures)) if paper.succeeded else None
     return freq, t2, t2_paper
 
 

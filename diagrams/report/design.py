@@ -25,10 +25,10 @@ def _table_one_rows(r) -> list[list]:
         t1_rows.append(margin_row(f"H_fb joint {i + 1} (ours, worst over configurations)",
                                   r.verification.worst(i)))
         t1_rows.append(margin_row(f"H_fb joint {i + 1} (paper)", PAPER_TABLE_I[i]))
-    t1_rows += [margin_row(f"H_fb joint {i + 1} (ours, four-block)", j.margins)
-                for i, j in enumerate(r.design_four_block.joints)]
-    t1_rows += [margin_row(f"H_fb joint {i + 1} (ours, four-block, FRF-based W_Delta)", j.margins)
-                for i, j in enumerate(r.design_frf.joints)]
+    for label, d in (("four-block", r.design_four_block), ("four-block, FRF-based W_Delta", r.design_frf)):
+        if hasattr(d, "joints"):  # else the route's failure (diagrams.reproduce.RouteFailure)
+            t1_rows += [margin_row(f"H_fb joint {i + 1} (ours, {label})", j.margins)
+                        for i, j in enumerate(d.joints)]
     t1_rows += [margin_row(f"PID R joint {i + 1} (ours, on G')", mg) for i, mg in enumerate(r.pid_margins)]
     return t1_rows
 
@@ -62,7 +62,18 @@ def _table_one(r, tabs: Path) -> list[str]:
         "controller's R(z) on the nominal arm G' (Section V-A: gains chosen to approach H_fb's "
         "robustness and bandwidth).",
         "",
-    ] + report_table(tabs / "table1_margins.csv", header, t1_rows)
+    ] + _route_failures(r) + report_table(tabs / "table1_margins.csv", header, t1_rows)
+
+
+def _route_failures(r) -> list[str]:
+    """A paragraph per four-block design the run could not make (its rows are left out)."""
+    out = []
+    for label, d in (("", r.design_four_block), (" with the FRF-based W_Delta", r.design_frf)):
+        reason = getattr(d, "reason", None)
+        if reason is not None:
+            out += [f"The paper's four-block route{label} could not be designed on this model: {reason}. "
+                    "Its rows (and, on the model's W_Delta, its Table II row) are left out.", ""]
+    return out
 
 
 def spec_name(spec, article: bool = True) -> str:
