@@ -299,4 +299,6 @@ def load_urdf_arm(path, elastic: ArmParameters, rotor_inertias_text: str | None 
         rotor = _vector(rotor_inertias_text, elastic.n, "--rotor-inertias")
     if not Path(path).is_file():
         raise ValueError(f"--urdf {path}: file not found")
+    if Path(path).suffix.lower() != ".urdf":  # Drake's parser picks the format by the suffix
+        raise ValueError(f"--urdf {path}: expected a URDF file (name ending in .urdf)")
     return arm_from_urdf(path, elastic, rotor)

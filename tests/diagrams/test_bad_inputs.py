@@ -139,8 +139,10 @@ FILE_CASES = [(option, kind) for option in FILE_OPTIONS for kind in FILE_KINDS]
 DEEP_JSON = "[" * 100000 + "]" * 100000
 """A JSON document nested 100000 deep (it gave Python's RecursionError, exit 1)."""
 
-DEEP_OPTIONS = [option for option in FILE_OPTIONS if option not in ("identify DATA", "replay LOG")]
-"""The options that read a JSON file (every reader: read_json and ArmParameters.load)."""
+NOT_JSON = ("identify DATA", "replay LOG", "arm --urdf")
+DEEP_OPTIONS = [option for option in FILE_OPTIONS if option not in NOT_JSON]
+"""The options that read a JSON file (every reader: read_json and ArmParameters.load); ``arm --urdf``
+reads a URDF, and a file not named .urdf is refused before any parsing."""
 
 
 @pytest.mark.parametrize("option", DEEP_OPTIONS)
