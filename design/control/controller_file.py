@@ -257,6 +257,11 @@ def _check_doc(doc, source: str) -> None:
         if doc["structure"] == "coupled":
             required.add("feedforward")
     missing = required - set(doc)
+    per_joint = isinstance(doc.get("joints"), list) and all(isinstance(j, dict) and "feedforward" in j
+                                                            for j in doc["joints"])
+    if missing == {"feedforward"} and per_joint:  # "coupled" over a file with per-joint H_ff
+        raise ValueError(f"{source}: structure 'coupled' needs the n x n 'feedforward' of a coupled design, "
+                         "and the file has none (its H_ff are per joint: was 'structure' edited?)")
     if missing:
         raise ValueError(f"{source}: missing keys {sorted(missing)}")
     optional = {"nominal_configuration", "feedback_pole_frequencies_hz"} if version >= 3 else set()
@@ -265,6 +270,9 @@ def _check_doc(doc, source: str) -> None:
     if version >= 5:
         optional |= {"rigid_model", "estimated_arm"}
     unknown = set(doc) - required - optional
+    if "feedforward" in unknown and doc.get("structure") == "decentralized":
+        raise ValueError(f"{source}: structure 'decentralized' does not match the file: it holds a coupled "
+                         "design's n x n 'feedforward' (was 'structure' edited?)")
     if unknown:
         raise ValueError(f"{source}: unknown keys {sorted(unknown)}")
     check_period(f"{source}: sample_time", doc["sample_time"])
