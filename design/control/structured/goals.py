@@ -34,6 +34,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.signal import fftconvolve
 
 from design.analysis.spec import DesignSpec
 from design.control.structured.loop import MimoFeedback, diagonal_signal
@@ -356,18 +357,25 @@ def step_pieces(sampled, fb: MimoFeedback, spec: DesignSpec, steps: int, name: s
     K = settling_time_s / Ts (at most 1 when y_j settles within the band of its peak by then).
 
     d y / dx_k is the closed loop's response to dK/dx_k e injected at the plant input
-    (:meth:`~design.control.structured.loop.MimoFeedback.perturbation_inputs`)."""
+    (:meth:`~design.control.structured.loop.MimoFeedback.perturbation_inputs`): with h_ji the
+    impulse response from plant input i to y_j (the first difference of the step response from
+    input i), dy_k = sum_{t < k} h_ji[k - 1 - t] v_t, a convolution. One simulation of the steps
+    at every input gives every h_ji and joint j's own step."""
     Acl, Bd, C = _closed_loop(sampled, fb)
     npl = C.shape[1]
     ts = fb.ts
     k0 = int(round(spec.settling_time_s / ts))
+    steps_all = _simulate(Acl, Bd, np.ones((steps, fb.n)))  # (steps, states, input)
+    y_all = np.einsum("ksi,js->kji", steps_all[:, :npl], C)  # y_j for a step at input i
+    impulse = np.diff(y_all, axis=0)  # h_ji[m] = y_j,m+1 - y_j,m
     out = []
     for j in range(fb.n):
-        xs = _simulate(Acl, Bd[:, [j]], np.ones((steps, 1)))[:, :, 0]
-        y = xs[:, :npl] @ C[j]
+        xs = steps_all[:, :, j]
+        y = y_all[:, j, j]
         uc, e = diagonal_signal(fb, xs, C, npl)
         v, inputs = fb.perturbation_inputs(uc, e)
-        dy = np.einsum("ksc,s->kc", _simulate(Acl, Bd[:, inputs], v)[:, :npl], C[j])
+        dy = np.zeros_like(v)
+        dy[1:] = fftconvolve(impulse[:, j, inputs], v, axes=0)[:steps - 1]
         a = np.abs(y)
         p = int(np.argmax(a))
         tail = a[k0:] / (a[p] * spec.settling_band)

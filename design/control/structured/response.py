@@ -153,6 +153,55 @@ def joint_response(shape: FeedbackShape, nominal_sampled, joint: int, ts: float)
     return JointResponse(shape, float(ts), float(gain), gain_gradient, f)
 
 
+def realization(h: JointResponse) -> tuple:
+    """H(z)'s discrete (A, B, C, D): the Tustin discretization of k (s + r_I w_c) / s (one state,
+    its pole exactly 1) in series with a Gramian-balanced realization of the rest of R(s),
+    (s + r_z w_c) / (s + r_p w_c), the roll-off w_f^2 / q(s; w_f, zeta_f) and each biquad
+    q(s; w_r, d_r,1) / q(s; w_r, d_r,2), built as the cascade of their Tustin discretizations
+    (Tustin is a substitution of s, so the cascade of the discretized factors is H(z)). The
+    balancing keeps the closed loop's eigenvalues well conditioned; a non-minimal rest (a biquad
+    with d_r,1 = d_r,2) stays the cascade."""
+    from design.analysis.lti import _balancing_transform
+
+    f = h._factors
+    (a_i, _, _), (a_z, _, _), (a_p, _, _) = f.first
+    (w_f, d_f, _, _, _), biquads = f.second[0], f.second[1:]
+    k = h.gain / (w_f * w_f)  # the roll-off as w_f^2 / q(s), of unit DC gain
+    sections = [(np.array([1.0, a_z]), np.array([1.0, a_p])),
+                (np.array([w_f * w_f]), np.array([1.0, 2 * d_f * w_f, w_f * w_f]))]
+    for (w, d1, _, _, _), (_, d2, _, _, _) in zip(biquads[::2], biquads[1::2], strict=True):
+        sections.append((np.array([1.0, 2 * d1 * w, w * w]), np.array([1.0, 2 * d2 * w, w * w])))
+    rest = _section(*tustin(*sections[0], h.ts))
+    for num, den in sections[1:]:
+        rest = _series(rest, _section(*tustin(num, den, h.ts)))
+    try:
+        t, ti = _balancing_transform(rest[0], rest[1], rest[2], True)
+        rest = (ti @ rest[0] @ t, ti @ rest[1], rest[2] @ t, rest[3])
+    except (np.linalg.LinAlgError, ValueError):
+        pass
+    return _series(_section(*tustin([k, k * a_i], [1.0, 0.0], h.ts)), rest)
+
+
+def _series(first: tuple, second: tuple) -> tuple:
+    """(A, B, C, D) of ``second`` after ``first`` (SISO)."""
+    a1, b1, c1, d1 = first
+    a2, b2, c2, d2 = second
+    a = np.block([[a1, np.zeros((a1.shape[0], a2.shape[0]))], [b2 @ c1, a2]])
+    return a, np.vstack([b1, b2 @ d1]), np.hstack([d2 @ c1, c2]), d2 @ d1
+
+
+def _section(b: np.ndarray, a: np.ndarray) -> tuple:
+    """(A, B, C, D) of b(z^-1) / a(z^-1), a[0] = 1, equal orders >= 1 (the controllable form)."""
+    n = a.size - 1
+    A = np.zeros((n, n))
+    A[0] = -a[1:]
+    A[np.arange(1, n), np.arange(n - 1)] = 1.0
+    B = np.zeros((n, 1))
+    B[0, 0] = 1.0
+    C = (b[1:] - b[0] * a[1:])[None]
+    return A, B, C, np.array([[b[0]]])
+
+
 def log_gradient_filters(h: JointResponse) -> list:
     """d ln H / dx_i as continuous transfer functions, per parameter i: a list of (num, den)
     polynomials in s whose sum plus ``h.gain_gradient[i]`` is d ln H / dx_i (module docstring's

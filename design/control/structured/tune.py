@@ -34,7 +34,7 @@ from design.control.discretize import zoh
 from design.control.structured import goals
 from design.control.structured.loop import MimoFeedback
 from design.control.structured.optimize import MinimaxResult, minimize_max
-from design.control.structured.response import JointResponse, joint_response
+from design.control.structured.response import JointResponse, joint_response, realization
 from design.control.structured_feedback import (
     NYQUIST_BAND,
     NYQUIST_POINTS,
@@ -84,19 +84,11 @@ class SearchProblem:
         """Joint ``joint``'s :class:`JointResponse`, its gain set on the nominal sampled G_jj."""
         return joint_response(shape, self.sampled[0], joint, self.ts)
 
-    def realization(self, shape: FeedbackShape, joint: int) -> tuple:
-        """H_j's discrete (A, B, C, D): the exact integrator and a balanced realization of the rest
-        (:func:`~design.control.structured_feedback.discrete_controller`; a companion form of the
-        whole zpk is ill-conditioned, and the step response's rounding then shows in its
-        derivatives)."""
-        c = discrete_controller(shape, self.sampled[0], joint, self.ts)
-        return tuple(np.asarray(getattr(c, k), dtype=float) for k in "ABCD")
-
     def joint_pieces(self, joint: int, x) -> goals.Pieces:
         """Stage 1's pieces of joint ``joint`` at its shape vector ``x``."""
         shape = FeedbackShape.from_vector(x)
         h = self.response(shape, joint)
-        fb = MimoFeedback([h], [self.realization(shape, joint)])
+        fb = MimoFeedback([h], [realization(h)])
         plant, label = self.joint_plants[joint], f"joint {joint + 1} SISO loop"
         return goals.Pieces.join([
             goals.joint_pieces(self.loops[joint], h, self.spec),
@@ -110,7 +102,7 @@ class SearchProblem:
         cuts = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
         shapes = [FeedbackShape.from_vector(x[cuts[j]:cuts[j + 1]]) for j in range(len(sizes))]
         hs = [self.response(sh, j) for j, sh in enumerate(shapes)]
-        real = [self.realization(sh, j) for j, sh in enumerate(shapes)]
+        real = [realization(h) for h in hs]
         cx = None if cross is None else cross.with_vector(x[cuts[-1]:])
         return shapes, MimoFeedback(hs, real, cx)
 
