@@ -496,7 +496,8 @@ def _design(args, model, models, spec: DesignSpec, config: DesignConfig, spread=
             from design.control.structured.tune import structured_tuning
 
             tuning = structured_tuning(model.G0, model.resonance_range_hz, models, spec, config.sample_time,
-                                       spread, cross_feedback=args.structure == "coupled")
+                                       spread, cross_feedback=args.structure == "coupled",
+                                       parallel_map=parallel_map)
         with search_progress(False if args.quiet or tuning is not None else None) as bar:
             return design_structured_controllers(
                 model.G0, model.w_delta, model.resonance_range_hz, models, spec, config, args.anticipation,

@@ -654,9 +654,14 @@ def test_a_fit_that_misses_the_frf_exits_4_naming_the_residual_and_the_worst_fil
     arm.replace(masses=tuple(3 * m for m in arm.masses)).save(work / "heavy.json")
     status, err = _run(["identify", data, "--out", "{d}/out.json", "--arm", "{d}/heavy.json"], work, capfd)
     assert status == EXIT_RUN_FAILED and len(err) == 1, err
-    assert (f"failed: FitResidualError: {data}: the fitted K, F_v, F_vm do not reproduce the measured FRF "
-            "within its variance: weighted residual 6.44 at configuration [0.0, 0.0] (at most 2; 0.45 for a "
-            f"model within the noise); worst fitted file {data}/c0_j0_r0.csv") in err[0], err
+    # the residual's last digit follows the fit's path (measured 6.44 and 6.45 on one machine): the
+    # message is checked for its words and the residual for being far above the limit of 2
+    m = re.search(re.escape(f"failed: FitResidualError: {data}: the fitted K, F_v, F_vm do not reproduce the "
+                            "measured FRF within its variance: weighted residual ")
+                  + r"(\d+\.\d+) at configuration \[0\.0, 0\.0\] \(at most 2; (\d+\.\d+) for a model within "
+                  + re.escape(f"the noise); worst fitted file {data}/c0_j0_r0.csv"), err[0])
+    assert m, err
+    assert float(m.group(1)) > 5.0 and float(m.group(2)) < 1.0, err
     assert not (work / "out.json").exists()
 
 

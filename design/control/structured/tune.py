@@ -5,9 +5,8 @@ of :mod:`design.control.structured.goals`:
 
 1. per joint: the SISO goals of G_jj H_j at every configuration (disk margin) and at the nominal
    one (phase and delay margins, crossover, max|S|, max|T|), the poles and the step rejection of
-   the nominal SISO loop, from the best of the 12 variants of
-   :func:`~design.control.structured_feedback.initial_shape` that
-   :func:`~design.control.structured_feedback._best_start` tries;
+   the nominal SISO loop, from each of the 12 starts of :func:`start_vectors` around
+   :func:`~design.control.structured_feedback.initial_shape`, the lowest end kept;
 2. all joints together: every joint's SISO goals, the poles of the MIMO loop u = -diag(H_j) y at
    every configuration, and, with spread models, the MIMO loop's stability and sigma_max(S),
    sigma_max(T) on each (each joint then has one more biquad, starting neutral at
@@ -23,7 +22,7 @@ step-rejection settling of the nominal loop (:func:`~design.control.structured.g
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import control
 import numpy as np
@@ -40,12 +39,15 @@ from design.control.structured_feedback import (
     NYQUIST_POINTS,
     SPREAD_GRID_LOW_HZ,
     SPREAD_GRID_POINTS,
+    START_CROSSOVER_FACTORS,
+    START_LEAD_POLE_RATIOS,
+    START_LEAD_ZERO_RATIOS,
     FeedbackShape,
-    _best_start,
     discrete_controller,
     initial_shape,
     spread_zero_hz,
 )
+from design.mapping import mapper
 
 SEARCH_GRID_POINTS = 1000
 """Log-spaced points of the search grid before its refinement at lightly damped plant modes."""
@@ -160,7 +162,7 @@ class EngineTuning:
 
 
 def tune(models, joint_models, resonance_ranges, spec: DesignSpec | None = None, ts: float = 0.004,
-         spread=(), iterations=None, cross_feedback: bool = False) -> EngineTuning:
+         spread=(), iterations=None, cross_feedback: bool = False, parallel_map=None) -> EngineTuning:
     """Tune every joint's :class:`FeedbackShape` (module docstring).
 
     Parameters
@@ -182,17 +184,25 @@ def tune(models, joint_models, resonance_ranges, spec: DesignSpec | None = None,
         When stage 2 ends with a goal missed, run it again with the link-mode cross terms of
         :mod:`design.control.cross_feedback` as further variables (from zero gains) and the
         loop-at-a-time disk margins as further goals, and keep it if its largest goal is smaller.
+    parallel_map : callable, optional
+        ``parallel_map(fn, items)`` (:mod:`design.mapping`) for the joint stage's runs, one per
+        joint and start; the result does not depend on it.
     """
     spec = DesignSpec() if spec is None else spec
     budget = {**ITERATIONS, **(iterations or {})}
     prob = SearchProblem(models, spec, ts, spread)
+    tasks = [(prob, j, x, budget["joint"]) for j in range(prob.n)
+             for x in start_vectors(initial_shape(joint_models[j], resonance_ranges, spec,
+                                                  spread_zero_hz(spread, j)))]
+    runs = mapper(parallel_map)(_joint_run, tasks)
     stages, xs = [], []
     for j in range(prob.n):
-        shape = initial_shape(joint_models[j], resonance_ranges, spec, spread_zero_hz(spread, j))
-        start = _best_start(lambda x, j=j: prob.joint_pieces(j, x).values, shape)
-        r = minimize_max(lambda x, j=j: prob.joint_pieces(j, x), start, iterations=budget["joint"])
-        stages.append(r)
-        xs.append(r.x)
+        mine = [r for (_, jt, _, _), r in zip(tasks, runs, strict=True) if jt == j and r is not None]
+        if not mine:
+            raise ValueError(f"joint {j + 1}: no start of the structured H_fb can be evaluated")
+        best = min(mine, key=lambda r: r.worst)  # the first of equals: the order of the starts
+        stages.append(best)
+        xs.append(best.x)
     sizes = [x.size for x in xs]
     r = minimize_max(lambda x: prob.mimo_pieces(sizes, x), np.concatenate(xs), iterations=budget["mimo"])
     stages.append(r)
@@ -210,6 +220,29 @@ def tune(models, joint_models, resonance_ranges, spec: DesignSpec | None = None,
     return EngineTuning(tuple(shapes), final.worst, active, tuple(stages), fb.cross)
 
 
+def start_vectors(shape: FeedbackShape) -> list:
+    """The joint stage's 12 starts: ``shape`` with its crossover scaled by
+    :data:`~design.control.structured_feedback.START_CROSSOVER_FACTORS` and its lead from
+    ``START_LEAD_ZERO_RATIOS`` x ``START_LEAD_POLE_RATIOS`` (same module). The joint problem has
+    several local minima (a lead zero far below the crossover is one basin, near it another): the
+    stage runs from each start and keeps the lowest end."""
+    return [replace(shape, crossover_hz=shape.crossover_hz * c, lead_zero_ratio=rz,
+                    lead_pole_ratio=rp).vector()
+            for c in START_CROSSOVER_FACTORS for rz in START_LEAD_ZERO_RATIOS
+            for rp in START_LEAD_POLE_RATIOS]
+
+
+def _joint_run(task) -> MinimaxResult | None:
+    """:func:`minimize_max` of joint ``j``'s pieces from ``x0``, ``task`` = (problem, j, x0,
+    budget); None when the start cannot be evaluated (a loop whose gain cannot be set).
+    Module-level, so that a parallel map can send it to a worker process."""
+    prob, j, x0, budget = task
+    try:
+        return minimize_max(lambda x: prob.joint_pieces(j, x), x0, iterations=budget)
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+
+
 def stage_result(result: MinimaxResult) -> dict:
     """JSON-ready summary of one stage."""
     return {"worst": result.worst, "iterations": result.iterations, "evaluations": result.evaluations,
@@ -217,19 +250,20 @@ def stage_result(result: MinimaxResult) -> dict:
 
 
 def structured_tuning(G0, resonance_ranges, models, spec: DesignSpec | None = None, ts: float = 0.004,
-                      spread=(), cross_feedback: bool = False):
+                      spread=(), cross_feedback: bool = False, parallel_map=None):
     """:func:`tune` of the models' joints as the
     :class:`~design.control.structured_feedback.StructuredTuning` the design pipeline takes
     (:func:`~design.control.structured_feedback.design_structured_controllers`' ``tuning``), its
     score the largest normalized goal's excess over 1 (0 when every goal is met), tuned with the
-    spec's hard decay bound; ``cross_feedback`` as :func:`tune`'s."""
+    spec's hard decay bound; ``cross_feedback`` and ``parallel_map`` as :func:`tune`'s."""
     from design.control.siso_model import siso_approximation
     from design.control.structured_feedback import StructuredTuning
 
     spec = DesignSpec() if spec is None else spec
     G0 = control.ss(G0)
     joint_models = [siso_approximation(G0, j) for j in range(G0.ninputs)]
-    r = tune(models, joint_models, resonance_ranges, spec, ts, spread=spread, cross_feedback=cross_feedback)
+    r = tune(models, joint_models, resonance_ranges, spec, ts, spread=spread, cross_feedback=cross_feedback,
+             parallel_map=parallel_map)
     nominal = zoh(control.ss(models[0]), ts)
     controllers = tuple(discrete_controller(s, nominal, j, ts) for j, s in enumerate(r.shapes))
     report = {"engine": "minimax", "worst_goal": r.worst, "active_goals": list(r.active),
