@@ -1,8 +1,8 @@
 """The controller file: the discrete law of Fig. 4 as JSON a real-time target can load.
 
-Format (version 5)::
+Format (version 6)::
 
-    {"format": "elastic-hinf/controller", "version": 5, "sample_time": 0.004,
+    {"format": "elastic-hinf/controller", "version": 6, "sample_time": 0.004,
      "anticipation_samples": 7, "nominal_configuration": [0.0, 0.0],   (optional)
      "feedback_pole_frequencies_hz": [[...], ...],                     (optional)
      "law": "u = H_fb (theta_ref - theta) + H_ff theta_ahead; theta_ref = theta_ahead delayed by
@@ -14,7 +14,11 @@ Format (version 5)::
      "feedforward": {"A": ..., "B": ..., "C": ..., "D": ...},             (coupled only)
      "cross_feedback": {"A": ..., "B": ..., "C": ..., "D": ...},         (optional)
      "rigid_model": {"format": "elastic-hinf/arm-parameters", ...},      (optional)
-     "estimated_arm": {"format": "elastic-hinf/arm-parameters", ...}}    (optional)
+     "estimated_arm": {"format": "elastic-hinf/arm-parameters", ...},    (optional)
+     "verified": {"spec": {...}, "configurations": [[...], ...],         (optional)
+                  "margins": [[{...}, ...], ...], "nominal_closed_loop_poles": [[re, im], ...],
+                  "met": true},
+     "matrices_sha256": "..."}
 
 Per joint, matrices are SISO discrete state space (x[k+1] = A x[k] + B e[k], u[k] = C x[k] +
 D e[k]); the coupled H_ff is one n x n system from theta_ahead of every joint (inputs in joint
@@ -40,8 +44,17 @@ was designed behind. This module checks only that it is a JSON object of that fo
 commands build the ArmParameters from it (:mod:`diagrams.recorded_arm`). ``estimated_arm`` (same
 format) is the controllers' estimate of the arm: the rigid model with the identified K, F_v, F_vm
 (the model's nominal parameters), the arm G_0 and so the H_ff stand for, which the coupled loop's
-remainder feedforward linearizes (without it, the rigid model's own K, F_v, F_vm). Version 4 files (no
-``rigid_model``), version 3 files (no ``cross_feedback``), version 2 files (no
+remainder feedforward linearizes (without it, the rigid model's own K, F_v, F_vm).
+``verified`` is what ``elastic-hinf design`` checked before writing the file: the design spec (its
+JSON object, :class:`design.analysis.spec.DesignSpec`), the identified configurations (rad), the
+per-configuration, per-joint margins of the sampled loops (``margins[i][j]``: configuration i,
+joint j, :class:`design.analysis.margins.Margins` as a dict), the poles of the nominal discrete
+closed loop (:func:`nominal_closed_loop_poles`, as [real, imaginary] pairs) and whether every
+target was met. ``matrices_sha256`` is the SHA-256 digest of every matrix entry of the file
+(:func:`matrices_digest`): a consumer recomputes it and so tells a file whose matrices were edited
+after design (:func:`check_digest`). Version 5 files (no ``matrices_sha256`` nor ``verified``)
+load with a ``UserWarning`` naming the file: an edit of their matrices cannot be detected. Version
+4 files (no ``rigid_model``), version 3 files (no ``cross_feedback``), version 2 files (no
 ``nominal_configuration``) and version 1 files (no ``structure``, per-joint H_ff) still
 load. :func:`load_controllers` is strict: unknown format
 or version, missing keys, wrong shapes, non-finite entries or an unstable H_ff raise
@@ -50,6 +63,7 @@ or version, missing keys, wrong shapes, non-finite entries or an unstable H_ff r
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import warnings
@@ -64,8 +78,8 @@ from design.json_file import known_version, read_json
 from design.sample_time import check_period
 
 FORMAT = "elastic-hinf/controller"
-VERSION = 5
-READABLE_VERSIONS = (1, 2, 3, 4, 5)
+VERSION = 6
+READABLE_VERSIONS = (1, 2, 3, 4, 5, 6)
 ARM_FORMAT = "elastic-hinf/arm-parameters"
 """The ``format`` field of the recorded ``rigid_model`` (``systems.arm_parameters.ARM_FORMAT``)."""
 LAW = (
@@ -89,7 +103,11 @@ class JointControllers:
 class ControllerFile:
     """Contents of a controller file; ``feedforward`` is the n x n H_ff of a coupled design,
     ``rigid_model`` the ArmParameters JSON object of the arm it was designed with and
-    ``estimated_arm`` that arm with the identified K, F_v, F_vm (None: not recorded)."""
+    ``estimated_arm`` that arm with the identified K, F_v, F_vm (None: not recorded);
+    ``verified`` what the design verified (JSON object, the module docstring; None: not
+    recorded). A loaded file also carries ``recorded_digest``, the ``matrices_sha256`` it records
+    (None for a file older than version 6), and ``digest``, the one of the matrices it holds
+    (:func:`matrices_digest`)."""
 
     sample_time: float
     anticipation_samples: int
@@ -99,6 +117,9 @@ class ControllerFile:
     cross_feedback: control.StateSpace | None = None
     rigid_model: dict | None = None
     estimated_arm: dict | None = None
+    verified: dict | None = None
+    recorded_digest: str | None = None
+    digest: str | None = None
 
     def __post_init__(self):
         for name in ("rigid_model", "estimated_arm"):
@@ -108,6 +129,8 @@ class ControllerFile:
         if self.nominal_configuration is not None:
             object.__setattr__(self, "nominal_configuration", check_configuration(
                 self.nominal_configuration, "ControllerFile.nominal_configuration", len(self.joints)))
+        if self.verified is not None:
+            object.__setattr__(self, "verified", _check_verified(self.verified, "ControllerFile.verified"))
 
     @property
     def structure(self) -> str:
@@ -160,19 +183,21 @@ def save_controllers(path, cf: ControllerFile) -> None:
         **({} if cf.cross_feedback is None else {"cross_feedback": _ss_to_dict(cf.cross_feedback)}),
         **({} if cf.rigid_model is None else {"rigid_model": cf.rigid_model}),
         **({} if cf.estimated_arm is None else {"estimated_arm": cf.estimated_arm}),
+        **({} if cf.verified is None else {"verified": cf.verified}),
     }
+    doc["matrices_sha256"] = matrices_digest(doc)
     _check_doc(doc, "controllers being saved")
     text = json.dumps(doc, indent=1, allow_nan=False)
     Path(path).write_text(text)
 
 
 def from_design(design, nominal_configuration=None, rigid_model: dict | None = None,
-                estimated_arm: dict | None = None) -> ControllerFile:
+                estimated_arm: dict | None = None, verified: dict | None = None) -> ControllerFile:
     """The file contents of a :class:`design.control.pipeline.ControllerDesign`;
     ``nominal_configuration`` (rad) is where its G_0 was identified (None: not recorded),
     ``rigid_model`` the ArmParameters JSON object (``ArmParameters.to_dict()``) of the arm it was
-    designed with, ``estimated_arm`` that arm with the identified K, F_v, F_vm (None: not
-    recorded)."""
+    designed with, ``estimated_arm`` that arm with the identified K, F_v, F_vm, ``verified`` what
+    the design verified (:func:`verified_record`; None: not recorded)."""
     coupled = design.coupled is not None
     joints = tuple(
         JointControllers(
@@ -186,7 +211,7 @@ def from_design(design, nominal_configuration=None, rigid_model: dict | None = N
     )
     return ControllerFile(design.sample_time, design.anticipation_samples, joints,
                           design.coupled.discrete if coupled else None, nominal_configuration,
-                          design.law.cross_feedback, rigid_model, estimated_arm)
+                          design.law.cross_feedback, rigid_model, estimated_arm, verified)
 
 
 def _check_rigid_model(value, where: str, n: int) -> dict:
@@ -256,6 +281,8 @@ def _check_doc(doc, source: str) -> None:
             raise ValueError(f"{source}: structure must be one of {STRUCTURES}, got {doc.get('structure')!r}")
         if doc["structure"] == "coupled":
             required.add("feedforward")
+    if version >= 6:  # the pole frequencies and the digest are what makes a file checkable
+        required |= {"feedback_pole_frequencies_hz", "matrices_sha256"}
     missing = required - set(doc)
     per_joint = isinstance(doc.get("joints"), list) and all(isinstance(j, dict) and "feedforward" in j
                                                             for j in doc["joints"])
@@ -269,6 +296,8 @@ def _check_doc(doc, source: str) -> None:
         optional.add("cross_feedback")
     if version >= 5:
         optional |= {"rigid_model", "estimated_arm"}
+    if version >= 6:
+        optional.add("verified")
     unknown = set(doc) - required - optional
     if "feedforward" in unknown and doc.get("structure") == "decentralized":
         raise ValueError(f"{source}: structure 'decentralized' does not match the file: it holds a coupled "
@@ -312,8 +341,12 @@ def load_controllers(path) -> ControllerFile:
         ff = _stable(_system(doc["feedforward"], f"{path}: feedforward", ts, n), f"{path}: feedforward")
     if "feedback_pole_frequencies_hz" in doc:
         _check_pole_frequencies(doc["feedback_pole_frequencies_hz"], joints, ts, str(path))
-    else:
-        _warn_unchecked_sample_time(doc["version"], ts, str(path))
+    if doc["version"] < 6:
+        _warn_older_version(doc["version"], ts, "feedback_pole_frequencies_hz" in doc, str(path))
+    recorded = None
+    if "matrices_sha256" in doc:
+        recorded = _check_digest_text(doc["matrices_sha256"], f"{path}: matrices_sha256")
+    verified = None if "verified" not in doc else _check_verified(doc["verified"], f"{path}: verified")
     q0 = doc.get("nominal_configuration")
     if q0 is not None:
         q0 = check_configuration(q0, f"{path}: nominal_configuration", n)
@@ -323,7 +356,8 @@ def load_controllers(path) -> ControllerFile:
         cross = _system(doc["cross_feedback"], f"{path}: cross_feedback", ts, n)
     arms = {name: None if name not in doc else _check_rigid_model(doc[name], f"{path}: {name}", n)
             for name in ("rigid_model", "estimated_arm")}
-    return ControllerFile(ts, int(doc["anticipation_samples"]), tuple(joints), ff, q0, cross, **arms)
+    return ControllerFile(ts, int(doc["anticipation_samples"]), tuple(joints), ff, q0, cross, **arms,
+                          verified=verified, recorded_digest=recorded, digest=matrices_digest(doc))
 
 
 def _stable(ff: control.StateSpace, where: str) -> control.StateSpace:
@@ -345,12 +379,126 @@ def pole_frequencies_hz(system: control.StateSpace, ts: float) -> list:
     return sorted(float(v) for v in np.abs(np.log(p)) / (2 * np.pi * ts))
 
 
-def _warn_unchecked_sample_time(version: int, ts: float, source: str) -> None:
-    """Warn that the file ``source`` (format ``version``) records no H_fb pole frequencies: its
-    sample time ``ts`` (s) cannot be checked against its matrices."""
-    warnings.warn(f"{source}: controller file version {version} records no feedback_pole_frequencies_hz, so "
-                  f"its sample_time {ts:g} s cannot be checked against its matrices (re-running "
-                  "`elastic-hinf design` writes a file that can be checked)", UserWarning, stacklevel=2)
+def _warn_older_version(version: int, ts: float, has_poles: bool, source: str) -> None:
+    """Warn, in one line, that the file ``source`` (format ``version`` < 6) records no digest of
+    its matrices (an edit after design cannot be detected) and, unless ``has_poles``, no H_fb
+    pole frequencies (its sample time ``ts``, s, cannot be checked against its matrices)."""
+    what = ("no matrices_sha256, so an edit of its matrices after design cannot be detected" if has_poles else
+            f"no feedback_pole_frequencies_hz, so its sample_time {ts:g} s cannot be checked against its "
+            "matrices, and no matrices_sha256, so an edit of its matrices after design cannot be detected")
+    warnings.warn(f"{source}: controller file version {version} records {what} (re-running "
+                  "`elastic-hinf design` writes a file that can be checked)", UserWarning, stacklevel=3)
+
+
+MATRIX_KEYS = ("A", "B", "C", "D")
+
+
+def _matrices_of(doc: dict) -> dict:
+    """Every matrix of the controller-file document ``doc``, entries as floats, by place: per joint
+    ``feedback`` and ``feedforward`` (when present), then the file's ``feedforward`` and
+    ``cross_feedback`` (when present)."""
+    def floats(system):
+        return {k: [[float(x) for x in row] for row in system[k]] for k in MATRIX_KEYS}
+
+    joints = [{name: floats(j[name]) for name in ("feedback", "feedforward") if name in j}
+              for j in doc["joints"]]
+    return {"joints": joints, **{name: floats(doc[name]) for name in ("feedforward", "cross_feedback")
+                                 if name in doc}}
+
+
+def matrices_digest(doc: dict) -> str:
+    """The SHA-256 digest (hexadecimal) of every matrix entry of the controller-file document
+    ``doc`` (a dict as :func:`save_controllers` writes it, its matrices already checked).
+
+    The digest is over a canonical serialization: the JSON text of the matrices (:func:`_matrices_of`)
+    with sorted keys, no spaces and every entry as a float written by ``repr`` (the shortest string
+    that reads back as the same double), so a file that was read and written again, or whose
+    integers were written as such (``1`` for ``1.0``), has the same digest, and a change of any entry
+    by one unit in the last place changes it."""
+    text = json.dumps(_matrices_of(doc), sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode("ascii")).hexdigest()
+
+
+def _check_digest_text(value, where: str) -> str:
+    """``value`` as a SHA-256 digest: 64 lowercase hexadecimal digits (``ValueError`` naming
+    ``where`` otherwise)."""
+    if not isinstance(value, str) or len(value) != 64 or set(value) - set("0123456789abcdef"):
+        raise ValueError(f"{where} must be a SHA-256 digest (64 lowercase hexadecimal digits), got {value!r}")
+    return value
+
+
+def check_digest(cf: ControllerFile, source, allow_edited: bool = False) -> None:
+    """Refuse (``ValueError``, one line naming ``source``) the loaded controller file ``cf`` whose
+    matrices no longer match the digest it records, unless ``allow_edited`` (``--allow-edited``),
+    which warns instead (``UserWarning``, one line). A file that records no digest (older than
+    version 6) warned when it was loaded and passes."""
+    if cf.recorded_digest is None or cf.recorded_digest == cf.digest:
+        return
+    what = (f"{source}: its matrices were edited after design (their SHA-256 digest is {cf.digest[:12]}..., "
+            f"the file records {cf.recorded_digest[:12]}...)")
+    if not allow_edited:
+        raise ValueError(f"{what}; re-run `elastic-hinf design`, or add --allow-edited to use the edited "
+                         "matrices (the closed loop and the physical ranges are still checked)")
+    warnings.warn(f"--allow-edited: {what}; what design verified does not hold for them (the closed loop "
+                  "and the physical ranges were checked)", UserWarning, stacklevel=2)
+
+
+def nominal_closed_loop_poles(feedback, model: control.StateSpace, ts: float, cross=None) -> np.ndarray:
+    """The poles of the nominal discrete closed loop: the continuous n x n ``model`` (the
+    compensated arm linearized at the nominal configuration, u in rad/s^2 to theta in rad) sampled
+    with a zero-order hold at ``ts`` (s), in negative feedback with K = diag(``feedback``) (the
+    discrete SISO H_fb,j) plus the discrete n x n ``cross`` feedback (None: none)."""
+    from design.control.discretize import zoh
+
+    n = len(feedback)
+    k = control.append(*[control.ss(h) for h in feedback])
+    if cross is not None:
+        k = control.parallel(k, control.ss(cross))
+    gd = zoh(control.ss(model), ts)
+    return np.linalg.eigvals(np.asarray(control.feedback(gd * k, np.eye(n)).A, dtype=float))
+
+
+def verified_record(spec: dict, configurations, margins, met: bool, poles) -> dict:
+    """The ``verified`` object of a controller file: the design spec ``spec`` (its JSON object),
+    the identified ``configurations`` (rad, one row per configuration), ``margins`` (per
+    configuration, per joint: a :class:`design.analysis.margins.Margins` or its dict), whether
+    every target was ``met`` and the nominal closed-loop ``poles`` (complex, as [real, imaginary]
+    pairs)."""
+    rows = [[m if isinstance(m, dict) else m.to_dict() for m in row] for row in margins]
+    return _check_verified({
+        "spec": spec,
+        "configurations": np.asarray(configurations, dtype=float).tolist(),
+        "margins": rows,
+        "nominal_closed_loop_poles": [[float(p.real), float(p.imag)] for p in np.asarray(poles, complex)],
+        "met": bool(met),
+    }, "verified record")
+
+
+VERIFIED_KEYS = ("spec", "configurations", "margins", "nominal_closed_loop_poles", "met")
+
+
+def _check_verified(value, where: str) -> dict:
+    """``value`` as the JSON-compatible ``verified`` object (``ValueError`` naming ``where`` unless
+    it has exactly the keys :data:`VERIFIED_KEYS`, a spec object, lists of configurations and of
+    margin rows, [real, imaginary] pole pairs and a boolean ``met``)."""
+    if not isinstance(value, dict) or set(value) != set(VERIFIED_KEYS):
+        got = sorted(value) if isinstance(value, dict) else type(value).__name__
+        raise ValueError(f"{where} must be an object with the keys {list(VERIFIED_KEYS)}, got {got}")
+    poles = value["nominal_closed_loop_poles"]
+    if not isinstance(poles, list) or not all(
+            isinstance(p, list) and len(p) == 2 and all(
+                not isinstance(x, bool) and isinstance(x, (int, float)) and math.isfinite(x) for x in p)
+            for p in poles):
+        raise ValueError(f"{where}.nominal_closed_loop_poles must list [real, imaginary] pairs of finite "
+                         "numbers")
+    if not isinstance(value["spec"], dict):
+        raise ValueError(f"{where}.spec must be an object (a design spec)")
+    for name in ("configurations", "margins"):
+        if not isinstance(value[name], list):
+            raise ValueError(f"{where}.{name} must be a list")
+    if not isinstance(value["met"], bool):
+        raise ValueError(f"{where}.met must be true or false, got {value['met']!r}")
+    return _jsonable(value, where)
 
 
 def _check_pole_frequencies(recorded, joints, ts: float, source: str) -> None:

@@ -5,7 +5,10 @@ controller file, prints Table I (ours beside the paper's) and the nominal tracki
 writes them as CSV next to the controller file (``<out stem>_margins.csv``, ``_tracking.csv``).
 The controller file records the rigid model the design used (``--arm``, else the one ``identify``
 recorded in the model file, else the built-in arm) and the estimate (that arm with the identified
-K, F_v, F_vm), which ``export``, ``simulate`` and ``replay`` then use (:mod:`diagrams.recorded_arm`).
+K, F_v, F_vm), which ``export``, ``simulate`` and ``replay`` then use (:mod:`diagrams.recorded_arm`),
+what the design verified (the spec, the per-configuration margins, the poles of the nominal
+discrete closed loop) and a digest of its matrices, which those commands check
+(:mod:`diagrams.controller_proof`).
 
 The controllers run at the model's ``sample_time`` (the rate of the identification data); a
 ``--config`` that sets another ``sample_time`` is refused (exit 2).
@@ -447,11 +450,12 @@ def run(args) -> int:
     # complete-looking controller file behind an exit status of 1
     from diagrams.identification.model import with_flexible
 
-    controllers = from_design(design, nominal_configuration=model.configurations[0],
-                              rigid_model=rigid.to_dict(),
-                              estimated_arm=with_flexible(rigid, model.nominal_parameters).to_dict())
     v = verify_feedback([j.feedback for j in design.joints], models, spec, cross=design.law.cross_feedback,
                         spread=spread, payload=payload)
+    controllers = from_design(design, nominal_configuration=model.configurations[0],
+                              rigid_model=rigid.to_dict(),
+                              estimated_arm=with_flexible(rigid, model.nominal_parameters).to_dict(),
+                              verified=verified(design, models[0], spec, model.configurations, v))
     if tuning is not None:
         _write_tuning(tuning, side["tuning.json"], spec)
     _write_table_one(design, elapsed, side["margins.csv"])
@@ -468,6 +472,20 @@ def run(args) -> int:
               f"should not be shipped (exit status {EXIT_TARGETS_MISSED}; --allow-missed-targets accepts it)")
         return EXIT_TARGETS_MISSED
     return 0
+
+
+def verified(design, nominal_model, spec: DesignSpec, configurations, v) -> dict:
+    """What the controller file records as verified (:func:`design.control.controller_file.
+    verified_record`): ``spec``, the identified ``configurations`` (rad), the per-configuration
+    margins of the verification ``v``, whether it met every target, and the poles of the nominal
+    discrete closed loop: ``nominal_model`` (the continuous G_0 of the verification, u in rad/s^2
+    to theta in rad) sampled at the design's sample time, closed with its H_fb and cross
+    feedback."""
+    from design.control.controller_file import nominal_closed_loop_poles, verified_record
+
+    poles = nominal_closed_loop_poles([j.feedback for j in design.joints], nominal_model, design.sample_time,
+                                      design.law.cross_feedback)
+    return verified_record(spec.to_dict(), configurations, v.margins, v.met, poles)
 
 
 def spec_source(args) -> str:

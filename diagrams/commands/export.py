@@ -1,4 +1,4 @@
-"""``elastic-hinf export DESIGN.json --out DIR [--name PREFIX] [--arm ARM.json [--arm-override]]``.
+"""``elastic-hinf export DESIGN.json --out DIR [--name PREFIX] [--arm ARM.json [--arm-override]] ...``.
 
 Writes ``PREFIX.h`` and ``PREFIX.c`` (default prefix ``elastic_hinf``): the discrete preview
 H-infinity law of the controller file and the rigid compensator of eq (4) with the rigid
@@ -9,7 +9,9 @@ calling sequence is in the README). For a coupled design it also writes the nonl
 feedforward that ``simulate`` and ``reproduce`` add to the coupled loop (``PREFIX_remainder``,
 with the file's estimate: that arm with the identified K, F_v, F_vm; it takes the desired link
 motion's derivatives up to the 4th at mid-sample), so the exported loop is the simulated one;
-``--no-remainder`` leaves it out.
+``--no-remainder`` leaves it out. The controller file is checked first
+(:mod:`diagrams.controller_proof`: its digest, ``--allow-edited`` accepting edited matrices with a
+warning, its gains and its nominal closed loop).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+from diagrams.controller_proof import add_allow_edited_option, check_controller_file
 from diagrams.inputs import load_input
 from diagrams.outputs import add_force_option, check_output_folder, staged_folder
 from diagrams.recorded_arm import add_arm_options, controller_arm, controller_estimate
@@ -29,6 +32,7 @@ def register(sub) -> None:
     p.add_argument("--name", default="elastic_hinf",
                    help="prefix of the files and symbols (default elastic_hinf)")
     add_arm_options(p, "the compensator of eq (4)")
+    add_allow_edited_option(p)
     p.add_argument("--no-remainder", action="store_true",
                    help="leave out the nonlinear remainder feedforward of a coupled design (the exported "
                         "loop is then Fig. 4 alone, not the loop simulate runs)")
@@ -73,6 +77,7 @@ def run(args) -> int:
     law = cf.law
     arm, where = controller_arm(cf, args.design, args.arm, args.arm_override)
     estimate = controller_estimate(cf, args.design, arm)  # the remainder's: identified K, F_v, F_vm
+    check_controller_file(cf, args.design, estimate, where, args.allow_edited)
     with staged_folder(args.out) as out:
         remainder = law.structure == "coupled" and not args.no_remainder
         h, c = (args.out / p.name for p in export_c(law, arm, out, args.name, remainder=remainder,

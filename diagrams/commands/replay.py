@@ -5,15 +5,17 @@ Runs the controller file on a recorded ``t,theta_ahead_*,theta_*`` log (format i
 the torque of eq (4) with the arm the controller file records (:mod:`diagrams.recorded_arm`), so
 a user can compare them with what the robot's controller sent before switching over. The
 exported C step function runs the log when a C compiler is found (``--python``: the numpy path).
+The controller file is checked first (:mod:`diagrams.controller_proof`; ``--allow-edited``).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from diagrams.controller_proof import add_allow_edited_option, check_controller_file
 from diagrams.inputs import check_input_file, load_input
 from diagrams.outputs import add_force_option, check_output_folder, staged_folder
-from diagrams.recorded_arm import add_arm_options, controller_arm
+from diagrams.recorded_arm import add_arm_options, controller_arm, controller_estimate
 
 
 def register(sub) -> None:
@@ -24,6 +26,7 @@ def register(sub) -> None:
     p.add_argument("--u0", default=None, help="comma-separated holding u at the first sample, rad/s^2 "
                                               "(default 0)")
     add_arm_options(p, "the compensator of eq (4) (tau.csv)")
+    add_allow_edited_option(p)
     p.add_argument("--python", action="store_true", help="numpy path even if a C compiler is found")
     add_force_option(p)
     p.set_defaults(func=run)
@@ -47,6 +50,8 @@ def run(args) -> int:
     cf = load_input(load_controllers, args.design)
     law = cf.law
     arm, where = controller_arm(cf, args.design, args.arm, args.arm_override)
+    estimate = controller_estimate(cf, args.design, arm)
+    check_controller_file(cf, args.design, estimate, where, args.allow_edited)
     check_input_file(args.log)
     t, ahead, theta = read_log(args.log, law.n, law.sample_time)
     u0 = None if args.u0 is None else parse_u0("--u0", args.u0, law.n)

@@ -14,7 +14,8 @@ file as it is and the estimate its rigid model with the identified K, F_v, F_vm.
 records both. The 1 kg is added to the payload the arm declares mounted (which the controllers
 know): the nominal case keeps it. Writes DIR/metrics.json, DIR/figures/*.png and
 DIR/diagrams/*.dot (Graphviz; PNG too when a renderer is installed; a renderer that fails is
-one warning, the run goes on).
+one warning, the run goes on). The controller file is checked first
+(:mod:`diagrams.controller_proof`; ``--allow-edited``).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 from design import paper
+from diagrams.controller_proof import add_allow_edited_option, check_controller_file
 from diagrams.experiment_plots import (
     plot_load_drop,
     plot_motor_references,
@@ -55,6 +57,7 @@ def register(sub) -> None:
     p.add_argument("design", type=Path, help="controller file (elastic-hinf design)")
     p.add_argument("--out", required=True, type=Path, help="output folder")
     add_arm_options(p, "the simulated arm and its compensator")
+    add_allow_edited_option(p)
     p.add_argument("--experiments", default="1,2,3", help="comma-separated subset of 1,2,3 (default all)")
     p.add_argument("--scenario", type=Path, default=None,
                    help="scenario JSON whose experiments 1-3 are run (default: the built-in one; see "
@@ -87,6 +90,7 @@ def run(args) -> int:
                          f"({horizon:g} s) is not shorter than the shortest experiment ({shortest:g} s)")
     arm, where = controller_arm(design, args.design, args.arm, args.arm_override)
     estimate = controller_estimate(design, args.design, arm)
+    check_controller_file(design, args.design, estimate, where, args.allow_edited)
     plant = arm if args.arm_override else estimate
     print(f"arm: {where}" + ("" if estimate is arm else f", with the K, F_v, F_vm {args.design} records"))
     pid = tune_pid(estimate, sample_time=design.sample_time)

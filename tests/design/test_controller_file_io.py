@@ -1,5 +1,6 @@
-"""The controller file (issue 4; version 2 with the coupled H_ff, issue 10; version 3 with q_0):
-exact round trip, strict loading, version-1 files still load."""
+"""The controller file (issue 4; version 2 with the coupled H_ff, issue 10; version 3 with q_0;
+version 6 with the digest and what the design verified, issue 34): exact round trip, strict
+loading, version-1 files still load."""
 
 import json
 
@@ -41,10 +42,20 @@ def test_round_trip_is_exact(saved):
     assert doc["structure"] == "decentralized" and cf.law.structure == "decentralized"
 
 
+NEWER_KEYS = ("matrices_sha256", "verified")
+"""The keys of version 6 that an older file does not have."""
+
+
+def _drop_newer(doc: dict) -> None:
+    for key in NEWER_KEYS:
+        doc.pop(key, None)
+
+
 def test_version_1_file_loads_as_before(saved, tmp_path):
     doc = json.loads(saved.read_text())
     doc["version"] = 1
     del doc["structure"], doc["feedback_pole_frequencies_hz"]
+    _drop_newer(doc)
     p = tmp_path / "v1.json"
     p.write_text(json.dumps(doc))
     with pytest.warns(UserWarning, match="v1.json: controller file version 1 records no"):
@@ -102,7 +113,10 @@ def _mutated(saved, tmp_path, fn):
     "fn, match",
     [
         (lambda d: d.update(format="other"), "unknown format"),
-        (lambda d: d.update(version=6), "unsupported version"),
+        (lambda d: d.update(version=VERSION + 1), "unsupported version"),
+        (lambda d: d.pop("matrices_sha256"), r"missing keys \['matrices_sha256'\]"),
+        (lambda d: d.update(matrices_sha256="0" * 63), "must be a SHA-256 digest"),
+        (lambda d: d.update(verified={"met": True}), "verified must be an object with the keys"),
         (lambda d: d.update(structure="mimo"), "structure must be one of"),
         (lambda d: d["joints"][0]["feedback"].update(B=[[1.0]]), "SISO shapes"),
         (lambda d: d["joints"][0]["feedforward"]["A"][0].__setitem__(0, "nan"), "non-finite or non-numeric"),
@@ -163,6 +177,7 @@ def test_a_file_without_pole_frequencies_warns_that_its_sample_time_is_unchecked
     def older(d):
         d.update(version=version, sample_time=0.002)  # edited: nothing can tell
         del d["feedback_pole_frequencies_hz"]
+        _drop_newer(d)
         if version == 1:
             del d["structure"]
 
@@ -171,8 +186,61 @@ def test_a_file_without_pole_frequencies_warns_that_its_sample_time_is_unchecked
         assert load_controllers(path).sample_time == 0.002
     assert [str(w.message) for w in shown] == [
         f"{path}: controller file version {version} records no feedback_pole_frequencies_hz, so its "
-        "sample_time 0.002 s cannot be checked against its matrices (re-running `elastic-hinf design` "
-        "writes a file that can be checked)"]
+        "sample_time 0.002 s cannot be checked against its matrices, and no matrices_sha256, so an edit of "
+        "its matrices after design cannot be detected (re-running `elastic-hinf design` writes a file that "
+        "can be checked)"]
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         load_controllers(saved)
+
+
+def test_issue34_a_version_5_file_warns_that_its_matrices_are_unchecked(saved, tmp_path):
+    def older(d):
+        d.update(version=5)
+        _drop_newer(d)
+
+    path = _mutated(saved, tmp_path, older)
+    with pytest.warns(UserWarning) as shown:
+        load_controllers(path)
+    assert [str(w.message) for w in shown] == [
+        f"{path}: controller file version 5 records no matrices_sha256, so an edit of its matrices after "
+        "design cannot be detected (re-running `elastic-hinf design` writes a file that can be checked)"]
+
+
+def test_issue34_the_digest_is_that_of_the_matrices_written(saved, tmp_path):
+    """The recorded digest is the SHA-256 of the file's matrices, serialized here independently
+    (sorted keys, no spaces, repr floats); it survives a rewrite with integers for integral
+    entries and changes when one entry moves by one unit in the last place."""
+    import hashlib
+
+    doc = json.loads(saved.read_text())
+    mats = {"joints": [{k: j[k] for k in ("feedback", "feedforward")} for j in doc["joints"]]}
+    text = json.dumps(mats, sort_keys=True, separators=(",", ":"))
+    assert doc["matrices_sha256"] == hashlib.sha256(text.encode()).hexdigest()
+    cf = load_controllers(saved)
+    assert cf.recorded_digest == cf.digest == doc["matrices_sha256"]
+    a = doc["joints"][0]["feedback"]["A"]
+    integral = [(r, c) for r, row in enumerate(a) for c, v in enumerate(row) if v == int(v)]
+    assert integral  # the integrator's 1.0 at least
+    r, c = integral[0]
+    a[r][c] = int(a[r][c])
+    assert load_controllers(_mutated(saved, tmp_path, lambda d: d.update(joints=doc["joints"]))).digest \
+        == cf.recorded_digest
+    b = doc["joints"][1]["feedback"]["B"]
+    b[0][0] = float(np.nextafter(b[0][0], np.inf))
+    edited = load_controllers(_mutated(saved, tmp_path, lambda d: d.update(joints=doc["joints"])))
+    assert edited.digest != edited.recorded_digest == cf.recorded_digest
+
+
+def test_issue34_check_digest_refuses_an_edited_file_unless_allowed(saved, tmp_path):
+    from design.control.controller_file import check_digest
+
+    def edit(d):
+        d["joints"][0]["feedback"]["C"] = [[3 * v for v in d["joints"][0]["feedback"]["C"][0]]]
+
+    cf = load_controllers(_mutated(saved, tmp_path, edit))
+    with pytest.raises(ValueError, match=r"^x\.json: its matrices were edited after design"):
+        check_digest(cf, "x.json")
+    with pytest.warns(UserWarning, match=r"^--allow-edited: x\.json: its matrices were edited after design"):
+        check_digest(cf, "x.json", allow_edited=True)
+    check_digest(load_controllers(saved), "x.json")  # unedited: nothing to say

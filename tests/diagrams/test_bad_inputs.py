@@ -29,9 +29,10 @@ SMALL_PLAN = ["--period-samples", "256", "--configurations", "nominal", "--reali
 
 def _controller_doc(version: int = 1, pole_frequencies: bool = False, arm: dict | None = None) -> dict:
     """The TEST-ONLY fixture design as a controller file of ``version`` (loads without a design
-    run), with the H_fb pole frequencies that let its sample time be checked if asked and the
-    recorded arm ``arm`` (an ArmParameters dict, version 5) if given."""
-    from design.control.controller_file import pole_frequencies_hz
+    run), with the H_fb pole frequencies that let its sample time be checked if asked, the
+    recorded arm ``arm`` (an ArmParameters dict, version 5) if given and, from version 6, the
+    digest of its matrices."""
+    from design.control.controller_file import matrices_digest, pole_frequencies_hz
     from tests.support.fixture_design import fixture_design
 
     des = fixture_design()
@@ -40,7 +41,7 @@ def _controller_doc(version: int = 1, pole_frequencies: bool = False, arm: dict 
         return {k: np.asarray(getattr(s, k), dtype=float).tolist() for k in "ABCD"}
 
     poles = [pole_frequencies_hz(fb, des.sample_time) for fb in des.feedback]
-    return {"format": "elastic-hinf/controller", "version": version, "sample_time": des.sample_time,
+    doc = {"format": "elastic-hinf/controller", "version": version, "sample_time": des.sample_time,
             "anticipation_samples": des.anticipation_samples,
             **({"structure": "decentralized"} if version >= 2 else {}),
             **({"feedback_pole_frequencies_hz": poles} if pole_frequencies else {}),
@@ -49,6 +50,9 @@ def _controller_doc(version: int = 1, pole_frequencies: bool = False, arm: dict 
             "joints": [{"feedback": mats(fb), "feedforward": mats(ff), "margins": {}, "gamma": {},
                         "weights": {}} for fb, ff in zip(des.feedback, des.feedforward, strict=True)],
             **({} if arm is None else {"rigid_model": arm})}
+    if version >= 6:
+        doc["matrices_sha256"] = matrices_digest(doc)
+    return doc
 
 
 @pytest.fixture(scope="module")
@@ -77,6 +81,7 @@ def originals(tmp_path_factory):
     (d / "design3.json").write_text(json.dumps(_controller_doc(3)))  # version 3 without the optional key
     (d / "design4.json").write_text(json.dumps(_controller_doc(4, pole_frequencies=True)))
     (d / "design5.json").write_text(json.dumps(_controller_doc(5, pole_frequencies=True, arm=arm.to_dict())))
+    (d / "design6.json").write_text(json.dumps(_controller_doc(6, pole_frequencies=True, arm=arm.to_dict())))
     t = np.arange(50) * 0.004
     rows = "".join(f"{float(k)!r},{0.01 * float(k)!r},0.0,0.0,0.0\n" for k in t)
     (d / "log.csv").write_text("t,theta_ahead_1,theta_ahead_2,theta_1,theta_2\n" + rows)
@@ -181,12 +186,45 @@ def test_a_file_that_is_not_one_is_refused_naming_it(work, capfd, option, kind):
 # ----- bad values: (command line, files to write {name: (original, key path, value)}, status, message) -----
 
 def _edited(work, original, path, value) -> str:
+    """The JSON text of ``original`` with the value at key ``path`` set to ``value``: a value, the
+    last line of every row dropped (``"@drop-last-line"``), or a callable of the old value giving
+    the new one; with an empty ``path`` ``value`` is called with the whole document to change."""
     doc = json.loads((work / original).read_text())
+    if not path:
+        value(doc)
+        return json.dumps(doc)
     d = doc
     for k in path[:-1]:
         d = d[k]
-    d[path[-1]] = [rows[:-1] for rows in d[path[-1]]] if value == "@drop-last-line" else value
+    if callable(value):
+        d[path[-1]] = value(d[path[-1]])
+    else:
+        d[path[-1]] = [rows[:-1] for rows in d[path[-1]]] if value == "@drop-last-line" else value
     return json.dumps(doc)  # NaN / Infinity as Python's json writes them
+
+
+def _times(factor):
+    """Every entry of a matrix (a list of rows) multiplied by ``factor``."""
+    return lambda rows: [[factor * v for v in row] for row in rows]
+
+
+def _unstable_h_fb_without_pole_frequencies(doc):
+    """Joint 1's H_fb pole at z = 1 moved to 1.5 and the pole frequencies that would tell it
+    deleted."""
+    doc["joints"][0]["feedback"]["A"][0][0] *= 1.5
+    del doc["feedback_pole_frequencies_hz"]
+
+
+def _unstable_older_h_fb(doc):
+    """Joint 1's H_fb pole at z = 1 moved to 1.5, in a file made to look older than the digest and
+    the pole frequencies (version 5 without them: what the loader accepts with a warning)."""
+    doc["joints"][0]["feedback"]["A"][0][0] *= 1.5
+    doc["version"] = 5
+    del doc["feedback_pole_frequencies_hz"], doc["matrices_sha256"]
+
+
+def _heavy_recorded_arm(doc):
+    doc["rigid_model"]["payload"] = 1e6
 
 
 NAN, BIG = float("nan"), 1e300
@@ -203,6 +241,16 @@ EXPERIMENT = ["experiment", "--out", "{d}/out", *SMALL_PLAN]
 REPRODUCE_X = ["reproduce", "--out", "{d}/out", "--scenario", "{d}/x.json"]
 BAD, FAILED = EXIT_BAD_INPUT, EXIT_RUN_FAILED
 REPLAY_L = ["replay", "{d}/design.json", "{d}/l.csv", "--out", "{d}/out", "--python"]
+EXPORT_X = ["export", "{d}/x.json", "--out", "{d}/out"]
+REPLAY_X = ["replay", "{d}/x.json", "{d}/log.csv", "--out", "{d}/out", "--python"]
+SIMULATE_X = ["simulate", "{d}/x.json", "--out", "{d}/out", "--experiments", "3"]
+C_TIMES_3 = {"x.json": ("design6.json", ["joints", 0, "feedback", "C"], _times(3))}
+"""H_fb's C of joint 1 multiplied by 3 (poles unchanged): a closed loop of spectral radius 1.30
+(python-control's feedback of the ZOH-sampled Drake linearization of the built-in arm at q = 0,
+computed outside the code under test in tests/design/test_controller_file_proof.py); an H_fb pole
+moved from 1 to 1.5 gives 1.49 (the slow unstable pole, barely moved by the loop)."""
+EDITED = "{d}/x.json: its matrices were edited after design (their SHA-256 digest is"
+UNSTABLE = "{d}/x.json: the nominal closed loop (H_fb on the arm recorded in {d}/x.json linearized at q0 = "
 LOG_1E300 = "t,theta_ahead_1,theta_ahead_2,theta_1,theta_2\n" + "".join(
     f"{0.004 * k!r},0.0,0.0,{1e300 if k == 8 else 0.0!r},0.0\n" for k in range(50))
 """A replay log whose line 10 has theta_1 = 1e300 (it gave a u.csv with |u| up to 1.2e305)."""
@@ -375,10 +423,41 @@ BAD_VALUES = [  # id, command line, files {name: (original, key path, value) or 
      [*SIMULATE, "--experiments", "3", "--scenario", "{d}/x.json"],
      {"x.json": ("scenario.json", ["experiments", "output_step", "amplitude"], BIG)}, FAILED,
      "SimulationDivergedError: simulation diverged at t ="),
-    ("controller: H_fb of 1e308 diverges (RuntimeWarnings before the error)",
+    ("controller: H_fb of 1e308 (diverged at run time after RuntimeWarnings; refused before the run)",
      ["simulate", "{d}/x.json", "--out", "{d}/out", "--experiments", "3"],
-     {"x.json": ("design.json", ["joints", 0, "feedback", "A"], H_FB_1E308)}, FAILED,
-     "SimulationDivergedError"),
+     {"x.json": ("design.json", ["joints", 0, "feedback", "A"], H_FB_1E308)}, BAD,
+     "{d}/x.json: joint 1's H_fb: the impulse response at sample 2 (C A^1 B)[0][0] = nan is not a finite "
+     "number (its matrices overflow a double)"),
+    # controller files that cannot be right were exported and replayed (issue 34)
+    ("export: C of H_fb joint 1 x 3, digest left (exit 0; simulate diverged at 0.3 s)", EXPORT_X, C_TIMES_3,
+     BAD, EDITED),
+    ("replay: C of H_fb joint 1 x 3, digest left", REPLAY_X, C_TIMES_3, BAD, EDITED),
+    ("simulate: C of H_fb joint 1 x 3, digest left", SIMULATE_X, C_TIMES_3, BAD, EDITED),
+    ("export --allow-edited: C of H_fb joint 1 x 3 (an unstable closed loop)", [*EXPORT_X, "--allow-edited"],
+     C_TIMES_3, BAD, UNSTABLE + "[0.0, 0.0] rad, sampled at 0.004 s) is unstable: spectral radius 1.30"),
+    ("replay --allow-edited: C of H_fb joint 1 x 3", [*REPLAY_X, "--allow-edited"], C_TIMES_3, BAD,
+     UNSTABLE),
+    ("export: feedback_pole_frequencies_hz deleted (an unstable H_fb was exported with a warning)", EXPORT_X,
+     {"x.json": ("design6.json", [], _unstable_h_fb_without_pole_frequencies)}, BAD,
+     "{d}/x.json: missing keys ['feedback_pole_frequencies_hz']"),
+    ("replay: an unstable H_fb in a file made to look older (no digest, no pole frequencies)", REPLAY_X,
+     {"x.json": ("design6.json", [], _unstable_older_h_fb)}, BAD,
+     UNSTABLE + "[0.0, 0.0] rad, sampled at 0.004 s) is unstable: spectral radius 1.49"),
+    ("export: an unstable H_fb in a file made to look older", EXPORT_X,
+     {"x.json": ("design6.json", [], _unstable_older_h_fb)}, BAD, UNSTABLE),
+    ("export --allow-edited: H_ff D = 1e308 (exported)", [*EXPORT_X, "--allow-edited"],
+     {"x.json": ("design6.json", ["joints", 0, "feedforward", "D"], [[1e308]])}, BAD,
+     "{d}/x.json: joint 1's H_ff: D[0][0] = 1e+308 (rad/s^2)/rad is outside the physical range of a gain, "
+     "|gain| <= 2.67e+10 (rad/s^2)/rad (u of 10000 rad/s^2 for one count of a 24-bit encoder)"),
+    ("export: H_ff D = 1e308, digest left", EXPORT_X,
+     {"x.json": ("design6.json", ["joints", 0, "feedforward", "D"], [[1e308]])}, BAD, EDITED),
+    ("export: a 1e6 kg payload in the recorded arm (exported)", EXPORT_X,
+     {"x.json": ("design6.json", [], _heavy_recorded_arm)}, BAD,
+     "{d}/x.json: the nominal closed loop cannot be recomputed with the arm recorded in {d}/x.json: cannot "
+     "linearize the compensated arm at q0 = [0.0, 0.0] rad"),
+    ("replay: a 1e6 kg payload in the recorded arm", REPLAY_X,
+     {"x.json": ("design6.json", [], _heavy_recorded_arm)}, BAD,
+     "{d}/x.json: the nominal closed loop cannot be recomputed with the arm recorded in {d}/x.json"),
     ("controller: sample_time edited to 2 ms (was simulated at 2 ms)",
      ["simulate", "{d}/x.json", "--out", "{d}/out", "--experiments", "3"],
      {"x.json": ("design4.json", ["sample_time"], 0.002)}, BAD,
@@ -397,10 +476,10 @@ BAD_VALUES = [  # id, command line, files {name: (original, key path, value) or 
      "x.json: anticipation_samples must be an integer >= 0 samples, got 2.7"),
     ("simulate --arm with 3 joints for a 2-joint controller file", [*SIMULATE, "--arm", "{d}/arm3.json"], {},
      BAD, "arm3.json has 3 joints, the controller file"),
-    ("replay: H_fb of 1e308 (wrote a u.csv of inf)",
+    ("replay: H_fb of 1e308 (wrote a u.csv of inf; then ReplayDivergedError; refused before the run)",
      ["replay", "{d}/x.json", "{d}/log.csv", "--out", "{d}/out", "--python"],
-     {"x.json": ("design.json", ["joints", 0, "feedback", "A"], H_FB_1E308)}, FAILED,
-     "ReplayDivergedError: {d}/x.json on {d}/log.csv: u is not finite from line 13"),
+     {"x.json": ("design.json", ["joints", 0, "feedback", "A"], H_FB_1E308)}, BAD,
+     "{d}/x.json: joint 1's H_fb: the impulse response at sample 2 (C A^1 B)[0][0] = nan is not a finite"),
     ("replay: theta_1 = 1e300 on one line (wrote |u| up to 1.2e305)", REPLAY_L, {"l.csv": (LOG_1E300,)}, BAD,
      "{d}/l.csv: line 10, column 'theta_1': angle 1e+300 rad is outside the physical range of a motor "
      "angle, |angle| <= 25.13 rad (four turns)"),
@@ -474,26 +553,38 @@ def _failing_renderer(monkeypatch, work) -> None:
     _renderer(monkeypatch, exe)
 
 
-SIMULATE_5 = ["simulate", "{d}/design5.json", "--out", "{d}/out", "--experiments", "3"]
+SIMULATE_6 = ["simulate", "{d}/design6.json", "--out", "{d}/out", "--experiments", "3"]
 
 WARNED = [  # id, command line, set-up (monkeypatch, work) or None, the one warning
     ("export: a version-1 controller file (its sample time was taken on trust)",
      ["export", "{d}/design.json", "--out", "{d}/out"], None,
      "{d}/design.json: controller file version 1 records no feedback_pole_frequencies_hz, so its "
-     "sample_time 0.004 s cannot be checked against its matrices (re-running `elastic-hinf design`"),
+     "sample_time 0.004 s cannot be checked against its matrices, and no matrices_sha256, so an edit of its "
+     "matrices after design cannot be detected (re-running `elastic-hinf design`"),
     ("replay: a version-3 controller file without feedback_pole_frequencies_hz",
      ["replay", "{d}/design3.json", "{d}/log.csv", "--out", "{d}/out", "--python"], None,
      "{d}/design3.json: controller file version 3 records no feedback_pole_frequencies_hz"),
-    ("simulate: the Graphviz renderer missing (was exit 2, as a bad input)", SIMULATE_5, _missing_renderer,
+    ("export: a version-5 controller file (an edit of its matrices cannot be detected)",
+     ["export", "{d}/design5.json", "--out", "{d}/out"], None,
+     "{d}/design5.json: controller file version 5 records no matrices_sha256, so an edit of its matrices "
+     "after design cannot be detected"),
+    ("export --allow-edited: C of H_fb joint 1 x 1.02 (a stable closed loop: one warning)",
+     ["export", "{d}/x.json", "--out", "{d}/out", "--allow-edited"], "c_times_1.02",
+     "--allow-edited: {d}/x.json: its matrices were edited after design"),
+    ("simulate: the Graphviz renderer missing (was exit 2, as a bad input)", SIMULATE_6, _missing_renderer,
      "the Graphviz renderer {d}/no-dot failed (No such file or directory): no PNG picture of the "
      "diagrams, their .dot sources are written"),
-    ("simulate: the Graphviz renderer fails (was exit 1, an internal error)", SIMULATE_5, _failing_renderer,
+    ("simulate: the Graphviz renderer fails (was exit 1, an internal error)", SIMULATE_6, _failing_renderer,
      "the Graphviz renderer {d}/bad-dot failed (exit status 3: dot: cannot load the png plugin)"),
 ]
 
 
 @pytest.mark.parametrize("argv, setup, message", [c[1:] for c in WARNED], ids=[c[0] for c in WARNED])
 def test_a_run_that_finishes_with_one_warning(work, capfd, monkeypatch, argv, setup, message):
+    if setup == "c_times_1.02":  # an edited file (a table row's x.json)
+        edit = _edited(work, "design6.json", ["joints", 0, "feedback", "C"], _times(1.02))
+        (work / "x.json").write_text(edit)
+        setup = None
     if setup is not None:
         setup(monkeypatch, work)
     with warnings.catch_warnings(record=True) as shown:
@@ -502,7 +593,8 @@ def test_a_run_that_finishes_with_one_warning(work, capfd, monkeypatch, argv, se
     # a file older than version 5 records no arm: that warning is tests/diagrams/test_recorded_arm.py's
     design = next(a for a in argv if a.endswith(".json")).format(d=work)
     no_arm = [w for w in shown if str(w.message).startswith(f"{design} records no arm")]
-    assert len(no_arm) == (0 if design.endswith("design5.json") else 1), [str(w.message) for w in shown]
+    assert len(no_arm) == (0 if design.endswith(("design5.json", "design6.json", "x.json")) else 1), \
+        [str(w.message) for w in shown]
     shown = [w for w in shown if w not in no_arm]
     texts = [str(w.message) for w in shown]
     assert len(shown) == 1 and message.format(d=work) in texts[0], texts
@@ -933,6 +1025,7 @@ def _stub_design(monkeypatch):
     monkeypatch.setattr(design_command, "from_design", lambda *a, **k: None)
     monkeypatch.setattr(design_command, "save_controllers", lambda path, cf: Path(path).write_text("{}"))
     monkeypatch.setattr(design_command, "verify_feedback", lambda *a, **k: SimpleNamespace(met=True))
+    monkeypatch.setattr(design_command, "verified", lambda *a: {})
     return design_command
 
 

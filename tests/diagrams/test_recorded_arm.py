@@ -22,6 +22,7 @@ import shutil
 import numpy as np
 import pytest
 
+from design.control.controller_file import VERSION
 from diagrams.cli import main
 from systems.arm_parameters import assist_arm
 from systems.rigid_body import rigid_terms
@@ -72,7 +73,7 @@ def test_design_records_the_arm_identify_held_fixed(chain):
     (measured on the short campaign: 12.9 %, 1.5 % off; the catalogue K 28.4 %, 21.6 %)."""
     d, declared = chain
     doc = json.loads((d / "design.json").read_text())
-    assert doc["version"] == 5
+    assert doc["version"] == VERSION
     assert doc["rigid_model"] == declared.to_dict()
     assert json.loads((d / "model.json").read_text())["metadata"]["rigid_model"] == declared.to_dict()
     est = estimated(d, declared)
@@ -167,7 +168,7 @@ def test_issue32_a_file_without_an_arm_loads_with_a_warning_naming_the_arm_used(
     d, declared = chain
     doc = json.loads((d / "design.json").read_text())
     doc["version"] = 4
-    del doc["rigid_model"], doc["estimated_arm"]
+    del doc["rigid_model"], doc["estimated_arm"], doc["matrices_sha256"], doc["verified"]
     old = d / "old.json"
     old.write_text(json.dumps(doc))
     with pytest.warns(UserWarning, match="old.json records no arm .*: using the built-in arm"):

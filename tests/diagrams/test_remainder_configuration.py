@@ -55,7 +55,7 @@ def test_a_version_2_file_means_the_zero_configuration(tmp_path):
     doc = json.loads(path.read_text())
     assert "nominal_configuration" not in doc
     doc["version"] = 2
-    del doc["feedback_pole_frequencies_hz"]
+    del doc["feedback_pole_frequencies_hz"], doc["matrices_sha256"]  # keys of later versions
     path.write_text(json.dumps(doc))
     cf = load_controllers(path)
     assert cf.nominal_configuration is None
@@ -67,7 +67,7 @@ def test_a_version_2_file_with_a_configuration_is_refused(tmp_path):
     save_controllers(path, _file(coupled_law(), Q))
     doc = json.loads(path.read_text())
     doc["version"] = 2
-    del doc["feedback_pole_frequencies_hz"]
+    del doc["feedback_pole_frequencies_hz"], doc["matrices_sha256"]  # keys of later versions
     path.write_text(json.dumps(doc))
     with pytest.raises(ValueError, match="unknown keys.*nominal_configuration"):
         load_controllers(path)
