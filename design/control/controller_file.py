@@ -339,13 +339,15 @@ def load_controllers(path) -> ControllerFile:
     ff = None
     if coupled:
         ff = _stable(_system(doc["feedforward"], f"{path}: feedforward", ts, n), f"{path}: feedforward")
-    if "feedback_pole_frequencies_hz" in doc:
-        _check_pole_frequencies(doc["feedback_pole_frequencies_hz"], joints, ts, str(path))
-    if doc["version"] < 6:
-        _warn_older_version(doc["version"], ts, "feedback_pole_frequencies_hz" in doc, str(path))
     recorded = None
     if "matrices_sha256" in doc:
         recorded = _check_digest_text(doc["matrices_sha256"], f"{path}: matrices_sha256")
+    digest = matrices_digest(doc)
+    if "feedback_pole_frequencies_hz" in doc:
+        _check_pole_frequencies(doc["feedback_pole_frequencies_hz"], joints, ts, str(path),
+                                edited=recorded is not None and recorded != digest)
+    if doc["version"] < 6:
+        _warn_older_version(doc["version"], ts, "feedback_pole_frequencies_hz" in doc, str(path))
     verified = None if "verified" not in doc else _check_verified(doc["verified"], f"{path}: verified")
     q0 = doc.get("nominal_configuration")
     if q0 is not None:
@@ -357,7 +359,7 @@ def load_controllers(path) -> ControllerFile:
     arms = {name: None if name not in doc else _check_rigid_model(doc[name], f"{path}: {name}", n)
             for name in ("rigid_model", "estimated_arm")}
     return ControllerFile(ts, int(doc["anticipation_samples"]), tuple(joints), ff, q0, cross, **arms,
-                          verified=verified, recorded_digest=recorded, digest=matrices_digest(doc))
+                          verified=verified, recorded_digest=recorded, digest=digest)
 
 
 def _stable(ff: control.StateSpace, where: str) -> control.StateSpace:
@@ -501,7 +503,12 @@ def _check_verified(value, where: str) -> dict:
     return _jsonable(value, where)
 
 
-def _check_pole_frequencies(recorded, joints, ts: float, source: str) -> None:
+def _check_pole_frequencies(recorded, joints, ts: float, source: str, edited: bool = False) -> None:
+    """``ValueError`` naming ``source`` unless the ``recorded`` H_fb pole frequencies (Hz, per
+    joint) are those of ``joints``' H_fb at the sample time ``ts`` (s): the sample time was edited
+    away from the matrices', or, when ``edited`` (the matrices no longer match the digest), the
+    poles of the matrices were edited, which no flag accepts (their sample time could not be
+    checked)."""
     where = f"{source}: feedback_pole_frequencies_hz"
     if not isinstance(recorded, list) or len(recorded) != len(joints):
         raise ValueError(f"{where} must be a list of {len(joints)} lists (one per joint)")
@@ -514,6 +521,12 @@ def _check_pole_frequencies(recorded, joints, ts: float, source: str) -> None:
                              "H_fb (Hz)")
         if not np.allclose(ours, rec, rtol=POLE_FREQUENCY_TOLERANCE, atol=0.0):
             k = int(np.argmax(np.abs(np.subtract(ours, rec)) / np.maximum(np.abs(rec), 1e-300)))
+            if edited:
+                raise ValueError(
+                    f"{source}: joint {i + 1}'s H_fb pole recorded at {rec[k]:.6g} Hz is at "
+                    f"{ours[k]:.6g} Hz: its matrices were edited after design (they no longer match "
+                    "matrices_sha256), and an H_fb whose poles moved leaves its sample time unchecked; "
+                    "re-run `elastic-hinf design`")
             raise ValueError(
                 f"{source}: sample_time {ts:g} s disagrees with the matrices: joint {i}'s H_fb pole "
                 f"recorded at {rec[k]:.6g} Hz is at {ours[k]:.6g} Hz with this sample time (was the "
