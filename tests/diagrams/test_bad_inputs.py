@@ -902,6 +902,21 @@ def test_a_full_disk_names_the_output(work, capfd, monkeypatch, argv, writer, na
     assert not list(work.glob(".*partial")) and not (work / "out").exists()
 
 
+def test_a_replay_that_diverges_behind_the_checks_exits_4_naming_the_line(work, capfd, monkeypatch):
+    # issue 34: the H_fb of 1e308 that wrote a u.csv of inf is refused before the run now
+    # (BAD_VALUES); the divergence check behind it still names the line when a file gets past
+    import diagrams.commands.replay as replay_command
+
+    monkeypatch.setattr(replay_command, "check_controller_file", lambda *a: None)
+    (work / "x.json").write_text(_edited(work, "design.json", ["joints", 0, "feedback", "A"], H_FB_1E308))
+    argv = ["replay", "{d}/x.json", "{d}/log.csv", "--out", "{d}/out", "--python"]
+    status, err = _run(argv, work, capfd)
+    assert status == EXIT_RUN_FAILED and len(err) == 1, err
+    diverged = f"ReplayDivergedError: {work}/x.json on {work}/log.csv: u is not finite from line 13"
+    assert diverged in err[0], err
+    assert not (work / "out").exists()
+
+
 def test_an_error_nobody_foresaw_is_one_line_too(work, capfd, monkeypatch):
     import diagrams.commands.arm as arm_command
 
