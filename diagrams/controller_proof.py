@@ -36,9 +36,11 @@ motor turn (3.7e-7 rad; industrial absolute encoders have 17 to 23 bits)."""
 MAX_GAIN_PER_RAD = MAX_U_RAD_S2 / ENCODER_RESOLUTION_RAD
 """Largest magnitude of a controller gain from an angle (rad) to u (rad/s^2), 2.67e10: a larger
 one turns a one-count change of the finest encoder (:data:`ENCODER_RESOLUTION_RAD`) into more than
-the whole physical range of u (:data:`diagrams.replay.MAX_U_RAD_S2`, 1e4 rad/s^2). The designed
-gains are far below it: the largest D of the built-in arm's H_fb is 5.0e4 (rad/s^2)/rad, the
-second-difference H_ff of a 4 ms file 1/Ts^2 = 6.25e4."""
+the whole physical range of u (:data:`diagrams.replay.MAX_U_RAD_S2`, 1e4 rad/s^2). Designed gains
+are five orders below it: the largest Markov parameter of the four-block design of the built-in
+arm at 4 ms is 8.0e4 (rad/s^2)/rad for H_fb and 1.2e5 for the coupled H_ff
+(tests/design/test_controller_file_proof.py), the second difference 1/Ts^2 of a 4 ms file
+6.25e4."""
 
 
 def _place(name: str, row: int, col: int) -> str:

@@ -133,6 +133,27 @@ def test_the_digest_written_is_the_one_defined_here(design_file):
     assert 0.9999 < recorded < 1.0
 
 
+def test_the_designed_gains_are_far_inside_the_physical_range(design_file):
+    """The largest Markov parameter (D, C A^(k-1) B, k <= 2 n_states) of the file's H_fb and of
+    its coupled H_ff, computed here, is at most 1e-5 of ``MAX_GAIN_PER_RAD`` (measured: 8.0e4 and
+    1.2e5 (rad/s^2)/rad against 2.67e10): the bound refuses no design."""
+    from diagrams.controller_proof import MAX_GAIN_PER_RAD
+
+    _, path, _ = design_file
+    doc = json.loads(path.read_text())
+
+    def largest(system):
+        a, b, c, d = (np.array(system[k], dtype=float) for k in "ABCD")
+        x, most = b, float(np.abs(d).max())
+        for _ in range(2 * a.shape[0]):
+            most, x = max(most, float(np.abs(c @ x).max())), a @ x
+        return most
+
+    gains = [largest(j["feedback"]) for j in doc["joints"]] + [largest(doc["feedforward"])]
+    assert max(gains) <= 1e-5 * MAX_GAIN_PER_RAD, gains
+    assert MAX_GAIN_PER_RAD == pytest.approx(1e4 / (2 * np.pi / 2**24), rel=1e-15)
+
+
 def test_property_a_corrupted_file_is_refused_or_its_closed_loop_is_stable(design_file, tmp_path, capfd):
     d, path, log = design_file
     doc = json.loads(path.read_text())
