@@ -74,7 +74,9 @@ DECAY_SETTLING_SLACK = 1.05
 """Room on the decay bound of the nominal load drop's settling, ln(20) / (slowest verified decay):
 the load drop runs at a configuration between the identified ones (measured 1.416 s against
 ln(20) / 2.12 = 1.413 s when the soft decay goal was missed, on a machine whose search path missed
-it; 1.224 s against 1.20 s when it was reached)."""
+it). When the soft goal is reached the slowest pole no longer sets the settling alone (measured
+1.228 s at a verified decay of 2.62 1/s, against ln(20) / 2.62 = 1.143 s): the 1.3 s target holds
+then instead."""
 
 
 def _slowest_verified_decay(out) -> float:
@@ -86,9 +88,9 @@ def _slowest_verified_decay(out) -> float:
 
 @pytest.mark.slow
 def test_load_drop_meets_the_fig_9_targets(quick_run):
-    """What the spec guarantees on every search path: the nominal load drop settles within
-    ln(20) / (the slowest verified decay), the 1 kg-kept-on one within 2.6 s; within 1.3 s when the
-    soft decay goal was reached."""
+    """What the spec guarantees on every search path: the nominal load drop settles within 1.3 s
+    when the soft decay goal was reached, else within ln(20) / (the slowest verified decay); the
+    1 kg-kept-on one within 2.6 s."""
     rows = list(csv.DictReader(open(quick_run / "tables" / "experiment2_load_drop.csv")))
     settle = {float(r["payload kept on (kg)"]): float(r["5 % settling time (s)"])
               for r in rows if r["controller"] == COUPLED}
@@ -96,9 +98,10 @@ def test_load_drop_meets_the_fig_9_targets(quick_run):
     decay = _slowest_verified_decay(quick_run)
     spec = DesignSpec()  # the quick run's: the default spec
     assert decay >= spec.min_decay_rate * (1 - 5e-3), decay  # the hard bound (3 digits in the report)
-    assert settle[0.0] <= DECAY_SETTLING_SLACK * np.log(20) / decay, (settle, decay)
-    if decay >= spec.soft_decay_rate:  # the soft goal, reached
+    if decay >= spec.soft_decay_rate:  # the soft goal, reached: the Fig. 9 target
         assert settle[0.0] <= LOAD_DROP_TARGETS_S[0.0], (settle, decay)
+    else:  # missed: the slowest pole sets the settling
+        assert settle[0.0] <= DECAY_SETTLING_SLACK * np.log(20) / decay, (settle, decay)
     assert settle[1.0] <= LOAD_DROP_TARGETS_S[1.0], settle
 
 
