@@ -15,6 +15,8 @@ Reference values (source; tolerance):
 | sigma pieces | numpy svd of (I + G K)^-1, K's response from control | independent | 1e-10 rel. (d) |
 | loop-at-a-time disk pieces | L_i = M_ii - M_io M_oi / (1 + M_oo), M = K G | scalar algebra | 1e-6 rel. (e) |
 | minimax of max((x-1)^2+y^2, (x+1)^2+y^2) | (0, 0), value 1 | exact | 1e-6 |
+| cascade realization of H_j | the factors' H(z); discrete_controller's ss | two routes | 1e-10 rel. (f) |
+| joint stage of tune | min over minimize_max from each of start_vectors | the definition | exact |
 | tuned H_fb, built-in arm | every target of the spec | verify_feedback (20000 points) | the spec |
 | tuned H_fb, model x (1 + 1e-12 u) | Table I of the unperturbed model | determinism | 0.05 deg / 0.01 dB |
 
@@ -26,6 +28,8 @@ O(h^2): measured 1e-7 - 9e-7 relative at h = 1e-5 on the starting shapes, 1e-5 a
 (d) K(e^{jwTs}) through the balanced realization against the zpk product: 3e-12 apart (measured).
 (e) SHAPE with the cross terms leaves input 1's broken loop at disk margin 0.08 (value 12.5), a
 near-singular 1 + L_i that amplifies the two routes' ~1e-12 difference of K to 4e-8 (measured).
+(f) measured 4e-13 - 5e-13 up to 0.99 pi on the starting shapes, 3.4e-11 at 0.999 pi on SHAPE, where
+s(z) = (2/Ts)(z - 1)/(z + 1) grows and the factors' rounding with it.
 """
 
 import control
@@ -40,8 +44,8 @@ from design.control.discretize import zoh
 from design.control.siso_model import siso_approximation
 from design.control.structured import goals
 from design.control.structured.optimize import minimize_max
-from design.control.structured.response import tustin
-from design.control.structured.tune import SearchProblem, tune
+from design.control.structured.response import realization, tustin
+from design.control.structured.tune import SearchProblem, start_vectors, tune
 from diagrams.design_inputs import model_design_inputs
 from systems.arm_parameters import assist_arm
 
@@ -277,6 +281,33 @@ def _table_i(shapes, models):
     v = verify_feedback([sf.discrete_controller(s, s0, j, TS) for j, s in enumerate(shapes)], models, SPEC)
     return v, np.array([[m.phase_margin_deg, m.gain_margin_db, m.max_sensitivity_db, m.max_complementary_db]
                         for m in v.margins[0]])
+
+
+@pytest.mark.parametrize("joint", [0, 1])
+def test_cascade_realization_is_the_controller_with_its_integrator_at_one(problem, joint):
+    h = problem.response(SHAPE, joint)
+    A, B, C, D = realization(h)
+    c = sf.discrete_controller(SHAPE, problem.sampled[0], joint, TS)
+    z = np.exp(1j * np.linspace(1e-3, 0.999 * np.pi, 64))
+
+    def resp(a, b, cc, d):
+        return np.array([(cc @ np.linalg.solve(zz * np.eye(a.shape[0]) - a, b) + d)[0, 0] for zz in z])
+
+    ours = resp(A, B, C, D)
+    assert_allclose(ours, h.at(z, False)[0], rtol=1e-10)
+    assert_allclose(ours, resp(*(np.asarray(getattr(c, k)) for k in "ABCD")), rtol=1e-10)
+    assert A.shape[0] == c.nstates and A[0, 0] == 1.0 and not A[0, 1:].any()  # the exact integrator
+
+
+def test_joint_stage_keeps_the_lowest_end_of_its_starts(inputs, problem):
+    joint_models = [siso_approximation(inputs.G0, j) for j in range(2)]
+    starts = start_vectors(sf.initial_shape(joint_models[0], inputs.resonance_range_hz, SPEC))
+    assert len(starts) == 12 and len({tuple(np.round(x, 12)) for x in starts}) == 12
+    ends = [minimize_max(lambda x: problem.joint_pieces(0, x), x0, iterations=3).worst for x0 in starts]
+    r = tune(inputs.models, joint_models, inputs.resonance_range_hz, SPEC, TS,
+             iterations={"joint": 3, "mimo": 1})
+    assert r.stages[0].worst == min(ends)
+    assert len(set(np.round(ends, 6))) > 1  # the starts lead to different ends
 
 
 @pytest.mark.slow
