@@ -131,12 +131,16 @@ def main(argv: list[str] | None = None) -> int:
     who = f"elastic-hinf {words[0]}" if words else "elastic-hinf"
     try:
         return _main(argv)
-    except KeyboardInterrupt:
-        print(f"{who}: interrupted (no output was written or replaced)", file=sys.stderr)
-        status = EXIT_INTERRUPTED
-    except _Terminated:
-        print(f"{who}: terminated (no output was written or replaced)", file=sys.stderr)
-        status = EXIT_TERMINATED
+    except (KeyboardInterrupt, _Terminated, ImportError) as err:
+        signalled = _signal_of(err)
+        if signalled is None:
+            raise
+        if signalled is KeyboardInterrupt:
+            print(f"{who}: interrupted (no output was written or replaced)", file=sys.stderr)
+            status = EXIT_INTERRUPTED
+        else:
+            print(f"{who}: terminated (no output was written or replaced)", file=sys.stderr)
+            status = EXIT_TERMINATED
     finally:
         if previous is not None:
             for signum, handler in zip((signal.SIGINT, signal.SIGTERM), previous, strict=True):
@@ -144,6 +148,20 @@ def main(argv: list[str] | None = None) -> int:
     if argv is None:  # the process's entry point (the console script, python -m diagrams.cli)
         _exit_now(status)
     return status
+
+
+def _signal_of(err: BaseException):
+    """KeyboardInterrupt or _Terminated when ``err`` is one, or is caused by one: a signal that
+    lands while a C extension initializes (scipy's HiGHS module, measured) surfaces as that
+    module's ``ImportError: initialization failed`` raised from the handler's exception; None
+    for any other error."""
+    seen = 0
+    while err is not None and seen < 32:
+        if isinstance(err, (KeyboardInterrupt, _Terminated)):
+            return type(err) if isinstance(err, _Terminated) else KeyboardInterrupt
+        err = err.__cause__ or err.__context__
+        seen += 1
+    return None
 
 
 def _exit_now(status: int) -> None:

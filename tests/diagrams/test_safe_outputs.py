@@ -202,3 +202,35 @@ def test_a_signal_at_any_moment_gives_one_line_and_its_exit_status(tmp_path, sig
     assert proc.returncode == status, err
     assert err.strip().splitlines() == [f"elastic-hinf reproduce: {word} (no output was written or replaced)"]
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("signalled, status, word",
+                         [("term", 143, "terminated"), ("int", 130, "interrupted")])
+def test_a_signal_inside_a_c_extension_import_gives_one_line_issue_34(monkeypatch, capsys, signalled,
+                                                                     status, word):
+    # measured under OPENBLAS_CORETYPE=Prescott: SIGTERM 1 s into `reproduce --quick` landed while
+    # scipy's HiGHS extension initialized, which raised "ImportError: initialization failed" from
+    # the handler's exception: a 30-line traceback and exit 1
+    import diagrams.cli as cli
+
+    def _main(argv):
+        try:
+            raise cli._Terminated if signalled == "term" else KeyboardInterrupt
+        except (cli._Terminated, KeyboardInterrupt) as err:
+            raise ImportError("initialization failed") from err
+
+    monkeypatch.setattr(cli, "_main", _main)
+    assert main(["design", "x.json"]) == status
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"elastic-hinf design: {word} (no output was written or replaced)"]
+
+
+def test_an_import_error_of_no_signal_is_not_taken_for_one(monkeypatch):
+    import diagrams.cli as cli
+
+    def _main(argv):
+        raise ImportError("no module named nothing")
+
+    monkeypatch.setattr(cli, "_main", _main)
+    with pytest.raises(ImportError):
+        main(["design", "x.json"])

@@ -44,7 +44,9 @@ def test_samples_match_a_direct_recursion_with_feedthrough():
             for j, (sys, w) in enumerate(((fb[i], e[i]), (ff[i], ahead[i]))):
                 idx = i + 2 * j
                 expected[i] += (sys.C @ xs[idx] + sys.D[0, 0] * w)[0]
-        np.testing.assert_allclose(u, expected, rtol=1e-10, atol=1e-12)
+        # the LeafSystem's update and this recursion sum in other orders: 1.9e-10 relative on a
+        # u of -177 under OPENBLAS_CORETYPE=Prescott (below 1e-10 under Haswell)
+        np.testing.assert_allclose(u, expected, rtol=1e-9, atol=1e-12)
         for i in range(2):
             for j, (sys, w) in enumerate(((fb[i], e[i]), (ff[i], ahead[i]))):
                 idx = i + 2 * j
