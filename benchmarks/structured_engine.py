@@ -11,7 +11,8 @@ verdict with the misses, and Table I's PM and crossover. Targets (printed, not a
 
 Run::
 
-    .venv/bin/python benchmarks/structured_engine.py [--spread] [--cross] [--arms N] [--workers N]
+    .venv/bin/python benchmarks/structured_engine.py [--spread] [--cross] [--all-starts] [--arms N]
+        [--workers N]
 """
 
 from __future__ import annotations
@@ -36,13 +37,14 @@ from systems.arm_parameters import assist_arm  # noqa: E402
 from tests.support.sampled_arms import SEED, draw_arm  # noqa: E402
 
 
-def _one(label: str, arm, spec: DesignSpec, ts: float, cross: bool, parallel_map) -> float:
+def _one(label: str, arm, spec: DesignSpec, ts: float, cross: bool, parallel_map,
+         all_starts: bool = False) -> float:
     di = model_design_inputs(arm)
     spread = spread_models(arm, spec) if spec.has_spread else ()
     joint_models = [siso_approximation(di.G0, j) for j in range(di.G0.ninputs)]
     t0 = time.perf_counter()
     r = tune(di.models, joint_models, di.resonance_range_hz, spec, ts, spread=spread,
-             cross_feedback=cross, parallel_map=parallel_map)
+             cross_feedback=cross, parallel_map=parallel_map, all_starts=all_starts)
     wall = time.perf_counter() - t0
     s0 = zoh(di.models[0], ts)
     ctrls = [discrete_controller(s, s0, j, ts) for j, s in enumerate(r.shapes)]
@@ -63,14 +65,15 @@ def main(argv=None) -> int:
     ap.add_argument("--spread", action="store_true", help="with the spec's spread item")
     ap.add_argument("--arms", type=int, default=8, metavar="N", help="acceptance arms (default 8)")
     ap.add_argument("--cross", action="store_true", help="the cross-term stage when the diagonal misses")
+    ap.add_argument("--all-starts", action="store_true", help="the joint stage from each of its 12 starts")
     ap.add_argument("--workers", type=int, default=None, metavar="N", help="processes (default: all cores)")
     args = ap.parse_args(argv)
     spec = DesignSpec().with_spread_item() if args.spread else DesignSpec()
     ts = 0.004
     with Jobs(args.workers) as jobs:
         pmap = local_first_map(jobs.executor)
-        built_in = _one("built-in arm", assist_arm(), spec, ts, args.cross, pmap)
-        walls = [_one(f"arm {SEED}/{k}", draw_arm(SEED, k), spec, ts, args.cross, pmap)
+        built_in = _one("built-in arm", assist_arm(), spec, ts, args.cross, pmap, args.all_starts)
+        walls = [_one(f"arm {SEED}/{k}", draw_arm(SEED, k), spec, ts, args.cross, pmap, args.all_starts)
                  for k in range(args.arms)]
     if walls:
         print(f"acceptance arms: median {statistics.median(walls):.1f} s (target <= 15 s), "

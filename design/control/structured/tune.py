@@ -5,8 +5,9 @@ of :mod:`design.control.structured.goals`:
 
 1. per joint: the SISO goals of G_jj H_j at every configuration (disk margin) and at the nominal
    one (phase and delay margins, crossover, max|S|, max|T|), the poles and the step rejection of
-   the nominal SISO loop, from each of the 12 starts of :func:`start_vectors` around
-   :func:`~design.control.structured_feedback.initial_shape`, the lowest end kept;
+   the nominal SISO loop, from the start of least largest goal among the 12 of
+   :func:`start_vectors` around :func:`~design.control.structured_feedback.initial_shape`
+   (with ``all_starts``, from each of them, the lowest end kept);
 2. all joints together: every joint's SISO goals, the poles of the MIMO loop u = -diag(H_j) y at
    every configuration, and, with spread models, the MIMO loop's stability and sigma_max(S),
    sigma_max(T) on each (each joint then has one more biquad, starting neutral at
@@ -43,6 +44,7 @@ from design.control.structured_feedback import (
     START_LEAD_POLE_RATIOS,
     START_LEAD_ZERO_RATIOS,
     FeedbackShape,
+    _best_start,
     discrete_controller,
     initial_shape,
     spread_zero_hz,
@@ -162,7 +164,8 @@ class EngineTuning:
 
 
 def tune(models, joint_models, resonance_ranges, spec: DesignSpec | None = None, ts: float = 0.004,
-         spread=(), iterations=None, cross_feedback: bool = False, parallel_map=None) -> EngineTuning:
+         spread=(), iterations=None, cross_feedback: bool = False, parallel_map=None,
+         all_starts: bool = False) -> EngineTuning:
     """Tune every joint's :class:`FeedbackShape` (module docstring).
 
     Parameters
@@ -187,13 +190,24 @@ def tune(models, joint_models, resonance_ranges, spec: DesignSpec | None = None,
     parallel_map : callable, optional
         ``parallel_map(fn, items)`` (:mod:`design.mapping`) for the joint stage's runs, one per
         joint and start; the result does not depend on it.
+    all_starts : bool
+        Run the joint stage from each of :func:`start_vectors` and keep the lowest end, instead of
+        from the one start of least largest goal among them
+        (:func:`~design.control.structured_feedback._best_start`). It meets the spec on more arms
+        and costs 12 times the joint stage; its choice among ends within a few 1e-4 of each other
+        follows the last bits (docs/decisions/design-engine.md).
     """
     spec = DesignSpec() if spec is None else spec
     budget = {**ITERATIONS, **(iterations or {})}
     prob = SearchProblem(models, spec, ts, spread)
-    tasks = [(prob, j, x, budget["joint"]) for j in range(prob.n)
-             for x in start_vectors(initial_shape(joint_models[j], resonance_ranges, spec,
-                                                  spread_zero_hz(spread, j)))]
+    tasks = []
+    for j in range(prob.n):
+        shape = initial_shape(joint_models[j], resonance_ranges, spec, spread_zero_hz(spread, j))
+        if all_starts:
+            tasks += [(prob, j, x, budget["joint"]) for x in start_vectors(shape)]
+        else:
+            tasks.append((prob, j, _best_start(lambda x, j=j: prob.joint_pieces(j, x).values, shape),
+                          budget["joint"]))
     runs = mapper(parallel_map)(_joint_run, tasks)
     stages, xs = [], []
     for j in range(prob.n):
