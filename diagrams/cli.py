@@ -157,8 +157,10 @@ def _signal_of(err: BaseException):
     for any other error."""
     seen = 0
     while err is not None and seen < 32:
-        if isinstance(err, (KeyboardInterrupt, _Terminated)):
-            return type(err) if isinstance(err, _Terminated) else KeyboardInterrupt
+        if isinstance(err, _Terminated):
+            return _Terminated
+        if isinstance(err, KeyboardInterrupt):
+            return KeyboardInterrupt
         err = err.__cause__ or err.__context__
         seen += 1
     return None

@@ -44,7 +44,6 @@ from design.control.structured_feedback import (
     START_LEAD_POLE_RATIOS,
     START_LEAD_ZERO_RATIOS,
     FeedbackShape,
-    _best_start,
     discrete_controller,
     initial_shape,
     spread_zero_hz,
@@ -192,10 +191,9 @@ def tune(models, joint_models, resonance_ranges, spec: DesignSpec | None = None,
         joint and start; the result does not depend on it.
     all_starts : bool
         Run the joint stage from each of :func:`start_vectors` and keep the lowest end, instead of
-        from the one start of least largest goal among them
-        (:func:`~design.control.structured_feedback._best_start`). It meets the spec on more arms
-        and costs 12 times the joint stage; its choice among ends within a few 1e-4 of each other
-        follows the last bits (docs/decisions/design-engine.md).
+        from the one start of least largest goal among them (:func:`_least_start`). It meets the
+        spec on more arms and costs 12 times the joint stage; its choice among ends within a few
+        1e-4 of each other follows the last bits (docs/decisions/design-engine.md).
     """
     spec = DesignSpec() if spec is None else spec
     budget = {**ITERATIONS, **(iterations or {})}
@@ -206,7 +204,7 @@ def tune(models, joint_models, resonance_ranges, spec: DesignSpec | None = None,
         if all_starts:
             tasks += [(prob, j, x, budget["joint"]) for x in start_vectors(shape)]
         else:
-            tasks.append((prob, j, _best_start(lambda x, j=j: prob.joint_pieces(j, x).values, shape),
+            tasks.append((prob, j, _least_start(lambda x, j=j: prob.joint_pieces(j, x).worst, shape),
                           budget["joint"]))
     runs = mapper(parallel_map)(_joint_run, tasks)
     stages, xs = [], []
@@ -244,6 +242,20 @@ def start_vectors(shape: FeedbackShape) -> list:
                     lead_pole_ratio=rp).vector()
             for c in START_CROSSOVER_FACTORS for rz in START_LEAD_ZERO_RATIOS
             for rp in START_LEAD_POLE_RATIOS]
+
+
+def _least_start(worst, shape: FeedbackShape) -> np.ndarray:
+    """The first of :func:`start_vectors` of least ``worst(x)`` (the largest goal); starts that
+    cannot be evaluated are passed over, and ``shape`` itself is the start when none can be."""
+    best = (np.inf, shape.vector())
+    for x in start_vectors(shape):
+        try:
+            v = float(worst(x))
+        except (ValueError, np.linalg.LinAlgError):
+            continue
+        if np.isfinite(v) and v < best[0]:
+            best = (v, x)
+    return best[1]
 
 
 def _joint_run(task) -> MinimaxResult | None:
