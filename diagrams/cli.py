@@ -29,12 +29,24 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} ({self.prog} --help lists the options)\n")
 
 
+def _version() -> str:
+    """The installed distribution's version (pyproject.toml's), or a statement that it is not
+    installed (the package run from a source tree on PYTHONPATH)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("elastic-hinf")
+    except PackageNotFoundError:
+        return "(version unknown: not installed; pip install -e . records it)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Parser with every sub-command of :mod:`diagrams.commands`."""
     parser = _Parser(
         prog="elastic-hinf",
         description="Identification and preview H-infinity control of elastic-joint arms.",
     )
+    parser.add_argument("--version", action="version", version=f"elastic-hinf {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
     for info in sorted(pkgutil.iter_modules(diagrams.commands.__path__), key=lambda m: m.name):
         module = importlib.import_module(f"diagrams.commands.{info.name}")

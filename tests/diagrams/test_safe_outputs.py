@@ -234,3 +234,12 @@ def test_an_import_error_of_no_signal_is_not_taken_for_one(monkeypatch):
     monkeypatch.setattr(cli, "_main", _main)
     with pytest.raises(ImportError):
         main(["design", "x.json"])
+
+
+def test_version_prints_the_version_of_pyproject(capsys):
+    import tomllib
+    from pathlib import Path
+
+    expected = tomllib.loads((Path(__file__).resolve().parents[2] / "pyproject.toml").read_text())
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"elastic-hinf {expected['project']['version']}"
